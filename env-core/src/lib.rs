@@ -1,0 +1,61 @@
+//! # quadgym-env-core
+//!
+//! The quadrotor plant and everything around it, in plain Rust with no Python.
+//!
+//! **Data flow of one physics step** (1 ms by default):
+//!
+//! ```text
+//! Scenario (TOML) ──► Simulator / BatchSimulator
+//!                        │  t = step · dt
+//!                        ├─ Wind::sample(t, dt)       ─► world-frame force F, held over the step
+//!                        ├─ Command (u3..u6 or Ω1..Ω4) ─► held over the step
+//!                        └─ Integrator (RK4 tableau) over Dynamics::derivative(state, drive)
+//!                             ├─ ReducedModel: the paper's Eq. 2-3 with drag and F
+//!                             └─ FullModel: Eq. 1, rotors bΩ², dΩ², mixer, motor lag, limits
+//! Reference::sample(t) ──► desired position/velocity/acceleration/yaw for controllers and tasks
+//! ```
+//!
+//! The state order is defined once, in [`state`]. Angles follow NOTES §1: θ is pitch (drives x), φ is roll
+//! (drives y). All quantities are SI with units in the names.
+//!
+//! ```
+//! use quadgym_env_core::{Command, PlantInput, Scenario, Simulator};
+//!
+//! let scenario = Scenario::hover();
+//! let mut sim = Simulator::new(&scenario).unwrap();
+//! let hover = Command::Virtual(PlantInput::hover(scenario.params.hover_thrust_n()));
+//! for _ in 0..1000 {
+//!     sim.step(&hover).unwrap();
+//! }
+//! assert!((sim.state().position_in_world_m[2] - 2.0).abs() < 1e-9);
+//! ```
+
+// Tests compare floats exactly on purpose: determinism means bit-identical results.
+#![cfg_attr(test, allow(clippy::float_cmp))]
+
+// Private modules
+mod error;
+
+// Public modules
+pub mod batch;
+pub mod integrator;
+pub mod math;
+pub mod model;
+pub mod params;
+pub mod reference;
+pub mod scenario;
+pub mod sim;
+pub mod state;
+pub mod wind;
+
+// Public items
+pub use batch::{BatchConfig, BatchSimulator};
+pub use error::{Error, Result};
+pub use integrator::Integrator;
+pub use model::{Dynamics, FullModel, Model, ModelConfig, ReducedModel};
+pub use params::QuadrotorParams;
+pub use reference::{RefSample, Reference, ReferenceConfig};
+pub use scenario::Scenario;
+pub use sim::Simulator;
+pub use state::{Command, PlantInput, State};
+pub use wind::{DrydenConfig, ForceStep, Wind, WindConfig};

@@ -1,0 +1,179 @@
+//! The paper's reduced model (Eq. 2-3, NOTES §1):
+//!
+//! ```text
+//! m ẍ = −sinθ · u3            − Kx ẋ + Fx
+//! m ÿ =  sinφ cosθ · u3       − Ky ẏ + Fy
+//! m z̈ =  cosθ cosφ · u3 − m g − Kz ż + Fz
+//! θ̈ = u4,  φ̈ = u5,  ψ̈ = u6
+//! ```
+//!
+//! The arithmetic is written once over `L` lanes (structure of arrays, [`Lanes`]); the scalar model is the
+//! `L = 1` case, so batched and scalar stepping agree bit for bit.
+
+use crate::integrator::{Integrator, OdeState};
+use crate::math::sin_cos_lanes;
+use crate::model::{Dynamics, integrate};
+use crate::params::QuadrotorParams;
+use crate::state::{PlantInput, STATE_DIM, State};
+
+/// `L` reduced-model states side by side: component `i` of lane `l` is `self.0[i][l]`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Lanes<const L: usize>(pub [[f64; L]; STATE_DIM]);
+
+impl<const L: usize> OdeState for Lanes<L> {
+    #[inline(always)]
+    #[allow(clippy::inline_always)]
+    fn add_scaled(&self, k: &Self, h: f64) -> Self {
+        let mut out = [[0.0; L]; STATE_DIM];
+        for i in 0..STATE_DIM {
+            for l in 0..L {
+                out[i][l] = self.0[i][l] + h * k.0[i][l];
+            }
+        }
+        Self(out)
+    }
+}
+
+/// Per-lane plant coefficients and the held input and force of one step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LaneDrive<const L: usize> {
+    /// 1/m per lane, 1/kg.
+    pub inverse_mass_per_kg: [f64; L],
+    /// Kx, Ky, Kz per lane, N·s/m.
+    pub drag_n_s_per_m: [[f64; L]; 3],
+    /// g per lane, m/s².
+    pub gravity_mps2: [f64; L],
+    /// u3 per lane, N.
+    pub thrust_n: [f64; L],
+    /// u4, u5, u6 per lane, rad/s².
+    pub angular_accel_radps2: [[f64; L]; 3],
+    /// External force per lane in the world frame, N.
+    pub force_in_world_n: [[f64; L]; 3],
+}
+
+impl<const L: usize> LaneDrive<L> {
+    /// Writes the coefficients of `params` into lane `l`.
+    #[inline]
+    pub fn set_params(&mut self, l: usize, params: &QuadrotorParams) {
+        self.inverse_mass_per_kg[l] = 1.0 / params.mass_kg;
+        self.gravity_mps2[l] = params.gravity_mps2;
+        for a in 0..3 {
+            self.drag_n_s_per_m[a][l] = params.translational_drag_n_s_per_m[a];
+        }
+    }
+
+    /// Writes the input and force of lane `l`.
+    #[inline]
+    pub fn set_input(&mut self, l: usize, input: &PlantInput, force_in_world_n: [f64; 3]) {
+        self.thrust_n[l] = input.thrust_n;
+        for a in 0..3 {
+            self.angular_accel_radps2[a][l] = input.angular_accel_radps2[a];
+            self.force_in_world_n[a][l] = force_in_world_n[a];
+        }
+    }
+}
+
+impl<const L: usize> Default for LaneDrive<L> {
+    fn default() -> Self {
+        Self {
+            inverse_mass_per_kg: [1.0; L],
+            drag_n_s_per_m: [[0.0; L]; 3],
+            gravity_mps2: [0.0; L],
+            thrust_n: [0.0; L],
+            angular_accel_radps2: [[0.0; L]; 3],
+            force_in_world_n: [[0.0; L]; 3],
+        }
+    }
+}
+
+/// The reduced dynamics over `L` lanes, coefficients carried by the drive.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ReducedLanes<const L: usize>;
+
+impl<const L: usize> Dynamics for ReducedLanes<L> {
+    type State = Lanes<L>;
+    type Drive = LaneDrive<L>;
+
+    #[inline(always)]
+    #[allow(clippy::inline_always)]
+    fn derivative(&self, y: &Lanes<L>, d: &LaneDrive<L>) -> Lanes<L> {
+        let s = &y.0;
+        let (sin_th, cos_th) = sin_cos_lanes(&s[3]);
+        let (sin_ph, cos_ph) = sin_cos_lanes(&s[4]);
+        let mut out = [[0.0; L]; STATE_DIM];
+        for l in 0..L {
+            let u3 = d.thrust_n[l];
+            let inv_m = d.inverse_mass_per_kg[l];
+            out[0][l] = s[6][l];
+            out[1][l] = s[7][l];
+            out[2][l] = s[8][l];
+            out[3][l] = s[9][l];
+            out[4][l] = s[10][l];
+            out[5][l] = s[11][l];
+            out[6][l] = inv_m
+                * (d.force_in_world_n[0][l] - sin_th[l] * u3 - d.drag_n_s_per_m[0][l] * s[6][l]);
+            out[7][l] = inv_m
+                * (d.force_in_world_n[1][l] + sin_ph[l] * cos_th[l] * u3
+                    - d.drag_n_s_per_m[1][l] * s[7][l]);
+            out[8][l] = inv_m
+                * (d.force_in_world_n[2][l] + cos_th[l] * cos_ph[l] * u3
+                    - d.drag_n_s_per_m[2][l] * s[8][l])
+                - d.gravity_mps2[l];
+            out[9][l] = d.angular_accel_radps2[0][l];
+            out[10][l] = d.angular_accel_radps2[1][l];
+            out[11][l] = d.angular_accel_radps2[2][l];
+        }
+        Lanes(out)
+    }
+}
+
+/// The paper's reduced model for one environment.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReducedModel {
+    /// Plant parameters (validated by [`crate::model::Model::new`]).
+    pub params: QuadrotorParams,
+}
+
+impl ReducedModel {
+    /// A reduced model with `params` (not validated here).
+    pub fn new(params: QuadrotorParams) -> Self {
+        Self { params }
+    }
+
+    /// The state derivative at `state` under `input` and `force_in_world_n` (rotor speeds are not used).
+    pub fn derivative(
+        &self,
+        state: &State,
+        input: &PlantInput,
+        force_in_world_n: [f64; 3],
+    ) -> [f64; STATE_DIM] {
+        let d = self.drive(input, force_in_world_n);
+        let y = Lanes(state.to_array().map(|v| [v]));
+        ReducedLanes::<1>.derivative(&y, &d).0.map(|[v]| v)
+    }
+
+    /// One physics step (functional).
+    #[inline]
+    pub fn step(
+        &self,
+        integrator: Integrator,
+        state: &State,
+        input: &PlantInput,
+        force_in_world_n: [f64; 3],
+        dt_secs: f64,
+    ) -> State {
+        let d = self.drive(input, force_in_world_n);
+        let y = Lanes(state.to_array().map(|v| [v]));
+        let next = integrate(&ReducedLanes::<1>, integrator, &y, &d, dt_secs);
+        let mut out = State::from_array(&next.0.map(|[v]| v));
+        out.rotor_speeds_radps = state.rotor_speeds_radps;
+        out
+    }
+
+    fn drive(&self, input: &PlantInput, force_in_world_n: [f64; 3]) -> LaneDrive<1> {
+        let mut d = LaneDrive::<1>::default();
+        d.set_params(0, &self.params);
+        d.set_input(0, input, force_in_world_n);
+        d
+    }
+}

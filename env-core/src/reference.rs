@@ -1,0 +1,652 @@
+//! Reference trajectories: position, velocity, acceleration, yaw and yaw rate as functions of time.
+//!
+//! A [`ReferenceConfig`] is what a scenario file holds; [`Reference::new`] turns it into a sampler (drawing the
+//! random family's coefficients from a seed).
+
+use std::f64::consts::{FRAC_PI_3, PI};
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+
+/// One sample of a reference trajectory.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct RefSample {
+    /// Desired position in the world frame, m.
+    pub position_in_world_m: [f64; 3],
+    /// Desired velocity, m/s.
+    pub velocity_in_world_mps: [f64; 3],
+    /// Desired acceleration, m/s².
+    pub acceleration_in_world_mps2: [f64; 3],
+    /// Desired yaw ψ_d, rad.
+    pub yaw_rad: f64,
+    /// Desired yaw rate, rad/s.
+    pub yaw_rate_radps: f64,
+    /// Desired yaw acceleration, rad/s².
+    pub yaw_accel_radps2: f64,
+}
+
+impl RefSample {
+    /// True when every component is finite.
+    pub fn is_finite(&self) -> bool {
+        self.position_in_world_m
+            .iter()
+            .chain(&self.velocity_in_world_mps)
+            .chain(&self.acceleration_in_world_mps2)
+            .chain(&[self.yaw_rad, self.yaw_rate_radps, self.yaw_accel_radps2])
+            .all(|v| v.is_finite())
+    }
+}
+
+/// A waypoint of a minimum-jerk trajectory.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Waypoint {
+    /// Time at which the waypoint is reached, s (strictly increasing).
+    pub time_secs: f64,
+    /// Position, m.
+    pub position_in_world_m: [f64; 3],
+    /// Yaw, rad.
+    #[serde(default)]
+    pub yaw_rad: f64,
+}
+
+/// Settings of the seeded random smooth family (sums of sinusoids per axis).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RandomSmoothConfig {
+    /// Sinusoids per axis. Default 3.
+    pub harmonics: usize,
+    /// Largest total amplitude per axis (x, y, z), m; each harmonic gets a random share. Default (1.5, 1.5, 0.5).
+    pub max_amplitude_m: [f64; 3],
+    /// Frequency range of the harmonics, Hz. Default 0.02 to 0.15.
+    pub frequency_range_hz: [f64; 2],
+    /// Mean position, m. Default (0, 0, 2).
+    pub centre_in_world_m: [f64; 3],
+    /// Largest yaw amplitude, rad (one harmonic). Default 0.5.
+    pub max_yaw_amplitude_rad: f64,
+}
+
+impl Default for RandomSmoothConfig {
+    fn default() -> Self {
+        Self {
+            harmonics: 3,
+            max_amplitude_m: [1.5, 1.5, 0.5],
+            frequency_range_hz: [0.02, 0.15],
+            centre_in_world_m: [0.0, 0.0, 2.0],
+            max_yaw_amplitude_rad: 0.5,
+        }
+    }
+}
+
+/// A reference trajectory as written in a scenario.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum ReferenceConfig {
+    /// Hold a point.
+    Hover {
+        /// Position, m.
+        position_in_world_m: [f64; 3],
+        /// Yaw, rad.
+        #[serde(default)]
+        yaw_rad: f64,
+    },
+    /// The paper's "arc curves" (NOTES §3): x = R sin ωt, y = R (1 − cos ωt), a quintic climb 0 → h over
+    /// `climb_secs`, constant yaw.
+    PaperArc {
+        /// R, m. Default 2.
+        radius_m: f64,
+        /// ω, rad/s. Default π/30.
+        angular_rate_radps: f64,
+        /// Final altitude h, m. Default 2.
+        climb_height_m: f64,
+        /// Duration of the climb, s. Default 5.
+        climb_secs: f64,
+        /// ψ_d, rad. Default π/3.
+        yaw_rad: f64,
+    },
+    /// A horizontal circle through `start_in_world_m` at t = 0: x = x0 + R sin ωt, y = y0 + R (1 − cos ωt).
+    Circle {
+        /// Point on the circle at t = 0, m.
+        start_in_world_m: [f64; 3],
+        /// R, m.
+        radius_m: f64,
+        /// ω, rad/s.
+        angular_rate_radps: f64,
+        /// Yaw, rad.
+        #[serde(default)]
+        yaw_rad: f64,
+    },
+    /// The circle with a constant climb rate.
+    Helix {
+        /// Point at t = 0, m.
+        start_in_world_m: [f64; 3],
+        /// R, m.
+        radius_m: f64,
+        /// ω, rad/s.
+        angular_rate_radps: f64,
+        /// ż, m/s.
+        climb_rate_mps: f64,
+        /// Yaw, rad.
+        #[serde(default)]
+        yaw_rad: f64,
+    },
+    /// Lemniscate of Gerono: x = x0 + A sin ωt, y = y0 + (A/2) sin 2ωt.
+    Lemniscate {
+        /// Centre (the crossing point, reached at t = 0), m.
+        start_in_world_m: [f64; 3],
+        /// A, m.
+        amplitude_m: f64,
+        /// ω, rad/s.
+        angular_rate_radps: f64,
+        /// Yaw, rad.
+        #[serde(default)]
+        yaw_rad: f64,
+    },
+    /// Minimum-jerk (quintic, rest-to-rest) segments through waypoints; holds the first before and the last after.
+    MinimumJerk {
+        /// At least one waypoint, times strictly increasing.
+        waypoints: Vec<Waypoint>,
+    },
+    /// A seeded random smooth trajectory (for training).
+    RandomSmooth(RandomSmoothConfig),
+}
+
+impl ReferenceConfig {
+    /// The paper's arc with NOTES §3 defaults.
+    pub fn paper_arc() -> Self {
+        Self::PaperArc {
+            radius_m: 2.0,
+            angular_rate_radps: PI / 30.0,
+            climb_height_m: 2.0,
+            climb_secs: 5.0,
+            yaw_rad: FRAC_PI_3,
+        }
+    }
+
+    /// Checks the settings.
+    ///
+    /// # Errors
+    /// [`Error::InvalidConfig`] / [`Error::InvalidParameter`] naming the field.
+    pub fn validate(&self) -> Result<()> {
+        let finite = |name: &str, values: &[f64]| -> Result<()> {
+            match values.iter().find(|v| !v.is_finite()) {
+                Some(v) => Err(Error::InvalidParameter {
+                    field: format!("reference.{name}"),
+                    value: *v,
+                    reason: "must be finite",
+                }),
+                None => Ok(()),
+            }
+        };
+        match self {
+            Self::Hover {
+                position_in_world_m,
+                yaw_rad,
+            } => {
+                finite("position_in_world_m", position_in_world_m)?;
+                finite("yaw_rad", &[*yaw_rad])
+            }
+            Self::PaperArc {
+                radius_m,
+                angular_rate_radps,
+                climb_height_m,
+                climb_secs,
+                yaw_rad,
+            } => {
+                finite(
+                    "radius_m",
+                    &[*radius_m, *angular_rate_radps, *climb_height_m, *yaw_rad],
+                )?;
+                if !(climb_secs.is_finite() && *climb_secs > 0.0) {
+                    return Err(Error::InvalidParameter {
+                        field: "reference.climb_secs".into(),
+                        value: *climb_secs,
+                        reason: "must be finite and > 0",
+                    });
+                }
+                Ok(())
+            }
+            Self::Circle {
+                start_in_world_m,
+                radius_m,
+                angular_rate_radps,
+                yaw_rad,
+            }
+            | Self::Lemniscate {
+                start_in_world_m,
+                amplitude_m: radius_m,
+                angular_rate_radps,
+                yaw_rad,
+            } => {
+                finite("start_in_world_m", start_in_world_m)?;
+                finite("radius_m", &[*radius_m, *angular_rate_radps, *yaw_rad])
+            }
+            Self::Helix {
+                start_in_world_m,
+                radius_m,
+                angular_rate_radps,
+                climb_rate_mps,
+                yaw_rad,
+            } => {
+                finite("start_in_world_m", start_in_world_m)?;
+                finite(
+                    "radius_m",
+                    &[*radius_m, *angular_rate_radps, *climb_rate_mps, *yaw_rad],
+                )
+            }
+            Self::MinimumJerk { waypoints } => {
+                if waypoints.is_empty() {
+                    return Err(Error::InvalidConfig {
+                        field: "reference.waypoints".into(),
+                        reason: "needs at least one waypoint".into(),
+                    });
+                }
+                for (i, w) in waypoints.iter().enumerate() {
+                    finite(&format!("waypoints[{i}]"), &[w.time_secs, w.yaw_rad])?;
+                    finite(
+                        &format!("waypoints[{i}].position_in_world_m"),
+                        &w.position_in_world_m,
+                    )?;
+                    if i > 0 && w.time_secs <= waypoints[i - 1].time_secs {
+                        return Err(Error::InvalidConfig {
+                            field: format!("reference.waypoints[{i}].time_secs"),
+                            reason: "waypoint times must strictly increase".into(),
+                        });
+                    }
+                }
+                Ok(())
+            }
+            Self::RandomSmooth(c) => {
+                if c.harmonics == 0 {
+                    return Err(Error::InvalidConfig {
+                        field: "reference.harmonics".into(),
+                        reason: "must be >= 1".into(),
+                    });
+                }
+                finite("max_amplitude_m", &c.max_amplitude_m)?;
+                finite("centre_in_world_m", &c.centre_in_world_m)?;
+                finite("max_yaw_amplitude_rad", &[c.max_yaw_amplitude_rad])?;
+                let [lo, hi] = c.frequency_range_hz;
+                if !(lo.is_finite() && hi.is_finite() && lo > 0.0 && hi >= lo) {
+                    return Err(Error::InvalidConfig {
+                        field: "reference.frequency_range_hz".into(),
+                        reason: format!("needs 0 < low <= high, got [{lo}, {hi}]"),
+                    });
+                }
+                if c.max_amplitude_m.iter().any(|a| *a < 0.0) || c.max_yaw_amplitude_rad < 0.0 {
+                    return Err(Error::InvalidConfig {
+                        field: "reference.max_amplitude_m".into(),
+                        reason: "amplitudes must be >= 0".into(),
+                    });
+                }
+                Ok(())
+            }
+        }
+    }
+}
+
+/// One sinusoid `a sin(ω t + φ)`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Harmonic {
+    amplitude: f64,
+    angular_rate_radps: f64,
+    phase_rad: f64,
+}
+
+/// A ready-to-sample reference.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Reference {
+    kind: RefKind,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+enum RefKind {
+    Config(ReferenceConfig),
+    SumOfSines {
+        centre_in_world_m: [f64; 3],
+        axes: [Vec<Harmonic>; 3],
+        yaw: Harmonic,
+    },
+}
+
+impl Reference {
+    /// Builds a sampler; the random family draws its coefficients from `seed`.
+    ///
+    /// # Errors
+    /// The first invalid setting.
+    pub fn new(config: &ReferenceConfig, seed: u64) -> Result<Self> {
+        config.validate()?;
+        let kind = match config {
+            ReferenceConfig::RandomSmooth(c) => {
+                let mut rng = ChaCha8Rng::seed_from_u64(seed);
+                let [lo, hi] = c.frequency_range_hz;
+                let mut draw = |max_amp: f64, n: usize| -> Vec<Harmonic> {
+                    let shares: Vec<f64> = (0..n).map(|_| rng.random::<f64>()).collect();
+                    let total: f64 = shares.iter().sum::<f64>().max(1e-12);
+                    shares
+                        .iter()
+                        .map(|s| Harmonic {
+                            amplitude: max_amp * s / total,
+                            angular_rate_radps: 2.0 * PI * (lo + (hi - lo) * rng.random::<f64>()),
+                            phase_rad: 2.0 * PI * rng.random::<f64>(),
+                        })
+                        .collect()
+                };
+                let axes = [
+                    draw(c.max_amplitude_m[0], c.harmonics),
+                    draw(c.max_amplitude_m[1], c.harmonics),
+                    draw(c.max_amplitude_m[2], c.harmonics),
+                ];
+                let yaw = draw(c.max_yaw_amplitude_rad, 1)[0];
+                RefKind::SumOfSines {
+                    centre_in_world_m: c.centre_in_world_m,
+                    axes,
+                    yaw,
+                }
+            }
+            other => RefKind::Config(other.clone()),
+        };
+        Ok(Self { kind })
+    }
+
+    /// The reference at `t_secs`.
+    pub fn sample(&self, t: f64) -> RefSample {
+        match &self.kind {
+            RefKind::SumOfSines {
+                centre_in_world_m,
+                axes,
+                yaw,
+            } => {
+                let mut r = RefSample::default();
+                for a in 0..3 {
+                    let (p, v, acc) = sum_of_sines(&axes[a], t);
+                    r.position_in_world_m[a] = centre_in_world_m[a] + p;
+                    r.velocity_in_world_mps[a] = v;
+                    r.acceleration_in_world_mps2[a] = acc;
+                }
+                (r.yaw_rad, r.yaw_rate_radps, r.yaw_accel_radps2) =
+                    sum_of_sines(std::slice::from_ref(yaw), t);
+                r
+            }
+            RefKind::Config(c) => sample_config(c, t),
+        }
+    }
+}
+
+/// Offset so that the trajectory passes through its start at t = 0: `Σ a (sin(ωt + φ) − sin φ)`.
+fn sum_of_sines(hs: &[Harmonic], t: f64) -> (f64, f64, f64) {
+    let (mut p, mut v, mut a) = (0.0, 0.0, 0.0);
+    for h in hs {
+        let w = h.angular_rate_radps;
+        let (s, c) = (w * t + h.phase_rad).sin_cos();
+        p += h.amplitude * (s - h.phase_rad.sin());
+        v += h.amplitude * w * c;
+        a -= h.amplitude * w * w * s;
+    }
+    (p, v, a)
+}
+
+/// Quintic rest-to-rest blend: (s, ds/dτ, d²s/dτ²) at τ ∈ [0, 1].
+fn quintic(tau: f64) -> (f64, f64, f64) {
+    let t = tau.clamp(0.0, 1.0);
+    let (t2, t3) = (t * t, t * t * t);
+    (
+        10.0 * t3 - 15.0 * t3 * t + 6.0 * t3 * t2,
+        30.0 * t2 - 60.0 * t3 + 30.0 * t3 * t,
+        60.0 * t - 180.0 * t2 + 120.0 * t3,
+    )
+}
+
+fn sample_config(c: &ReferenceConfig, t: f64) -> RefSample {
+    let mut r = RefSample::default();
+    match c {
+        ReferenceConfig::Hover {
+            position_in_world_m,
+            yaw_rad,
+        } => {
+            r.position_in_world_m = *position_in_world_m;
+            r.yaw_rad = *yaw_rad;
+        }
+        ReferenceConfig::PaperArc {
+            radius_m,
+            angular_rate_radps: w,
+            climb_height_m,
+            climb_secs,
+            yaw_rad,
+        } => {
+            let (s, co) = (w * t).sin_cos();
+            r.position_in_world_m[0] = radius_m * s;
+            r.position_in_world_m[1] = radius_m * (1.0 - co);
+            r.velocity_in_world_mps[0] = radius_m * w * co;
+            r.velocity_in_world_mps[1] = radius_m * w * s;
+            r.acceleration_in_world_mps2[0] = -radius_m * w * w * s;
+            r.acceleration_in_world_mps2[1] = radius_m * w * w * co;
+            if t < *climb_secs {
+                let (q, dq, ddq) = quintic(t / climb_secs);
+                r.position_in_world_m[2] = climb_height_m * q;
+                r.velocity_in_world_mps[2] = climb_height_m * dq / climb_secs;
+                r.acceleration_in_world_mps2[2] = climb_height_m * ddq / (climb_secs * climb_secs);
+            } else {
+                r.position_in_world_m[2] = *climb_height_m;
+            }
+            r.yaw_rad = *yaw_rad;
+        }
+        ReferenceConfig::Circle {
+            start_in_world_m,
+            radius_m,
+            angular_rate_radps,
+            yaw_rad,
+        } => circle(
+            &mut r,
+            *start_in_world_m,
+            *radius_m,
+            *angular_rate_radps,
+            0.0,
+            *yaw_rad,
+            t,
+        ),
+        ReferenceConfig::Helix {
+            start_in_world_m,
+            radius_m,
+            angular_rate_radps,
+            climb_rate_mps,
+            yaw_rad,
+        } => circle(
+            &mut r,
+            *start_in_world_m,
+            *radius_m,
+            *angular_rate_radps,
+            *climb_rate_mps,
+            *yaw_rad,
+            t,
+        ),
+        ReferenceConfig::Lemniscate {
+            start_in_world_m: p0,
+            amplitude_m: a,
+            angular_rate_radps: w,
+            yaw_rad,
+        } => {
+            let (s, c) = (w * t).sin_cos();
+            let (s2, c2) = (2.0 * w * t).sin_cos();
+            r.position_in_world_m = [p0[0] + a * s, p0[1] + 0.5 * a * s2, p0[2]];
+            r.velocity_in_world_mps = [a * w * c, a * w * c2, 0.0];
+            r.acceleration_in_world_mps2 = [-a * w * w * s, -2.0 * a * w * w * s2, 0.0];
+            r.yaw_rad = *yaw_rad;
+        }
+        ReferenceConfig::MinimumJerk { waypoints } => minimum_jerk(&mut r, waypoints, t),
+        ReferenceConfig::RandomSmooth(_) => {}
+    }
+    r
+}
+
+fn circle(r: &mut RefSample, p0: [f64; 3], radius: f64, w: f64, climb: f64, yaw: f64, t: f64) {
+    let (s, c) = (w * t).sin_cos();
+    r.position_in_world_m = [
+        p0[0] + radius * s,
+        p0[1] + radius * (1.0 - c),
+        p0[2] + climb * t,
+    ];
+    r.velocity_in_world_mps = [radius * w * c, radius * w * s, climb];
+    r.acceleration_in_world_mps2 = [-radius * w * w * s, radius * w * w * c, 0.0];
+    r.yaw_rad = yaw;
+}
+
+fn minimum_jerk(r: &mut RefSample, waypoints: &[Waypoint], t: f64) {
+    let Some(first) = waypoints.first() else {
+        return;
+    };
+    let seg = waypoints
+        .windows(2)
+        .find(|w| t < w[1].time_secs && t >= w[0].time_secs);
+    if let Some([a, b]) = seg {
+        {
+            let span = b.time_secs - a.time_secs;
+            let (q, dq, ddq) = quintic((t - a.time_secs) / span);
+            for i in 0..3 {
+                let d = b.position_in_world_m[i] - a.position_in_world_m[i];
+                r.position_in_world_m[i] = a.position_in_world_m[i] + d * q;
+                r.velocity_in_world_mps[i] = d * dq / span;
+                r.acceleration_in_world_mps2[i] = d * ddq / (span * span);
+            }
+            let dy = b.yaw_rad - a.yaw_rad;
+            r.yaw_rad = a.yaw_rad + dy * q;
+            r.yaw_rate_radps = dy * dq / span;
+            r.yaw_accel_radps2 = dy * ddq / (span * span);
+        }
+    } else {
+        let hold = if t < first.time_secs {
+            first
+        } else {
+            waypoints.last().unwrap_or(first)
+        };
+        r.position_in_world_m = hold.position_in_world_m;
+        r.yaw_rad = hold.yaw_rad;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn check_derivatives(reference: &Reference, t_end: f64) {
+        let h = 1e-5;
+        let mut t = 0.1;
+        while t < t_end {
+            let (a, b, c) = (
+                reference.sample(t - h),
+                reference.sample(t),
+                reference.sample(t + h),
+            );
+            for i in 0..3 {
+                let v = (c.position_in_world_m[i] - a.position_in_world_m[i]) / (2.0 * h);
+                let acc = (c.velocity_in_world_mps[i] - a.velocity_in_world_mps[i]) / (2.0 * h);
+                assert!(
+                    (v - b.velocity_in_world_mps[i]).abs() < 1e-5,
+                    "vel {i} at {t}"
+                );
+                assert!(
+                    (acc - b.acceleration_in_world_mps2[i]).abs() < 1e-4,
+                    "acc {i} at {t}"
+                );
+            }
+            let yr = (c.yaw_rad - a.yaw_rad) / (2.0 * h);
+            assert!((yr - b.yaw_rate_radps).abs() < 1e-5);
+            t += 0.37;
+        }
+    }
+
+    #[test]
+    fn every_reference_is_differentiated_consistently() {
+        let configs = [
+            ReferenceConfig::paper_arc(),
+            ReferenceConfig::Circle {
+                start_in_world_m: [0.0, 0.0, 1.0],
+                radius_m: 1.0,
+                angular_rate_radps: 0.5,
+                yaw_rad: 0.0,
+            },
+            ReferenceConfig::Helix {
+                start_in_world_m: [0.0, 0.0, 1.0],
+                radius_m: 1.0,
+                angular_rate_radps: 0.5,
+                climb_rate_mps: 0.1,
+                yaw_rad: 0.0,
+            },
+            ReferenceConfig::Lemniscate {
+                start_in_world_m: [0.0, 0.0, 1.0],
+                amplitude_m: 1.0,
+                angular_rate_radps: 0.4,
+                yaw_rad: 0.0,
+            },
+            ReferenceConfig::MinimumJerk {
+                waypoints: vec![
+                    Waypoint {
+                        time_secs: 0.0,
+                        position_in_world_m: [0.0; 3],
+                        yaw_rad: 0.0,
+                    },
+                    Waypoint {
+                        time_secs: 4.0,
+                        position_in_world_m: [1.0, 2.0, 3.0],
+                        yaw_rad: 1.0,
+                    },
+                ],
+            },
+            ReferenceConfig::RandomSmooth(RandomSmoothConfig::default()),
+        ];
+        for c in &configs {
+            check_derivatives(&Reference::new(c, 7).unwrap(), 10.0);
+        }
+    }
+
+    #[test]
+    fn paper_arc_starts_at_the_origin_and_climbs_to_two_metres() {
+        let r = Reference::new(&ReferenceConfig::paper_arc(), 0).unwrap();
+        assert_eq!(r.sample(0.0).position_in_world_m, [0.0; 3]);
+        assert!((r.sample(5.0).position_in_world_m[2] - 2.0).abs() < 1e-12);
+        assert!((r.sample(30.0).position_in_world_m[1] - 4.0).abs() < 1e-12);
+        assert!((r.sample(1.0).yaw_rad - FRAC_PI_3).abs() < 1e-15);
+    }
+
+    #[test]
+    fn random_family_is_seeded() {
+        let c = ReferenceConfig::RandomSmooth(RandomSmoothConfig::default());
+        let a = Reference::new(&c, 1).unwrap().sample(3.0);
+        let b = Reference::new(&c, 1).unwrap().sample(3.0);
+        let d = Reference::new(&c, 2).unwrap().sample(3.0);
+        assert_eq!(a, b);
+        assert_ne!(a, d);
+        assert_eq!(
+            Reference::new(&c, 5)
+                .unwrap()
+                .sample(0.0)
+                .position_in_world_m,
+            [0.0, 0.0, 2.0]
+        );
+    }
+
+    #[test]
+    fn bad_waypoints_are_named() {
+        let c = ReferenceConfig::MinimumJerk {
+            waypoints: vec![
+                Waypoint {
+                    time_secs: 1.0,
+                    position_in_world_m: [0.0; 3],
+                    yaw_rad: 0.0,
+                },
+                Waypoint {
+                    time_secs: 1.0,
+                    position_in_world_m: [0.0; 3],
+                    yaw_rad: 0.0,
+                },
+            ],
+        };
+        let err = Reference::new(&c, 0).unwrap_err();
+        assert!(
+            matches!(err, Error::InvalidConfig { ref field, .. } if field == "reference.waypoints[1].time_secs")
+        );
+    }
+}

@@ -1,0 +1,190 @@
+//! The stateful simulator of one environment, and the stateless functional step.
+
+use crate::error::{Error, Result, check_finite};
+use crate::integrator::Integrator;
+use crate::model::Model;
+use crate::reference::{RefSample, Reference};
+use crate::scenario::Scenario;
+use crate::state::{Command, State};
+use crate::wind::Wind;
+
+/// The functional step: `(state, command, force, dt)` → next state, for any model and integrator.
+/// Checks nothing; see [`Simulator::step`] for the checked, stateful version.
+///
+/// # Errors
+/// [`Error::UnsupportedCommand`] for rotor-speed commands on the reduced model.
+pub fn step(
+    model: &Model,
+    integrator: Integrator,
+    state: &State,
+    command: &Command,
+    force_in_world_n: [f64; 3],
+    dt_secs: f64,
+) -> Result<State> {
+    model.step(integrator, state, command, force_in_world_n, dt_secs)
+}
+
+/// One environment: plant, integrator, wind, reference, time.
+#[derive(Clone, Debug)]
+pub struct Simulator {
+    model: Model,
+    integrator: Integrator,
+    physics_dt_secs: f64,
+    control_decimation: u32,
+    wind_configs: Vec<crate::wind::WindConfig>,
+    wind: Wind,
+    reference: Reference,
+    initial_state: State,
+    state: State,
+    physics_step: u64,
+    last_wind_force_in_world_n: [f64; 3],
+    seed: u64,
+}
+
+impl Simulator {
+    /// A simulator for `scenario` with its own seed.
+    ///
+    /// # Errors
+    /// The scenario's first validation error.
+    pub fn new(scenario: &Scenario) -> Result<Self> {
+        Self::with_seed(scenario, scenario.seed)
+    }
+
+    /// A simulator for `scenario` with the stochastic parts seeded by `seed`.
+    ///
+    /// # Errors
+    /// The scenario's first validation error.
+    pub fn with_seed(scenario: &Scenario, seed: u64) -> Result<Self> {
+        scenario.validate()?;
+        Ok(Self {
+            model: Model::new(scenario.model, scenario.params.clone())?,
+            integrator: scenario.integrator,
+            physics_dt_secs: scenario.physics_dt_secs,
+            control_decimation: scenario.control_decimation,
+            wind_configs: scenario.wind.clone(),
+            wind: Wind::new(&scenario.wind, seed)?,
+            reference: Reference::new(&scenario.reference, seed)?,
+            initial_state: scenario.initial_state,
+            state: scenario.initial_state,
+            physics_step: 0,
+            last_wind_force_in_world_n: [0.0; 3],
+            seed,
+        })
+    }
+
+    /// Back to the initial state at t = 0 with the wind reseeded by `seed` (the reference keeps its draw).
+    ///
+    /// # Errors
+    /// Never for a simulator built by [`Self::new`]; kept fallible for wind validation.
+    pub fn reset(&mut self, seed: u64) -> Result<()> {
+        self.wind = Wind::new(&self.wind_configs, seed)?;
+        self.state = self.initial_state;
+        self.physics_step = 0;
+        self.last_wind_force_in_world_n = [0.0; 3];
+        self.seed = seed;
+        Ok(())
+    }
+
+    /// Replaces the current state (e.g. a perturbed start).
+    ///
+    /// # Errors
+    /// [`Error::NonFinite`] naming the component.
+    pub fn set_state(&mut self, state: State) -> Result<()> {
+        check_finite("state", self.physics_step, &state.to_full_array())?;
+        self.state = state;
+        Ok(())
+    }
+
+    /// The current state.
+    pub fn state(&self) -> &State {
+        &self.state
+    }
+
+    /// The plant.
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    /// The integrator.
+    pub fn integrator(&self) -> Integrator {
+        self.integrator
+    }
+
+    /// Simulated time, s (step count × dt, without accumulated rounding).
+    pub fn time_secs(&self) -> f64 {
+        self.physics_step as f64 * self.physics_dt_secs
+    }
+
+    /// Number of physics steps taken.
+    pub fn physics_step_index(&self) -> u64 {
+        self.physics_step
+    }
+
+    /// Physics step, s.
+    pub fn physics_dt_secs(&self) -> f64 {
+        self.physics_dt_secs
+    }
+
+    /// Control step, s.
+    pub fn control_dt_secs(&self) -> f64 {
+        self.physics_dt_secs * f64::from(self.control_decimation)
+    }
+
+    /// The reference at the current time.
+    pub fn reference_now(&self) -> RefSample {
+        self.reference.sample(self.time_secs())
+    }
+
+    /// The reference sampler.
+    pub fn reference(&self) -> &Reference {
+        &self.reference
+    }
+
+    /// The wind force held over the last physics step, N.
+    pub fn last_wind_force_in_world_n(&self) -> [f64; 3] {
+        self.last_wind_force_in_world_n
+    }
+
+    /// One physics step under `command`.
+    ///
+    /// # Errors
+    /// [`Error::NonFinite`] for a non-finite command or resulting state (the state is then left unchanged),
+    /// [`Error::UnsupportedCommand`] for rotor speeds on the reduced model.
+    pub fn step(&mut self, command: &Command) -> Result<&State> {
+        check_finite("command", self.physics_step, &command.to_array())?;
+        if matches!(
+            (&self.model, command),
+            (Model::Reduced(_), Command::RotorSpeeds { .. })
+        ) {
+            return Err(Error::UnsupportedCommand {
+                command: "rotor-speeds",
+                model: "reduced",
+            });
+        }
+        let t = self.time_secs();
+        let force = self.wind.sample(t, self.physics_dt_secs);
+        let next = self.model.step(
+            self.integrator,
+            &self.state,
+            command,
+            force,
+            self.physics_dt_secs,
+        )?;
+        check_finite("state", self.physics_step + 1, &next.to_full_array())?;
+        self.state = next;
+        self.last_wind_force_in_world_n = force;
+        self.physics_step += 1;
+        Ok(&self.state)
+    }
+
+    /// One control step: `control_decimation` physics steps under the same command.
+    ///
+    /// # Errors
+    /// As [`Self::step`].
+    pub fn step_control(&mut self, command: &Command) -> Result<&State> {
+        for _ in 0..self.control_decimation {
+            self.step(command)?;
+        }
+        Ok(&self.state)
+    }
+}
