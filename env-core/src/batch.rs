@@ -2,24 +2,26 @@
 //!
 //! **Layout.** Reduced-model envs are stored in blocks of [`LANES`] (array of structures of arrays): each block
 //! holds its eight states component-major, so the RK4 stages run over eight lanes at once and vectorise
-//! (the sin/cos are the branch-free kernels of [`crate::math`]). Full-model envs are stored as plain states.
-//! Everything is allocated once, in [`BatchSimulator::new`].
+//! (the sin/cos are the branch-free kernels of [`crate::math`]; AVX2 / AVX-512 copies are picked at run time).
+//! Full-model envs are stored as plain states. Everything is allocated once, in [`BatchSimulator::new`].
+//!
+//! **Threads.** Items are split into one fixed, contiguous partition per thread and stepped by
+//! [`crate::workers::Workers`] (spin-then-park workers; the caller steps partition 0). With one thread nothing
+//! is spawned.
 //!
 //! **Determinism.** Every env has its own wind (seeded `seed + i`) and parameters; a block only ever holds its
-//! own envs, threads only decide *which* thread steps a block, and the lane arithmetic is the very code the
-//! scalar [`crate::Simulator`] runs with one lane. So env i's trajectory is bit-identical to a scalar simulator
-//! seeded `seed + i`, whatever N, the thread count or the split.
-
-use rayon::prelude::*;
+//! own envs, and the lane arithmetic is the very code the scalar [`crate::Simulator`] runs with one lane. So env
+//! i's trajectory is bit-identical to a scalar simulator seeded `seed + i`, whatever N or the thread count.
 
 use crate::error::{Error, Result, check_finite};
 use crate::integrator::Integrator;
-use crate::model::reduced::{LaneDrive, Lanes, ReducedLanes};
-use crate::model::{FullModel, ModelConfig, integrate};
+use crate::model::reduced::{LaneDrive, LaneScratch, rk_step_lanes};
+use crate::model::{FullModel, ModelConfig};
 use crate::params::QuadrotorParams;
 use crate::scenario::Scenario;
 use crate::state::{PlantInput, STATE_DIM, State};
 use crate::wind::Wind;
+use crate::workers::Workers;
 
 /// Environments per SIMD block.
 pub const LANES: usize = 8;
@@ -27,13 +29,26 @@ pub const LANES: usize = 8;
 /// Thread settings of a batch.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct BatchConfig {
-    /// Worker threads; `None` = the available cores; `Some(1)` steps on the calling thread and spawns nothing.
+    /// Threads taking part in a step, the caller's included; `None` = the available cores; `Some(1)` steps on
+    /// the calling thread and spawns nothing.
     pub threads: Option<usize>,
+}
+
+impl BatchConfig {
+    /// The thread count this config resolves to.
+    pub fn resolved_threads(&self) -> usize {
+        self.threads
+            .unwrap_or_else(|| {
+                std::thread::available_parallelism().map_or(1, std::num::NonZero::get)
+            })
+            .max(1)
+    }
 }
 
 #[derive(Clone, Debug)]
 struct ReducedBlock {
-    y: Lanes<LANES>,
+    y: [[f64; LANES]; STATE_DIM],
+    scratch: LaneScratch<LANES>,
     drive: LaneDrive<LANES>,
     winds: Vec<Wind>,
     forces: [[f64; 3]; LANES],
@@ -47,10 +62,42 @@ struct FullEnv {
     force: [f64; 3],
 }
 
-#[derive(Clone, Debug)]
+/// Shared, read-only data of one batch step.
+#[derive(Debug)]
+struct BatchJob {
+    inputs: Vec<PlantInput>,
+    t_secs: f64,
+    dt_secs: f64,
+    integrator: Integrator,
+    simd: SimdLevel,
+}
+
+#[derive(Debug)]
 enum Storage {
-    Reduced(Vec<ReducedBlock>),
-    Full(Vec<FullEnv>),
+    Reduced(Workers<ReducedBlock, BatchJob>),
+    Full(Workers<FullEnv, BatchJob>),
+}
+
+fn reduced_block_step(job: &BatchJob, b: usize, block: &mut ReducedBlock) {
+    step_block_dispatch(
+        job.simd,
+        block,
+        &job.inputs[b * LANES..],
+        job.integrator,
+        job.t_secs,
+        job.dt_secs,
+    );
+}
+
+fn full_env_step(job: &BatchJob, i: usize, env: &mut FullEnv) {
+    let force = env.wind.sample(job.t_secs, job.dt_secs);
+    let cmd = env
+        .model
+        .rotor_command_from_virtual(&env.state, &job.inputs[i]);
+    env.state = env
+        .model
+        .step(job.integrator, &env.state, cmd, force, job.dt_secs);
+    env.force = force;
 }
 
 /// N environments stepped together.
@@ -58,10 +105,8 @@ enum Storage {
 pub struct BatchSimulator {
     storage: Storage,
     num_envs: usize,
-    integrator: Integrator,
     physics_dt_secs: f64,
     physics_step: u64,
-    pool: Option<rayon::ThreadPool>,
 }
 
 impl BatchSimulator {
@@ -108,36 +153,48 @@ impl BatchSimulator {
         let winds = (0..num_envs)
             .map(|i| Wind::new(&scenario.wind, seed.wrapping_add(i as u64)))
             .collect::<Result<Vec<_>>>()?;
+        let threads = config.resolved_threads();
+        let job = BatchJob {
+            inputs: vec![PlantInput::default(); num_envs],
+            t_secs: 0.0,
+            dt_secs: scenario.physics_dt_secs,
+            integrator: scenario.integrator,
+            simd: SimdLevel::detect(),
+        };
         let storage = match scenario.model {
             ModelConfig::Reduced => {
-                let mut blocks = Vec::with_capacity(num_envs.div_ceil(LANES));
+                let num_blocks = num_envs.div_ceil(LANES);
+                let mut blocks = Vec::with_capacity(num_blocks);
                 let mut winds = winds.into_iter();
-                for b in 0..num_envs.div_ceil(LANES) {
-                    let mut y = Lanes([[0.0; LANES]; STATE_DIM]);
+                let s0 = scenario.initial_state.to_array();
+                for b in 0..num_blocks {
+                    let mut y = [[0.0; LANES]; STATE_DIM];
                     let mut drive = LaneDrive::<LANES>::default();
-                    let s0 = scenario.initial_state.to_array();
                     for l in 0..LANES {
-                        // Padding lanes copy env 0's parameters so they stay finite; their results are ignored.
+                        // Padding lanes copy the last env's parameters so they stay finite; they are never read.
                         let env = (b * LANES + l).min(num_envs - 1);
                         drive.set_params(l, &params[env]);
                         for i in 0..STATE_DIM {
-                            y.0[i][l] = s0[i];
+                            y[i][l] = s0[i];
                         }
                     }
                     let active = LANES.min(num_envs - b * LANES);
                     blocks.push(ReducedBlock {
                         y,
+                        scratch: LaneScratch::default(),
                         drive,
                         winds: winds.by_ref().take(active).collect(),
                         forces: [[0.0; 3]; LANES],
                     });
                 }
-                Storage::Reduced(blocks)
+                // Give each thread at least a few blocks' worth of work.
+                let threads = threads.min(num_blocks.div_ceil(4)).max(1);
+                Storage::Reduced(Workers::new(blocks, threads, job, reduced_block_step)?)
             }
             ModelConfig::Full {
                 motor_time_constant_secs,
-            } => Storage::Full(
-                params
+            } => {
+                let envs = params
                     .iter()
                     .zip(winds)
                     .map(|(p, wind)| FullEnv {
@@ -146,33 +203,16 @@ impl BatchSimulator {
                         wind,
                         force: [0.0; 3],
                     })
-                    .collect(),
-            ),
-        };
-        let threads = config
-            .threads
-            .unwrap_or_else(rayon::current_num_threads)
-            .max(1);
-        let pool = if threads > 1 {
-            Some(
-                rayon::ThreadPoolBuilder::new()
-                    .num_threads(threads)
-                    .build()
-                    .map_err(|e| Error::ThreadPool {
-                        threads,
-                        message: e.to_string(),
-                    })?,
-            )
-        } else {
-            None
+                    .collect();
+                let threads = threads.min(num_envs.div_ceil(32)).max(1);
+                Storage::Full(Workers::new(envs, threads, job, full_env_step)?)
+            }
         };
         Ok(Self {
             storage,
             num_envs,
-            integrator: scenario.integrator,
             physics_dt_secs: scenario.physics_dt_secs,
             physics_step: 0,
-            pool,
         })
     }
 
@@ -181,11 +221,13 @@ impl BatchSimulator {
         self.num_envs
     }
 
-    /// Worker threads in use (1 when stepping on the caller's thread).
+    /// Threads taking part in a step (1 when stepping on the caller's thread only). Small batches use fewer
+    /// threads than requested: at least 4 blocks (reduced) or 32 envs (full) per thread.
     pub fn threads(&self) -> usize {
-        self.pool
-            .as_ref()
-            .map_or(1, rayon::ThreadPool::current_num_threads)
+        match &self.storage {
+            Storage::Reduced(w) => w.threads(),
+            Storage::Full(w) => w.threads(),
+        }
     }
 
     /// Simulated time, s.
@@ -198,19 +240,27 @@ impl BatchSimulator {
         if i >= self.num_envs {
             return None;
         }
-        Some(match &self.storage {
-            Storage::Reduced(blocks) => {
-                let b = &blocks[i / LANES];
+        match &self.storage {
+            Storage::Reduced(w) => w.with_item(i / LANES, |b| {
                 let l = i % LANES;
-                State::from_array(&std::array::from_fn(|k| b.y.0[k][l]))
-            }
-            Storage::Full(envs) => envs[i].state,
-        })
+                State::from_array(&std::array::from_fn(|k| b.y[k][l]))
+            }),
+            Storage::Full(w) => w.with_item(i, |e| e.state),
+        }
     }
 
     /// All states in env order.
     pub fn states(&self) -> Vec<State> {
-        (0..self.num_envs).filter_map(|i| self.state(i)).collect()
+        let mut out = Vec::with_capacity(self.num_envs);
+        match &self.storage {
+            Storage::Reduced(w) => w.for_each(|_, b| {
+                for l in 0..b.winds.len() {
+                    out.push(State::from_array(&std::array::from_fn(|k| b.y[k][l])));
+                }
+            }),
+            Storage::Full(w) => w.for_each(|_, e| out.push(e.state)),
+        }
+        out
     }
 
     /// Writes the 12 rigid-body components of every env into `out` (row-major, `num_envs × 12`).
@@ -225,10 +275,18 @@ impl BatchSimulator {
                 got: out.len(),
             });
         }
-        for (i, row) in out.chunks_exact_mut(STATE_DIM).enumerate() {
-            if let Some(s) = self.state(i) {
-                row.copy_from_slice(&s.to_array());
-            }
+        match &self.storage {
+            Storage::Reduced(w) => w.for_each(|b, block| {
+                for l in 0..block.winds.len() {
+                    let row = &mut out[(b * LANES + l) * STATE_DIM..][..STATE_DIM];
+                    for k in 0..STATE_DIM {
+                        row[k] = block.y[k][l];
+                    }
+                }
+            }),
+            Storage::Full(w) => w.for_each(|i, e| {
+                out[i * STATE_DIM..][..STATE_DIM].copy_from_slice(&e.state.to_array());
+            }),
         }
         Ok(())
     }
@@ -238,16 +296,17 @@ impl BatchSimulator {
         if i >= self.num_envs {
             return None;
         }
-        Some(match &self.storage {
-            Storage::Reduced(blocks) => blocks[i / LANES].forces[i % LANES],
-            Storage::Full(envs) => envs[i].force,
-        })
+        match &self.storage {
+            Storage::Reduced(w) => w.with_item(i / LANES, |b| b.forces[i % LANES]),
+            Storage::Full(w) => w.with_item(i, |e| e.force),
+        }
     }
 
     /// One physics step of every env under the virtual inputs `inputs[i]` (u3..u6).
     ///
     /// # Errors
-    /// [`Error::BatchSize`], or [`Error::NonFinite`] for a non-finite input (checked before anything moves).
+    /// [`Error::BatchSize`], or [`Error::InvalidConfig`] naming `inputs[i]` for a non-finite input (checked
+    /// before anything moves); [`Error::ThreadPool`] if a worker died.
     pub fn step(&mut self, inputs: &[PlantInput]) -> Result<()> {
         if inputs.len() != self.num_envs {
             return Err(Error::BatchSize {
@@ -265,45 +324,21 @@ impl BatchSimulator {
             })?;
         }
         let t = self.time_secs();
-        let dt = self.physics_dt_secs;
-        let integrator = self.integrator;
-        let full_step = |env: &mut FullEnv, u: &PlantInput| {
-            let force = env.wind.sample(t, dt);
-            let cmd = env.model.rotor_command_from_virtual(&env.state, u);
-            env.state = env.model.step(integrator, &env.state, cmd, force, dt);
-            env.force = force;
+        let update = |job: &mut BatchJob| {
+            job.inputs.copy_from_slice(inputs);
+            job.t_secs = t;
         };
-        let block_step = |(b, block): (usize, &mut ReducedBlock)| {
-            step_block(block, &inputs[b * LANES..], integrator, t, dt)
-        };
-        match (&mut self.storage, &self.pool) {
-            (Storage::Reduced(blocks), Some(pool)) => {
-                pool.install(|| {
-                    blocks
-                        .par_iter_mut()
-                        .enumerate()
-                        .with_min_len(4)
-                        .for_each(block_step)
-                });
-            }
-            (Storage::Reduced(blocks), None) => blocks.iter_mut().enumerate().for_each(block_step),
-            (Storage::Full(envs), Some(pool)) => pool.install(|| {
-                envs.par_iter_mut()
-                    .zip(inputs)
-                    .with_min_len(32)
-                    .for_each(|(env, u)| full_step(env, u));
-            }),
-            (Storage::Full(envs), None) => envs
-                .iter_mut()
-                .zip(inputs)
-                .for_each(|(env, u)| full_step(env, u)),
+        match &self.storage {
+            Storage::Reduced(w) => w.run(update)?,
+            Storage::Full(w) => w.run(update)?,
         }
         self.physics_step += 1;
         Ok(())
     }
 }
 
-#[inline]
+#[inline(always)]
+#[allow(clippy::inline_always)] // inlined into each target-feature copy below
 fn step_block(
     block: &mut ReducedBlock,
     inputs: &[PlantInput],
@@ -316,11 +351,83 @@ fn step_block(
         block.forces[l] = force;
         block.drive.set_input(l, &inputs[l], force);
     }
-    block.y = integrate(
-        &ReducedLanes::<LANES>,
+    rk_step_lanes(
         integrator,
-        &block.y,
+        &mut block.y,
         &block.drive,
         dt,
+        &mut block.scratch,
     );
+}
+
+/// The widest vector extension this CPU offers for the block step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum SimdLevel {
+    Baseline,
+    #[cfg(target_arch = "x86_64")]
+    Avx2,
+    #[cfg(target_arch = "x86_64")]
+    Avx512,
+}
+
+impl SimdLevel {
+    fn detect() -> Self {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                return Self::Avx512;
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                return Self::Avx2;
+            }
+        }
+        Self::Baseline
+    }
+}
+
+/// Runs the block step compiled for the detected vector width. The arithmetic is the same IEEE operations in
+/// the same order in every copy (Rust never contracts `a * b + c` into an FMA), so results are bit-identical
+/// across CPUs and equal to the scalar path.
+#[allow(unsafe_code)]
+fn step_block_dispatch(
+    simd: SimdLevel,
+    block: &mut ReducedBlock,
+    inputs: &[PlantInput],
+    integrator: Integrator,
+    t: f64,
+    dt: f64,
+) {
+    match simd {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: `SimdLevel::detect` returned Avx512 only after `is_x86_feature_detected!("avx512f")`.
+        SimdLevel::Avx512 => unsafe { step_block_avx512(block, inputs, integrator, t, dt) },
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: `SimdLevel::detect` returned Avx2 only after `is_x86_feature_detected!("avx2")`.
+        SimdLevel::Avx2 => unsafe { step_block_avx2(block, inputs, integrator, t, dt) },
+        SimdLevel::Baseline => step_block(block, inputs, integrator, t, dt),
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn step_block_avx2(
+    block: &mut ReducedBlock,
+    inputs: &[PlantInput],
+    integrator: Integrator,
+    t: f64,
+    dt: f64,
+) {
+    step_block(block, inputs, integrator, t, dt);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn step_block_avx512(
+    block: &mut ReducedBlock,
+    inputs: &[PlantInput],
+    integrator: Integrator,
+    t: f64,
+    dt: f64,
+) {
+    step_block(block, inputs, integrator, t, dt);
 }

@@ -47,6 +47,7 @@ pub mod scenario;
 pub mod sim;
 pub mod state;
 pub mod wind;
+pub mod workers;
 
 // Public items
 pub use batch::{BatchConfig, BatchSimulator};

@@ -49,7 +49,9 @@ pub fn sin_cos_kernel(x: f64) -> (f64, f64) {
     let cos_r =
         w + (((1.0 - w) - hz) + z * z * (C1 + z * (C2 + z * (C3 + z * (C4 + z * (C5 + z * C6))))));
     // Quadrant q = j mod 4 in {0, 1, 2, 3}, computed in floats so the selects vectorise.
-    let q = j - 4.0 * (j * 0.25).floor();
+    // floor(j / 4) = round((j − 1.5) / 4) for integer j (never a tie); the magic-number rounding needs only SSE2,
+    // whereas `floor` is a libm call on baseline x86-64 and would stop the lane loop from vectorising.
+    let q = j - 4.0 * (((j - 1.5) * 0.25 + ROUND_MAGIC) - ROUND_MAGIC);
     let odd = q == 1.0 || q == 3.0;
     let (s, c) = if odd { (cos_r, sin_r) } else { (sin_r, cos_r) };
     let sin_sign = if q >= 2.0 { -1.0 } else { 1.0 };

@@ -253,16 +253,16 @@ mod tests {
             ("params.arm_length_m", |p| p.arm_length_m = f64::INFINITY),
             ("params.inertia_kg_m2[1]", |p| p.inertia_kg_m2[1] = 0.0),
             ("params.inertia_kg_m2", |p| {
-                p.inertia_kg_m2 = [0.22, 0.02, 0.03]
+                p.inertia_kg_m2 = [0.22, 0.02, 0.03];
             }),
             ("params.thrust_factor_n_s2", |p| p.thrust_factor_n_s2 = 0.0),
             ("params.translational_drag_n_s_per_m[2]", |p| {
-                p.translational_drag_n_s_per_m[2] = -1.0
+                p.translational_drag_n_s_per_m[2] = -1.0;
             }),
             ("params.max_tilt_rad", |p| p.max_tilt_rad = 2.0),
             ("params.max_thrust_n", |p| p.max_thrust_n = Some(1.0)),
             ("params.max_rotor_speed_radps", |p| {
-                p.max_rotor_speed_radps = 100.0
+                p.max_rotor_speed_radps = 100.0;
             }),
             ("params.min_thrust_n", |p| p.min_thrust_n = -1.0),
         ];

@@ -10,9 +10,9 @@
 //! The arithmetic is written once over `L` lanes (structure of arrays, [`Lanes`]); the scalar model is the
 //! `L = 1` case, so batched and scalar stepping agree bit for bit.
 
-use crate::integrator::{Integrator, OdeState};
+use crate::integrator::{ButcherTableau, EULER, Integrator, OdeState, RK4};
 use crate::math::sin_cos_lanes;
-use crate::model::{Dynamics, integrate};
+use crate::model::Dynamics;
 use crate::params::QuadrotorParams;
 use crate::state::{PlantInput, STATE_DIM, State};
 
@@ -90,40 +90,121 @@ impl<const L: usize> Default for LaneDrive<L> {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct ReducedLanes<const L: usize>;
 
-impl<const L: usize> Dynamics for ReducedLanes<L> {
-    type State = Lanes<L>;
-    type Drive = LaneDrive<L>;
-
+impl<const L: usize> ReducedLanes<L> {
+    /// Writes `dy/dt` at `y` under `d` into `out`: the one implementation of Eq. 2-3.
     #[inline(always)]
     #[allow(clippy::inline_always)]
-    fn derivative(&self, y: &Lanes<L>, d: &LaneDrive<L>) -> Lanes<L> {
-        let s = &y.0;
-        let (sin_th, cos_th) = sin_cos_lanes(&s[3]);
-        let (sin_ph, cos_ph) = sin_cos_lanes(&s[4]);
-        let mut out = [[0.0; L]; STATE_DIM];
+    pub fn derivative_into(
+        y: &[[f64; L]; STATE_DIM],
+        d: &LaneDrive<L>,
+        out: &mut [[f64; L]; STATE_DIM],
+    ) {
+        let (sin_th, cos_th) = sin_cos_lanes(&y[3]);
+        let (sin_ph, cos_ph) = sin_cos_lanes(&y[4]);
         for l in 0..L {
             let u3 = d.thrust_n[l];
             let inv_m = d.inverse_mass_per_kg[l];
-            out[0][l] = s[6][l];
-            out[1][l] = s[7][l];
-            out[2][l] = s[8][l];
-            out[3][l] = s[9][l];
-            out[4][l] = s[10][l];
-            out[5][l] = s[11][l];
+            out[0][l] = y[6][l];
+            out[1][l] = y[7][l];
+            out[2][l] = y[8][l];
+            out[3][l] = y[9][l];
+            out[4][l] = y[10][l];
+            out[5][l] = y[11][l];
             out[6][l] = inv_m
-                * (d.force_in_world_n[0][l] - sin_th[l] * u3 - d.drag_n_s_per_m[0][l] * s[6][l]);
+                * (d.force_in_world_n[0][l] - sin_th[l] * u3 - d.drag_n_s_per_m[0][l] * y[6][l]);
             out[7][l] = inv_m
                 * (d.force_in_world_n[1][l] + sin_ph[l] * cos_th[l] * u3
-                    - d.drag_n_s_per_m[1][l] * s[7][l]);
+                    - d.drag_n_s_per_m[1][l] * y[7][l]);
             out[8][l] = inv_m
                 * (d.force_in_world_n[2][l] + cos_th[l] * cos_ph[l] * u3
-                    - d.drag_n_s_per_m[2][l] * s[8][l])
+                    - d.drag_n_s_per_m[2][l] * y[8][l])
                 - d.gravity_mps2[l];
             out[9][l] = d.angular_accel_radps2[0][l];
             out[10][l] = d.angular_accel_radps2[1][l];
             out[11][l] = d.angular_accel_radps2[2][l];
         }
+    }
+}
+
+impl<const L: usize> Dynamics for ReducedLanes<L> {
+    type State = Lanes<L>;
+    type Drive = LaneDrive<L>;
+
+    #[inline]
+    fn derivative(&self, y: &Lanes<L>, d: &LaneDrive<L>) -> Lanes<L> {
+        let mut out = [[0.0; L]; STATE_DIM];
+        Self::derivative_into(&y.0, d, &mut out);
         Lanes(out)
+    }
+}
+
+/// Scratch space of an in-place lane RK step (reused across steps so nothing is initialised per step).
+#[derive(Clone, Debug, PartialEq)]
+pub struct LaneScratch<const L: usize> {
+    k: [[[f64; L]; STATE_DIM]; 4],
+    stage: [[f64; L]; STATE_DIM],
+}
+
+impl<const L: usize> Default for LaneScratch<L> {
+    fn default() -> Self {
+        Self {
+            k: [[[0.0; L]; STATE_DIM]; 4],
+            stage: [[0.0; L]; STATE_DIM],
+        }
+    }
+}
+
+/// One explicit RK step of the reduced lanes, in place. The operation order is exactly that of
+/// [`crate::integrator::explicit_rk_step`] (stage sums in `j` order, then the weighted sum in `i` order), so the
+/// result is bit-identical to the generic path; only the copies are gone.
+#[inline(always)]
+#[allow(clippy::inline_always)]
+pub fn rk_step_lanes<const L: usize>(
+    integrator: Integrator,
+    y: &mut [[f64; L]; STATE_DIM],
+    d: &LaneDrive<L>,
+    h: f64,
+    scratch: &mut LaneScratch<L>,
+) {
+    match integrator {
+        Integrator::Rk4 => rk_in_place(&RK4, y, d, h, scratch),
+        Integrator::Euler => rk_in_place(&EULER, y, d, h, scratch),
+    }
+}
+
+#[inline(always)]
+#[allow(clippy::inline_always)]
+fn rk_in_place<const L: usize, const S: usize>(
+    tableau: &ButcherTableau<S>,
+    y: &mut [[f64; L]; STATE_DIM],
+    d: &LaneDrive<L>,
+    h: f64,
+    scratch: &mut LaneScratch<L>,
+) {
+    for i in 0..S {
+        scratch.stage = *y;
+        for j in 0..i {
+            let aij = tableau.a[i][j];
+            if aij != 0.0 {
+                let c = h * aij;
+                for comp in 0..STATE_DIM {
+                    for l in 0..L {
+                        scratch.stage[comp][l] += c * scratch.k[j][comp][l];
+                    }
+                }
+            }
+        }
+        let (done, rest) = scratch.k.split_at_mut(i);
+        let _ = done;
+        ReducedLanes::<L>::derivative_into(&scratch.stage, d, &mut rest[0]);
+    }
+    for i in 0..S {
+        let c = h * tableau.b[i];
+        for comp in 0..STATE_DIM {
+            for l in 0..L {
+                y[comp][l] += c * scratch.k[i][comp][l];
+            }
+        }
     }
 }
 
@@ -163,9 +244,9 @@ impl ReducedModel {
         dt_secs: f64,
     ) -> State {
         let d = self.drive(input, force_in_world_n);
-        let y = Lanes(state.to_array().map(|v| [v]));
-        let next = integrate(&ReducedLanes::<1>, integrator, &y, &d, dt_secs);
-        let mut out = State::from_array(&next.0.map(|[v]| v));
+        let mut y = state.to_array().map(|v| [v]);
+        rk_step_lanes(integrator, &mut y, &d, dt_secs, &mut LaneScratch::default());
+        let mut out = State::from_array(&y.map(|[v]| v));
         out.rotor_speeds_radps = state.rotor_speeds_radps;
         out
     }
