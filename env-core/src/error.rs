@@ -92,7 +92,7 @@ pub enum Error {
     ThreadPool {
         /// Requested thread count.
         threads: usize,
-        /// rayon's message.
+        /// The OS or worker message.
         message: String,
     },
 }

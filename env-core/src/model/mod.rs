@@ -113,7 +113,7 @@ impl Model {
     /// The parameters the plant was built with.
     pub fn params(&self) -> &QuadrotorParams {
         match self {
-            Self::Reduced(m) => &m.params,
+            Self::Reduced(m) => m.params(),
             Self::Full(m) => &m.params,
         }
     }

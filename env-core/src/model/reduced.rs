@@ -211,14 +211,22 @@ fn rk_in_place<const L: usize, const S: usize>(
 /// The paper's reduced model for one environment.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ReducedModel {
-    /// Plant parameters (validated by [`crate::model::Model::new`]).
-    pub params: QuadrotorParams,
+    params: QuadrotorParams,
+    /// The lane coefficients of `params`, computed once.
+    coefficients: LaneDrive<1>,
 }
 
 impl ReducedModel {
     /// A reduced model with `params` (not validated here).
     pub fn new(params: QuadrotorParams) -> Self {
-        Self { params }
+        let mut coefficients = LaneDrive::<1>::default();
+        coefficients.set_params(0, &params);
+        Self { params, coefficients }
+    }
+
+    /// The plant parameters.
+    pub fn params(&self) -> &QuadrotorParams {
+        &self.params
     }
 
     /// The state derivative at `state` under `input` and `force_in_world_n` (rotor speeds are not used).
@@ -251,9 +259,9 @@ impl ReducedModel {
         out
     }
 
+    #[inline]
     fn drive(&self, input: &PlantInput, force_in_world_n: [f64; 3]) -> LaneDrive<1> {
-        let mut d = LaneDrive::<1>::default();
-        d.set_params(0, &self.params);
+        let mut d = self.coefficients;
         d.set_input(0, input, force_in_world_n);
         d
     }
