@@ -1,1 +1,44 @@
-//! placeholder
+//! # quadgym-baselines
+//!
+//! The expert controllers of the paper and the benchmark that compares them.
+//!
+//! **Data flow of one benchmark run:**
+//!
+//! ```text
+//! Scenario ──► Simulator (env-core) ──state, reference──► Controller::control ──u3..u6──► Simulator
+//!                                                             │ (SMC | A-PD-SMC | AF-PD-SMC | PID;
+//!                                                             │  fuzzy tuning via `fuzzy`)
+//!                                                             └─ Internals (e, ė, s, k_p, k_d, θ_d, φ_d)
+//! per control step ──► Trace ──► metrics (NOTES §4) ──► table, CSV, JSON ──► plots (PNG)
+//! ```
+//!
+//! ```
+//! use quadgym_baselines::{ControllerConfig, run::run_episode};
+//! use quadgym_env_core::Scenario;
+//!
+//! let mut scenario = Scenario::paper_a();
+//! scenario.duration_secs = 6.0;
+//! let trace = run_episode(&scenario, &ControllerConfig::by_name("af-pd-smc", 0.02).unwrap(), 0).unwrap();
+//! let last = trace.position_error_norm_m().last().copied().unwrap();
+//! assert!(last < 0.05, "error after take-off: {last}");
+//! ```
+
+// Tests compare floats exactly where values are set, not computed.
+#![cfg_attr(test, allow(clippy::float_cmp))]
+
+// Private modules
+mod error;
+
+// Public modules
+pub mod controllers;
+pub mod fuzzy;
+pub mod metrics;
+pub mod plots;
+pub mod report;
+pub mod run;
+
+// Public items
+pub use controllers::{
+    Channel, Controller, ControllerConfig, ControllerKind, Internals, NominalModel,
+};
+pub use error::{Error, Result};

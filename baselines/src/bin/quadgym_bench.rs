@@ -1,1 +1,231 @@
-fn main() {}
+//! `quadgym-bench`: runs scenarios × controllers (optionally swept over gain spread, plant mass and seeds) in
+//! parallel, prints the NOTES §4 metrics table and writes CSV, JSON and PNG plots under one run folder.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+use clap::Parser;
+use indicatif::{ProgressBar, ProgressStyle};
+use quadgym_baselines::controllers::CONTROLLER_NAMES;
+use quadgym_baselines::report::{self, ResultRow};
+use quadgym_baselines::run::{Trace, run_episode};
+use quadgym_baselines::{ControllerConfig, Error, metrics, plots};
+use quadgym_env_core::Scenario;
+use rayon::prelude::*;
+
+/// Reproduces the paper's experiment: every scenario × controller × gain spread × plant mass × seed.
+#[derive(Debug, Parser)]
+#[command(name = "quadgym-bench", version, about)]
+struct Args {
+    /// Scenario presets (paper-a, paper-b, hover) or TOML files. Repeatable. Default: paper-a and paper-b.
+    #[arg(long = "scenario", value_name = "NAME|FILE")]
+    scenarios: Vec<String>,
+    /// Controllers (smc, a-pd-smc, af-pd-smc, pid). Repeatable. Default: all four.
+    #[arg(long = "controller", value_name = "NAME")]
+    controllers: Vec<String>,
+    /// PD-SMC gain spreads (0.02 is the paper's 51/50/49). Repeatable. Default: 0.02.
+    #[arg(long = "gain-spread", value_name = "FRACTION")]
+    gain_spreads: Vec<f64>,
+    /// True plant masses in kg; the controllers keep assuming 1.5 kg. Repeatable. Default: the scenario's.
+    #[arg(long = "mass", value_name = "KG")]
+    masses: Vec<f64>,
+    /// Number of seeds per run (seed, seed + 1, ...); matters only for stochastic scenarios.
+    #[arg(long, default_value_t = 1)]
+    seeds: u64,
+    /// Output folder for results.csv, results.json, table.txt, scenarios/ and plots/.
+    #[arg(long, default_value = "runs/latest")]
+    out: PathBuf,
+    /// Skip the PNG plots.
+    #[arg(long)]
+    no_plots: bool,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+}
+
+struct Job {
+    scenario: Scenario,
+    controller: ControllerConfig,
+    seed: u64,
+}
+
+fn load_scenario(spec: &str) -> Result<Scenario, Error> {
+    if Path::new(spec).extension().is_some_and(|e| e == "toml") {
+        Ok(Scenario::from_file(Path::new(spec))?)
+    } else {
+        Ok(Scenario::preset(spec)?)
+    }
+}
+
+fn build_jobs(args: &Args) -> Result<Vec<Job>, Error> {
+    let scenario_specs = if args.scenarios.is_empty() {
+        vec!["paper-a".to_string(), "paper-b".to_string()]
+    } else {
+        args.scenarios.clone()
+    };
+    let controllers: Vec<String> = if args.controllers.is_empty() {
+        CONTROLLER_NAMES.iter().map(ToString::to_string).collect()
+    } else {
+        args.controllers.clone()
+    };
+    let spreads = if args.gain_spreads.is_empty() {
+        vec![0.02]
+    } else {
+        args.gain_spreads.clone()
+    };
+    let mut jobs = Vec::new();
+    for spec in &scenario_specs {
+        let base = load_scenario(spec)?;
+        let masses = if args.masses.is_empty() {
+            vec![base.params.mass_kg]
+        } else {
+            args.masses.clone()
+        };
+        for &mass in &masses {
+            let mut scenario = base.clone();
+            scenario.params.mass_kg = mass;
+            scenario.validate()?;
+            for name in &controllers {
+                // SMC and PID have no gain spread: run them once per mass, not once per spread.
+                let spread_list: &[f64] = if name.contains("pd-smc") {
+                    &spreads
+                } else {
+                    &spreads[..1]
+                };
+                for &spread in spread_list {
+                    let controller = ControllerConfig::by_name(name, spread)?;
+                    controller.build()?;
+                    for k in 0..args.seeds {
+                        jobs.push(Job {
+                            scenario: scenario.clone(),
+                            controller: controller.clone(),
+                            seed: scenario.seed.wrapping_add(k),
+                        });
+                    }
+                }
+            }
+        }
+    }
+    Ok(jobs)
+}
+
+fn run(args: &Args) -> Result<(), Error> {
+    if let Some(n) = args.threads {
+        // Only fails if a global pool already exists, which cannot happen before this point.
+        let _ = rayon::ThreadPoolBuilder::new()
+            .num_threads(n.max(1))
+            .build_global();
+    }
+    let jobs = build_jobs(args)?;
+    let started = Instant::now();
+    let bar = ProgressBar::new(jobs.len() as u64);
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} runs {msg}",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let traces: Vec<Trace> = jobs
+        .par_iter()
+        .map(|job| {
+            let trace = run_episode(&job.scenario, &job.controller, job.seed);
+            bar.inc(1);
+            trace
+        })
+        .collect::<Result<_, _>>()?;
+    bar.finish_and_clear();
+    let sim_secs = started.elapsed().as_secs_f64();
+
+    let rows: Vec<ResultRow> = traces
+        .par_iter()
+        .map(|t| ResultRow {
+            scenario: t.scenario.clone(),
+            controller: t.controller.clone(),
+            gain_spread: t.gain_spread,
+            plant_mass_kg: t.plant_mass_kg,
+            seed: t.seed,
+            metrics: metrics::compute(t),
+        })
+        .collect();
+
+    let table = report::to_table(&rows);
+    print!("{table}");
+    let out = &args.out;
+    report::write_file(&out.join("table.txt"), &table)?;
+    report::write_file(&out.join("results.csv"), &report::to_csv(&rows))?;
+    let json = serde_json::to_string_pretty(&rows).map_err(|e| Error::Io {
+        path: out.join("results.json").display().to_string(),
+        message: e.to_string(),
+    })?;
+    report::write_file(&out.join("results.json"), &json)?;
+    let mut seen = BTreeMap::new();
+    for job in &jobs {
+        seen.entry(format!(
+            "{}-m{}",
+            job.scenario.name, job.scenario.params.mass_kg
+        ))
+        .or_insert_with(|| job.scenario.clone());
+    }
+    for (name, scenario) in &seen {
+        report::write_file(
+            &out.join("scenarios").join(format!("{name}.toml")),
+            &scenario.to_toml_string()?,
+        )?;
+    }
+
+    let mut plot_count = 0;
+    if !args.no_plots {
+        // One figure set per (scenario, mass, spread, seed); SMC and PID join every spread's set.
+        let mut groups: BTreeMap<String, Vec<&Trace>> = BTreeMap::new();
+        let spreads: Vec<f64> = {
+            let mut s: Vec<f64> = traces
+                .iter()
+                .filter(|t| t.controller.contains("pd-smc"))
+                .map(|t| t.gain_spread)
+                .collect();
+            s.sort_by(f64::total_cmp);
+            s.dedup();
+            if s.is_empty() { vec![0.0] } else { s }
+        };
+        for t in &traces {
+            let own: Vec<f64> = if t.controller.contains("pd-smc") {
+                vec![t.gain_spread]
+            } else {
+                spreads.clone()
+            };
+            for spread in own {
+                let key = format!(
+                    "{}_m{}_spread{}_seed{}",
+                    t.scenario, t.plant_mass_kg, spread, t.seed
+                );
+                groups.entry(key).or_default().push(t);
+            }
+        }
+        let written: Vec<usize> = groups
+            .par_iter()
+            .map(|(key, group)| {
+                plots::plot_group(&out.join("plots").join(key), group).map(|v| v.len())
+            })
+            .collect::<Result<_, _>>()?;
+        plot_count = written.iter().sum();
+    }
+    eprintln!(
+        "{} runs simulated in {sim_secs:.2} s; wrote {} (table.txt, results.csv, results.json, scenarios/, {plot_count} plots)",
+        traces.len(),
+        out.display()
+    );
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    match run(&args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("quadgym-bench: error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -221,7 +221,10 @@ impl ReducedModel {
     pub fn new(params: QuadrotorParams) -> Self {
         let mut coefficients = LaneDrive::<1>::default();
         coefficients.set_params(0, &params);
-        Self { params, coefficients }
+        Self {
+            params,
+            coefficients,
+        }
     }
 
     /// The plant parameters.

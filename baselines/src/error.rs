@@ -1,0 +1,82 @@
+//! The one error type of `baselines`.
+
+use thiserror::Error;
+
+/// Everything that can go wrong in `baselines`.
+#[derive(Debug, Error)]
+pub enum Error {
+    /// The controller was given a non-finite state or reference.
+    #[error("non-finite {what} given to {controller}: component {component} is {value}")]
+    NonFiniteInput {
+        /// `state` or `reference`.
+        what: &'static str,
+        /// Controller name.
+        controller: &'static str,
+        /// Index in the documented order.
+        component: usize,
+        /// The value.
+        value: f64,
+    },
+    /// A controller produced a non-finite command (a bug or an extreme configuration).
+    #[error("{controller} produced a non-finite command: u{index} is {value}")]
+    NonFiniteCommand {
+        /// Controller name.
+        controller: &'static str,
+        /// 3..6, the paper's input number.
+        index: usize,
+        /// The value.
+        value: f64,
+    },
+    /// A configuration value is out of range.
+    #[error("invalid controller config `{field}` = {value}: {reason}")]
+    InvalidConfig {
+        /// Dotted path of the field.
+        field: String,
+        /// The value.
+        value: f64,
+        /// The valid range.
+        reason: &'static str,
+    },
+    /// A fuzzy system is malformed.
+    #[error("invalid fuzzy system: {reason}")]
+    InvalidFuzzy {
+        /// What is wrong.
+        reason: String,
+    },
+    /// No controller of that name.
+    #[error("unknown controller `{name}`; known: {known}")]
+    UnknownController {
+        /// Requested name.
+        name: String,
+        /// Valid names.
+        known: String,
+    },
+    /// A TOML config failed to parse.
+    #[error("controller TOML error: {message}")]
+    Toml {
+        /// The parser's message (with line and column).
+        message: String,
+    },
+    /// An error from the simulator.
+    #[error(transparent)]
+    Env(#[from] quadgym_env_core::Error),
+    /// Writing an output failed.
+    #[error("could not write `{path}`: {message}")]
+    Io {
+        /// The path.
+        path: String,
+        /// The OS message.
+        message: String,
+    },
+    /// Drawing a plot failed.
+    #[error("could not draw plot `{path}`: {message}")]
+    Plot {
+        /// The PNG path.
+        path: String,
+        /// The drawing backend's message.
+        message: String,
+    },
+}
+
+/// Shorthand for `Result<T, baselines::Error>`.
+pub type Result<T> = std::result::Result<T, Error>;
