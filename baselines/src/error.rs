@@ -57,6 +57,38 @@ pub enum Error {
         /// The parser's message (with line and column).
         message: String,
     },
+    /// An action has the wrong number of components.
+    #[error("action has {got} components, expected shape ({expected},)")]
+    ActionShape {
+        /// Expected length.
+        expected: usize,
+        /// Given length.
+        got: usize,
+    },
+    /// An action component is NaN or infinite.
+    #[error("action component {index} is {value}; actions must be finite")]
+    NonFiniteAction {
+        /// Index of the component.
+        index: usize,
+        /// The value.
+        value: f64,
+    },
+    /// `step` before the first `reset`.
+    #[error("step called before reset; call reset() first")]
+    NotReset,
+    /// `step` after the episode terminated or was truncated.
+    #[error("the episode is over (terminated or truncated); call reset() first")]
+    EpisodeOver,
+    /// A value is not one of the allowed choices.
+    #[error("invalid `{field}` = {value:?}; allowed: {allowed}")]
+    InvalidMode {
+        /// The key.
+        field: String,
+        /// The given value.
+        value: String,
+        /// The allowed values.
+        allowed: String,
+    },
     /// An error from the simulator.
     #[error(transparent)]
     Env(#[from] quadgym_env_core::Error),

@@ -31,6 +31,7 @@ mod error;
 
 // Public modules
 pub mod controllers;
+pub mod env;
 pub mod fuzzy;
 pub mod metrics;
 pub mod plots;

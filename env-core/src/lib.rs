@@ -46,6 +46,7 @@ pub mod reference;
 pub mod scenario;
 pub mod sim;
 pub mod state;
+pub mod task;
 pub mod wind;
 pub mod workers;
 

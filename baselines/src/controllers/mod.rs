@@ -272,6 +272,11 @@ impl<L: ChannelLaw> Cascade<L> {
         &self.law
     }
 
+    /// The channel law, mutably (e.g. to set external gains).
+    pub fn law_mut(&mut self) -> &mut L {
+        &mut self.law
+    }
+
     /// The nominal model.
     pub fn nominal(&self) -> &NominalModel {
         &self.nominal

@@ -223,6 +223,8 @@ impl PdSmcConfig {
 
 #[derive(Clone, Debug)]
 enum Tuner {
+    /// Gains set from outside (the RL "gains" action mode).
+    External { kp: [f64; 6], kd: [f64; 6] },
     HardSwitching {
         threshold: f64,
     },
@@ -295,6 +297,34 @@ impl PdSmcLaw {
         Ok(Self::base(config, tuner))
     }
 
+    /// PD-SMC whose k_p, k_d are set by [`Self::set_gains`] (initially the M values): the law of the RL
+    /// "gains" action mode, a learned analogue of the fuzzy tuner.
+    ///
+    /// # Errors
+    /// [`Error::InvalidConfig`] naming the first bad field.
+    pub fn external(config: &PdSmcConfig) -> Result<Self> {
+        config.validate()?;
+        let gains = Channel::ALL.map(|c| *config.gains.channel(c));
+        let tuner = Tuner::External {
+            kp: gains.map(|g| g.kp),
+            kd: gains.map(|g| g.kd),
+        };
+        Ok(Self::base(config, tuner))
+    }
+
+    /// Sets the gains of an external law (ignored by the other tuners).
+    pub fn set_gains(&mut self, kp_new: [f64; 6], kd_new: [f64; 6]) {
+        if let Tuner::External { kp, kd } = &mut self.tuner {
+            *kp = kp_new;
+            *kd = kd_new;
+        }
+    }
+
+    /// The middle (M) k_p and k_d of every channel.
+    pub fn middle_gains(&self) -> ([f64; 6], [f64; 6]) {
+        (self.gains.map(|g| g.kp), self.gains.map(|g| g.kd))
+    }
+
     /// The `[S, M, B]` levels of k_p and k_d of a channel.
     pub fn levels(&self, c: Channel) -> ([f64; 3], [f64; 3]) {
         (self.kp_levels[c as usize], self.kd_levels[c as usize])
@@ -314,6 +344,7 @@ fn hard_switch(product: f64, threshold: f64, levels: [f64; 3]) -> f64 {
 impl ChannelLaw for PdSmcLaw {
     fn name(&self) -> &'static str {
         match self.tuner {
+            Tuner::External { .. } => "pd-smc-gains",
             Tuner::HardSwitching { .. } => "a-pd-smc",
             Tuner::Fuzzy { .. } => "af-pd-smc",
         }
@@ -340,6 +371,7 @@ impl ChannelLaw for PdSmcLaw {
         let s = e + g.lambda_secs * e_dot;
         let switching = g.switching_gain * sat(s / g.boundary_layer);
         let (kp, kd) = match &self.tuner {
+            Tuner::External { kp, kd } => (kp[i], kd[i]),
             Tuner::HardSwitching { threshold } => (
                 hard_switch(e * s, *threshold, self.kp_levels[i]),
                 hard_switch(e_dot * s, *threshold, self.kd_levels[i]),

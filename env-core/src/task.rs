@@ -1,0 +1,308 @@
+//! The RL task, split functionally: [`observation`], [`reward`], [`termination`].
+//!
+//! **Observation** (float32, in this order; `H` = [`TaskConfig::lookahead_steps`], `A` = action size):
+//!
+//! | slice | content | unit | bound |
+//! |---|---|---|---|
+//! | 0..3 | position error r − p, world frame | m | ±[`OBS_LIMIT`] |
+//! | 3..6 | velocity error ṙ − ṗ, world frame | m/s | ±[`OBS_LIMIT`] |
+//! | 6..12 | sin θ, cos θ, sin φ, cos φ, sin ψ, cos ψ | – | ±1 |
+//! | 12..15 | θ̇, φ̇, ψ̇ | rad/s | ±[`OBS_LIMIT`] |
+//! | 15..15+3H | r(t + k Δ) − p for k = 1..H | m | ±[`OBS_LIMIT`] |
+//! | 15+3H.. | previous action | – | ±1 |
+//!
+//! Values beyond a bound are clipped to it, so every observation lies in the space.
+//!
+//! **Reward** = tracking + effort + smoothness + alive + crash (added in that order, so the total is exactly the
+//! sum of the terms):
+//! tracking = −w_t (|r − p| + 0.1 |ṙ − ṗ|), effort = −w_e |a|² / A, smoothness = −w_s |a − a_prev|² / A,
+//! alive = +w_a, crash = −w_c on the step that terminates.
+//!
+//! **Termination**: below the ground, a tilt over [`TaskConfig::max_tilt_rad`], a position error over
+//! [`TaskConfig::max_position_error_m`], or a non-finite state. Truncation is the episode length.
+
+use serde::{Deserialize, Serialize};
+
+use crate::reference::{RefSample, Reference};
+use crate::state::State;
+
+/// Clip bound of the unbounded observation components.
+pub const OBS_LIMIT: f32 = 50.0;
+
+/// Reward weights.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RewardWeights {
+    /// w_t, per metre of error. Default 1.
+    pub tracking: f64,
+    /// w_e. Default 0.05.
+    pub effort: f64,
+    /// w_s. Default 0.05.
+    pub smoothness: f64,
+    /// w_a, per step. Default 0.5.
+    pub alive: f64,
+    /// w_c, once. Default 50.
+    pub crash: f64,
+}
+
+impl Default for RewardWeights {
+    fn default() -> Self {
+        Self {
+            tracking: 1.0,
+            effort: 0.05,
+            smoothness: 0.05,
+            alive: 0.5,
+            crash: 50.0,
+        }
+    }
+}
+
+/// Task settings.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TaskConfig {
+    /// Look-ahead points H. Default 3.
+    pub lookahead_steps: usize,
+    /// Spacing Δ of the look-ahead points, s. Default 0.1.
+    pub lookahead_dt_secs: f64,
+    /// Reward weights.
+    pub reward: RewardWeights,
+    /// Terminate below this altitude, m. Default −0.05 (a vehicle resting at z = 0 is not crashed).
+    pub ground_z_m: f64,
+    /// Terminate when |θ| or |φ| exceeds this, rad. Default 1.2.
+    pub max_tilt_rad: f64,
+    /// Terminate when |r − p| exceeds this, m. Default 5.
+    pub max_position_error_m: f64,
+}
+
+impl Default for TaskConfig {
+    fn default() -> Self {
+        Self {
+            lookahead_steps: 3,
+            lookahead_dt_secs: 0.1,
+            reward: RewardWeights::default(),
+            ground_z_m: -0.05,
+            max_tilt_rad: 1.2,
+            max_position_error_m: 5.0,
+        }
+    }
+}
+
+impl TaskConfig {
+    /// Observation length for an action of size `action_size`.
+    pub fn observation_size(&self, action_size: usize) -> usize {
+        15 + 3 * self.lookahead_steps + action_size
+    }
+
+    /// Lower and upper observation bounds.
+    pub fn observation_bounds(&self, action_size: usize) -> (Vec<f32>, Vec<f32>) {
+        let n = self.observation_size(action_size);
+        let mut high = vec![OBS_LIMIT; n];
+        for v in &mut high[6..12] {
+            *v = 1.0;
+        }
+        for v in &mut high[n - action_size..] {
+            *v = 1.0;
+        }
+        (high.iter().map(|v| -v).collect(), high)
+    }
+}
+
+/// Why an episode terminated.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum TerminationReason {
+    /// z below [`TaskConfig::ground_z_m`].
+    BelowGround,
+    /// |θ| or |φ| over [`TaskConfig::max_tilt_rad`].
+    TiltLimit,
+    /// Position error over [`TaskConfig::max_position_error_m`].
+    OutOfBounds,
+    /// A NaN or infinite state component.
+    NonFiniteState,
+}
+
+impl TerminationReason {
+    /// Kebab-case name, as in `info["termination_reason"]`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::BelowGround => "below-ground",
+            Self::TiltLimit => "tilt-limit",
+            Self::OutOfBounds => "out-of-bounds",
+            Self::NonFiniteState => "non-finite-state",
+        }
+    }
+}
+
+/// The named reward terms of one step.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct RewardTerms {
+    /// −w_t (|e_p| + 0.1 |e_v|).
+    pub tracking: f64,
+    /// −w_e |a|² / A.
+    pub effort: f64,
+    /// −w_s |a − a_prev|² / A.
+    pub smoothness: f64,
+    /// +w_a.
+    pub alive: f64,
+    /// −w_c when the step terminates.
+    pub crash: f64,
+}
+
+impl RewardTerms {
+    /// The reward: the terms added in declaration order (`0 + tracking + effort + …`).
+    pub fn total(&self) -> f64 {
+        0.0 + self.tracking + self.effort + self.smoothness + self.alive + self.crash
+    }
+
+    /// `(name, value)` in declaration order.
+    pub fn named(&self) -> [(&'static str, f64); 5] {
+        [
+            ("tracking", self.tracking),
+            ("effort", self.effort),
+            ("smoothness", self.smoothness),
+            ("alive", self.alive),
+            ("crash", self.crash),
+        ]
+    }
+}
+
+fn clip(v: f64) -> f32 {
+    // Clipping in f64 first keeps the cast in range.
+    #[allow(clippy::cast_possible_truncation)]
+    let out = v.clamp(-f64::from(OBS_LIMIT), f64::from(OBS_LIMIT)) as f32;
+    if out.is_nan() { 0.0 } else { out }
+}
+
+/// The observation of `state` at `t_secs` (see the module docs for the layout), written into `out`.
+pub fn observation(
+    config: &TaskConfig,
+    state: &State,
+    t_secs: f64,
+    reference: &Reference,
+    previous_action: &[f64],
+    out: &mut Vec<f32>,
+) {
+    out.clear();
+    let r = reference.sample(t_secs);
+    let p = state.position_in_world_m;
+    let v = state.velocity_in_world_mps;
+    for a in 0..3 {
+        out.push(clip(r.position_in_world_m[a] - p[a]));
+    }
+    for a in 0..3 {
+        out.push(clip(r.velocity_in_world_mps[a] - v[a]));
+    }
+    for angle in state.attitude_rad {
+        let (s, c) = angle.sin_cos();
+        out.push(clip(s));
+        out.push(clip(c));
+    }
+    for w in state.attitude_rate_radps {
+        out.push(clip(w));
+    }
+    for k in 1..=config.lookahead_steps {
+        let ahead = reference.sample(t_secs + k as f64 * config.lookahead_dt_secs);
+        for a in 0..3 {
+            out.push(clip(ahead.position_in_world_m[a] - p[a]));
+        }
+    }
+    for &a in previous_action {
+        #[allow(clippy::cast_possible_truncation)]
+        out.push(a.clamp(-1.0, 1.0) as f32);
+    }
+}
+
+/// Why `state` ends the episode, if it does.
+pub fn termination(config: &TaskConfig, state: &State, reference: &RefSample) -> Option<TerminationReason> {
+    if !state.is_finite() {
+        return Some(TerminationReason::NonFiniteState);
+    }
+    if state.position_in_world_m[2] < config.ground_z_m {
+        return Some(TerminationReason::BelowGround);
+    }
+    if state.attitude_rad[0].abs() > config.max_tilt_rad || state.attitude_rad[1].abs() > config.max_tilt_rad {
+        return Some(TerminationReason::TiltLimit);
+    }
+    let e: f64 = (0..3)
+        .map(|a| (reference.position_in_world_m[a] - state.position_in_world_m[a]).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    if e > config.max_position_error_m {
+        return Some(TerminationReason::OutOfBounds);
+    }
+    None
+}
+
+/// The reward terms for reaching `state` (tracked against `reference`) after `action`.
+pub fn reward(
+    config: &TaskConfig,
+    state: &State,
+    reference: &RefSample,
+    action: &[f64],
+    previous_action: &[f64],
+    terminated: bool,
+) -> RewardTerms {
+    let w = &config.reward;
+    let norm = |f: &dyn Fn(usize) -> f64| (0..3).map(|a| f(a).powi(2)).sum::<f64>().sqrt();
+    let e_p = norm(&|a| reference.position_in_world_m[a] - state.position_in_world_m[a]);
+    let e_v = norm(&|a| reference.velocity_in_world_mps[a] - state.velocity_in_world_mps[a]);
+    let n = action.len().max(1) as f64;
+    let effort = action.iter().map(|a| a * a).sum::<f64>() / n;
+    let change = action.iter().zip(previous_action).map(|(a, b)| (a - b).powi(2)).sum::<f64>() / n;
+    let tracking = if e_p.is_finite() && e_v.is_finite() { -w.tracking * (e_p + 0.1 * e_v) } else { -w.tracking * 1e3 };
+    RewardTerms {
+        tracking,
+        effort: -w.effort * effort,
+        smoothness: -w.smoothness * change,
+        alive: w.alive,
+        crash: if terminated { -w.crash } else { 0.0 },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::reference::ReferenceConfig;
+
+    #[test]
+    fn observation_layout_and_bounds() {
+        let c = TaskConfig::default();
+        let reference = Reference::new(&ReferenceConfig::paper_arc(), 0).unwrap();
+        let mut s = State::at_rest([0.0, 0.0, 0.0]);
+        s.attitude_rad = [0.1, -0.2, 1.0];
+        s.velocity_in_world_mps = [1e6, 0.0, 0.0];
+        let mut obs = Vec::new();
+        observation(&c, &s, 10.0, &reference, &[0.5, -2.0], &mut obs);
+        assert_eq!(obs.len(), c.observation_size(2));
+        let (lo, hi) = c.observation_bounds(2);
+        for (i, v) in obs.iter().enumerate() {
+            assert!(*v >= lo[i] && *v <= hi[i], "component {i} = {v}");
+        }
+        assert_eq!(obs[3], -OBS_LIMIT, "clipped velocity error");
+        assert!((obs[6] - 0.1_f32.sin()).abs() < 1e-6);
+        assert_eq!(&obs[obs.len() - 2..], &[0.5, -1.0]);
+    }
+
+    #[test]
+    fn reward_is_the_sum_of_its_terms_and_termination_reasons() {
+        let c = TaskConfig::default();
+        let r = RefSample {
+            position_in_world_m: [0.0, 0.0, 2.0],
+            ..RefSample::default()
+        };
+        let s = State::at_rest([0.3, 0.0, 2.0]);
+        let terms = reward(&c, &s, &r, &[0.1, 0.2], &[0.0, 0.0], false);
+        assert!((terms.tracking + 0.3).abs() < 1e-12);
+        assert_eq!(terms.total(), terms.named().iter().fold(0.0, |acc, (_, v)| acc + v));
+        assert_eq!(termination(&c, &s, &r), None);
+        assert_eq!(termination(&c, &State::at_rest([0.0, 0.0, -1.0]), &r), Some(TerminationReason::BelowGround));
+        let mut tilted = s;
+        tilted.attitude_rad[1] = 1.3;
+        assert_eq!(termination(&c, &tilted, &r), Some(TerminationReason::TiltLimit));
+        assert_eq!(termination(&c, &State::at_rest([9.0, 0.0, 2.0]), &r), Some(TerminationReason::OutOfBounds));
+        let mut nan = s;
+        nan.velocity_in_world_mps[0] = f64::NAN;
+        assert_eq!(termination(&c, &nan, &r), Some(TerminationReason::NonFiniteState));
+    }
+}
