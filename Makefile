@@ -18,8 +18,13 @@ endif
 
 CARGO ?= cargo
 PAPER_OUT ?= runs/paper
+PYTHON ?= python3
+PY := $(VENV)/bin/python
+# torch (for SB3) is only on PyPI; installing it once into the (cached) venv is part of the set-up.
+PY_DEPS := "gymnasium==1.4.*" "numpy>=1.26" "pytest>=8" "ruff>=0.6" "mypy>=1.10" "maturin>=1.9.4,<2" \
+	"cloudpickle>=3" "stable-baselines3==2.9.*"
 
-.PHONY: help paper test check rust-check bench clean
+.PHONY: help paper test check rust-check py-check py-develop venv bench clean
 
 help: ## List the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-12s %s\n", $$1, $$2}'
@@ -33,12 +38,31 @@ paper: ## Main job: the paper benchmark (A and B, all experts, ±2 %/±20 % gain
 
 test: check ## Every test and gate (what CI runs)
 
-check: rust-check
+check: rust-check py-check
+
+$(VENV)/.deps-installed: Makefile
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet $(PY_DEPS)
+	touch $@
+
+venv: $(VENV)/.deps-installed ## Create the Python virtualenv with the test dependencies
+
+py-develop: venv ## Build the quadgym package (release) into the virtualenv
+	VIRTUAL_ENV=$(VENV) PATH="$(VENV)/bin:$$PATH" $(VENV)/bin/maturin develop --quiet --release --locked \
+		-m py-bindings/Cargo.toml
+
+py-check: py-develop ## Python gates: ruff, stubtest, pytest (warnings are errors)
+	$(VENV)/bin/ruff check --config py-bindings/pyproject.toml py-bindings/python tests
+	$(VENV)/bin/ruff format --check --config py-bindings/pyproject.toml py-bindings/python tests
+	cd py-bindings && $(PY) -m mypy.stubtest quadgym._core
+	$(PY) -m pytest -c py-bindings/pyproject.toml --rootdir . tests
 
 rust-check: ## Rust gates: fmt, clippy (pedantic, -D warnings), docs, tests
 	$(CARGO) fmt --all --check
 	$(CARGO) clippy --locked --workspace --all-targets -- -D warnings
-	RUSTDOCFLAGS="-D warnings" $(CARGO) doc --locked --no-deps -p quadgym-env-core -p quadgym-baselines -p quadgym-logs
+	RUSTDOCFLAGS="-D warnings" $(CARGO) doc --locked --no-deps -p quadgym-env-core -p quadgym-baselines -p quadgym-logs \
+		-p quadgym-py
 	$(CARGO) test --locked
 
 bench: ## Criterion benchmarks (figures in the README)

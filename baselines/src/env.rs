@@ -18,12 +18,16 @@
 use std::collections::BTreeMap;
 
 use quadgym_env_core::task::{self, RewardTerms, TaskConfig, TerminationReason};
-use quadgym_env_core::{Command, FullModel, ModelConfig, PlantInput, RefSample, Scenario, Simulator, State};
+use quadgym_env_core::{
+    Command, FullModel, ModelConfig, PlantInput, RefSample, Scenario, Simulator, State,
+};
 use rand::{Rng, RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::controllers::{Cascade, Controller, ControllerConfig, ControllerKind, NominalModel, PdSmcConfig, PdSmcLaw};
+use crate::controllers::{
+    Cascade, Controller, ControllerConfig, ControllerKind, NominalModel, PdSmcConfig, PdSmcLaw,
+};
 use crate::error::{Error, Result};
 
 /// How actions drive the plant.
@@ -134,18 +138,30 @@ impl EnvConfig {
     /// [`Error::Env`] / [`Error::InvalidConfig`] naming the field.
     pub fn validate(&self) -> Result<()> {
         self.scenario.validate()?;
-        if self.action_mode == ActionMode::RotorSpeeds && self.scenario.model == ModelConfig::Reduced {
+        if self.action_mode == ActionMode::RotorSpeeds
+            && self.scenario.model == ModelConfig::Reduced
+        {
             return Err(Error::InvalidMode {
                 field: "action_mode".into(),
                 value: "rotor-speeds".into(),
-                allowed: "thrust-accel, residual, gains (rotor-speeds needs model = \"full\")".into(),
+                allowed: "thrust-accel, residual, gains (rotor-speeds needs model = \"full\")"
+                    .into(),
             });
         }
         let s = &self.action_scaling;
         for (name, v) in [
-            ("action_scaling.max_angular_accel_radps2", s.max_angular_accel_radps2),
-            ("action_scaling.residual_thrust_fraction", s.residual_thrust_fraction),
-            ("action_scaling.residual_angular_accel_radps2", s.residual_angular_accel_radps2),
+            (
+                "action_scaling.max_angular_accel_radps2",
+                s.max_angular_accel_radps2,
+            ),
+            (
+                "action_scaling.residual_thrust_fraction",
+                s.residual_thrust_fraction,
+            ),
+            (
+                "action_scaling.residual_angular_accel_radps2",
+                s.residual_angular_accel_radps2,
+            ),
             ("action_scaling.gain_range", s.gain_range),
             ("action_scaling.rotor_speed_range", s.rotor_speed_range),
         ] {
@@ -165,7 +181,10 @@ impl EnvConfig {
             });
         }
         let r = &self.randomisation;
-        for (name, range) in [("randomisation.mass_range_kg", r.mass_range_kg), ("randomisation.drag_scale_range", r.drag_scale_range)] {
+        for (name, range) in [
+            ("randomisation.mass_range_kg", r.mass_range_kg),
+            ("randomisation.drag_scale_range", r.drag_scale_range),
+        ] {
             if let Some([lo, hi]) = range
                 && !(lo.is_finite() && hi.is_finite() && lo > 0.0 && hi >= lo)
             {
@@ -191,9 +210,17 @@ impl EnvConfig {
         }
         let t = &self.task;
         for (name, v, ok) in [
-            ("task.lookahead_dt_secs", t.lookahead_dt_secs, t.lookahead_dt_secs >= 0.0),
+            (
+                "task.lookahead_dt_secs",
+                t.lookahead_dt_secs,
+                t.lookahead_dt_secs >= 0.0,
+            ),
             ("task.max_tilt_rad", t.max_tilt_rad, t.max_tilt_rad > 0.0),
-            ("task.max_position_error_m", t.max_position_error_m, t.max_position_error_m > 0.0),
+            (
+                "task.max_position_error_m",
+                t.max_position_error_m,
+                t.max_position_error_m > 0.0,
+            ),
             ("task.ground_z_m", t.ground_z_m, true),
         ] {
             if !(v.is_finite() && ok) {
@@ -357,7 +384,9 @@ impl QuadEnv {
 
     /// The wind force over the last physics step, N.
     pub fn wind_force_in_world_n(&self) -> [f64; 3] {
-        self.sim.as_ref().map_or([0.0; 3], Simulator::last_wind_force_in_world_n)
+        self.sim
+            .as_ref()
+            .map_or([0.0; 3], Simulator::last_wind_force_in_world_n)
     }
 
     /// Starts an episode. With `Some(seed)` the generator is reseeded first.
@@ -383,9 +412,14 @@ impl QuadEnv {
         }
         if let Some([lo, hi]) = r.drag_scale_range {
             let f = lo + (hi - lo) * rng.random::<f64>();
-            scenario.params.translational_drag_n_s_per_m = scenario.params.translational_drag_n_s_per_m.map(|k| k * f);
+            scenario.params.translational_drag_n_s_per_m =
+                scenario.params.translational_drag_n_s_per_m.map(|k| k * f);
         }
-        let sim_seed = if r.resample_seeds { rng.next_u64() } else { scenario.seed };
+        let sim_seed = if r.resample_seeds {
+            rng.next_u64()
+        } else {
+            scenario.seed
+        };
         let mut sim = Simulator::with_seed(&scenario, sim_seed)?;
         let mut state = *sim.state();
         if c.start_at_reference {
@@ -394,7 +428,13 @@ impl QuadEnv {
             state.velocity_in_world_mps = r0.velocity_in_world_mps;
             state.attitude_rad[2] = r0.yaw_rad;
         }
-        let mut noise = |scale: f64| if scale > 0.0 { scale * (2.0 * rng.random::<f64>() - 1.0) } else { 0.0 };
+        let mut noise = |scale: f64| {
+            if scale > 0.0 {
+                scale * (2.0 * rng.random::<f64>() - 1.0)
+            } else {
+                0.0
+            }
+        };
         for a in 0..3 {
             state.position_in_world_m[a] += noise(r.position_noise_m);
             state.velocity_in_world_mps[a] += noise(r.velocity_noise_mps);
@@ -420,7 +460,14 @@ impl QuadEnv {
     pub fn observation(&self) -> Vec<f32> {
         let mut out = Vec::with_capacity(self.observation_size());
         if let Some(sim) = &self.sim {
-            task::observation(&self.config.task, sim.state(), sim.time_secs(), sim.reference(), &self.previous_action, &mut out);
+            task::observation(
+                &self.config.task,
+                sim.state(),
+                sim.time_secs(),
+                sim.reference(),
+                &self.previous_action,
+                &mut out,
+            );
         }
         out
     }
@@ -451,21 +498,27 @@ impl QuadEnv {
         let reference = sim.reference_now();
         Ok(match self.config.action_mode {
             ActionMode::ThrustAccel => Command::Virtual(PlantInput {
-                thrust_n: (mg * (1.0 + a[0])).clamp(self.nominal.thrust_limits_n[0], self.nominal.thrust_limits_n[1]),
+                thrust_n: (mg * (1.0 + a[0])).clamp(
+                    self.nominal.thrust_limits_n[0],
+                    self.nominal.thrust_limits_n[1],
+                ),
                 angular_accel_radps2: [a[1], a[2], a[3]].map(|v| v * s.max_angular_accel_radps2),
             }),
             ActionMode::RotorSpeeds => {
                 // Around the hover speed of the *nominal* mass: the agent does not know the randomised one.
                 let nominal_hover = (mg / (4.0 * sim.model().params().thrust_factor_n_s2)).sqrt();
                 Command::RotorSpeeds {
-                    rotor_speeds_radps: [a[0], a[1], a[2], a[3]].map(|v| nominal_hover * (1.0 + s.rotor_speed_range * v)),
+                    rotor_speeds_radps: [a[0], a[1], a[2], a[3]]
+                        .map(|v| nominal_hover * (1.0 + s.rotor_speed_range * v)),
                 }
             }
             ActionMode::Residual => {
                 let base = self.residual_base.control(t, &state, &reference)?;
                 Command::Virtual(PlantInput {
-                    thrust_n: (base.thrust_n + a[0] * s.residual_thrust_fraction * mg)
-                        .clamp(self.nominal.thrust_limits_n[0], self.nominal.thrust_limits_n[1]),
+                    thrust_n: (base.thrust_n + a[0] * s.residual_thrust_fraction * mg).clamp(
+                        self.nominal.thrust_limits_n[0],
+                        self.nominal.thrust_limits_n[1],
+                    ),
                     angular_accel_radps2: std::array::from_fn(|i| {
                         base.angular_accel_radps2[i] + a[i + 1] * s.residual_angular_accel_radps2
                     }),
@@ -512,13 +565,22 @@ impl QuadEnv {
         let state = *sim.state();
         let reference = sim.reference_now();
         let reason = match stepped {
-            Err(quadgym_env_core::Error::NonFinite { .. }) => Some(TerminationReason::NonFiniteState),
+            Err(quadgym_env_core::Error::NonFinite { .. }) => {
+                Some(TerminationReason::NonFiniteState)
+            }
             Err(e) => return Err(e.into()),
-            Ok(_) => task::termination(&self.config.task, &state, &reference),
+            Ok(()) => task::termination(&self.config.task, &state, &reference),
         };
         let clipped: Vec<f64> = action.iter().map(|v| v.clamp(-1.0, 1.0)).collect();
         let terminated = reason.is_some();
-        let terms = task::reward(&self.config.task, &state, &reference, &clipped, &self.previous_action, terminated);
+        let terms = task::reward(
+            &self.config.task,
+            &state,
+            &reference,
+            &clipped,
+            &self.previous_action,
+            terminated,
+        );
         self.previous_action = clipped;
         let truncated = !terminated && self.control_steps >= self.max_control_steps;
         self.finished = terminated || truncated;
@@ -567,7 +629,11 @@ impl QuadEnv {
         Ok(match self.config.action_mode {
             ActionMode::ThrustAccel => {
                 let mut a = vec![clip(u.thrust_n / mg - 1.0)];
-                a.extend(u.angular_accel_radps2.iter().map(|v| clip(v / s.max_angular_accel_radps2)));
+                a.extend(
+                    u.angular_accel_radps2
+                        .iter()
+                        .map(|v| clip(v / s.max_angular_accel_radps2)),
+                );
                 a
             }
             ActionMode::RotorSpeeds => {
@@ -575,14 +641,24 @@ impl QuadEnv {
                 let full = FullModel::new(params.clone(), 0.0);
                 let omega = full.rotor_command_from_virtual(&state, &u);
                 let nominal_hover = (mg / (4.0 * params.thrust_factor_n_s2)).sqrt();
-                omega.iter().map(|w| clip((w / nominal_hover - 1.0) / s.rotor_speed_range)).collect()
+                omega
+                    .iter()
+                    .map(|w| clip((w / nominal_hover - 1.0) / s.rotor_speed_range))
+                    .collect()
             }
             ActionMode::Residual => {
                 // The residual that turns AF-PD-SMC's command into this expert's (zero for af-pd-smc itself).
                 let mut base_law = self.residual_base.clone();
                 let base = base_law.control(t, &state, &reference)?;
-                let mut a = vec![clip((u.thrust_n - base.thrust_n) / (s.residual_thrust_fraction * mg))];
-                a.extend((0..3).map(|i| clip((u.angular_accel_radps2[i] - base.angular_accel_radps2[i]) / s.residual_angular_accel_radps2)));
+                let mut a = vec![clip(
+                    (u.thrust_n - base.thrust_n) / (s.residual_thrust_fraction * mg),
+                )];
+                a.extend((0..3).map(|i| {
+                    clip(
+                        (u.angular_accel_radps2[i] - base.angular_accel_radps2[i])
+                            / s.residual_angular_accel_radps2,
+                    )
+                }));
                 a
             }
             ActionMode::Gains => {
@@ -595,8 +671,12 @@ impl QuadEnv {
                 }
                 let internals = expert.internals();
                 let (kp_m, kd_m) = self.gains_law.law().middle_gains();
-                let mut a: Vec<f64> = (0..6).map(|c| clip((internals.channels[c].kp / kp_m[c] - 1.0) / s.gain_range)).collect();
-                a.extend((0..6).map(|c| clip((internals.channels[c].kd / kd_m[c] - 1.0) / s.gain_range)));
+                let mut a: Vec<f64> = (0..6)
+                    .map(|c| clip((internals.channels[c].kp / kp_m[c] - 1.0) / s.gain_range))
+                    .collect();
+                a.extend(
+                    (0..6).map(|c| clip((internals.channels[c].kd / kd_m[c] - 1.0) / s.gain_range)),
+                );
                 a
             }
         })
@@ -656,8 +736,17 @@ mod tests {
         let mut env = QuadEnv::new(config(ActionMode::ThrustAccel)).unwrap();
         assert!(matches!(env.step(&[0.0; 4]), Err(Error::NotReset)));
         env.reset(Some(1)).unwrap();
-        assert!(matches!(env.step(&[0.0; 3]), Err(Error::ActionShape { expected: 4, got: 3 })));
-        assert!(matches!(env.step(&[0.0, f64::NAN, 0.0, 0.0]), Err(Error::NonFiniteAction { index: 1, .. })));
+        assert!(matches!(
+            env.step(&[0.0; 3]),
+            Err(Error::ActionShape {
+                expected: 4,
+                got: 3
+            })
+        ));
+        assert!(matches!(
+            env.step(&[0.0, f64::NAN, 0.0, 0.0]),
+            Err(Error::NonFiniteAction { index: 1, .. })
+        ));
         let r = env.step(&[0.1, 0.0, 0.0, 0.0]).unwrap();
         assert_eq!(r.reward, r.terms.total());
     }
@@ -667,7 +756,12 @@ mod tests {
         let mut env = QuadEnv::new(config(ActionMode::Residual)).unwrap();
         env.reset(Some(0)).unwrap();
         // Registered at the start, the expert follows the episode exactly like the residual's base.
-        assert!(env.expert_action("af-pd-smc").unwrap().iter().all(|a| a.abs() < 1e-12));
+        assert!(
+            env.expert_action("af-pd-smc")
+                .unwrap()
+                .iter()
+                .all(|a| a.abs() < 1e-12)
+        );
         let mut last = None;
         for _ in 0..600 {
             let r = env.step(&[0.0; 4]).unwrap();
@@ -677,7 +771,12 @@ mod tests {
         let obs = last.unwrap().observation;
         let e = (obs[0] * obs[0] + obs[1] * obs[1] + obs[2] * obs[2]).sqrt();
         assert!(e < 0.05, "AF-PD-SMC alone tracks: |e| = {e}");
-        assert!(env.expert_action("af-pd-smc").unwrap().iter().all(|a| a.abs() < 1e-12));
+        assert!(
+            env.expert_action("af-pd-smc")
+                .unwrap()
+                .iter()
+                .all(|a| a.abs() < 1e-12)
+        );
     }
 
     #[test]

@@ -153,10 +153,7 @@ fn series(trace: &Trace, f: impl Fn(usize) -> f64) -> Vec<(f64, f64)> {
         .collect()
 }
 
-fn per_controller(
-    traces: &[&Trace],
-    f: impl Fn(&Trace, usize) -> f64,
-) -> Vec<Series> {
+fn per_controller(traces: &[&Trace], f: impl Fn(&Trace, usize) -> f64) -> Vec<Series> {
     traces
         .iter()
         .map(|t| {

@@ -12,7 +12,7 @@ use crate::error::{Error, Result};
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct QuadrotorParams {
-    /// Mass in kg. Default 1.5 (NOTES §1, [E]: the paper's Table 2 omits it).
+    /// Mass in kg. Default 1.5 (NOTES §1, \[E\]: the paper's Table 2 omits it).
     pub mass_kg: f64,
     /// Gravitational acceleration in m/s². Default 9.81.
     pub gravity_mps2: f64,
@@ -28,13 +28,13 @@ pub struct QuadrotorParams {
     pub drag_torque_factor_n_m_s2: f64,
     /// Rotor inertia Jr in kg·m², for the rotor gyroscopic torque of the full model. Default 0 (not in the paper).
     pub rotor_inertia_kg_m2: f64,
-    /// Translational drag coefficients Kx, Ky, Kz in N·s/m. Default (5.567e-4, 5.567e-4, 6.354e-4) [S].
+    /// Translational drag coefficients Kx, Ky, Kz in N·s/m. Default (5.567e-4, 5.567e-4, 6.354e-4) \[S\].
     pub translational_drag_n_s_per_m: [f64; 3],
     /// Lower limit of the collective thrust u3 in N. Default 0.
     pub min_thrust_n: f64,
     /// Upper limit of the collective thrust u3 in N, or `None` for 3 m g. Default `None`.
     pub max_thrust_n: Option<f64>,
-    /// Limit on the commanded tilt θ_d, φ_d in rad. Default 0.5 [E].
+    /// Limit on the commanded tilt θ_d, φ_d in rad. Default 0.5 \[E\].
     pub max_tilt_rad: f64,
     /// Lowest rotor speed in rad/s (full model). Default 0.
     pub min_rotor_speed_radps: f64,
@@ -68,7 +68,7 @@ impl QuadrotorParams {
         }
     }
 
-    /// Bouabdallah's OS4 (public parameter table [S]): m = 0.65 kg, l = 0.23 m, Ix = Iy = 7.5e-3,
+    /// Bouabdallah's OS4 (public parameter table \[S\]): m = 0.65 kg, l = 0.23 m, Ix = Iy = 7.5e-3,
     /// Iz = 1.3e-2 kg·m², b = 3.13e-5 N·s², d = 7.5e-7 N·m·s², Jr = 6e-5 kg·m².
     pub fn os4() -> Self {
         Self {

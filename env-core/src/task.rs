@@ -214,14 +214,20 @@ pub fn observation(
 }
 
 /// Why `state` ends the episode, if it does.
-pub fn termination(config: &TaskConfig, state: &State, reference: &RefSample) -> Option<TerminationReason> {
+pub fn termination(
+    config: &TaskConfig,
+    state: &State,
+    reference: &RefSample,
+) -> Option<TerminationReason> {
     if !state.is_finite() {
         return Some(TerminationReason::NonFiniteState);
     }
     if state.position_in_world_m[2] < config.ground_z_m {
         return Some(TerminationReason::BelowGround);
     }
-    if state.attitude_rad[0].abs() > config.max_tilt_rad || state.attitude_rad[1].abs() > config.max_tilt_rad {
+    if state.attitude_rad[0].abs() > config.max_tilt_rad
+        || state.attitude_rad[1].abs() > config.max_tilt_rad
+    {
         return Some(TerminationReason::TiltLimit);
     }
     let e: f64 = (0..3)
@@ -249,8 +255,17 @@ pub fn reward(
     let e_v = norm(&|a| reference.velocity_in_world_mps[a] - state.velocity_in_world_mps[a]);
     let n = action.len().max(1) as f64;
     let effort = action.iter().map(|a| a * a).sum::<f64>() / n;
-    let change = action.iter().zip(previous_action).map(|(a, b)| (a - b).powi(2)).sum::<f64>() / n;
-    let tracking = if e_p.is_finite() && e_v.is_finite() { -w.tracking * (e_p + 0.1 * e_v) } else { -w.tracking * 1e3 };
+    let change = action
+        .iter()
+        .zip(previous_action)
+        .map(|(a, b)| (a - b).powi(2))
+        .sum::<f64>()
+        / n;
+    let tracking = if e_p.is_finite() && e_v.is_finite() {
+        -w.tracking * (e_p + 0.1 * e_v)
+    } else {
+        -w.tracking * 1e3
+    };
     RewardTerms {
         tracking,
         effort: -w.effort * effort,
@@ -294,15 +309,30 @@ mod tests {
         let s = State::at_rest([0.3, 0.0, 2.0]);
         let terms = reward(&c, &s, &r, &[0.1, 0.2], &[0.0, 0.0], false);
         assert!((terms.tracking + 0.3).abs() < 1e-12);
-        assert_eq!(terms.total(), terms.named().iter().fold(0.0, |acc, (_, v)| acc + v));
+        assert_eq!(
+            terms.total(),
+            terms.named().iter().fold(0.0, |acc, (_, v)| acc + v)
+        );
         assert_eq!(termination(&c, &s, &r), None);
-        assert_eq!(termination(&c, &State::at_rest([0.0, 0.0, -1.0]), &r), Some(TerminationReason::BelowGround));
+        assert_eq!(
+            termination(&c, &State::at_rest([0.0, 0.0, -1.0]), &r),
+            Some(TerminationReason::BelowGround)
+        );
         let mut tilted = s;
         tilted.attitude_rad[1] = 1.3;
-        assert_eq!(termination(&c, &tilted, &r), Some(TerminationReason::TiltLimit));
-        assert_eq!(termination(&c, &State::at_rest([9.0, 0.0, 2.0]), &r), Some(TerminationReason::OutOfBounds));
+        assert_eq!(
+            termination(&c, &tilted, &r),
+            Some(TerminationReason::TiltLimit)
+        );
+        assert_eq!(
+            termination(&c, &State::at_rest([9.0, 0.0, 2.0]), &r),
+            Some(TerminationReason::OutOfBounds)
+        );
         let mut nan = s;
         nan.velocity_in_world_mps[0] = f64::NAN;
-        assert_eq!(termination(&c, &nan, &r), Some(TerminationReason::NonFiniteState));
+        assert_eq!(
+            termination(&c, &nan, &r),
+            Some(TerminationReason::NonFiniteState)
+        );
     }
 }

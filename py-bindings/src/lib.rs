@@ -1,7 +1,29 @@
-//! Python bindings for quadgym (`quadgym._core`).
+//! # quadgym-py: the private compiled module `quadgym._core`
 //!
-//! Data flow (planned): numpy arrays are converted at the edge, the GIL is released, and plain Rust functions of
-//! `env-core`, `baselines` and `logs` do the work. This crate is a documented placeholder until the Python package
-//! issue lands; it is not a default workspace member, so `cargo test` needs no Python.
+//! **Data flow.** Python (`quadgym/envs.py`, `quadgym/experts.py`) builds a JSON config and calls a class here;
+//! numpy arrays are converted at the edge; the work is done by plain Rust functions of `quadgym-baselines`
+//! (`env::QuadEnv`, the experts, the metrics) and `quadgym-env-core`; results come back as fresh numpy arrays.
+//! Every error and every panic is turned into a `quadgym.errors.QuadgymError` subclass (`errors::guard`).
+//! Files mirror the Rust areas: `env.rs` (environments), `experts.rs` (controllers and metrics), `errors.rs`.
 
-pub use quadgym_logs as logs;
+// pyo3 hands extracted arguments (numpy views, strings) to #[pyfunction]s by value; that is its convention.
+#![allow(clippy::needless_pass_by_value)]
+
+mod env;
+mod errors;
+mod experts;
+
+use pyo3::prelude::*;
+
+/// The compiled module.
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add_class::<env::PyQuadEnv>()?;
+    m.add_class::<experts::PyExpert>()?;
+    m.add_function(wrap_pyfunction!(experts::benchmark_metrics, m)?)?;
+    m.add_function(wrap_pyfunction!(experts::episode_metrics, m)?)?;
+    m.add_function(wrap_pyfunction!(experts::simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(experts::_raise_panic_for_tests, m)?)?;
+    Ok(())
+}

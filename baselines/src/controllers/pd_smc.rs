@@ -118,7 +118,7 @@ impl PdSmcGains {
     }
 }
 
-/// Normalisation of the fuzzy inputs onto the universe [−1, 1] (NOTES §2, [E]).
+/// Normalisation of the fuzzy inputs onto the universe [−1, 1] (NOTES §2, \[E\]).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct FuzzyScaling {
@@ -224,7 +224,10 @@ impl PdSmcConfig {
 #[derive(Clone, Debug)]
 enum Tuner {
     /// Gains set from outside (the RL "gains" action mode).
-    External { kp: [f64; 6], kd: [f64; 6] },
+    External {
+        kp: [f64; 6],
+        kd: [f64; 6],
+    },
     HardSwitching {
         threshold: f64,
     },

@@ -23,7 +23,7 @@ pub struct PidGains {
     pub integral_limit: f64,
 }
 
-/// Cascaded PID configuration. Defaults [E]: x, y (k_p, k_i, k_d) = (12, 8, 6), a triple closed-loop pole at
+/// Cascaded PID configuration. Defaults \[E\]: x, y (k_p, k_i, k_d) = (12, 8, 6), a triple closed-loop pole at
 /// −2 rad/s; z (27, 27, 9), a triple pole at −3 rad/s; θ, φ (625, 0, 50), ω = 25 rad/s critically damped
 /// (≥ 8× the outer loops); ψ (25, 0, 10).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -1,0 +1,29 @@
+"""The exception hierarchy of quadgym. Every error the package raises is a :class:`QuadgymError`."""
+
+from __future__ import annotations
+
+__all__ = ["ActionError", "ConfigError", "InternalError", "QuadgymError", "ResetNeededError", "SimulationError"]
+
+
+class QuadgymError(Exception):
+    """Base class of every quadgym error."""
+
+
+class ConfigError(QuadgymError, ValueError):
+    """An unknown or invalid keyword argument or config value; the message names the key and the allowed values."""
+
+
+class ActionError(QuadgymError, ValueError):
+    """An action of the wrong shape or dtype, or with NaN/inf; the message names the expected shape."""
+
+
+class ResetNeededError(QuadgymError, RuntimeError):
+    """``step`` before ``reset``, or after the episode terminated or was truncated."""
+
+
+class SimulationError(QuadgymError, RuntimeError):
+    """The simulation produced a non-finite value where it cannot be reported as a termination."""
+
+
+class InternalError(QuadgymError):
+    """A bug: a Rust panic was caught and turned into this exception (please report it)."""

@@ -1,0 +1,167 @@
+//! `quadgym._core.QuadEnv`: the Rust environment of `quadgym_baselines::env`, with numpy at the edge.
+
+use numpy::{PyArray1, PyReadonlyArray1};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use quadgym_baselines::env::{EnvConfig, EnvSnapshot, QuadEnv};
+
+use crate::errors::{guard, json_error};
+
+/// One environment. Built from an `EnvConfig` JSON document (see `quadgym/envs.py`).
+#[pyclass(name = "QuadEnv", module = "quadgym._core")]
+pub struct PyQuadEnv(pub QuadEnv);
+
+#[pymethods]
+impl PyQuadEnv {
+    #[new]
+    fn new(py: Python<'_>, config_json: &str) -> PyResult<Self> {
+        let config: EnvConfig = serde_json::from_str(config_json)
+            .map_err(|e| json_error(py, "environment config", &e))?;
+        guard(py, || QuadEnv::new(config)).map(Self)
+    }
+
+    /// Rebuilds an env from `snapshot_json()` output.
+    #[staticmethod]
+    fn from_snapshot_json(py: Python<'_>, snapshot_json: &str) -> PyResult<Self> {
+        let snapshot: EnvSnapshot =
+            serde_json::from_str(snapshot_json).map_err(|e| json_error(py, "snapshot", &e))?;
+        guard(py, || QuadEnv::from_snapshot(&snapshot)).map(Self)
+    }
+
+    /// The env's identity (config, generator position, episode seed and actions) as JSON.
+    fn snapshot_json(&self, py: Python<'_>) -> PyResult<String> {
+        serde_json::to_string(&self.0.snapshot()).map_err(|e| json_error(py, "snapshot", &e))
+    }
+
+    /// The config as JSON.
+    fn config_json(&self, py: Python<'_>) -> PyResult<String> {
+        serde_json::to_string(self.0.config()).map_err(|e| json_error(py, "environment config", &e))
+    }
+
+    #[getter]
+    fn action_size(&self) -> usize {
+        self.0.action_size()
+    }
+
+    #[getter]
+    fn observation_size(&self) -> usize {
+        self.0.observation_size()
+    }
+
+    /// (low, high) of the observation space, float32.
+    fn observation_bounds<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> (Bound<'py, PyArray1<f32>>, Bound<'py, PyArray1<f32>>) {
+        let (lo, hi) = self
+            .0
+            .config()
+            .task
+            .observation_bounds(self.0.action_size());
+        (PyArray1::from_vec(py, lo), PyArray1::from_vec(py, hi))
+    }
+
+    /// Starts an episode; returns a fresh float32 observation.
+    #[pyo3(signature = (seed=None))]
+    fn reset<'py>(
+        &mut self,
+        py: Python<'py>,
+        seed: Option<u64>,
+    ) -> PyResult<Bound<'py, PyArray1<f32>>> {
+        let obs = guard(py, || self.0.reset(seed))?;
+        Ok(PyArray1::from_vec(py, obs))
+    }
+
+    /// One control step: `(obs, reward, terminated, truncated, reward_terms, termination_reason)`.
+    #[allow(clippy::type_complexity)]
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        action: PyReadonlyArray1<'py, f64>,
+    ) -> PyResult<(
+        Bound<'py, PyArray1<f32>>,
+        f64,
+        bool,
+        bool,
+        Bound<'py, PyDict>,
+        Option<&'static str>,
+    )> {
+        let action = action.as_slice()?;
+        let r = guard(py, || self.0.step(action))?;
+        let terms = PyDict::new(py);
+        for (name, value) in r.terms.named() {
+            terms.set_item(name, value)?;
+        }
+        Ok((
+            PyArray1::from_vec(py, r.observation),
+            r.reward,
+            r.terminated,
+            r.truncated,
+            terms,
+            r.reason
+                .map(quadgym_env_core::task::TerminationReason::name),
+        ))
+    }
+
+    /// A fresh copy of the state (x, y, z, θ, φ, ψ, ẋ, ẏ, ż, θ̇, φ̇, ψ̇), or `None` before the first reset.
+    #[getter]
+    fn state<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
+        self.0
+            .state()
+            .map(|s| PyArray1::from_vec(py, s.to_array().to_vec()))
+    }
+
+    /// The rotor speeds Ω1..Ω4 (full model), or `None` before the first reset.
+    #[getter]
+    fn rotor_speeds<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
+        self.0
+            .state()
+            .map(|s| PyArray1::from_vec(py, s.rotor_speeds_radps.to_vec()))
+    }
+
+    /// The plant input (u3, u4, u5, u6) the last step applied.
+    #[getter]
+    fn last_input<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_vec(py, self.0.last_input().to_array().to_vec())
+    }
+
+    /// The reference now: position (3), velocity (3), acceleration (3), yaw, yaw rate, yaw acceleration.
+    #[getter]
+    fn reference<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
+        self.0
+            .reference_now()
+            .map(|r| PyArray1::from_vec(py, crate::experts::reference_to_vec(&r)))
+    }
+
+    #[getter]
+    fn time_secs(&self) -> f64 {
+        self.0.time_secs()
+    }
+
+    #[getter]
+    fn episode_seed(&self) -> Option<u64> {
+        self.0.episode_seed()
+    }
+
+    #[getter]
+    fn plant_mass_kg(&self) -> Option<f64> {
+        self.0.plant_mass_kg()
+    }
+
+    #[getter]
+    fn wind_force<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_vec(py, self.0.wind_force_in_world_n().to_vec())
+    }
+
+    /// The command of expert `name` in this env's action mode, float32 in [−1, 1].
+    fn expert_action<'py>(
+        &mut self,
+        py: Python<'py>,
+        name: &str,
+    ) -> PyResult<Bound<'py, PyArray1<f32>>> {
+        let a = guard(py, || self.0.expert_action(name))?;
+        #[allow(clippy::cast_possible_truncation)]
+        let a32: Vec<f32> = a.iter().map(|v| *v as f32).collect();
+        Ok(PyArray1::from_vec(py, a32))
+    }
+}

@@ -1,0 +1,111 @@
+//! The one error adapter: every Rust error and every caught panic becomes an exception of the Python hierarchy
+//! in `quadgym.errors` (`QuadgymError` and its subclasses), never a `PanicException`.
+
+use std::panic::{AssertUnwindSafe, catch_unwind};
+
+use pyo3::exceptions::PyRuntimeError;
+use pyo3::prelude::*;
+use quadgym_baselines::Error as BaselinesError;
+use quadgym_env_core::Error as EnvError;
+
+/// The Python exception classes, by name in `quadgym.errors`.
+#[derive(Clone, Copy, Debug)]
+pub enum Kind {
+    /// `ConfigError(QuadgymError, ValueError)`.
+    Config,
+    /// `ActionError(QuadgymError, ValueError)`.
+    Action,
+    /// `ResetNeededError(QuadgymError, RuntimeError)`.
+    ResetNeededError,
+    /// `SimulationError(QuadgymError, RuntimeError)`.
+    Simulation,
+    /// `InternalError(QuadgymError)`: a caught Rust panic.
+    Internal,
+}
+
+impl Kind {
+    fn class_name(self) -> &'static str {
+        match self {
+            Self::Config => "ConfigError",
+            Self::Action => "ActionError",
+            Self::ResetNeededError => "ResetNeededError",
+            Self::Simulation => "SimulationError",
+            Self::Internal => "InternalError",
+        }
+    }
+}
+
+/// Builds the Python exception of `kind` with `message`.
+pub fn py_error(py: Python<'_>, kind: Kind, message: String) -> PyErr {
+    let class = py
+        .import("quadgym.errors")
+        .and_then(|m| m.getattr(kind.class_name()));
+    match class {
+        Ok(class) => match class.call1((message.clone(),)) {
+            Ok(instance) => PyErr::from_value(instance),
+            Err(e) => e,
+        },
+        Err(_) => PyRuntimeError::new_err(message),
+    }
+}
+
+fn env_kind(e: &EnvError) -> Kind {
+    match e {
+        EnvError::NonFinite { .. } => Kind::Simulation,
+        _ => Kind::Config,
+    }
+}
+
+/// The exception class of a baselines error.
+pub fn kind_of(e: &BaselinesError) -> Kind {
+    match e {
+        BaselinesError::ActionShape { .. } | BaselinesError::NonFiniteAction { .. } => Kind::Action,
+        BaselinesError::NotReset | BaselinesError::EpisodeOver => Kind::ResetNeededError,
+        BaselinesError::NonFiniteCommand { .. }
+        | BaselinesError::Io { .. }
+        | BaselinesError::Plot { .. } => Kind::Simulation,
+        BaselinesError::Env(inner) => env_kind(inner),
+        _ => Kind::Config,
+    }
+}
+
+/// Runs `f`, turning its error and any panic into the documented Python exceptions.
+pub fn guard<T>(py: Python<'_>, f: impl FnOnce() -> Result<T, BaselinesError>) -> PyResult<T> {
+    convert(py, catch_unwind(AssertUnwindSafe(f)))
+}
+
+/// Like [`guard`], with the GIL released while `f` runs (`py.detach`).
+pub fn guard_detached<T: Send>(
+    py: Python<'_>,
+    f: impl FnOnce() -> Result<T, BaselinesError> + Send,
+) -> PyResult<T> {
+    let result = py.detach(|| catch_unwind(AssertUnwindSafe(f)));
+    convert(py, result)
+}
+
+fn convert<T>(
+    py: Python<'_>,
+    result: std::thread::Result<Result<T, BaselinesError>>,
+) -> PyResult<T> {
+    match result {
+        Ok(Ok(v)) => Ok(v),
+        Ok(Err(e)) => Err(py_error(py, kind_of(&e), e.to_string())),
+        Err(panic) => {
+            let detail = panic
+                .downcast_ref::<&str>()
+                .map(ToString::to_string)
+                .or_else(|| panic.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "unknown panic".into());
+            Err(py_error(
+                py,
+                Kind::Internal,
+                format!("internal error (a Rust panic was caught): {detail}"),
+            ))
+        }
+    }
+}
+
+/// A config error from a JSON (de)serialisation failure.
+pub fn json_error(py: Python<'_>, what: &str, e: &serde_json::Error) -> PyErr {
+    py_error(py, Kind::Config, format!("invalid {what}: {e}"))
+}

@@ -1,0 +1,256 @@
+//! `quadgym._core.Expert` (any expert by config) and `benchmark_metrics` (the Rust benchmark's rows).
+
+use numpy::{PyArray1, PyReadonlyArray1, PyReadonlyArray2};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use quadgym_baselines::controllers::{Controller, ControllerConfig, ControllerKind};
+use quadgym_baselines::metrics;
+use quadgym_baselines::run::{Trace, disturbance_starts, run_episode};
+use quadgym_env_core::{RefSample, Scenario, State};
+
+use crate::errors::{Kind, guard, guard_detached, json_error, py_error};
+
+/// The reference as 12 numbers: position, velocity, acceleration, yaw, yaw rate, yaw acceleration.
+pub fn reference_to_vec(r: &RefSample) -> Vec<f64> {
+    let mut v = Vec::with_capacity(12);
+    v.extend_from_slice(&r.position_in_world_m);
+    v.extend_from_slice(&r.velocity_in_world_mps);
+    v.extend_from_slice(&r.acceleration_in_world_mps2);
+    v.extend_from_slice(&[r.yaw_rad, r.yaw_rate_radps, r.yaw_accel_radps2]);
+    v
+}
+
+fn reference_from_slice(py: Python<'_>, v: &[f64]) -> PyResult<RefSample> {
+    if v.len() != 12 {
+        return Err(py_error(
+            py,
+            Kind::Config,
+            format!("reference must have shape (12,), got ({},)", v.len()),
+        ));
+    }
+    Ok(RefSample {
+        position_in_world_m: [v[0], v[1], v[2]],
+        velocity_in_world_mps: [v[3], v[4], v[5]],
+        acceleration_in_world_mps2: [v[6], v[7], v[8]],
+        yaw_rad: v[9],
+        yaw_rate_radps: v[10],
+        yaw_accel_radps2: v[11],
+    })
+}
+
+fn state_from_slice(py: Python<'_>, v: &[f64]) -> PyResult<State> {
+    let a: [f64; 12] = v.try_into().map_err(|_| {
+        py_error(
+            py,
+            Kind::Config,
+            format!("state must have shape (12,), got ({},)", v.len()),
+        )
+    })?;
+    Ok(State::from_array(&a))
+}
+
+/// An expert controller.
+#[pyclass(name = "Expert", module = "quadgym._core")]
+pub struct PyExpert {
+    config: ControllerConfig,
+    inner: ControllerKind,
+}
+
+#[pymethods]
+impl PyExpert {
+    /// From a `ControllerConfig` JSON document (`{"type": "af-pd-smc", ...}`).
+    #[new]
+    fn new(py: Python<'_>, config_json: &str) -> PyResult<Self> {
+        let config: ControllerConfig = serde_json::from_str(config_json)
+            .map_err(|e| json_error(py, "controller config", &e))?;
+        let inner = guard(py, || config.build())?;
+        Ok(Self { config, inner })
+    }
+
+    #[getter]
+    fn name(&self) -> &'static str {
+        self.inner.name()
+    }
+
+    fn config_json(&self, py: Python<'_>) -> PyResult<String> {
+        serde_json::to_string(&self.config).map_err(|e| json_error(py, "controller config", &e))
+    }
+
+    fn reset(&mut self) {
+        self.inner.reset();
+    }
+
+    /// `(u3, u4, u5, u6)` for state (12,) and reference (12,) at `t_secs`.
+    fn __call__<'py>(
+        &mut self,
+        py: Python<'py>,
+        t_secs: f64,
+        state: PyReadonlyArray1<'py, f64>,
+        reference: PyReadonlyArray1<'py, f64>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let s = state_from_slice(py, state.as_slice()?)?;
+        let r = reference_from_slice(py, reference.as_slice()?)?;
+        let u = guard(py, || self.inner.control(t_secs, &s, &r))?;
+        Ok(PyArray1::from_vec(py, u.to_array().to_vec()))
+    }
+
+    /// The internals of the last call: per channel e, ė, s, k_p, k_d, switching, command, plus θ_d, φ_d.
+    fn internals<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let i = self.inner.internals();
+        let d = PyDict::new(py);
+        for (c, name) in quadgym_baselines::controllers::CHANNEL_NAMES
+            .iter()
+            .enumerate()
+        {
+            let ch = i.channels[c];
+            let cd = PyDict::new(py);
+            cd.set_item("error", ch.error)?;
+            cd.set_item("error_rate", ch.error_rate)?;
+            cd.set_item("surface", ch.surface)?;
+            cd.set_item("kp", ch.kp)?;
+            cd.set_item("kd", ch.kd)?;
+            cd.set_item("switching", ch.switching)?;
+            cd.set_item("command", ch.command)?;
+            d.set_item(*name, cd)?;
+        }
+        d.set_item("theta_d", i.pitch_desired_rad)?;
+        d.set_item("phi_d", i.roll_desired_rad)?;
+        Ok(d)
+    }
+}
+
+fn metrics_dict<'py>(py: Python<'py>, m: &metrics::Metrics) -> PyResult<Bound<'py, PyDict>> {
+    let json = serde_json::to_string(m).map_err(|e| json_error(py, "metrics", &e))?;
+    let loads = py.import("json")?.getattr("loads")?;
+    Ok(loads.call1((json,))?.cast_into::<PyDict>()?)
+}
+
+/// The metrics row `quadgym-bench` computes for `scenario` (preset name or TOML text) and controller config.
+#[pyfunction]
+#[pyo3(signature = (scenario, controller_json, seed=0))]
+pub fn benchmark_metrics<'py>(
+    py: Python<'py>,
+    scenario: &str,
+    controller_json: &str,
+    seed: u64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let scenario = load_scenario(py, scenario)?;
+    let config: ControllerConfig = serde_json::from_str(controller_json)
+        .map_err(|e| json_error(py, "controller config", &e))?;
+    let m = guard_detached(py, || {
+        run_episode(&scenario, &config, seed).map(|t| metrics::compute(&t))
+    })?;
+    metrics_dict(py, &m)
+}
+
+fn load_scenario(py: Python<'_>, spec: &str) -> PyResult<Scenario> {
+    let r = if spec.contains('=') || spec.contains('\n') {
+        Scenario::from_toml_str(spec)
+    } else {
+        Scenario::preset(spec)
+    };
+    r.map_err(|e| py_error(py, Kind::Config, e.to_string()))
+}
+
+/// NOTES §4 metrics of an episode recorded outside Rust (e.g. through the gymnasium env), computed by the same
+/// code as the benchmark. `states` (n, 12), `references` (n, 12), `inputs` (n, 4); internals-based metrics
+/// (TV of k_p, k_d, θ_d, φ_d) are 0 because the internals are not passed.
+#[pyfunction]
+#[pyo3(signature = (scenario, time_secs, states, references, inputs, control_dt_secs))]
+pub fn episode_metrics<'py>(
+    py: Python<'py>,
+    scenario: &str,
+    time_secs: PyReadonlyArray1<'py, f64>,
+    states: PyReadonlyArray2<'py, f64>,
+    references: PyReadonlyArray2<'py, f64>,
+    inputs: PyReadonlyArray2<'py, f64>,
+    control_dt_secs: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let scenario = load_scenario(py, scenario)?;
+    let t = time_secs.as_slice()?.to_vec();
+    let n = t.len();
+    let (s, r, u) = (states.as_array(), references.as_array(), inputs.as_array());
+    if s.shape() != [n, 12] || r.shape() != [n, 12] || u.shape() != [n, 4] {
+        return Err(py_error(
+            py,
+            Kind::Config,
+            format!(
+                "expected states ({n}, 12), references ({n}, 12), inputs ({n}, 4); got {:?}, {:?}, {:?}",
+                s.shape(),
+                r.shape(),
+                u.shape()
+            ),
+        ));
+    }
+    let mut trace = Trace {
+        scenario: scenario.name.clone(),
+        plant_mass_kg: scenario.params.mass_kg,
+        plant_hover_thrust_n: scenario.params.hover_thrust_n(),
+        control_dt_secs,
+        disturbance_starts_secs: disturbance_starts(&scenario),
+        time_secs: t,
+        internals: vec![quadgym_baselines::Internals::default(); n],
+        wind_force_n: vec![[0.0; 3]; n],
+        ..Trace::default()
+    };
+    for k in 0..n {
+        let row: Vec<f64> = s.row(k).to_vec();
+        trace.state.push(state_from_slice(py, &row)?);
+        let row: Vec<f64> = r.row(k).to_vec();
+        trace.reference.push(reference_from_slice(py, &row)?);
+        trace
+            .input
+            .push([u[[k, 0]], u[[k, 1]], u[[k, 2]], u[[k, 3]]]);
+    }
+    let m = metrics::compute(&trace);
+    metrics_dict(py, &m)
+}
+
+/// Runs env-core's own `Simulator` on `scenario_json` (a Rust `Scenario` document), holding each row of `inputs`
+/// (u3..u6) for one control step; returns the states at every control step, shape (n + 1, 12). This is the
+/// reference the gymnasium env is tested against.
+#[pyfunction]
+#[pyo3(signature = (scenario_json, inputs, seed))]
+pub fn simulate<'py>(
+    py: Python<'py>,
+    scenario_json: &str,
+    inputs: PyReadonlyArray2<'py, f64>,
+    seed: u64,
+) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
+    let scenario: Scenario =
+        serde_json::from_str(scenario_json).map_err(|e| json_error(py, "scenario", &e))?;
+    let u = inputs.as_array();
+    if u.ncols() != 4 {
+        return Err(py_error(
+            py,
+            Kind::Config,
+            format!("inputs must have shape (n, 4), got {:?}", u.shape()),
+        ));
+    }
+    let rows: Vec<[f64; 4]> = u
+        .rows()
+        .into_iter()
+        .map(|r| [r[0], r[1], r[2], r[3]])
+        .collect();
+    let states = guard_detached(py, || {
+        let mut sim = quadgym_env_core::Simulator::with_seed(&scenario, seed)?;
+        let mut out = vec![sim.state().to_array().to_vec()];
+        for row in &rows {
+            sim.step_control(&quadgym_env_core::Command::Virtual(
+                quadgym_env_core::PlantInput::from_array(*row),
+            ))?;
+            out.push(sim.state().to_array().to_vec());
+        }
+        Ok(out)
+    })?;
+    numpy::PyArray2::from_vec2(py, &states).map_err(|e| py_error(py, Kind::Internal, e.to_string()))
+}
+
+/// Panics inside the error guard, to prove that a Rust panic reaches Python as `quadgym.errors.InternalError`
+/// (a `QuadgymError`), not as a `BaseException`. Used by the test suite only.
+#[pyfunction]
+pub fn _raise_panic_for_tests(py: Python<'_>) -> PyResult<()> {
+    guard(py, || -> Result<(), quadgym_baselines::Error> {
+        panic!("deliberate panic from _raise_panic_for_tests")
+    })
+}

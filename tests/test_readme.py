@@ -1,0 +1,14 @@
+"""The README's Python quickstart is run as a test, so it cannot rot."""
+
+from __future__ import annotations
+
+import pathlib
+import re
+
+
+def test_readme_quickstart_runs() -> None:
+    readme = (pathlib.Path(__file__).parents[1] / "README.md").read_text()
+    blocks = re.findall(r"```python\n(.*?)```", readme, re.DOTALL)
+    assert blocks, "the README must contain a ```python quickstart"
+    for block in blocks:
+        exec(compile(block, "README.md", "exec"), {})
