@@ -302,6 +302,7 @@ pub struct QuadEnv {
     control_steps: u64,
     max_control_steps: u64,
     finished: bool,
+    record_actions: bool,
 }
 
 impl QuadEnv {
@@ -334,7 +335,17 @@ impl QuadEnv {
             control_steps: 0,
             max_control_steps,
             finished: false,
+            record_actions: true,
         })
+    }
+
+    /// Whether the episode's actions are kept for [`Self::snapshot`] (default true). Batched envs turn it off:
+    /// the log costs memory and time and they are not serialised.
+    pub fn set_record_actions(&mut self, record: bool) {
+        self.record_actions = record;
+        if !record {
+            self.actions = Vec::new();
+        }
     }
 
     /// The config.
@@ -459,6 +470,13 @@ impl QuadEnv {
     /// The current observation (fresh vector).
     pub fn observation(&self) -> Vec<f32> {
         let mut out = Vec::with_capacity(self.observation_size());
+        self.write_observation(&mut out);
+        out
+    }
+
+    /// Writes the current observation into `out` (cleared first).
+    pub fn write_observation(&self, out: &mut Vec<f32>) {
+        out.clear();
         if let Some(sim) = &self.sim {
             task::observation(
                 &self.config.task,
@@ -466,10 +484,9 @@ impl QuadEnv {
                 sim.time_secs(),
                 sim.reference(),
                 &self.previous_action,
-                &mut out,
+                out,
             );
         }
-        out
     }
 
     fn check_action(&self, action: &[f64]) -> Result<()> {
@@ -492,7 +509,10 @@ impl QuadEnv {
         let sim = self.sim.as_ref().ok_or(Error::NotReset)?;
         let s = &self.config.action_scaling;
         let mg = self.nominal.mass_kg * self.nominal.gravity_mps2;
-        let a: Vec<f64> = action.iter().map(|v| v.clamp(-1.0, 1.0)).collect();
+        let mut a = [0.0; 12];
+        for (dst, v) in a.iter_mut().zip(action) {
+            *dst = v.clamp(-1.0, 1.0);
+        }
         let t = sim.time_secs();
         let state = *sim.state();
         let reference = sim.reference_now();
@@ -540,6 +560,17 @@ impl QuadEnv {
     /// [`Error::NotReset`] before the first reset, [`Error::EpisodeOver`] after the episode ended,
     /// [`Error::ActionShape`] / [`Error::NonFiniteAction`] for a bad action (nothing moves then).
     pub fn step(&mut self, action: &[f64]) -> Result<StepResult> {
+        let mut observation = Vec::with_capacity(self.observation_size());
+        let r = self.step_into(action, &mut observation)?;
+        Ok(StepResult { observation, ..r })
+    }
+
+    /// [`Self::step`] writing the observation into `observation` (reused, no allocation); the returned
+    /// `observation` field is empty.
+    ///
+    /// # Errors
+    /// As [`Self::step`].
+    pub fn step_into(&mut self, action: &[f64], observation: &mut Vec<f32>) -> Result<StepResult> {
         if self.sim.is_none() {
             return Err(Error::NotReset);
         }
@@ -559,7 +590,9 @@ impl QuadEnv {
         let sim = self.sim.as_mut().ok_or(Error::NotReset)?;
         let applied = sim.model().applied_input(sim.state(), &command);
         let stepped = sim.step_control(&command).map(|_| ());
-        self.actions.push(action.to_vec());
+        if self.record_actions {
+            self.actions.push(action.to_vec());
+        }
         self.last_input = PlantInput::from_array(applied);
         self.control_steps += 1;
         let state = *sim.state();
@@ -571,21 +604,26 @@ impl QuadEnv {
             Err(e) => return Err(e.into()),
             Ok(()) => task::termination(&self.config.task, &state, &reference),
         };
-        let clipped: Vec<f64> = action.iter().map(|v| v.clamp(-1.0, 1.0)).collect();
+        let mut clipped = [0.0; 12];
+        let n = action.len();
+        for (dst, v) in clipped.iter_mut().zip(action) {
+            *dst = v.clamp(-1.0, 1.0);
+        }
         let terminated = reason.is_some();
         let terms = task::reward(
             &self.config.task,
             &state,
             &reference,
-            &clipped,
+            &clipped[..n],
             &self.previous_action,
             terminated,
         );
-        self.previous_action = clipped;
+        self.previous_action.copy_from_slice(&clipped[..n]);
         let truncated = !terminated && self.control_steps >= self.max_control_steps;
         self.finished = terminated || truncated;
+        self.write_observation(observation);
         Ok(StepResult {
-            observation: self.observation(),
+            observation: Vec::new(),
             reward: terms.total(),
             terms,
             terminated,

@@ -73,6 +73,20 @@ pub enum Error {
         /// The value.
         value: f64,
     },
+    /// A batch of actions has the wrong size.
+    #[error("action batch has {got} values, expected shape ({}, {})", expected[0], expected[1])]
+    BatchShape {
+        /// (num_envs, action_size).
+        expected: [usize; 2],
+        /// Number of values given.
+        got: usize,
+    },
+    /// An env of a batch failed.
+    #[error("{message}")]
+    Batch {
+        /// Which env and why.
+        message: String,
+    },
     /// `step` before the first `reset`.
     #[error("step called before reset; call reset() first")]
     NotReset,

@@ -37,6 +37,7 @@ pub mod metrics;
 pub mod plots;
 pub mod report;
 pub mod run;
+pub mod vector;
 
 // Public items
 pub use controllers::{

@@ -254,3 +254,35 @@ pub fn _raise_panic_for_tests(py: Python<'_>) -> PyResult<()> {
         panic!("deliberate panic from _raise_panic_for_tests")
     })
 }
+
+/// Benchmark helper: env-core's raw `BatchSimulator` (reduced model, RK4, 1 ms, paper wind steps, hover
+/// inputs) for `steps` steps of `num_envs` envs on `threads` threads; returns env-steps per second.
+#[pyfunction]
+pub fn _bench_raw_batch(
+    py: Python<'_>,
+    num_envs: usize,
+    steps: usize,
+    threads: usize,
+) -> PyResult<f64> {
+    guard_detached(py, || {
+        let scenario = Scenario {
+            wind: vec![quadgym_env_core::WindConfig::paper_steps()],
+            ..Scenario::hover()
+        };
+        let inputs =
+            vec![quadgym_env_core::PlantInput::hover(scenario.params.hover_thrust_n()); num_envs];
+        let mut batch = quadgym_env_core::BatchSimulator::new(
+            &scenario,
+            num_envs,
+            0,
+            quadgym_env_core::BatchConfig {
+                threads: Some(threads),
+            },
+        )?;
+        let start = std::time::Instant::now();
+        for _ in 0..steps {
+            batch.step(&inputs)?;
+        }
+        Ok((num_envs * steps) as f64 / start.elapsed().as_secs_f64())
+    })
+}

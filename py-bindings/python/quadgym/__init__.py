@@ -12,7 +12,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from quadgym import experts
+from quadgym import experts, vector
 from quadgym._core import __version__
 from quadgym.envs import HoverEnv, PaperArcEnv, QuadgymEnv, TrackEnv
 from quadgym.errors import ActionError, ConfigError, InternalError, QuadgymError, ResetNeededError, SimulationError
@@ -31,13 +31,16 @@ __all__ = [
     "__version__",
     "collect_demonstrations",
     "experts",
+    "vector",
 ]
 
 ENV_IDS = ("quadgym/Hover-v0", "quadgym/Track-v0", "quadgym/PaperArc-v0")
 
-for _id, _cls in zip(ENV_IDS, ("HoverEnv", "TrackEnv", "PaperArcEnv"), strict=True):
+for _id, _cls in zip(ENV_IDS, ("Hover", "Track", "PaperArc"), strict=True):
     if _id not in gym.registry:
-        gym.register(id=_id, entry_point=f"quadgym.envs:{_cls}")
+        gym.register(
+            id=_id, entry_point=f"quadgym.envs:{_cls}Env", vector_entry_point=f"quadgym.vector:{_cls}VectorEnv"
+        )
 
 
 def collect_demonstrations(

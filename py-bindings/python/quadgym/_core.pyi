@@ -8,7 +8,9 @@ from numpy.typing import NDArray
 __all__ = [
     "Expert",
     "QuadEnv",
+    "QuadVecEnv",
     "__version__",
+    "_bench_raw_batch",
     "_raise_panic_for_tests",
     "benchmark_metrics",
     "episode_metrics",
@@ -74,3 +76,36 @@ def episode_metrics(
 ) -> dict[str, object]: ...
 def simulate(scenario_json: str, inputs: NDArray[np.float64], seed: int) -> NDArray[np.float64]: ...
 def _raise_panic_for_tests() -> None: ...
+def _bench_raw_batch(num_envs: int, steps: int, threads: int) -> float: ...
+
+@final
+class QuadVecEnv:
+    def __new__(cls, config_json: str, num_envs: int, threads: int, same_step: bool = False) -> QuadVecEnv: ...
+    @property
+    def num_envs(self) -> int: ...
+    @property
+    def threads(self) -> int: ...
+    def reset(
+        self, seed: int | None = None, mask: NDArray[np.bool_] | None = None
+    ) -> tuple[
+        NDArray[np.float32],
+        NDArray[np.float64],
+        NDArray[np.bool_],
+        NDArray[np.bool_],
+        dict[str, NDArray[np.float64]],
+        list[tuple[int, str]],
+        list[tuple[int, NDArray[np.float32]]],
+    ]: ...
+    def step(
+        self, actions: NDArray[np.float64]
+    ) -> tuple[
+        NDArray[np.float32],
+        NDArray[np.float64],
+        NDArray[np.bool_],
+        NDArray[np.bool_],
+        dict[str, NDArray[np.float64]],
+        list[tuple[int, str]],
+        list[tuple[int, NDArray[np.float32]]],
+    ]: ...
+    def expert_actions(self, name: str) -> NDArray[np.float32]: ...
+    def states(self) -> NDArray[np.float64]: ...

@@ -1,0 +1,169 @@
+"""The native batched ``gymnasium.vector.VectorEnv``: all envs step in one Rust call, GIL released, on threads.
+
+``gymnasium.make_vec("quadgym/Track-v0", num_envs=N)`` returns it (the ids register a ``vector_entry_point``).
+Autoreset follows ``AutoresetMode.NEXT_STEP``; ``reset(options={"reset_mask": mask})`` resets only the masked
+envs; env i is seeded ``seed + i`` and its trajectory equals a scalar env seeded ``seed + i``, whatever N or
+the thread count. Threads: the ``threads`` keyword, else the ``QUADGYM_NUM_THREADS`` environment variable, else
+the available cores; with 1 thread nothing is spawned.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+from gymnasium.vector import AutoresetMode
+from gymnasium.vector.utils import batch_space
+from numpy.typing import NDArray
+
+from quadgym import _core
+from quadgym.envs import HoverEnv, PaperArcEnv, QuadgymEnv, TrackEnv
+from quadgym.errors import ActionError, ConfigError
+
+__all__ = ["QuadgymVectorEnv", "resolve_threads"]
+
+THREADS_ENV_VAR = "QUADGYM_NUM_THREADS"
+
+
+def resolve_threads(threads: int | None) -> int:
+    """The thread count: ``threads``, else ``$QUADGYM_NUM_THREADS``, else the cores this process may use."""
+    if threads is None:
+        raw = os.environ.get(THREADS_ENV_VAR)
+        if raw is not None:
+            try:
+                threads = int(raw)
+            except ValueError as e:
+                raise ConfigError(f"invalid {THREADS_ENV_VAR}={raw!r}; expected a positive integer") from e
+        else:
+            threads = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    if not isinstance(threads, int) or threads < 1:
+        raise ConfigError(f"invalid threads={threads!r}; expected a positive integer")
+    return threads
+
+
+def _template(env_class: type[QuadgymEnv], max_episode_steps: int | None, kwargs: dict[str, Any]) -> QuadgymEnv:
+    env = env_class(**kwargs)
+    if max_episode_steps is not None:
+        if not isinstance(max_episode_steps, int) or max_episode_steps < 1:
+            raise ConfigError(f"invalid max_episode_steps={max_episode_steps!r}; expected a positive integer")
+        scenario = env._config["scenario"]
+        control_dt = scenario["physics_dt_secs"] * scenario["control_decimation"]
+        env = env_class(**{**kwargs, "episode_secs": max_episode_steps * control_dt})
+    return env
+
+
+class QuadgymVectorEnv(gym.vector.VectorEnv[NDArray[np.float32], NDArray[np.float32], NDArray[np.float32]]):
+    """``num_envs`` quadgym environments of one configuration, stepped natively. Keywords as the scalar env."""
+
+    metadata: ClassVar[dict[str, Any]] = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+    env_class: ClassVar[type[QuadgymEnv]] = QuadgymEnv
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        *,
+        threads: int | None = None,
+        max_episode_steps: int | None = None,
+        _same_step: bool = False,
+        **kwargs: Any,
+    ) -> None:
+        if not isinstance(num_envs, int) or num_envs < 1:
+            raise ConfigError(f"invalid num_envs={num_envs!r}; expected a positive integer")
+        self._template = _template(self.env_class, max_episode_steps, kwargs)
+        self._kwargs = kwargs
+        self.num_envs = num_envs
+        self.single_observation_space = self._template.observation_space
+        self.single_action_space = self._template.action_space
+        self.observation_space = batch_space(self.single_observation_space, num_envs)
+        self.action_space = batch_space(self.single_action_space, num_envs)
+        self.render_mode = None
+        self._internal = _core.QuadVecEnv(
+            json.dumps(self._template._config), num_envs, resolve_threads(threads), _same_step
+        )
+        self._action_shape = (num_envs, *self.single_action_space.shape)
+
+    @property
+    def threads(self) -> int:
+        """Threads taking part in a step (small batches use fewer than requested)."""
+        return self._internal.threads
+
+    def _info(
+        self, terms: dict[str, NDArray[np.float64]], reasons: list[tuple[int, str]], terminated: NDArray[np.bool_]
+    ) -> dict[str, Any]:
+        info: dict[str, Any] = {"reward_terms": terms, "_reward_terms": np.ones(self.num_envs, dtype=bool)}
+        if reasons:
+            names = np.full(self.num_envs, "", dtype=object)
+            for i, name in reasons:
+                names[i] = name
+            info["termination_reason"] = names
+            info["_termination_reason"] = terminated.copy()
+        return info
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        if seed is not None and (not isinstance(seed, (int, np.integer)) or seed < 0):
+            raise ConfigError(f"invalid seed={seed!r}; expected a non-negative integer (env i gets seed + i)")
+        mask = None
+        if options:
+            unknown = sorted(set(options) - {"reset_mask"})
+            if unknown:
+                raise ConfigError(f"unknown reset option(s) {unknown}; allowed: 'reset_mask'")
+            mask = np.asarray(options["reset_mask"])
+            if mask.dtype != np.bool_ or mask.shape != (self.num_envs,):
+                raise ConfigError(
+                    f"reset_mask must be a bool array of shape ({self.num_envs},), got {mask.dtype} {mask.shape}"
+                )
+        obs, *_ = self._internal.reset(None if seed is None else int(seed), mask)
+        return obs, {}
+
+    def step(
+        self, actions: Any
+    ) -> tuple[NDArray[np.float32], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]]:
+        obs, rewards, terminated, truncated, terms, reasons, _ = self._internal.step(self._validated(actions))
+        return obs, rewards, terminated, truncated, self._info(terms, reasons, terminated)
+
+    def _validated(self, actions: Any) -> NDArray[np.float64]:
+        """The actions as a contiguous float64 (num_envs, action_size) array, or an ActionError."""
+        arr = np.asarray(actions)
+        if arr.dtype.kind not in "fiu":
+            raise ActionError(
+                f"actions must be a real numeric array of shape {self._action_shape}, got dtype {arr.dtype}"
+            )
+        if arr.shape != self._action_shape:
+            raise ActionError(f"actions must have shape {self._action_shape}, got {arr.shape}")
+        arr = np.ascontiguousarray(arr, dtype=np.float64)
+        if not np.all(np.isfinite(arr)):
+            env, comp = np.argwhere(~np.isfinite(arr))[0]
+            raise ActionError(f"action of env {env}, component {comp} is {arr[env, comp]}; actions must be finite")
+        return arr
+
+    def expert_actions(self, name: str = "af-pd-smc") -> NDArray[np.float32]:
+        """Expert ``name``'s action for every env, (num_envs, action_size)."""
+        return self._internal.expert_actions(name)
+
+    @property
+    def states(self) -> NDArray[np.float64]:
+        """States of every env, (num_envs, 12), in the documented order."""
+        return self._internal.states()
+
+
+class HoverVectorEnv(QuadgymVectorEnv):
+    """Vector version of ``quadgym/Hover-v0``."""
+
+    env_class = HoverEnv
+
+
+class TrackVectorEnv(QuadgymVectorEnv):
+    """Vector version of ``quadgym/Track-v0``."""
+
+    env_class = TrackEnv
+
+
+class PaperArcVectorEnv(QuadgymVectorEnv):
+    """Vector version of ``quadgym/PaperArc-v0``."""
+
+    env_class = PaperArcEnv

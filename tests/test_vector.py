@@ -1,0 +1,168 @@
+"""The native VectorEnv and the SB3 adapter: gymnasium's vector contract, agreement with scalar envs,
+autoreset semantics, SB3 conformance and a short PPO run."""
+
+from __future__ import annotations
+
+import sys
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import quadgym
+from gymnasium.vector import AutoresetMode
+from quadgym import ActionError, ConfigError, ResetNeededError
+
+KW = {"episode_secs": 0.3}  # 30 control steps: episodes end inside every test
+
+
+def actions_for(step: int, n: int, size: int = 4) -> np.ndarray:
+    rng = np.random.default_rng(step)
+    return rng.uniform(-0.3, 0.3, (n, size)).astype(np.float32)
+
+
+def test_make_vec_returns_the_native_vector_env_with_batched_spaces() -> None:
+    v = gym.make_vec("quadgym/Track-v0", num_envs=5, max_episode_steps=20)
+    assert isinstance(v, quadgym.vector.QuadgymVectorEnv)
+    assert v.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
+    assert v.observation_space.shape == (5, *v.single_observation_space.shape)
+    assert v.action_space.shape == (5, 4)
+    obs, info = v.reset(seed=0)
+    assert obs.shape == (5, 28) and obs.dtype == np.float32 and v.observation_space.contains(obs)
+    for _k in range(20):
+        obs, _rewards, _terminated, truncated, info = v.step(v.action_space.sample())
+        assert info["reward_terms"]["alive"].shape == (5,) and info["_reward_terms"].all()
+    assert truncated.all(), "max_episode_steps=20 sets the episode length"
+
+
+@pytest.mark.parametrize("env_id", quadgym.ENV_IDS)
+@pytest.mark.parametrize("threads", [1, 2])
+def test_env_i_equals_a_scalar_env_seeded_seed_plus_i(env_id: str, threads: int) -> None:
+    n, seed = 37, 100
+    v = gym.make_vec(env_id, num_envs=n, threads=threads, **KW)
+    obs, _ = v.reset(seed=seed)
+    scalars = [gym.make(env_id, **KW) for _ in (0, 17, 36)]
+    scalar_obs = [s.reset(seed=seed + i)[0] for s, i in zip(scalars, (0, 17, 36), strict=True)]
+    for s, i in zip(scalar_obs, (0, 17, 36), strict=True):
+        np.testing.assert_array_equal(obs[i], s)
+    for k in range(25):
+        a = actions_for(k, n)
+        obs, rewards, terminated, truncated, _ = v.step(a)
+        for env, i in zip(scalars, (0, 17, 36), strict=True):
+            o, r, te, tr, _ = env.step(a[i])
+            np.testing.assert_array_equal(obs[i], o)
+            assert (rewards[i], terminated[i], truncated[i]) == (r, te, tr)
+
+
+def test_results_do_not_depend_on_batch_size_or_threads() -> None:
+    def run(n: int, threads: int) -> np.ndarray:
+        v = gym.make_vec("quadgym/Track-v0", num_envs=n, threads=threads, **KW)
+        assert v.unwrapped.threads == min(threads, -(-n // 16))
+        v.reset(seed=3)
+        out = []
+        for k in range(40):
+            # The first 8 envs get the same actions whatever n is.
+            out.append(v.step(actions_for(k, 64)[:n])[0][:8].copy())
+        return np.array(out)
+
+    reference = run(64, 2)
+    np.testing.assert_array_equal(reference, run(64, 1))
+    np.testing.assert_array_equal(reference, run(8, 1))
+    np.testing.assert_array_equal(reference, run(33, 2))
+
+
+def test_next_step_autoreset_and_reset_mask() -> None:
+    v = gym.make_vec("quadgym/Hover-v0", num_envs=3, **KW)
+    v.reset(seed=0)
+    for _ in range(30):
+        _, rewards, terminated, truncated, _ = v.step(np.zeros((3, 4), dtype=np.float32))
+    assert truncated.all()
+    _obs, rewards, terminated, truncated, _ = v.step(np.ones((3, 4), dtype=np.float32))
+    assert (rewards == 0).all() and not terminated.any() and not truncated.any(), "the step after the end resets"
+    # reset_mask resets only the masked envs.
+    before = v.step(np.zeros((3, 4), dtype=np.float32))[0]
+    after, _ = v.reset(seed=5, options={"reset_mask": np.array([False, True, False])})
+    np.testing.assert_array_equal(after[0], before[0])
+    np.testing.assert_array_equal(after[2], before[2])
+    single = gym.make("quadgym/Hover-v0", **KW)
+    np.testing.assert_array_equal(after[1], single.reset(seed=6)[0])
+
+
+def test_bad_action_batches_raise_the_scalar_errors() -> None:
+    v = gym.make_vec("quadgym/Hover-v0", num_envs=2, **KW)
+    with pytest.raises(ResetNeededError):
+        v.step(np.zeros((2, 4)))
+    v.reset(seed=0)
+    with pytest.raises(ActionError, match=r"\(2, 4\)"):
+        v.step(np.zeros((2, 3)))
+    with pytest.raises(ActionError, match="finite"):
+        v.step(np.array([[0, 0, 0, 0], [0, np.nan, 0, 0]], dtype=np.float32))
+    with pytest.raises(ActionError, match="dtype"):
+        v.step(np.full((2, 4), "x"))
+    with pytest.raises(ConfigError, match="reset_mask"):
+        v.reset(options={"reset_mask": np.array([True])})
+    with pytest.raises(ConfigError, match="threads"):
+        gym.make_vec("quadgym/Hover-v0", num_envs=2, threads=0)
+
+
+def test_thread_count_from_keyword_and_environment(monkeypatch: pytest.MonkeyPatch) -> None:
+    assert quadgym.vector.resolve_threads(3) == 3
+    monkeypatch.setenv("QUADGYM_NUM_THREADS", "1")
+    v = gym.make_vec("quadgym/Hover-v0", num_envs=64)
+    assert v.unwrapped.threads == 1
+    monkeypatch.setenv("QUADGYM_NUM_THREADS", "two")
+    with pytest.raises(ConfigError, match="QUADGYM_NUM_THREADS"):
+        quadgym.vector.resolve_threads(None)
+
+
+def test_import_quadgym_does_not_import_torch() -> None:
+    import subprocess
+
+    code = (
+        "import sys, quadgym, gymnasium as g; g.make_vec('quadgym/Hover-v0', num_envs=2); print('torch' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
+
+
+sb3 = pytest.importorskip("stable_baselines3", reason="stable-baselines3 (and torch) could not be installed")
+
+
+def test_sb3_vec_env_conformance_and_terminal_observation() -> None:
+    from quadgym.sb3 import QuadgymVecEnv
+    from stable_baselines3.common.vec_env import VecEnv
+
+    env = QuadgymVecEnv("quadgym/Hover-v0", num_envs=4, seed=0, **KW)
+    assert isinstance(env, VecEnv) and env.num_envs == 4
+    obs = env.reset()
+    assert obs.shape == (4, 28) and env.reset_infos == [{}, {}, {}, {}]
+    # Shadow scalar env 2 to know the true last observation.
+    shadow = gym.make("quadgym/Hover-v0", **KW)
+    shadow.reset(seed=2)
+    for k in range(30):
+        a = actions_for(k, 4)
+        obs, _rewards, dones, infos = env.step(a)
+        s_obs, _, _s_term, _s_trunc, _ = shadow.step(a[2])
+        if not dones[2]:
+            assert infos[2] == {}
+            np.testing.assert_array_equal(obs[2], s_obs)
+    assert dones.all()
+    np.testing.assert_array_equal(infos[2]["terminal_observation"], s_obs)
+    assert infos[2]["TimeLimit.truncated"] is True
+    assert env.seed(7) == [7, 8, 9, 10]
+    assert env.get_attr("observation_space")[0] == env.observation_space
+    env.set_attr("custom", 5)
+    assert env.get_attr("custom", [0, 1]) == [5, 5]
+    assert env.env_is_wrapped(gym.Wrapper) == [False] * 4
+    experts = env.env_method("expert_action", "af-pd-smc", indices=[1, 3])
+    assert len(experts) == 2 and experts[0].shape == (4,)
+    env.close()
+
+
+def test_ppo_runs_2048_steps_on_8_envs() -> None:
+    from quadgym.sb3 import QuadgymVecEnv
+    from stable_baselines3 import PPO
+
+    env = QuadgymVecEnv("quadgym/Track-v0", num_envs=8, seed=0, episode_secs=2.0)
+    model = PPO("MlpPolicy", env, n_steps=256, batch_size=256, n_epochs=1, seed=0, device="cpu", verbose=0)
+    model.learn(total_timesteps=2048)
+    assert model.num_timesteps >= 2048
