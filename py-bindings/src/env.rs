@@ -1,6 +1,6 @@
 //! `quadgym._core.QuadEnv`: the Rust environment of `quadgym_baselines::env`, with numpy at the edge.
 
-use numpy::{PyArray1, PyReadonlyArray1};
+use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use quadgym_baselines::env::{EnvConfig, EnvSnapshot, QuadEnv};
@@ -73,11 +73,12 @@ impl PyQuadEnv {
     }
 
     /// One control step: `(obs, reward, terminated, truncated, reward_terms, termination_reason)`.
+    /// `action` is a 1-D float32 or float64 array; its length and finiteness are checked here.
     #[allow(clippy::type_complexity)]
     fn step<'py>(
         &mut self,
         py: Python<'py>,
-        action: PyReadonlyArray1<'py, f64>,
+        action: &Bound<'py, PyAny>,
     ) -> PyResult<(
         Bound<'py, PyArray1<f32>>,
         f64,
@@ -86,8 +87,25 @@ impl PyQuadEnv {
         Bound<'py, PyDict>,
         Option<&'static str>,
     )> {
-        let action = action.as_slice()?;
-        let r = guard(py, || self.0.step(action))?;
+        let mut widened = Vec::new();
+        let r = if let Ok(a) = action.cast::<PyArray1<f64>>() {
+            let view = a.readonly();
+            let slice = view.as_slice()?;
+            guard(py, || self.0.step(slice))?
+        } else if let Ok(a) = action.cast::<PyArray1<f32>>() {
+            let view = a.readonly();
+            widened.extend(view.as_slice()?.iter().map(|v| f64::from(*v)));
+            guard(py, || self.0.step(&widened))?
+        } else {
+            return Err(crate::errors::py_error(
+                py,
+                crate::errors::Kind::Action,
+                format!(
+                    "action must be a 1-D float32 or float64 array of shape ({},)",
+                    self.0.action_size()
+                ),
+            ));
+        };
         let terms = PyDict::new(py);
         for (name, value) in r.terms.named() {
             terms.set_item(name, value)?;

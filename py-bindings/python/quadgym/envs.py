@@ -212,6 +212,9 @@ def build_config(options: dict[str, Any]) -> dict[str, Any]:
     }
 
 
+_FAST_DTYPES = (np.dtype(np.float32), np.dtype(np.float64))
+
+
 def _as_action(action: Any, size: int) -> NDArray[np.float64]:
     arr = np.asarray(action)
     if arr.dtype.kind not in "fiu":
@@ -319,7 +322,10 @@ class QuadgymEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         return obs, {"episode_seed": self._internal.episode_seed, "plant_mass_kg": self._internal.plant_mass_kg}
 
     def step(self, action: Any) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
-        obs, reward, terminated, truncated, terms, reason = self._internal.step(_as_action(action, self._n))
+        # Fast path: 1-D float32/float64 arrays go straight to Rust, which checks length and finiteness.
+        if type(action) is not np.ndarray or action.dtype not in _FAST_DTYPES or action.ndim != 1:
+            action = _as_action(action, self._n)
+        obs, reward, terminated, truncated, terms, reason = self._internal.step(action)
         info: dict[str, Any] = {"reward_terms": terms, "time": self._internal.time_secs}
         if reason is not None:
             info["termination_reason"] = reason
