@@ -22,7 +22,7 @@ PYTHON ?= python3
 PY := $(VENV)/bin/python
 # torch (for SB3) is only on PyPI; installing it once into the (cached) venv is part of the set-up.
 PY_DEPS := "gymnasium==1.4.*" "numpy>=1.26" "pytest>=8" "ruff>=0.6" "mypy>=1.10" "maturin>=1.9.4,<2" \
-	"cloudpickle>=3" "stable-baselines3==2.9.*"
+	"cloudpickle>=3" "stable-baselines3==2.9.*" "mcap>=1.2"
 
 .PHONY: help paper test check rust-check py-check py-develop venv bench clean
 
@@ -30,18 +30,18 @@ help: ## List the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-12s %s\n", $$1, $$2}'
 
 paper: ## Main job: the paper benchmark (A and B, all experts, ±2 %/±20 % gains, plant 1.5/1.0/2.0 kg) into runs/paper
-	$(CARGO) run --release --locked -p quadgym-baselines --bin quadgym-bench -- \
+	$(CARGO) run --release --locked -p quadgym-logs --bin quadgym-bench -- \
 		--scenario paper-a --scenario paper-b \
 		--gain-spread 0.02 --gain-spread 0.2 \
 		--mass 1.5 --mass 1.0 --mass 2.0 \
-		--out $(PAPER_OUT)
+		--out $(PAPER_OUT) --mcap $(PAPER_OUT)/paper.mcap
 
 test: check ## Every test and gate (what CI runs)
 
 check: rust-check py-check
 
 $(VENV)/.deps-installed: Makefile
-	$(PYTHON) -m venv $(VENV)
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet $(PY_DEPS)
 	touch $@

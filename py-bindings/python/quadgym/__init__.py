@@ -12,7 +12,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from quadgym import experts, vector
+from quadgym import experts, logs, vector
 from quadgym._core import __version__
 from quadgym.envs import HoverEnv, PaperArcEnv, QuadgymEnv, TrackEnv
 from quadgym.errors import ActionError, ConfigError, InternalError, QuadgymError, ResetNeededError, SimulationError
@@ -31,6 +31,7 @@ __all__ = [
     "__version__",
     "collect_demonstrations",
     "experts",
+    "logs",
     "vector",
 ]
 

@@ -13,6 +13,7 @@ use quadgym_baselines::report::{self, ResultRow};
 use quadgym_baselines::run::{Trace, run_episode};
 use quadgym_baselines::{ControllerConfig, Error, metrics, plots};
 use quadgym_env_core::Scenario;
+use quadgym_logs::{EpisodeMeta, Recorder, RecorderConfig};
 use rayon::prelude::*;
 
 /// Reproduces the paper's experiment: every scenario × controller × gain spread × plant mass × seed.
@@ -43,12 +44,20 @@ struct Args {
     /// Worker threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
+    /// Record the runs at the scenarios' own plant mass into this MCAP file (Foxglove), one episode per run.
+    #[arg(long, value_name = "PATH")]
+    mcap: Option<PathBuf>,
+    /// Logging rate for --mcap, Hz.
+    #[arg(long, default_value_t = 100.0)]
+    log_rate_hz: f64,
 }
 
 struct Job {
     scenario: Scenario,
     controller: ControllerConfig,
     seed: u64,
+    /// The run is at the scenario file's own plant mass (these are the ones recorded with --mcap).
+    nominal_mass: bool,
 }
 
 fn load_scenario(spec: &str) -> Result<Scenario, Error> {
@@ -102,6 +111,7 @@ fn build_jobs(args: &Args) -> Result<Vec<Job>, Error> {
                             scenario: scenario.clone(),
                             controller: controller.clone(),
                             seed: scenario.seed.wrapping_add(k),
+                            nominal_mass: (mass - base.params.mass_kg).abs() < 1e-12,
                         });
                     }
                 }
@@ -175,6 +185,37 @@ fn run(args: &Args) -> Result<(), Error> {
         )?;
     }
 
+    let mut recorded = 0;
+    if let Some(path) = &args.mcap {
+        let control_dt = jobs.first().map_or(0.001, |j| j.scenario.control_dt_secs());
+        let config = RecorderConfig {
+            rate_hz: args.log_rate_hz,
+            mcap: Some(path.clone()),
+        };
+        // An unwritable path fails here, before anything else is written; the results above are already saved.
+        let mut recorder = Recorder::new(&config, control_dt).map_err(|e| Error::Io {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        })?;
+        for (job, trace) in jobs.iter().zip(&traces).filter(|(j, _)| j.nominal_mass) {
+            let meta = EpisodeMeta {
+                scenario_toml: job.scenario.to_toml_string()?,
+                scenario: job.scenario.name.clone(),
+                seed: job.seed,
+                controller: format!("{} (gain spread {})", trace.controller, trace.gain_spread),
+            };
+            if let Err(e) = recorder.record_trace(trace, &meta) {
+                eprintln!("quadgym-bench: warning: recording stopped: {e}");
+                break;
+            }
+            recorded += 1;
+        }
+        recorder.finish().map_err(|e| Error::Io {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        })?;
+    }
+
     let mut plot_count = 0;
     if !args.no_plots {
         // One figure set per (scenario, mass, spread, seed); SMC and PID join every spread's set.
@@ -216,6 +257,13 @@ fn run(args: &Args) -> Result<(), Error> {
         traces.len(),
         out.display()
     );
+    if let Some(path) = &args.mcap {
+        eprintln!(
+            "recorded {recorded} episodes into {} — open it in Foxglove (File > Open local file); read it in Python \
+             with quadgym.logs.read_mcap(path)",
+            path.display()
+        );
+    }
     Ok(())
 }
 

@@ -1,0 +1,35 @@
+//! The one error type of `logs`.
+
+use thiserror::Error;
+
+/// Everything that can go wrong while recording. Every variant names the file.
+#[derive(Debug, Error)]
+pub enum Error {
+    /// The file could not be created or written (unwritable path, full disk, ...).
+    #[error("cannot write log file `{path}`: {message}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The OS or writer message.
+        message: String,
+    },
+    /// The sink already failed or was finished; nothing more is written to it.
+    #[error(
+        "log file `{path}` is closed after an earlier error or finish; nothing more is written to it"
+    )]
+    Closed {
+        /// The file.
+        path: String,
+    },
+    /// A message could not be encoded.
+    #[error("cannot encode a log message for `{path}`: {message}")]
+    Encode {
+        /// The file.
+        path: String,
+        /// The encoder's message.
+        message: String,
+    },
+}
+
+/// Shorthand for `Result<T, logs::Error>`.
+pub type Result<T> = std::result::Result<T, Error>;

@@ -1,0 +1,123 @@
+//! MCAP round trip: a recorded episode read back with the `mcap` crate has one message per logged step on each
+//! channel (two on `/tf`), strictly increasing log times per channel, Foxglove's exact schema names with
+//! `jsonschema` / `json` encodings, and the simulation's own values. An unwritable path is a typed error.
+#![allow(
+    clippy::unwrap_used,
+    clippy::float_cmp,
+    clippy::cast_possible_truncation,
+    clippy::cast_sign_loss
+)]
+
+use std::collections::BTreeMap;
+
+use quadgym_baselines::{ControllerConfig, run::run_episode};
+use quadgym_env_core::Scenario;
+use quadgym_logs::{EpisodeMeta, Error, Recorder, RecorderConfig};
+
+#[test]
+fn recorded_episodes_read_back_exactly() {
+    let dir = std::env::temp_dir().join(format!("quadgym-logs-{}", std::process::id()));
+    let path = dir.join("two.mcap");
+    let scenario = Scenario {
+        duration_secs: 3.0,
+        ..Scenario::paper_b()
+    };
+    let trace = run_episode(
+        &scenario,
+        &ControllerConfig::by_name("af-pd-smc", 0.02).unwrap(),
+        0,
+    )
+    .unwrap();
+    let mut rec = Recorder::new(
+        &RecorderConfig {
+            mcap: Some(path.clone()),
+            ..RecorderConfig::default()
+        },
+        0.001,
+    )
+    .unwrap();
+    assert_eq!(rec.every(), 10, "100 Hz logging of 1 kHz control");
+    let meta = EpisodeMeta {
+        scenario_toml: scenario.to_toml_string().unwrap(),
+        ..EpisodeMeta::default()
+    };
+    rec.record_trace(&trace, &meta).unwrap();
+    rec.record_trace(&trace, &meta).unwrap();
+    rec.finish().unwrap();
+
+    let bytes = std::fs::read(&path).unwrap();
+    let mut counts: BTreeMap<String, usize> = BTreeMap::new();
+    let mut last_time: BTreeMap<String, u64> = BTreeMap::new();
+    let mut xs = Vec::new();
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        let topic = m.channel.topic.clone();
+        let schema = m.channel.schema.as_ref().unwrap();
+        assert_eq!(schema.encoding, "jsonschema");
+        assert_eq!(m.channel.message_encoding, "json");
+        let expected_schema = match topic.as_str() {
+            "/tf" => "foxglove.FrameTransform",
+            "/scene" => "foxglove.SceneUpdate",
+            "/quadgym/state" => "quadgym.State",
+            other => panic!("unexpected topic {other}"),
+        };
+        assert_eq!(schema.name, expected_schema);
+        let prev = last_time.insert(topic.clone(), m.log_time);
+        if let Some(p) = prev {
+            // /tf carries two transforms per step with the same stamp; everything else strictly increases.
+            assert!(
+                m.log_time > p || (topic == "/tf" && m.log_time == p),
+                "{topic}: {} after {p}",
+                m.log_time
+            );
+        }
+        *counts.entry(topic.clone()).or_default() += 1;
+        if topic == "/quadgym/state" {
+            let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
+            xs.push((
+                v["episode"].as_f64().unwrap(),
+                v["step"].as_f64().unwrap(),
+                v["x"].as_f64().unwrap(),
+            ));
+        }
+    }
+    let per_episode = trace.len().div_ceil(10);
+    assert_eq!(counts["/quadgym/state"], 2 * per_episode);
+    assert_eq!(counts["/scene"], 2 * per_episode);
+    assert_eq!(counts["/tf"], 4 * per_episode);
+    for (episode, step, x) in xs {
+        assert!(episode == 0.0 || episode == 1.0);
+        assert_eq!(
+            x, trace.state[step as usize].position_in_world_m[0],
+            "values are the simulation's own"
+        );
+    }
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    assert_eq!(
+        summary.attachment_indexes.len(),
+        2,
+        "one scenario TOML per episode"
+    );
+    assert_eq!(
+        summary.metadata_indexes.len(),
+        2,
+        "one metadata record per episode"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn an_unwritable_path_is_a_clear_error() {
+    let err = Recorder::new(
+        &RecorderConfig {
+            mcap: Some("/proc/quadgym-cannot-write/run.mcap".into()),
+            ..RecorderConfig::default()
+        },
+        0.001,
+    )
+    .unwrap_err();
+    assert!(
+        matches!(&err, Error::Io { path, .. } if path.contains("quadgym-cannot-write")),
+        "{err}"
+    );
+}

@@ -1,0 +1,101 @@
+"""MCAP logs: the benchmark's file, crash safety under SIGKILL, and bad paths."""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+
+import numpy as np
+import pytest
+import quadgym
+from quadgym.logs import read_mcap, read_mcap_metadata
+
+
+def test_benchmark_mcap_has_every_episode_and_foxglove_schemas(binaries, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    out, mcap = tmp_path / "paper", tmp_path / "paper" / "paper.mcap"
+    # The README's main command (make paper) with the plots left out.
+    args = [
+        "--scenario",
+        "paper-a",
+        "--scenario",
+        "paper-b",
+        "--gain-spread",
+        "0.02",
+        "--gain-spread",
+        "0.2",
+        "--mass",
+        "1.5",
+        "--mass",
+        "1.0",
+        "--mass",
+        "2.0",
+        "--out",
+        str(out),
+        "--mcap",
+        str(mcap),
+        "--no-plots",
+    ]
+    done = subprocess.run([binaries["bench"], *args], capture_output=True, text=True, check=True)
+    assert "recorded 12 episodes" in done.stderr and "Foxglove" in done.stderr
+    data = read_mcap(mcap)
+    assert set(data) == {"/tf", "/scene", "/quadgym/state"}
+    assert set(data["/tf"]["schema"]) == {"foxglove.FrameTransform"}
+    assert set(data["/scene"]["schema"]) == {"foxglove.SceneUpdate"}
+    state = data["/quadgym/state"]
+    assert len(state["e_z"]) == 12 * 6000, "12 episodes of 60 s at 100 Hz"
+    assert np.all(np.diff(state["log_time"]) > 0)
+    assert sorted(set(state["episode"].astype(int))) == list(range(12))
+    meta = read_mcap_metadata(mcap)
+    assert [name for name, _ in meta] == [f"episode-{i}" for i in range(12)]
+    assert {m["scenario"] for _, m in meta} == {"paper-a", "paper-b"}
+    assert all(m["crate_version"] == quadgym.__version__ for _, m in meta)
+    assert (out / "results.csv").is_file()
+
+
+def test_episodes_flushed_before_a_sigkill_read_back_whole(binaries, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    path = tmp_path / "killed.mcap"
+    proc = subprocess.Popen([binaries["record"], str(path)], stdout=subprocess.PIPE, text=True)
+    assert proc.stdout is not None
+    flushed = 0
+    for line in proc.stdout:
+        if line.startswith("flushed"):
+            flushed += 1
+            if flushed == 3:
+                break
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    proc.stdout.close()
+    data = read_mcap(path)["/quadgym/state"]
+    episodes, counts = np.unique(data["episode"].astype(int), return_counts=True)
+    # Every episode flushed before the kill is whole: 2 s at 100 Hz = 200 records.
+    assert len(episodes) >= 3
+    for e, c in zip(episodes, counts, strict=True):
+        if e < 3:
+            assert c == 200, f"episode {e} has {c} records"
+
+
+def test_an_unwritable_path_is_a_clear_error_and_keeps_the_results(binaries, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    bad = "/proc/quadgym-cannot-write/run.mcap"
+    done = subprocess.run(
+        [
+            binaries["bench"],
+            "--scenario",
+            "hover",
+            "--controller",
+            "pid",
+            "--out",
+            str(tmp_path),
+            "--mcap",
+            bad,
+            "--no-plots",
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert done.returncode != 0 and "quadgym-cannot-write" in done.stderr
+    assert (tmp_path / "results.csv").is_file(), "the results written before the log file stay"
+
+
+def test_read_mcap_of_a_missing_file_is_a_config_error(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    with pytest.raises(quadgym.ConfigError, match="no MCAP file"):
+        read_mcap(tmp_path / "missing.mcap")
