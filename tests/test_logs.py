@@ -11,32 +11,11 @@ import quadgym
 from quadgym.logs import read_mcap, read_mcap_metadata
 
 
-def test_benchmark_mcap_has_every_episode_and_foxglove_schemas(binaries, tmp_path) -> None:  # type: ignore[no-untyped-def]
-    out, mcap = tmp_path / "paper", tmp_path / "paper" / "paper.mcap"
-    # The README's main command (make paper) with the plots left out.
-    args = [
-        "--scenario",
-        "paper-a",
-        "--scenario",
-        "paper-b",
-        "--gain-spread",
-        "0.02",
-        "--gain-spread",
-        "0.2",
-        "--mass",
-        "1.5",
-        "--mass",
-        "1.0",
-        "--mass",
-        "2.0",
-        "--out",
-        str(out),
-        "--mcap",
-        str(mcap),
-        "--no-plots",
-    ]
-    done = subprocess.run([binaries["bench"], *args], capture_output=True, text=True, check=True)
-    assert "recorded 12 episodes" in done.stderr and "Foxglove" in done.stderr
+def test_benchmark_mcap_has_every_episode_and_foxglove_schemas(paper_run) -> None:  # type: ignore[no-untyped-def]
+    root, stderr = paper_run
+    out = root / "runs" / "paper"
+    mcap = out / "paper.mcap"
+    assert "recorded 12 episodes" in stderr and "Foxglove" in stderr
     data = read_mcap(mcap)
     assert set(data) == {"/tf", "/scene", "/quadgym/state"}
     assert set(data["/tf"]["schema"]) == {"foxglove.FrameTransform"}

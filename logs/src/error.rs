@@ -21,14 +21,6 @@ pub enum Error {
         /// The file.
         path: String,
     },
-    /// A message could not be encoded.
-    #[error("cannot encode a log message for `{path}`: {message}")]
-    Encode {
-        /// The file.
-        path: String,
-        /// The encoder's message.
-        message: String,
-    },
 }
 
 /// Shorthand for `Result<T, logs::Error>`.

@@ -150,6 +150,56 @@ fn state_schema() -> Value {
     json!({"title": STATE, "type": "object", "properties": props})
 }
 
+/// Appends `v` as a JSON number (shortest round-trip form), or `null` if not finite.
+fn num(out: &mut String, v: f64) {
+    use std::fmt::Write as _;
+    if v.is_finite() {
+        let _ = write!(out, "{v}");
+    } else {
+        out.push_str("null");
+    }
+}
+
+fn push_time(out: &mut String, ns: u64) {
+    use std::fmt::Write as _;
+    let _ = write!(
+        out,
+        "{{\"sec\":{},\"nsec\":{}}}",
+        ns / 1_000_000_000,
+        ns % 1_000_000_000
+    );
+}
+
+fn push_v3(out: &mut String, p: [f64; 3]) {
+    out.push_str("{\"x\":");
+    num(out, p[0]);
+    out.push_str(",\"y\":");
+    num(out, p[1]);
+    out.push_str(",\"z\":");
+    num(out, p[2]);
+    out.push('}');
+}
+
+fn frame_transform_json(ns: u64, child: &str, t: [f64; 3], q: [f64; 4]) -> Vec<u8> {
+    let mut o = String::with_capacity(220);
+    o.push_str("{\"timestamp\":");
+    push_time(&mut o, ns);
+    o.push_str(",\"parent_frame_id\":\"world\",\"child_frame_id\":\"");
+    o.push_str(child);
+    o.push_str("\",\"translation\":");
+    push_v3(&mut o, t);
+    o.push_str(",\"rotation\":{\"x\":");
+    num(&mut o, q[0]);
+    o.push_str(",\"y\":");
+    num(&mut o, q[1]);
+    o.push_str(",\"z\":");
+    num(&mut o, q[2]);
+    o.push_str(",\"w\":");
+    num(&mut o, q[3]);
+    o.push_str("}}");
+    o.into_bytes()
+}
+
 fn time(ns: u64) -> Value {
     json!({"sec": ns / 1_000_000_000, "nsec": ns % 1_000_000_000})
 }
@@ -205,6 +255,8 @@ impl McapSink {
         let file = File::create(path).map_err(|e| io(&e))?;
         let mut writer = WriteOptions::new()
             .compression(Some(Compression::Zstd))
+            // Level 1: JSON compresses well even at the fastest level, and compression dominates the write cost.
+            .compression_level(1)
             .profile("")
             .library(concat!("quadgym-logs ", env!("CARGO_PKG_VERSION")))
             .create(BufWriter::new(file))
@@ -313,15 +365,8 @@ impl McapSink {
     /// Writes one step (three channels).
     ///
     /// # Errors
-    /// [`Error::Io`] / [`Error::Closed`] / [`Error::Encode`].
+    /// [`Error::Io`] / [`Error::Closed`].
     pub fn record(&mut self, r: &StepRecord) -> Result<()> {
-        let path = self.path.display().to_string();
-        let encode = |v: &Value| {
-            serde_json::to_vec(v).map_err(|e| Error::Encode {
-                path: path.clone(),
-                message: e.to_string(),
-            })
-        };
         // Nanoseconds of simulated time; episodes are far shorter than the 584 years a u64 holds.
         #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
         let sim_ns = (r.sim_time_secs.max(0.0) * 1e9).round() as u64;
@@ -335,15 +380,14 @@ impl McapSink {
         };
         let s = &r.state;
         let q = rotation_world_from_body(s.attitude_rad);
-        let rot = json!({"x": q.i, "y": q.j, "z": q.k, "w": q.w});
-        let tf_body = encode(
-            &json!({"timestamp": time(ts_ns), "parent_frame_id": "world", "child_frame_id": "body",
-            "translation": v3(s.position_in_world_m), "rotation": rot}),
-        )?;
-        let tf_ref = encode(
-            &json!({"timestamp": time(ts_ns), "parent_frame_id": "world", "child_frame_id": "reference",
-            "translation": v3(r.reference.position_in_world_m), "rotation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}}),
-        )?;
+        let tf_body =
+            frame_transform_json(ts_ns, "body", s.position_in_world_m, [q.i, q.j, q.k, q.w]);
+        let tf_ref = frame_transform_json(
+            ts_ns,
+            "reference",
+            r.reference.position_in_world_m,
+            [0.0, 0.0, 0.0, 1.0],
+        );
         let internals = r.internals.unwrap_or_default();
         let ch = |c: usize| internals.channels[c];
         let terms = r.reward_terms.unwrap_or_default();
@@ -397,12 +441,19 @@ impl McapSink {
             terms.smoothness,
             terms.alive,
         ];
-        let mut state = serde_json::Map::new();
+        let mut state = String::with_capacity(1200);
+        state.push('{');
         for (k, v) in STATE_FIELDS.iter().zip(values) {
-            state.insert((*k).into(), json!(v));
+            state.push('"');
+            state.push_str(k);
+            state.push_str("\":");
+            num(&mut state, v);
+            state.push(',');
         }
-        state.insert("reward_crash".into(), json!(terms.crash));
-        let state = encode(&Value::Object(state))?;
+        state.push_str("\"reward_crash\":");
+        num(&mut state, terms.crash);
+        state.push('}');
+        let state = state.into_bytes();
         self.with_open(|o| {
             let n = o.logged_in_episode;
             o.logged_in_episode += 1;
@@ -419,27 +470,42 @@ impl McapSink {
                 "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}}, "thickness": 2.0, "scale_invariant": true,
                 "points": pts.iter().map(|p| v3(*p)).collect::<Vec<_>>(),
                 "color": {"r": rgb[0], "g": rgb[1], "b": rgb[2], "a": 1.0}, "colors": [], "indices": []});
-            let identity = json!({"position": v3([0.0; 3]), "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}});
-            // The arrow points along body +z: Foxglove arrows point along their pose's +x, so turn −90° about y.
-            let up = json!({"position": v3([0.0; 3]), "orientation": {"x": 0.0, "y": -std::f64::consts::FRAC_1_SQRT_2,
-                "z": 0.0, "w": std::f64::consts::FRAC_1_SQRT_2}});
-            let body = json!(
-                {"timestamp": time(ts_ns), "frame_id": "body", "id": "quadrotor", "lifetime": time(0),
-                 "frame_locked": true, "metadata": [],
-                 "cubes": [{"pose": identity, "size": v3([0.46, 0.46, 0.08]), "color": {"r": 0.2, "g": 0.4, "b": 0.9, "a": 0.9}}],
-                 "arrows": [{"pose": up, "shaft_length": 0.3 * r.input[0] / hover.max(1e-9), "shaft_diameter": 0.02,
-                             "head_length": 0.06, "head_diameter": 0.05, "color": {"r": 1.0, "g": 0.5, "b": 0.0, "a": 1.0}}],
-                 "lines": [], "spheres": [], "cylinders": [], "triangles": [], "texts": [], "models": []});
-            let mut entities = vec![body];
+            // Everything but the time stamp and the arrow length is constant; write it directly (json! trees
+            // cost more than the rest of the step). The arrow points along body +z: Foxglove arrows point along
+            // their pose's +x, so the pose turns −90° about y.
+            let mut body = String::with_capacity(700);
+            body.push_str("{\"timestamp\":");
+            push_time(&mut body, ts_ns);
+            body.push_str(concat!(
+                ",\"frame_id\":\"body\",\"id\":\"quadrotor\",\"lifetime\":{\"sec\":0,\"nsec\":0},",
+                "\"frame_locked\":true,\"metadata\":[],",
+                "\"cubes\":[{\"pose\":{\"position\":{\"x\":0,\"y\":0,\"z\":0},",
+                "\"orientation\":{\"x\":0,\"y\":0,\"z\":0,\"w\":1}},",
+                "\"size\":{\"x\":0.46,\"y\":0.46,\"z\":0.08},\"color\":{\"r\":0.2,\"g\":0.4,\"b\":0.9,\"a\":0.9}}],",
+                "\"arrows\":[{\"pose\":{\"position\":{\"x\":0,\"y\":0,\"z\":0},",
+                "\"orientation\":{\"x\":0,\"y\":-0.7071067811865476,\"z\":0,\"w\":0.7071067811865476}},",
+                "\"shaft_length\":"
+            ));
+            num(&mut body, 0.3 * r.input[0] / hover.max(1e-9));
+            body.push_str(concat!(
+                ",\"shaft_diameter\":0.02,\"head_length\":0.06,\"head_diameter\":0.05,",
+                "\"color\":{\"r\":1,\"g\":0.5,\"b\":0,\"a\":1}}],",
+                "\"lines\":[],\"spheres\":[],\"cylinders\":[],\"triangles\":[],\"texts\":[],\"models\":[]}"
+            ));
+            let mut scene = String::with_capacity(800);
+            scene.push_str("{\"deletions\":[],\"entities\":[");
+            scene.push_str(&body);
             if n % TRAILS_SEND_EVERY == 0 {
-                entities.push(json!(
+                let trails = json!(
                 {"timestamp": time(ts_ns), "frame_id": "world", "id": "trails", "lifetime": time(0),
                  "frame_locked": false, "metadata": [],
                  "lines": [line(&o.trail_body, [0.1, 0.7, 0.2]), line(&o.trail_reference, [0.1, 0.1, 0.1])],
-                 "cubes": [], "arrows": [], "spheres": [], "cylinders": [], "triangles": [], "texts": [], "models": []}));
+                 "cubes": [], "arrows": [], "spheres": [], "cylinders": [], "triangles": [], "texts": [], "models": []});
+                scene.push(',');
+                scene.push_str(&trails.to_string());
             }
-            let scene = json!({"deletions": [], "entities": entities});
-            let scene = serde_json::to_vec(&scene).map_err(|e| e.to_string())?;
+            scene.push_str("]}");
+            let scene = scene.into_bytes();
             for (channel, data) in [(o.tf, &tf_body), (o.tf, &tf_ref), (o.scene, &scene), (o.state, &state)] {
                 let header = MessageHeader {
                     channel_id: channel,
