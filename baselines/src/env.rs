@@ -515,7 +515,6 @@ impl QuadEnv {
         }
         let t = sim.time_secs();
         let state = *sim.state();
-        let reference = sim.reference_now();
         Ok(match self.config.action_mode {
             ActionMode::ThrustAccel => Command::Virtual(PlantInput {
                 thrust_n: (mg * (1.0 + a[0])).clamp(
@@ -533,7 +532,9 @@ impl QuadEnv {
                 }
             }
             ActionMode::Residual => {
-                let base = self.residual_base.control(t, &state, &reference)?;
+                let base = self
+                    .residual_base
+                    .control(t, &state, &sim.reference_now())?;
                 Command::Virtual(PlantInput {
                     thrust_n: (base.thrust_n + a[0] * s.residual_thrust_fraction * mg).clamp(
                         self.nominal.thrust_limits_n[0],
@@ -549,7 +550,7 @@ impl QuadEnv {
                 let kp = std::array::from_fn(|c| kp_m[c] * (1.0 + s.gain_range * a[c]));
                 let kd = std::array::from_fn(|c| kd_m[c] * (1.0 + s.gain_range * a[6 + c]));
                 self.gains_law.law_mut().set_gains(kp, kd);
-                Command::Virtual(self.gains_law.control(t, &state, &reference)?)
+                Command::Virtual(self.gains_law.control(t, &state, &sim.reference_now())?)
             }
         })
     }
@@ -580,7 +581,7 @@ impl QuadEnv {
         self.check_action(action)?;
         let command = self.command_for(action)?;
         // Registered experts follow the trajectory, so their filters match what they would have seen.
-        if let Some(sim) = &self.sim {
+        if let Some(sim) = self.sim.as_ref().filter(|_| !self.experts.is_empty()) {
             let (t, state, reference) = (sim.time_secs(), *sim.state(), sim.reference_now());
             for e in self.experts.values_mut() {
                 // A failure here cannot happen for a finite state; the expert then simply keeps its memory.
@@ -621,7 +622,19 @@ impl QuadEnv {
         self.previous_action.copy_from_slice(&clipped[..n]);
         let truncated = !terminated && self.control_steps >= self.max_control_steps;
         self.finished = terminated || truncated;
-        self.write_observation(observation);
+        // The reference at the new time is already known from the reward; only the look-ahead is sampled.
+        if let Some(sim) = &self.sim {
+            observation.clear();
+            task::observation_with_current(
+                &self.config.task,
+                &state,
+                sim.time_secs(),
+                &reference,
+                sim.reference(),
+                &self.previous_action,
+                observation,
+            );
+        }
         Ok(StepResult {
             observation: Vec::new(),
             reward: terms.total(),

@@ -183,8 +183,30 @@ pub fn observation(
     previous_action: &[f64],
     out: &mut Vec<f32>,
 ) {
+    observation_with_current(
+        config,
+        state,
+        t_secs,
+        &reference.sample(t_secs),
+        reference,
+        previous_action,
+        out,
+    );
+}
+
+/// [`observation`] when the reference at `t_secs` (`current`) is already known: only the look-ahead points are
+/// sampled.
+pub fn observation_with_current(
+    config: &TaskConfig,
+    state: &State,
+    t_secs: f64,
+    current: &RefSample,
+    reference: &Reference,
+    previous_action: &[f64],
+    out: &mut Vec<f32>,
+) {
     out.clear();
-    let r = reference.sample(t_secs);
+    let r = current;
     let p = state.position_in_world_m;
     let v = state.velocity_in_world_mps;
     for a in 0..3 {

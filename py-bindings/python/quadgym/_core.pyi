@@ -1,6 +1,6 @@
 """Type stubs of the private compiled module ``quadgym._core`` (checked with ``mypy.stubtest``)."""
 
-from typing import final
+from typing import TypeAlias, final
 
 import numpy as np
 from numpy.typing import NDArray
@@ -78,6 +78,17 @@ def simulate(scenario_json: str, inputs: NDArray[np.float64], seed: int) -> NDAr
 def _raise_panic_for_tests() -> None: ...
 def _bench_raw_batch(num_envs: int, steps: int, threads: int) -> float: ...
 
+# (observations, rewards, terminated, truncated, reward terms, (env, termination reason), (env, final observation))
+_BatchResult: TypeAlias = tuple[
+    NDArray[np.float32],
+    NDArray[np.float64],
+    NDArray[np.bool_],
+    NDArray[np.bool_],
+    dict[str, NDArray[np.float64]],
+    list[tuple[int, str]],
+    list[tuple[int, NDArray[np.float32]]],
+]
+
 @final
 class QuadVecEnv:
     def __new__(cls, config_json: str, num_envs: int, threads: int, same_step: bool = False) -> QuadVecEnv: ...
@@ -85,27 +96,7 @@ class QuadVecEnv:
     def num_envs(self) -> int: ...
     @property
     def threads(self) -> int: ...
-    def reset(
-        self, seed: int | None = None, mask: NDArray[np.bool_] | None = None
-    ) -> tuple[
-        NDArray[np.float32],
-        NDArray[np.float64],
-        NDArray[np.bool_],
-        NDArray[np.bool_],
-        dict[str, NDArray[np.float64]],
-        list[tuple[int, str]],
-        list[tuple[int, NDArray[np.float32]]],
-    ]: ...
-    def step(
-        self, actions: NDArray[np.float64]
-    ) -> tuple[
-        NDArray[np.float32],
-        NDArray[np.float64],
-        NDArray[np.bool_],
-        NDArray[np.bool_],
-        dict[str, NDArray[np.float64]],
-        list[tuple[int, str]],
-        list[tuple[int, NDArray[np.float32]]],
-    ]: ...
+    def reset(self, seed: int | None = None, mask: NDArray[np.bool_] | None = None) -> _BatchResult: ...
+    def step(self, actions: NDArray[np.float64]) -> _BatchResult: ...
     def expert_actions(self, name: str) -> NDArray[np.float32]: ...
     def states(self) -> NDArray[np.float64]: ...
