@@ -22,7 +22,7 @@ PYTHON ?= python3
 PY := $(VENV)/bin/python
 # torch (for SB3) is only on PyPI; installing it once into the (cached) venv is part of the set-up.
 PY_DEPS := "gymnasium==1.4.*" "numpy>=1.26" "pytest>=8" "ruff>=0.6" "mypy>=1.10" "maturin>=1.9.4,<2" \
-	"cloudpickle>=3" "stable-baselines3==2.9.*" "mcap>=1.2"
+	"cloudpickle>=3" "stable-baselines3==2.9.*" "mcap>=1.2" "rerun-sdk==0.36.3"
 
 .PHONY: help paper test check rust-check py-check py-develop venv bench clean
 
@@ -34,7 +34,7 @@ paper: ## Main job: the paper benchmark (A and B, all experts, ±2 %/±20 % gain
 		--scenario paper-a --scenario paper-b \
 		--gain-spread 0.02 --gain-spread 0.2 \
 		--mass 1.5 --mass 1.0 --mass 2.0 \
-		--out $(PAPER_OUT) --mcap $(PAPER_OUT)/paper.mcap
+		--out $(PAPER_OUT) --mcap $(PAPER_OUT)/paper.mcap --rrd $(PAPER_OUT)/paper.rrd
 
 test: check ## Every test and gate (what CI runs)
 
@@ -63,7 +63,9 @@ rust-check: ## Rust gates: fmt, clippy (pedantic, -D warnings), docs, tests
 	$(CARGO) clippy --locked --workspace --all-targets -- -D warnings
 	RUSTDOCFLAGS="-D warnings" $(CARGO) doc --locked --no-deps -p quadgym-env-core -p quadgym-baselines -p quadgym-logs \
 		-p quadgym-py
-	$(CARGO) test --locked
+	# Release, like the benchmark binary and the Python extension: rerun's dependency tree is then built once,
+	# not again in the dev profile.
+	$(CARGO) test --locked --release
 
 bench: ## Criterion benchmarks (figures in the README)
 	$(CARGO) bench --locked -p quadgym-env-core --bench step

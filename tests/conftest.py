@@ -71,6 +71,8 @@ def paper_run(binaries, tmp_path_factory) -> tuple[pathlib.Path, str]:  # type: 
         str(out),
         "--mcap",
         str(out / "paper.mcap"),
+        "--rrd",
+        str(out / "paper.rrd"),
         "--no-plots",
     ]
     done = subprocess.run([binaries["bench"], *args], capture_output=True, text=True, check=True)

@@ -26,7 +26,8 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::controllers::{
-    Cascade, Controller, ControllerConfig, ControllerKind, NominalModel, PdSmcConfig, PdSmcLaw,
+    Cascade, Controller, ControllerConfig, ControllerKind, Internals, NominalModel, PdSmcConfig,
+    PdSmcLaw,
 };
 use crate::error::{Error, Result};
 
@@ -398,6 +399,21 @@ impl QuadEnv {
         self.sim
             .as_ref()
             .map_or([0.0; 3], Simulator::last_wind_force_in_world_n)
+    }
+
+    /// Control steps taken in the current episode.
+    pub fn control_steps(&self) -> u64 {
+        self.control_steps
+    }
+
+    /// The internals of the controller inside the action mode (AF-PD-SMC for `residual`, the gain-scheduled
+    /// PD-SMC for `gains`) after the last step; `None` in the modes that drive the plant directly.
+    pub fn internals(&self) -> Option<Internals> {
+        match self.config.action_mode {
+            ActionMode::Residual => Some(*self.residual_base.internals()),
+            ActionMode::Gains => Some(*self.gains_law.internals()),
+            ActionMode::ThrustAccel | ActionMode::RotorSpeeds => None,
+        }
     }
 
     /// Starts an episode. With `Some(seed)` the generator is reseeded first.

@@ -3,7 +3,7 @@
 use thiserror::Error;
 
 /// Everything that can go wrong while recording. Every variant names the file.
-#[derive(Debug, Error)]
+#[derive(Clone, Debug, Error)]
 pub enum Error {
     /// The file could not be created or written (unwritable path, full disk, ...).
     #[error("cannot write log file `{path}`: {message}")]
@@ -19,6 +19,14 @@ pub enum Error {
     )]
     Closed {
         /// The file.
+        path: String,
+    },
+    /// A target was configured whose sink this build leaves out.
+    #[error("cannot record to `{path}`: quadgym-logs was built without its `{feature}` feature")]
+    FeatureOff {
+        /// The cargo feature.
+        feature: &'static str,
+        /// The target that needed it.
         path: String,
     },
 }

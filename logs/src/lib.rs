@@ -1,13 +1,17 @@
 //! # quadgym-logs
 //!
 //! Episode recording. **Data flow:** the simulator and the experts (or an RL task) produce one [`StepRecord`]
-//! per control step → a [`Recorder`] keeps every k-th one (default 100 Hz) → its sinks: [`McapSink`] (MCAP with
-//! zstd chunks and Foxglove's JSON-schema messages; cargo feature `mcap`, on by default). Episodes are
-//! delimited by [`Recorder::begin_episode`] / [`Recorder::end_episode`]; the file is flushed at every episode end
-//! and finished on [`Recorder::finish`] or drop. A failing sink (unwritable path, full disk) reports one error,
-//! closes itself and keeps what it already wrote; the simulation goes on.
+//! per control step → a [`Recorder`] keeps every k-th one (default 100 Hz) → its sinks:
+//! - [`McapSink`]: MCAP with zstd chunks and Foxglove's JSON-schema messages, written as the steps come
+//!   (cargo feature `mcap`, on by default);
+//! - [`RerunSink`]: one rerun recording per episode, buffered and sent in columns at the episode's end to an
+//!   `.rrd` file, a spawned viewer or a gRPC URL (cargo feature `rerun`, on by default).
 //!
-//! The rerun sink of the logs issue is not implemented yet.
+//! Episodes are delimited by [`Recorder::begin_episode`] / [`Recorder::end_episode`]; every target is
+//! flushed at every episode end and finished on [`Recorder::finish`] or drop. A failing sink (unwritable
+//! path, full disk, lost viewer) reports one error, closes itself and keeps what it already wrote; the other
+//! sinks and the simulation go on. With no target configured the recorder holds no sink and a record call is
+//! one branch.
 //!
 //! ```
 //! use quadgym_logs::{EpisodeMeta, Recorder, RecorderConfig, StepRecord};
@@ -27,6 +31,8 @@ mod error;
 #[cfg(feature = "mcap")]
 mod mcap_sink;
 mod record;
+#[cfg(feature = "rerun")]
+mod rerun_sink;
 
 // Public items
 pub use error::{Error, Result};
@@ -34,6 +40,8 @@ pub use error::{Error, Result};
 pub use mcap_sink::{FRAME_TRANSFORM, McapSink, SCENE_UPDATE, STATE, STATE_FIELDS};
 pub use quadgym_baselines as baselines;
 pub use record::{EpisodeMeta, StepRecord, rotation_world_from_body};
+#[cfg(feature = "rerun")]
+pub use rerun_sink::{APPLICATION_ID, ENTITY_PATHS, RerunSink, RerunTargets};
 
 use std::path::PathBuf;
 
@@ -46,6 +54,14 @@ pub struct RecorderConfig {
     pub rate_hz: f64,
     /// MCAP file to write, if any.
     pub mcap: Option<PathBuf>,
+    /// rerun `.rrd` file to write, if any.
+    pub rrd: Option<PathBuf>,
+    /// Spawn a rerun viewer (the `rerun` executable on `PATH`) and stream to it. Default false.
+    pub spawn: bool,
+    /// Stream to a running rerun viewer at this gRPC URL (`rerun+http://127.0.0.1:9876/proxy`), if any.
+    pub connect_grpc: Option<String>,
+    /// Prefix of the rerun recording ids (`<run_id>/episode-<i>`). Default `quadgym`.
+    pub run_id: String,
 }
 
 impl Default for RecorderConfig {
@@ -53,23 +69,67 @@ impl Default for RecorderConfig {
         Self {
             rate_hz: 100.0,
             mcap: None,
+            rrd: None,
+            spawn: false,
+            connect_grpc: None,
+            run_id: "quadgym".into(),
         }
+    }
+}
+
+/// What the recorder asks of every sink.
+trait Sink: std::fmt::Debug + Send {
+    fn begin_episode(&mut self, meta: &EpisodeMeta, hover_thrust_n: f64) -> Result<()>;
+    fn record(&mut self, r: &StepRecord) -> Result<()>;
+    fn end_episode(&mut self) -> Result<()>;
+    fn finish(&mut self) -> Result<()>;
+}
+
+#[cfg(feature = "mcap")]
+impl Sink for McapSink {
+    fn begin_episode(&mut self, meta: &EpisodeMeta, hover_thrust_n: f64) -> Result<()> {
+        McapSink::begin_episode(self, meta, hover_thrust_n)
+    }
+    fn record(&mut self, r: &StepRecord) -> Result<()> {
+        McapSink::record(self, r)
+    }
+    fn end_episode(&mut self) -> Result<()> {
+        McapSink::end_episode(self)
+    }
+    fn finish(&mut self) -> Result<()> {
+        McapSink::finish(self)
+    }
+}
+
+#[cfg(feature = "rerun")]
+impl Sink for RerunSink {
+    fn begin_episode(&mut self, meta: &EpisodeMeta, hover_thrust_n: f64) -> Result<()> {
+        RerunSink::begin_episode(self, meta, hover_thrust_n)
+    }
+    fn record(&mut self, r: &StepRecord) -> Result<()> {
+        RerunSink::record(self, r)
+    }
+    fn end_episode(&mut self) -> Result<()> {
+        RerunSink::end_episode(self)
+    }
+    fn finish(&mut self) -> Result<()> {
+        RerunSink::finish(self)
     }
 }
 
 /// Fans step records out to the configured sinks.
 #[derive(Debug)]
 pub struct Recorder {
-    #[cfg(feature = "mcap")]
-    mcap: Option<McapSink>,
+    sinks: Vec<Box<dyn Sink>>,
     every: u64,
 }
 
 impl Recorder {
-    /// Opens the configured files.
+    /// Opens the configured targets.
     ///
     /// # Errors
-    /// [`Error::Io`] naming the path when a file cannot be created.
+    /// [`Error::Io`] naming the path when a file cannot be created or a viewer cannot be reached, and
+    /// [`Error::FeatureOff`] when a target needs a sink that was compiled out.
     pub fn new(config: &RecorderConfig, control_dt_secs: f64) -> Result<Self> {
         let ratio = 1.0 / (config.rate_hz.max(1e-9) * control_dt_secs.max(1e-12));
         // A finite, positive ratio rounded to a step count; huge values saturate.
@@ -79,11 +139,37 @@ impl Recorder {
         } else {
             1
         };
-        Ok(Self {
+        let mut sinks: Vec<Box<dyn Sink>> = Vec::new();
+        if let Some(path) = &config.mcap {
             #[cfg(feature = "mcap")]
-            mcap: config.mcap.as_deref().map(McapSink::create).transpose()?,
-            every,
-        })
+            sinks.push(Box::new(McapSink::create(path)?));
+            #[cfg(not(feature = "mcap"))]
+            return Err(Error::FeatureOff {
+                feature: "mcap",
+                path: path.display().to_string(),
+            });
+        }
+        let wants_rerun = config.rrd.is_some() || config.spawn || config.connect_grpc.is_some();
+        if wants_rerun {
+            #[cfg(feature = "rerun")]
+            sinks.push(Box::new(RerunSink::create(
+                &RerunTargets {
+                    rrd: config.rrd.clone(),
+                    spawn: config.spawn,
+                    connect_grpc: config.connect_grpc.clone(),
+                },
+                &config.run_id,
+            )?));
+            #[cfg(not(feature = "rerun"))]
+            return Err(Error::FeatureOff {
+                feature: "rerun",
+                path: config
+                    .rrd
+                    .as_ref()
+                    .map_or_else(|| "rerun viewer".into(), |p| p.display().to_string()),
+            });
+        }
+        Ok(Self { sinks, every })
     }
 
     /// Every how many control steps a record is kept.
@@ -91,17 +177,25 @@ impl Recorder {
         self.every
     }
 
-    /// Calls `f` on each live sink; a sink that fails is dropped (its file keeps what was flushed) and the
-    /// first error is returned.
-    fn each(&mut self, f: impl Fn(&mut McapSink) -> Result<()>) -> Result<()> {
-        #[cfg(feature = "mcap")]
-        if let Some(sink) = self.mcap.as_mut()
-            && let Err(e) = f(sink)
-        {
-            self.mcap = None;
-            return Err(e);
-        }
-        Ok(())
+    /// Whether any sink is still open.
+    pub fn is_active(&self) -> bool {
+        !self.sinks.is_empty()
+    }
+
+    /// Calls `f` on each live sink; a sink that fails is dropped (its file keeps what was flushed), the others
+    /// go on, and the first error is returned.
+    fn each(&mut self, mut f: impl FnMut(&mut dyn Sink) -> Result<()>) -> Result<()> {
+        let mut first = Ok(());
+        self.sinks.retain_mut(|sink| match f(sink.as_mut()) {
+            Ok(()) => true,
+            Err(e) => {
+                if first.is_ok() {
+                    first = Err(e);
+                }
+                false
+            }
+        });
+        first
     }
 
     /// Starts an episode (metadata and scenario attachment).
@@ -117,29 +211,89 @@ impl Recorder {
     /// # Errors
     /// The first sink error; that sink is then closed.
     pub fn record(&mut self, r: &StepRecord) -> Result<()> {
-        if !r.step.is_multiple_of(self.every) {
+        if self.sinks.is_empty() || !r.step.is_multiple_of(self.every) {
             return Ok(());
         }
         self.each(|s| s.record(r))
     }
 
-    /// Ends the episode and flushes every file.
+    /// Ends the episode and flushes every target.
     ///
     /// # Errors
     /// The first sink error; that sink is then closed.
     pub fn end_episode(&mut self) -> Result<()> {
-        self.each(McapSink::end_episode)
+        self.each(|s| s.end_episode())
     }
 
-    /// Completes every file (also done on drop).
+    /// Completes every target (also done on drop).
     ///
     /// # Errors
     /// The first sink error.
     pub fn finish(&mut self) -> Result<()> {
-        self.each(McapSink::finish)
+        let result = self.each(|s| s.finish());
+        self.sinks.clear();
+        result
+    }
+    /// Writes one whole episode from buffered records (those off the logging rate are skipped). Each sink
+    /// writes on its own thread, so two sinks cost about as much wall time as the slower one. Used where the
+    /// episode is known whole (benchmark traces) or where several environments share one file (their
+    /// episodes are written one after another).
+    ///
+    /// # Errors
+    /// The first sink error; that sink is then closed.
+    pub fn record_episode(
+        &mut self,
+        meta: &EpisodeMeta,
+        hover_thrust_n: f64,
+        records: &[StepRecord],
+    ) -> Result<()> {
+        let every = self.every;
+        let write = |sink: &mut dyn Sink| -> Result<()> {
+            sink.begin_episode(meta, hover_thrust_n)?;
+            for r in records.iter().filter(|r| r.step.is_multiple_of(every)) {
+                sink.record(r)?;
+            }
+            sink.end_episode()
+        };
+        let results: Vec<Result<()>> = if self.sinks.len() < 2 {
+            self.sinks.iter_mut().map(|s| write(s.as_mut())).collect()
+        } else {
+            std::thread::scope(|scope| {
+                let handles: Vec<_> = self
+                    .sinks
+                    .iter_mut()
+                    .map(|s| scope.spawn(|| write(s.as_mut())))
+                    .collect();
+                handles
+                    .into_iter()
+                    .map(|h| {
+                        h.join().unwrap_or_else(|_| {
+                            Err(Error::Io {
+                                path: "recorder".into(),
+                                message: "a sink's writer thread panicked".into(),
+                            })
+                        })
+                    })
+                    .collect()
+            })
+        };
+        let mut first = Ok(());
+        let mut k = 0;
+        self.sinks.retain(|_| {
+            let r = &results[k];
+            k += 1;
+            if let Err(e) = r {
+                if first.is_ok() {
+                    first = Err(e.clone());
+                }
+                return false;
+            }
+            true
+        });
+        first
     }
 
-    /// Records a whole benchmark trace as one episode.
+    /// Records a whole benchmark trace as one episode (see [`Self::record_episode`]).
     ///
     /// # Errors
     /// The first sink error.
@@ -148,9 +302,9 @@ impl Recorder {
         trace: &quadgym_baselines::run::Trace,
         meta: &EpisodeMeta,
     ) -> Result<()> {
-        self.begin_episode(meta, trace.plant_hover_thrust_n)?;
-        for k in 0..trace.len() {
-            self.record(&StepRecord {
+        let records: Vec<StepRecord> = (0..trace.len())
+            .step_by(usize::try_from(self.every).unwrap_or(usize::MAX).max(1))
+            .map(|k| StepRecord {
                 step: k as u64,
                 sim_time_secs: trace.time_secs[k],
                 state: trace.state[k],
@@ -159,8 +313,8 @@ impl Recorder {
                 internals: Some(trace.internals[k]),
                 wind_force_in_world_n: trace.wind_force_n[k],
                 reward_terms: None,
-            })?;
-        }
-        self.end_episode()
+            })
+            .collect();
+        self.record_episode(meta, trace.plant_hover_thrust_n, &records)
     }
 }

@@ -150,11 +150,12 @@ fn state_schema() -> Value {
     json!({"title": STATE, "type": "object", "properties": props})
 }
 
-/// Appends `v` as a JSON number (shortest round-trip form), or `null` if not finite.
+/// Appends `v` as a JSON number (shortest round-trip form, always with a fraction or exponent so readers
+/// see a float), or `null` if not finite. `ryu` is several times faster than `Display` here, and float
+/// formatting is most of the writer's cost.
 fn num(out: &mut String, v: f64) {
-    use std::fmt::Write as _;
     if v.is_finite() {
-        let _ = write!(out, "{v}");
+        out.push_str(ryu::Buffer::new().format_finite(v));
     } else {
         out.push_str("null");
     }

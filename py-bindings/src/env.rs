@@ -1,15 +1,28 @@
 //! `quadgym._core.QuadEnv`: the Rust environment of `quadgym_baselines::env`, with numpy at the edge.
 
+use std::sync::Mutex;
+
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use quadgym_baselines::env::{EnvConfig, EnvSnapshot, QuadEnv};
 
 use crate::errors::{guard, json_error};
+use crate::record::{Feed, Targets, warn};
 
-/// One environment. Built from an `EnvConfig` JSON document (see `quadgym/envs.py`).
+/// One environment. Built from an `EnvConfig` JSON document (see `quadgym/envs.py`). The second field is the
+/// recorder attached by `attach_recorder` (`quadgym.wrappers.RecordEpisode`).
 #[pyclass(name = "QuadEnv", module = "quadgym._core")]
-pub struct PyQuadEnv(pub QuadEnv);
+pub struct PyQuadEnv(pub QuadEnv, Mutex<Option<Feed>>);
+
+impl PyQuadEnv {
+    fn feed(&self) -> std::sync::MutexGuard<'_, Option<Feed>> {
+        // A poisoned lock only means a panic elsewhere was caught; the feed itself is still consistent.
+        self.1
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+    }
+}
 
 #[pymethods]
 impl PyQuadEnv {
@@ -17,7 +30,7 @@ impl PyQuadEnv {
     fn new(py: Python<'_>, config_json: &str) -> PyResult<Self> {
         let config: EnvConfig = serde_json::from_str(config_json)
             .map_err(|e| json_error(py, "environment config", &e))?;
-        guard(py, || QuadEnv::new(config)).map(Self)
+        guard(py, || QuadEnv::new(config)).map(|e| Self(e, Mutex::new(None)))
     }
 
     /// Rebuilds an env from `snapshot_json()` output.
@@ -25,7 +38,7 @@ impl PyQuadEnv {
     fn from_snapshot_json(py: Python<'_>, snapshot_json: &str) -> PyResult<Self> {
         let snapshot: EnvSnapshot =
             serde_json::from_str(snapshot_json).map_err(|e| json_error(py, "snapshot", &e))?;
-        guard(py, || QuadEnv::from_snapshot(&snapshot)).map(Self)
+        guard(py, || QuadEnv::from_snapshot(&snapshot)).map(|e| Self(e, Mutex::new(None)))
     }
 
     /// The env's identity (config, generator position, episode seed and actions) as JSON.
@@ -69,6 +82,10 @@ impl PyQuadEnv {
         seed: Option<u64>,
     ) -> PyResult<Bound<'py, PyArray1<f32>>> {
         let obs = guard(py, || self.0.reset(seed))?;
+        if let Some(feed) = self.feed().as_mut() {
+            feed.begin(0, &self.0, None);
+            warn(py, feed)?;
+        }
         Ok(PyArray1::from_vec(py, obs))
     }
 
@@ -106,6 +123,11 @@ impl PyQuadEnv {
                 ),
             ));
         };
+        if let Some(feed) = self.feed().as_mut() {
+            let steps = self.0.control_steps();
+            feed.step(0, &self.0, steps, r.terms, r.terminated || r.truncated);
+            warn(py, feed)?;
+        }
         let terms = PyDict::new(py);
         for (name, value) in r.terms.named() {
             terms.set_item(name, value)?;
@@ -119,6 +141,42 @@ impl PyQuadEnv {
             r.reason
                 .map(quadgym_env_core::task::TerminationReason::name),
         ))
+    }
+
+    /// Records every episode from the next reset on (`quadgym.wrappers.RecordEpisode`); replaces (and
+    /// finishes) a recorder attached before. `label` names the policy in the episode metadata.
+    #[pyo3(signature = (*, mcap=None, rrd=None, spawn=false, connect=None, rate_hz=100.0, run_id="quadgym".to_string(), label="policy".to_string()))]
+    #[allow(clippy::too_many_arguments)]
+    fn attach_recorder(
+        &self,
+        py: Python<'_>,
+        mcap: Option<String>,
+        rrd: Option<String>,
+        spawn: bool,
+        connect: Option<String>,
+        rate_hz: f64,
+        run_id: String,
+        label: String,
+    ) -> PyResult<()> {
+        let targets = Targets {
+            mcap,
+            rrd,
+            spawn,
+            connect,
+            rate_hz,
+            run_id,
+        };
+        let dt = self.0.config().scenario.control_dt_secs();
+        let feed = Feed::open(py, targets, dt, &label)?;
+        let old = self.feed().replace(feed);
+        finish(py, old)
+    }
+
+    /// Writes the open episode, completes the files and detaches the recorder. Raises
+    /// `quadgym.errors.RecordingError` if the files could not be completed; a no-op without a recorder.
+    fn detach_recorder(&self, py: Python<'_>) -> PyResult<()> {
+        let old = self.feed().take();
+        finish(py, old)
     }
 
     /// A fresh copy of the state (x, y, z, θ, φ, ψ, ẋ, ẏ, ż, θ̇, φ̇, ψ̇), or `None` before the first reset.
@@ -181,5 +239,15 @@ impl PyQuadEnv {
         #[allow(clippy::cast_possible_truncation)]
         let a32: Vec<f32> = a.iter().map(|v| *v as f32).collect();
         Ok(PyArray1::from_vec(py, a32))
+    }
+}
+
+/// Finishes a detached feed, reporting its error.
+pub fn finish(py: Python<'_>, feed: Option<Feed>) -> PyResult<()> {
+    match feed {
+        Some(mut feed) => feed
+            .finish()
+            .map_err(|m| crate::errors::py_error(py, crate::errors::Kind::Recording, m)),
+        None => Ok(()),
     }
 }

@@ -21,6 +21,8 @@ pub enum Kind {
     Simulation,
     /// `InternalError(QuadgymError)`: a caught Rust panic.
     Internal,
+    /// `RecordingError(QuadgymError, OSError)`: a log file or viewer cannot be opened or completed.
+    Recording,
 }
 
 impl Kind {
@@ -31,6 +33,7 @@ impl Kind {
             Self::ResetNeededError => "ResetNeededError",
             Self::Simulation => "SimulationError",
             Self::Internal => "InternalError",
+            Self::Recording => "RecordingError",
         }
     }
 }

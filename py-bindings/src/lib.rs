@@ -5,7 +5,7 @@
 //! (`env::QuadEnv`, the experts, the metrics) and `quadgym-env-core`; results come back as fresh numpy arrays.
 //! Every error and every panic is turned into a `quadgym.errors.QuadgymError` subclass (`errors::guard`).
 //! Files mirror the Rust areas: `env.rs` (environments), `experts.rs` (controllers and metrics), `vector.rs` (batched envs),
-//! `errors.rs`.
+//! `record.rs` (episode recording into `quadgym-logs`), `errors.rs`.
 
 // pyo3 hands extracted arguments (numpy views, strings) to #[pyfunction]s by value; that is its convention.
 #![allow(clippy::needless_pass_by_value)]
@@ -13,6 +13,7 @@
 mod env;
 mod errors;
 mod experts;
+mod record;
 mod vector;
 
 use pyo3::prelude::*;
@@ -21,12 +22,14 @@ use pyo3::prelude::*;
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add("RRD_ENTITY_PATHS", quadgym_logs::ENTITY_PATHS.to_vec())?;
     m.add_class::<env::PyQuadEnv>()?;
     m.add_class::<experts::PyExpert>()?;
     m.add_class::<vector::PyQuadVecEnv>()?;
     m.add_function(wrap_pyfunction!(experts::benchmark_metrics, m)?)?;
     m.add_function(wrap_pyfunction!(experts::episode_metrics, m)?)?;
     m.add_function(wrap_pyfunction!(experts::simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(experts::plot_lines, m)?)?;
     m.add_function(wrap_pyfunction!(experts::_raise_panic_for_tests, m)?)?;
     m.add_function(wrap_pyfunction!(experts::_bench_raw_batch, m)?)?;
     Ok(())

@@ -4,16 +4,81 @@
 use numpy::{
     PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods,
 };
+use std::sync::Mutex;
+
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use quadgym_baselines::env::EnvConfig;
 use quadgym_baselines::vector::{AutoresetMode, VecOutput, VecQuadEnv};
+use quadgym_env_core::task::RewardTerms;
 
 use crate::errors::{Kind, guard, guard_detached, json_error, py_error};
+use crate::record::{Feed, Targets, warn};
+
+/// Chosen envs of the batch, recorded into one file.
+struct VecFeed {
+    feed: Feed,
+    envs: Vec<usize>,
+    /// Env i ended its episode in the last call: the next step resets it (NEXT_STEP autoreset).
+    resets_next: Vec<bool>,
+}
+
+/// What the recorded envs just went through.
+#[derive(Clone, Copy)]
+enum Event<'a> {
+    /// A reset of the masked envs (all without a mask).
+    Reset(Option<&'a [bool]>),
+    /// A step of every env.
+    Step,
+}
 
 /// `num_envs` environments of one config.
 #[pyclass(name = "QuadVecEnv", module = "quadgym._core")]
-pub struct PyQuadVecEnv(VecQuadEnv);
+pub struct PyQuadVecEnv(VecQuadEnv, bool, Mutex<Option<VecFeed>>);
+
+impl PyQuadVecEnv {
+    fn feed(&self) -> std::sync::MutexGuard<'_, Option<VecFeed>> {
+        // A poisoned lock only means a panic elsewhere was caught; the feed itself is still consistent.
+        self.2
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+    }
+
+    /// Feeds the recorded envs after a reset (`mask`) or a step (`out`).
+    fn record(&self, py: Python<'_>, out: &VecOutput, event: Event<'_>) -> PyResult<()> {
+        let mut guard = self.feed();
+        let Some(vf) = guard.as_mut() else {
+            return Ok(());
+        };
+        for k in 0..vf.envs.len() {
+            let i = vf.envs[k];
+            let env = &self.0;
+            let stepped = matches!(event, Event::Step);
+            let begins = match event {
+                Event::Reset(mask) => mask.is_none_or(|m| m.get(i).copied().unwrap_or(false)),
+                Event::Step => vf.resets_next[k],
+            };
+            let done = stepped && (out.terminated[i] || out.truncated[i]);
+            vf.resets_next[k] = done;
+            let feed = &mut vf.feed;
+            env.with_env(i, |e| {
+                if begins {
+                    feed.begin(i, e, Some(i));
+                } else if stepped {
+                    let terms = RewardTerms {
+                        tracking: out.terms[0][i],
+                        effort: out.terms[1][i],
+                        smoothness: out.terms[2][i],
+                        alive: out.terms[3][i],
+                        crash: out.terms[4][i],
+                    };
+                    feed.step(i, e, e.control_steps(), terms, done);
+                }
+            });
+        }
+        warn(py, &mut vf.feed)
+    }
+}
 
 type StepTuple<'py> = (
     Bound<'py, PyArray2<f32>>,
@@ -75,7 +140,8 @@ impl PyQuadVecEnv {
         } else {
             AutoresetMode::NextStep
         };
-        guard(py, || VecQuadEnv::new(&config, num_envs, threads, mode)).map(Self)
+        guard(py, || VecQuadEnv::new(&config, num_envs, threads, mode))
+            .map(|v| Self(v, same_step, Mutex::new(None)))
     }
 
     #[getter]
@@ -104,6 +170,7 @@ impl PyQuadVecEnv {
         let (n, o) = (self.0.num_envs(), self.0.observation_size());
         let env = &mut self.0;
         let out = guard_detached(py, || env.reset(seed, mask.as_deref()))?;
+        self.record(py, &out, Event::Reset(mask.as_deref()))?;
         to_python(py, out, n, o)
     }
 
@@ -134,6 +201,7 @@ impl PyQuadVecEnv {
         };
         let env = &mut self.0;
         let out = guard_detached(py, || env.step(&flat))?;
+        self.record(py, &out, Event::Step)?;
         to_python(py, out, n, o)
     }
 
@@ -148,6 +216,70 @@ impl PyQuadVecEnv {
         #[allow(clippy::cast_possible_truncation)]
         let v: Vec<f32> = flat.iter().map(|x| *x as f32).collect();
         PyArray1::from_vec(py, v).reshape([n, a])
+    }
+
+    /// Records the episodes of envs `envs` into one set of files, from the next reset of each on; replaces
+    /// (and finishes) a recorder attached before. NEXT_STEP autoreset only.
+    #[pyo3(signature = (envs, *, mcap=None, rrd=None, spawn=false, connect=None, rate_hz=100.0, run_id="quadgym".to_string(), label="policy".to_string()))]
+    #[allow(clippy::too_many_arguments)]
+    fn attach_recorder(
+        &self,
+        py: Python<'_>,
+        envs: Vec<usize>,
+        mcap: Option<String>,
+        rrd: Option<String>,
+        spawn: bool,
+        connect: Option<String>,
+        rate_hz: f64,
+        run_id: String,
+        label: String,
+    ) -> PyResult<()> {
+        let n = self.0.num_envs();
+        if self.1 {
+            return Err(py_error(
+                py,
+                Kind::Config,
+                "record= needs gymnasium's NEXT_STEP autoreset; the SAME_STEP (stable-baselines3) batch \
+                 cannot record its final steps"
+                    .into(),
+            ));
+        }
+        if let Some(bad) = envs.iter().find(|&&i| i >= n) {
+            return Err(py_error(
+                py,
+                Kind::Config,
+                format!("record envs: index {bad} is out of range for {n} envs"),
+            ));
+        }
+        let mut envs = envs;
+        envs.sort_unstable();
+        envs.dedup();
+        let dt = self
+            .0
+            .with_env(0, |e| e.config().scenario.control_dt_secs())
+            .unwrap_or(0.001);
+        let targets = Targets {
+            mcap,
+            rrd,
+            spawn,
+            connect,
+            rate_hz,
+            run_id,
+        };
+        let feed = Feed::open(py, targets, dt, &label)?;
+        let resets_next = vec![false; envs.len()];
+        let old = self.feed().replace(VecFeed {
+            feed,
+            envs,
+            resets_next,
+        });
+        crate::env::finish(py, old.map(|v| v.feed))
+    }
+
+    /// Writes the open episodes, completes the files and detaches the recorder.
+    fn detach_recorder(&self, py: Python<'_>) -> PyResult<()> {
+        let old = self.feed().take();
+        crate::env::finish(py, old.map(|v| v.feed))
     }
 
     /// States of every env, (num_envs, 12).

@@ -47,7 +47,16 @@ struct Args {
     /// Record the runs at the scenarios' own plant mass into this MCAP file (Foxglove), one episode per run.
     #[arg(long, value_name = "PATH")]
     mcap: Option<PathBuf>,
-    /// Logging rate for --mcap, Hz.
+    /// Record the same runs into this rerun file (`rerun FILE.rrd` opens it), one recording per run.
+    #[arg(long, value_name = "PATH")]
+    rrd: Option<PathBuf>,
+    /// Spawn a rerun viewer (the `rerun` executable on PATH, e.g. the venv's rerun-sdk) and stream the runs to it.
+    #[arg(long)]
+    spawn: bool,
+    /// Stream the runs to a rerun viewer already listening at this gRPC URL.
+    #[arg(long, value_name = "URL")]
+    connect: Option<String>,
+    /// Logging rate for --mcap, --rrd, --spawn and --connect, Hz.
     #[arg(long, default_value_t = 100.0)]
     log_rate_hz: f64,
 }
@@ -186,15 +195,31 @@ fn run(args: &Args) -> Result<(), Error> {
     }
 
     let mut recorded = 0;
-    if let Some(path) = &args.mcap {
+    let config = RecorderConfig {
+        rate_hz: args.log_rate_hz,
+        mcap: args.mcap.clone(),
+        rrd: args.rrd.clone(),
+        spawn: args.spawn,
+        connect_grpc: args.connect.clone(),
+        run_id: "quadgym-bench".into(),
+    };
+    let recording = config.mcap.is_some()
+        || config.rrd.is_some()
+        || config.spawn
+        || config.connect_grpc.is_some();
+    if recording {
         let control_dt = jobs.first().map_or(0.001, |j| j.scenario.control_dt_secs());
-        let config = RecorderConfig {
-            rate_hz: args.log_rate_hz,
-            mcap: Some(path.clone()),
+        let targets = || {
+            [config.mcap.as_ref(), config.rrd.as_ref()]
+                .into_iter()
+                .flatten()
+                .map(|p| p.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
         };
         // An unwritable path fails here, before anything else is written; the results above are already saved.
         let mut recorder = Recorder::new(&config, control_dt).map_err(|e| Error::Io {
-            path: path.display().to_string(),
+            path: targets(),
             message: e.to_string(),
         })?;
         for (job, trace) in jobs.iter().zip(&traces).filter(|(j, _)| j.nominal_mass) {
@@ -211,7 +236,7 @@ fn run(args: &Args) -> Result<(), Error> {
             recorded += 1;
         }
         recorder.finish().map_err(|e| Error::Io {
-            path: path.display().to_string(),
+            path: targets(),
             message: e.to_string(),
         })?;
     }
@@ -261,6 +286,14 @@ fn run(args: &Args) -> Result<(), Error> {
         eprintln!(
             "recorded {recorded} episodes into {} — open it in Foxglove (File > Open local file); read it in Python \
              with quadgym.logs.read_mcap(path)",
+            path.display()
+        );
+    }
+    if let Some(path) = &args.rrd {
+        eprintln!(
+            "recorded {recorded} episodes into {} — open it with `rerun {}` (the rerun-sdk in the venv: \
+             .venv/bin/rerun)",
+            path.display(),
             path.display()
         );
     }

@@ -6,6 +6,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 __all__ = [
+    "RRD_ENTITY_PATHS",
     "Expert",
     "QuadEnv",
     "QuadVecEnv",
@@ -14,10 +15,12 @@ __all__ = [
     "_raise_panic_for_tests",
     "benchmark_metrics",
     "episode_metrics",
+    "plot_lines",
     "simulate",
 ]
 
 __version__: str
+RRD_ENTITY_PATHS: list[str]
 
 @final
 class QuadEnv:
@@ -52,6 +55,18 @@ class QuadEnv:
     @property
     def wind_force(self) -> NDArray[np.float64]: ...
     def expert_action(self, name: str) -> NDArray[np.float32]: ...
+    def attach_recorder(
+        self,
+        *,
+        mcap: str | None = None,
+        rrd: str | None = None,
+        spawn: bool = False,
+        connect: str | None = None,
+        rate_hz: float = 100.0,
+        run_id: str = "quadgym",
+        label: str = "policy",
+    ) -> None: ...
+    def detach_recorder(self) -> None: ...
 
 @final
 class Expert:
@@ -75,6 +90,13 @@ def episode_metrics(
     control_dt_secs: float,
 ) -> dict[str, object]: ...
 def simulate(scenario_json: str, inputs: NDArray[np.float64], seed: int) -> NDArray[np.float64]: ...
+def plot_lines(
+    path: str,
+    title: str,
+    x_label: str,
+    y_label: str,
+    series: list[tuple[str, NDArray[np.float64], NDArray[np.float64]]],
+) -> None: ...
 def _raise_panic_for_tests() -> None: ...
 def _bench_raw_batch(num_envs: int, steps: int, threads: int) -> float: ...
 
@@ -100,3 +122,16 @@ class QuadVecEnv:
     def step(self, actions: NDArray[np.float64]) -> _BatchResult: ...
     def expert_actions(self, name: str) -> NDArray[np.float32]: ...
     def states(self) -> NDArray[np.float64]: ...
+    def attach_recorder(
+        self,
+        envs: list[int],
+        *,
+        mcap: str | None = None,
+        rrd: str | None = None,
+        spawn: bool = False,
+        connect: str | None = None,
+        rate_hz: float = 100.0,
+        run_id: str = "quadgym",
+        label: str = "policy",
+    ) -> None: ...
+    def detach_recorder(self) -> None: ...

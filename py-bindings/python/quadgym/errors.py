@@ -2,7 +2,16 @@
 
 from __future__ import annotations
 
-__all__ = ["ActionError", "ConfigError", "InternalError", "QuadgymError", "ResetNeededError", "SimulationError"]
+__all__ = [
+    "ActionError",
+    "ConfigError",
+    "InternalError",
+    "QuadgymError",
+    "RecordingError",
+    "RecordingWarning",
+    "ResetNeededError",
+    "SimulationError",
+]
 
 
 class QuadgymError(Exception):
@@ -27,3 +36,15 @@ class SimulationError(QuadgymError, RuntimeError):
 
 class InternalError(QuadgymError):
     """A bug: a Rust panic was caught and turned into this exception (please report it)."""
+
+
+class RecordingError(QuadgymError, OSError):
+    """A log file (``.mcap``, ``.rrd``) or a rerun viewer cannot be opened or completed; the message names it.
+
+    Raised when a recorder is attached (unwritable path, no viewer) and when it is closed (the file could not be
+    completed). What was written before stays readable.
+    """
+
+
+class RecordingWarning(UserWarning):
+    """Recording stopped while the simulation went on (full disk, lost viewer); episodes flushed before are kept."""

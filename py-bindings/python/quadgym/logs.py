@@ -1,10 +1,12 @@
-"""Reading the MCAP files quadgym writes (``quadgym-bench --mcap``), with the ``mcap`` package.
+"""Reading the files quadgym writes: MCAP (``mcap`` package) and rerun ``.rrd`` (``rerun-sdk``, optional).
 
 >>> data = read_mcap("runs/paper/paper.mcap")            # doctest: +SKIP
 >>> data["/quadgym/state"]["e_z"]                         # one numpy array per field    # doctest: +SKIP
+>>> rrd = read_rrd("runs/paper/paper.rrd")               # doctest: +SKIP
+>>> rrd["quadgym-bench/episode-0"]["/errors"]["Scalars:scalars"]   # (rows, 3)          # doctest: +SKIP
 
-The reader is sequential (``mcap.reader.NonSeekingReader``), so it also reads files whose writer was killed:
-every complete chunk is returned, and an incomplete tail is ignored.
+The MCAP reader is sequential (``mcap.reader.NonSeekingReader``), so it also reads files whose writer was
+killed: every complete chunk is returned, and an incomplete tail is ignored.
 """
 
 from __future__ import annotations
@@ -20,9 +22,13 @@ from mcap.exceptions import McapError
 from mcap.reader import NonSeekingReader
 from mcap.records import Schema
 
+from quadgym import _core
 from quadgym.errors import ConfigError
 
-__all__ = ["JsonDecoderFactory", "read_mcap", "read_mcap_metadata"]
+__all__ = ["RRD_ENTITY_PATHS", "JsonDecoderFactory", "read_mcap", "read_mcap_metadata", "read_rrd"]
+
+#: Every entity path the rerun sink writes (static and temporal), as documented in the README.
+RRD_ENTITY_PATHS: tuple[str, ...] = tuple(_core.RRD_ENTITY_PATHS)
 
 
 class JsonDecoderFactory(DecoderFactory):
@@ -85,4 +91,53 @@ def read_mcap_metadata(path: str | Path) -> list[tuple[str, dict[str, str]]]:
                 out.append((m.name, dict(m.metadata)))
         except (McapError, EOFError, ValueError, OSError):
             pass
+    return out
+
+
+def _column(values: Any) -> np.ndarray:
+    """A pyarrow column of per-row lists as (rows, width, ...) when every row has the same shape."""
+    rows = values.to_pylist()
+    try:
+        return np.asarray(rows, dtype=float)
+    except (TypeError, ValueError):
+        return np.asarray(rows, dtype=object)
+
+
+def read_rrd(path: str | Path) -> dict[str, dict[str, dict[str, np.ndarray]]]:
+    """The temporal data of every recording in an ``.rrd`` file (needs ``rerun-sdk==0.36.3``).
+
+    Returns ``{recording id: {entity path: {"step": (n,), "sim_time": (n,) s, "<Archetype:component>": (n, ...)}}}``,
+    rows sorted by step. Static data (styles, the scenario text) is left out.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(f"no .rrd file at {str(p)!r}")
+    try:
+        from rerun.experimental import RrdReader
+    except ImportError as e:  # pragma: no cover - depends on the environment
+        raise ConfigError("read_rrd needs rerun-sdk: pip install 'rerun-sdk==0.36.3'") from e
+    reader = RrdReader(p)
+    out: dict[str, dict[str, dict[str, np.ndarray]]] = {}
+    for entry in reader.recordings():
+        parts: dict[str, list[dict[str, np.ndarray]]] = {}
+        for chunk in reader.stream(store=entry):
+            if chunk.is_static or chunk.num_rows == 0:
+                continue
+            batch = chunk.to_record_batch()
+            part: dict[str, np.ndarray] = {}
+            for name, column in zip(batch.schema.names, batch.columns, strict=True):
+                if name == "step":
+                    part["step"] = np.asarray(column.to_numpy(zero_copy_only=False), dtype=np.int64)
+                elif name == "sim_time":
+                    ns = column.cast("int64").to_numpy(zero_copy_only=False)
+                    part["sim_time"] = np.asarray(ns, dtype=np.float64) / 1e9
+                elif not name.startswith("rerun."):
+                    part[name] = _column(column)
+            parts.setdefault(chunk.entity_path, []).append(part)
+        entities: dict[str, dict[str, np.ndarray]] = {}
+        for entity, chunks in parts.items():
+            chunks.sort(key=lambda c: int(c["step"][0]) if "step" in c and len(c["step"]) else 0)
+            keys = {k for c in chunks for k in c}
+            entities[entity] = {k: np.concatenate([c[k] for c in chunks if k in c]) for k in sorted(keys)}
+        out[entry.recording_id] = entities
     return out

@@ -5,6 +5,10 @@ Autoreset follows ``AutoresetMode.NEXT_STEP``; ``reset(options={"reset_mask": ma
 envs; env i is seeded ``seed + i`` and its trajectory equals a scalar env seeded ``seed + i``, whatever N or
 the thread count. Threads: the ``threads`` keyword, else the ``QUADGYM_NUM_THREADS`` environment variable, else
 the available cores; with 1 thread nothing is spawned.
+
+``record={"mcap": path, "rrd": path, "envs": [0, 3], "rate_hz": 100}`` records the episodes of the chosen envs
+(default env 0) into one MCAP and/or rerun file, each episode written whole when it ends (see
+``quadgym.wrappers.RecordEpisode``); ``close()`` completes the files.
 """
 
 from __future__ import annotations
@@ -67,6 +71,7 @@ class QuadgymVectorEnv(gym.vector.VectorEnv[NDArray[np.float32], NDArray[np.floa
         *,
         threads: int | None = None,
         max_episode_steps: int | None = None,
+        record: dict[str, Any] | None = None,
         _same_step: bool = False,
         **kwargs: Any,
     ) -> None:
@@ -84,6 +89,33 @@ class QuadgymVectorEnv(gym.vector.VectorEnv[NDArray[np.float32], NDArray[np.floa
             json.dumps(self._template._config), num_envs, resolve_threads(threads), _same_step
         )
         self._action_shape = (num_envs, *self.single_action_space.shape)
+        if record is not None:
+            self._attach(record)
+
+    def _attach(self, record: dict[str, Any]) -> None:
+        if not isinstance(record, dict):
+            raise ConfigError(f"record must be a dict like {{'mcap': path, 'envs': [0]}}, got {record!r}")
+        allowed = {"mcap", "rrd", "spawn", "connect", "envs", "rate_hz", "label"}
+        unknown = sorted(set(record) - allowed)
+        if unknown:
+            raise ConfigError(f"unknown record key(s) {unknown}; allowed: {sorted(allowed)}")
+        envs = record.get("envs", [0])
+        if not isinstance(envs, (list, tuple)) or not all(isinstance(i, int) and i >= 0 for i in envs):
+            raise ConfigError(f"record envs must be a list of env indices, got {envs!r}")
+        self._internal.attach_recorder(
+            list(envs),
+            mcap=None if record.get("mcap") is None else os.fspath(record["mcap"]),
+            rrd=None if record.get("rrd") is None else os.fspath(record["rrd"]),
+            spawn=bool(record.get("spawn", False)),
+            connect=record.get("connect"),
+            rate_hz=float(record.get("rate_hz", 100.0)),
+            run_id="quadgym-vector",
+            label=str(record.get("label", "policy")),
+        )
+
+    def close_extras(self, **kwargs: Any) -> None:
+        """Writes the recorded envs' open episodes and completes the files."""
+        self._internal.detach_recorder()
 
     @property
     def threads(self) -> int:

@@ -1,0 +1,569 @@
+//! The rerun sink: one rerun recording per episode, sent as columns when the episode ends.
+//!
+//! **Targets.** An `.rrd` file, a viewer spawned from the `rerun` executable on `PATH` (the venv's
+//! `rerun-sdk` provides one), or a viewer already listening on a gRPC URL; any combination at once. All
+//! recordings of a run go to the same targets: one `.rrd` holds the whole run.
+//!
+//! **Recordings.** Application id `quadgym`; each episode is its own recording with the id
+//! `<run>/episode-<i>` and the name `episode <i>: <scenario> · <controller>`, so the viewer lists the episodes
+//! side by side and the blueprint applies to all of them. Timelines: `step` (the control step, a sequence)
+//! and `sim_time` (the episode's simulated time, a duration). `log_time` and `log_tick` are off, so the
+//! same run logs the same rows (rerun's chunk and row ids are still random).
+//!
+//! **Entity paths** ([`ENTITY_PATHS`]; `n` = one row per logged step):
+//!
+//! | path | archetype | rows | content |
+//! |---|---|---|---|
+//! | `world` | `ViewCoordinates` | static | right-handed, z up (the paper's world frame) |
+//! | `world/body` | `Transform3D` | n | position and attitude quaternion (world ← body) |
+//! | `world/body/frame` | `Boxes3D` | static | a 0.46 × 0.46 × 0.08 m box |
+//! | `world/body/thrust` | `Arrows3D` | n | along body z, 0.3 m at hover thrust (u3 = m g) |
+//! | `world/reference` | `Points3D` | n | the reference position |
+//! | `world/trails/body`, `world/trails/reference` | `LineStrips3D` | n / 10 | the paths so far, at 10 Hz of the log rate |
+//! | `errors` | `Scalars` ×3 | n | e_x, e_y, e_z = reference − position, m |
+//! | `attitude` | `Scalars` ×6 | n | θ, φ, ψ and θ_d, φ_d, ψ_d, rad |
+//! | `inputs` | `Scalars` ×4 | n | u3 (N), u4..u6 (N m) |
+//! | `controller/s`, `controller/kp`, `controller/kd` | `Scalars` ×6 | n | per channel x, y, z, θ, φ, ψ (zeros without an expert) |
+//! | `wind` | `Scalars` ×3 | n | wind force in world, N |
+//! | `reward` | `Scalars` ×5 | n, when a task computed rewards | tracking, effort, smoothness, alive, crash |
+//! | `episode/scenario` | `TextDocument` | static | the scenario TOML |
+//! | `episode/info` | `TextDocument` | static | scenario, seed, controller, crate version |
+//!
+//! **Blueprint** (sent once per target, default for the application): a 3D view of `world` beside
+//! time-series panels for errors, attitude, inputs, gains (k_p and k_d), sliding surfaces and wind/reward; the
+//! time panel on `sim_time`, following the latest data; the side panels collapsed.
+//!
+//! **Durability.** Rows are buffered for the current episode and sent at its end, followed by a blocking
+//! flush. The `.rrd` footer is written when the sink finishes ([`RerunSink::finish`] or drop); a file cut
+//! short by a crash keeps its flushed episodes but has no footer.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Duration;
+
+use rerun::sink::{FileSink, GrpcSink, LogSink, MultiSink, SinkFlushError};
+use rerun::{RecordingStream, RecordingStreamBuilder, TimeColumn};
+
+use crate::error::{Error, Result};
+use crate::record::{EpisodeMeta, StepRecord, rotation_world_from_body};
+
+/// rerun's application id for every quadgym recording.
+pub const APPLICATION_ID: &str = "quadgym";
+
+/// Every entity path the sink writes, in the order of the table above.
+pub const ENTITY_PATHS: [&str; 17] = [
+    "world",
+    "world/body",
+    "world/body/frame",
+    "world/body/thrust",
+    "world/reference",
+    "world/trails/body",
+    "world/trails/reference",
+    "errors",
+    "attitude",
+    "inputs",
+    "controller/s",
+    "controller/kp",
+    "controller/kd",
+    "wind",
+    "reward",
+    "episode/scenario",
+    "episode/info",
+];
+
+/// A trail point is kept, and the trails re-sent, every this many logged steps.
+const TRAIL_EVERY: usize = 10;
+/// How long a flush may wait for the file writer or the viewer.
+const FLUSH_TIMEOUT: Duration = Duration::from_secs(30);
+
+/// Where a [`RerunSink`] sends its recordings.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct RerunTargets {
+    /// An `.rrd` file to write.
+    pub rrd: Option<PathBuf>,
+    /// Spawn a viewer (the `rerun` executable on `PATH`) and stream to it.
+    pub spawn: bool,
+    /// Stream to a viewer at this gRPC URL (`rerun+http://127.0.0.1:9876/proxy`).
+    pub connect_grpc: Option<String>,
+}
+
+impl RerunTargets {
+    /// Whether any target is set.
+    pub fn any(&self) -> bool {
+        self.rrd.is_some() || self.spawn || self.connect_grpc.is_some()
+    }
+}
+
+/// Forwards to a sink shared by every episode's recording (one file for the whole run).
+struct Shared(Arc<dyn LogSink>);
+
+impl LogSink for Shared {
+    fn send(&self, msg: rerun::log::LogMsg) {
+        self.0.send(msg);
+    }
+
+    fn send_all(&self, messages: Vec<rerun::log::LogMsg>) {
+        self.0.send_all(messages);
+    }
+
+    fn flush_blocking(&self, timeout: Duration) -> std::result::Result<(), SinkFlushError> {
+        self.0.flush_blocking(timeout)
+    }
+
+    fn send_blueprint(
+        &self,
+        blueprint: Vec<rerun::log::LogMsg>,
+        activation_cmd: rerun::external::re_log_types::BlueprintActivationCommand,
+    ) {
+        self.0.send_blueprint(blueprint, activation_cmd);
+    }
+
+    fn default_batcher_config(&self) -> rerun::log::ChunkBatcherConfig {
+        self.0.default_batcher_config()
+    }
+
+    fn defers_finalization_to_shutdown(&self) -> bool {
+        self.0.defers_finalization_to_shutdown()
+    }
+}
+
+/// The current episode's rows, column by column.
+#[derive(Default)]
+struct Columns {
+    step: Vec<i64>,
+    sim_time_secs: Vec<f64>,
+    translation: Vec<[f32; 3]>,
+    quaternion_xyzw: Vec<[f32; 4]>,
+    thrust: Vec<[f32; 3]>,
+    reference: Vec<[f32; 3]>,
+    errors: Vec<f64>,
+    attitude: Vec<f64>,
+    inputs: Vec<f64>,
+    surface: Vec<f64>,
+    kp: Vec<f64>,
+    kd: Vec<f64>,
+    wind: Vec<f64>,
+    reward: Vec<f64>,
+    any_reward: bool,
+}
+
+impl Columns {
+    fn clear(&mut self) {
+        *self = Self::default();
+    }
+
+    // rerun's 3D components are f32 (plenty for drawing); the scalars stay f64.
+    #[allow(clippy::cast_possible_truncation)]
+    fn push(&mut self, r: &StepRecord, hover_thrust_n: f64) {
+        let s = &r.state;
+        let f = |v: [f64; 3]| v.map(|x| x as f32);
+        let q = rotation_world_from_body(s.attitude_rad);
+        self.step.push(i64::try_from(r.step).unwrap_or(i64::MAX));
+        self.sim_time_secs.push(r.sim_time_secs);
+        self.translation.push(f(s.position_in_world_m));
+        self.quaternion_xyzw
+            .push([q.i as f32, q.j as f32, q.k as f32, q.w as f32]);
+        self.thrust.push([
+            0.0,
+            0.0,
+            (0.3 * r.input[0] / hover_thrust_n.max(1e-9)) as f32,
+        ]);
+        self.reference.push(f(r.reference.position_in_world_m));
+        for a in 0..3 {
+            self.errors
+                .push(r.reference.position_in_world_m[a] - s.position_in_world_m[a]);
+        }
+        let internals = r.internals.unwrap_or_default();
+        self.attitude.extend_from_slice(&s.attitude_rad);
+        self.attitude.extend_from_slice(&[
+            internals.pitch_desired_rad,
+            internals.roll_desired_rad,
+            r.reference.yaw_rad,
+        ]);
+        self.inputs.extend_from_slice(&r.input);
+        for c in &internals.channels {
+            self.surface.push(c.surface);
+            self.kp.push(c.kp);
+            self.kd.push(c.kd);
+        }
+        self.wind.extend_from_slice(&r.wind_force_in_world_n);
+        let t = r.reward_terms.unwrap_or_default();
+        self.any_reward |= r.reward_terms.is_some();
+        self.reward
+            .extend_from_slice(&[t.tracking, t.effort, t.smoothness, t.alive, t.crash]);
+    }
+}
+
+/// A rerun recording target for a whole run.
+pub struct RerunSink {
+    label: String,
+    run_id: String,
+    sink: Option<Arc<dyn LogSink>>,
+    blueprint_sent: bool,
+    episode: u64,
+    meta: EpisodeMeta,
+    hover_thrust_n: f64,
+    columns: Columns,
+}
+
+impl std::fmt::Debug for RerunSink {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RerunSink")
+            .field("target", &self.label)
+            .field("run_id", &self.run_id)
+            .field("episode", &self.episode)
+            .finish_non_exhaustive()
+    }
+}
+
+fn rerun_error(label: &str, e: &dyn std::fmt::Display) -> Error {
+    Error::Io {
+        path: label.to_string(),
+        message: e.to_string(),
+    }
+}
+
+impl RerunSink {
+    /// Opens the targets: creates the `.rrd` file (and its folder), spawns or connects to a viewer.
+    /// `run_id` prefixes the recording ids (`<run_id>/episode-<i>`).
+    ///
+    /// # Errors
+    /// [`Error::Io`] naming the file or viewer when it cannot be opened, and when no target is set.
+    pub fn create(targets: &RerunTargets, run_id: &str) -> Result<Self> {
+        let mut labels = Vec::new();
+        let mut sinks: Vec<Box<dyn LogSink>> = Vec::new();
+        if let Some(path) = &targets.rrd {
+            let label = path.display().to_string();
+            if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+                std::fs::create_dir_all(dir).map_err(|e| rerun_error(&label, &e))?;
+            }
+            sinks.push(Box::new(
+                FileSink::new(path).map_err(|e| rerun_error(&label, &e))?,
+            ));
+            labels.push(label);
+        }
+        let mut urls = Vec::new();
+        if targets.spawn {
+            let info = rerun::spawn(&rerun::SpawnOptions::default())
+                .map_err(|e| rerun_error("rerun viewer (spawn)", &e))?;
+            urls.push(format!("rerun+http://127.0.0.1:{}/proxy", info.port));
+        }
+        urls.extend(targets.connect_grpc.iter().cloned());
+        for url in urls {
+            let uri = url
+                .parse()
+                .map_err(|e| rerun_error(&format!("rerun viewer {url}"), &e))?;
+            sinks.push(Box::new(GrpcSink::new(uri)));
+            labels.push(format!("rerun viewer {url}"));
+        }
+        if sinks.is_empty() {
+            return Err(Error::Io {
+                path: "rerun".into(),
+                message: "no target: set an .rrd path, spawn, or a gRPC URL".into(),
+            });
+        }
+        let sink: Arc<dyn LogSink> = if sinks.len() == 1 {
+            Arc::from(sinks.remove(0))
+        } else {
+            Arc::new(MultiSink::new(sinks))
+        };
+        Ok(Self {
+            label: labels.join(", "),
+            run_id: run_id.to_string(),
+            sink: Some(sink),
+            blueprint_sent: false,
+            episode: 0,
+            meta: EpisodeMeta::default(),
+            hover_thrust_n: 14.715,
+            columns: Columns::default(),
+        })
+    }
+
+    /// The targets, for messages (`.rrd` path and viewer URLs).
+    pub fn label(&self) -> &str {
+        &self.label
+    }
+
+    fn closed(&self) -> Error {
+        Error::Closed {
+            path: self.label.clone(),
+        }
+    }
+
+    /// Starts buffering an episode.
+    ///
+    /// # Errors
+    /// [`Error::Closed`] after a failure or finish.
+    pub fn begin_episode(&mut self, meta: &EpisodeMeta, hover_thrust_n: f64) -> Result<()> {
+        if self.sink.is_none() {
+            return Err(self.closed());
+        }
+        self.meta = meta.clone();
+        self.hover_thrust_n = hover_thrust_n;
+        self.columns.clear();
+        Ok(())
+    }
+
+    /// Buffers one logged step.
+    ///
+    /// # Errors
+    /// [`Error::Closed`] after a failure or finish.
+    pub fn record(&mut self, r: &StepRecord) -> Result<()> {
+        if self.sink.is_none() {
+            return Err(self.closed());
+        }
+        self.columns.push(r, self.hover_thrust_n);
+        Ok(())
+    }
+
+    /// Sends the episode as one recording, in columns, and waits until the targets have it.
+    ///
+    /// # Errors
+    /// [`Error::Io`] if rerun rejects the data or a target cannot be flushed; the sink is then closed.
+    pub fn end_episode(&mut self) -> Result<()> {
+        let Some(sink) = self.sink.clone() else {
+            return Err(self.closed());
+        };
+        let result = self.send_episode(&sink);
+        self.episode += 1;
+        self.columns.clear();
+        if let Err(e) = result {
+            self.sink = None;
+            return Err(rerun_error(&self.label, &e));
+        }
+        Ok(())
+    }
+
+    fn send_episode(
+        &mut self,
+        sink: &Arc<dyn LogSink>,
+    ) -> std::result::Result<(), Box<dyn std::error::Error>> {
+        let rec = RecordingStreamBuilder::new(APPLICATION_ID)
+            .recording_id(format!("{}/episode-{}", self.run_id, self.episode))
+            .buffered()?;
+        rec.set_log_time_enabled(false);
+        rec.set_log_tick_enabled(false);
+        rec.set_sink(Box::new(Shared(Arc::clone(sink))));
+        rec.send_recording_name(format!(
+            "episode {}: {} · {}",
+            self.episode, self.meta.scenario, self.meta.controller
+        ))?;
+        if !self.blueprint_sent {
+            blueprint().send(&rec, rerun::blueprint::BlueprintActivation::default())?;
+            self.blueprint_sent = true;
+        }
+        log_static_parts(&rec, &self.meta)?;
+        send_columns(&rec, &self.columns)?;
+        rec.flush_with_timeout(FLUSH_TIMEOUT)?;
+        Ok(())
+    }
+
+    /// Finishes the targets (the `.rrd` footer). Idempotent; also done on drop. An episode begun but not
+    /// ended is sent first.
+    ///
+    /// # Errors
+    /// [`Error::Io`] if the last data cannot be flushed.
+    pub fn finish(&mut self) -> Result<()> {
+        let mut result = Ok(());
+        if !self.columns.step.is_empty() && self.sink.is_some() {
+            result = self.end_episode();
+        }
+        if let Some(sink) = self.sink.take() {
+            let flushed = sink.flush_blocking(FLUSH_TIMEOUT);
+            // Dropping the last handle joins the file writer, which writes the footer.
+            drop(sink);
+            if let Err(e) = flushed {
+                result = result.and(Err(rerun_error(&self.label, &e)));
+            }
+        }
+        result
+    }
+}
+
+impl Drop for RerunSink {
+    fn drop(&mut self) {
+        // Errors cannot be reported from drop; an explicit `finish` reports them.
+        let _ = self.finish();
+    }
+}
+
+/// The viewer layout: 3D on the left, time series on the right.
+fn blueprint() -> rerun::blueprint::Blueprint {
+    use rerun::blueprint::components::{PanelState, PlayState};
+    use rerun::blueprint::{
+        Blueprint, BlueprintPanel, ContainerLike, Grid, Horizontal, SelectionPanel, Spatial3DView,
+        TimePanel, TimeSeriesView,
+    };
+    let series = |name: &str, contents: &[&str]| -> ContainerLike {
+        TimeSeriesView::new(name)
+            .with_contents(contents.iter().map(|c| format!("/{c}")))
+            .into()
+    };
+    let plots = Grid::new([
+        series("position errors (m)", &["errors"]),
+        series("attitude and desired attitude (rad)", &["attitude"]),
+        series("inputs u3..u6", &["inputs"]),
+        series("gains k_p, k_d", &["controller/kp", "controller/kd"]),
+        series("sliding surfaces s", &["controller/s"]),
+        series("wind force (N) and reward terms", &["wind", "reward"]),
+    ])
+    .with_grid_columns(2);
+    Blueprint::new(
+        Horizontal::new([
+            Spatial3DView::new("flight").with_origin("/world").into(),
+            plots.into(),
+        ])
+        .with_column_shares([0.45, 0.55]),
+    )
+    .with_auto_views(false)
+    .with_blueprint_panel(BlueprintPanel::new().with_state(PanelState::Collapsed))
+    .with_selection_panel(SelectionPanel::new().with_state(PanelState::Collapsed))
+    // Opened from a file, the cursor goes to the episode's end (the whole flight and its trails).
+    .with_time_panel(
+        TimePanel::new()
+            .with_timeline("sim_time")
+            .with_play_state(PlayState::Following),
+    )
+}
+
+fn log_static_parts(rec: &RecordingStream, meta: &EpisodeMeta) -> rerun::RecordingStreamResult<()> {
+    rec.log_static("world", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())?;
+    rec.log_static(
+        "world/body/frame",
+        &rerun::Boxes3D::from_half_sizes([(0.23, 0.23, 0.04)])
+            .with_colors([rerun::Color::from_unmultiplied_rgba(51, 102, 230, 230)]),
+    )?;
+    rec.log_static(
+        "world/body/thrust",
+        &rerun::Arrows3D::update_fields()
+            .with_colors([rerun::Color::from_rgb(255, 128, 0)])
+            .with_radii([0.01]),
+    )?;
+    rec.log_static(
+        "world/reference",
+        &rerun::Points3D::update_fields()
+            .with_colors([rerun::Color::from_rgb(230, 40, 40)])
+            .with_radii([0.04]),
+    )?;
+    rec.log_static(
+        "world/trails/body",
+        &rerun::LineStrips3D::update_fields().with_colors([rerun::Color::from_rgb(25, 180, 50)]),
+    )?;
+    rec.log_static(
+        "world/trails/reference",
+        &rerun::LineStrips3D::update_fields().with_colors([rerun::Color::from_rgb(40, 40, 40)]),
+    )?;
+    let names = |n: &[&str]| rerun::SeriesLines::new().with_names(n.iter().copied());
+    rec.log_static("errors", &names(&["e_x", "e_y", "e_z"]))?;
+    rec.log_static("attitude", &names(&["θ", "φ", "ψ", "θ_d", "φ_d", "ψ_d"]))?;
+    rec.log_static("inputs", &names(&["u3", "u4", "u5", "u6"]))?;
+    for (path, prefix) in [
+        ("controller/s", "s"),
+        ("controller/kp", "k_p"),
+        ("controller/kd", "k_d"),
+    ] {
+        let n: Vec<String> = quadgym_baselines::controllers::CHANNEL_NAMES
+            .iter()
+            .map(|c| format!("{prefix} {c}"))
+            .collect();
+        rec.log_static(path, &rerun::SeriesLines::new().with_names(n))?;
+    }
+    rec.log_static("wind", &names(&["F_x", "F_y", "F_z"]))?;
+    rec.log_static(
+        "reward",
+        &names(&["tracking", "effort", "smoothness", "alive", "crash"]),
+    )?;
+    rec.log_static(
+        "episode/scenario",
+        &rerun::TextDocument::new(meta.scenario_toml.clone()),
+    )?;
+    rec.log_static(
+        "episode/info",
+        &rerun::TextDocument::new(format!(
+            "scenario: {}\nseed: {}\ncontroller: {}\nquadgym-logs: {}\n",
+            meta.scenario,
+            meta.seed,
+            meta.controller,
+            env!("CARGO_PKG_VERSION")
+        )),
+    )?;
+    Ok(())
+}
+
+fn send_columns(rec: &RecordingStream, c: &Columns) -> rerun::RecordingStreamResult<()> {
+    let n = c.step.len();
+    if n == 0 {
+        return Ok(());
+    }
+    let times = || {
+        [
+            TimeColumn::new_sequence("step", c.step.iter().copied()),
+            TimeColumn::new_duration_secs("sim_time", c.sim_time_secs.iter().copied()),
+        ]
+    };
+    let quats = c
+        .quaternion_xyzw
+        .iter()
+        .map(|q| rerun::components::RotationQuat(rerun::datatypes::Quaternion::from_xyzw(*q)));
+    rec.send_columns(
+        "world/body",
+        times(),
+        rerun::Transform3D::update_fields()
+            .with_many_translation(c.translation.iter().copied())
+            .with_many_quaternion(quats)
+            .columns_of_unit_batches()?,
+    )?;
+    rec.send_columns(
+        "world/body/thrust",
+        times(),
+        rerun::Arrows3D::from_vectors(c.thrust.iter().copied()).columns_of_unit_batches()?,
+    )?;
+    rec.send_columns(
+        "world/reference",
+        times(),
+        rerun::Points3D::new(c.reference.iter().copied()).columns_of_unit_batches()?,
+    )?;
+    for (path, values, width) in [
+        ("errors", &c.errors, 3),
+        ("attitude", &c.attitude, 6),
+        ("inputs", &c.inputs, 4),
+        ("controller/s", &c.surface, 6),
+        ("controller/kp", &c.kp, 6),
+        ("controller/kd", &c.kd, 6),
+        ("wind", &c.wind, 3),
+        ("reward", &c.reward, 5),
+    ] {
+        if path == "reward" && !c.any_reward {
+            continue;
+        }
+        rec.send_columns(
+            path,
+            times(),
+            rerun::Scalars::new(values.iter().copied()).columns(std::iter::repeat_n(width, n))?,
+        )?;
+    }
+    // Trails: every TRAIL_EVERY-th row carries the path up to it (points at the same spacing).
+    let rows: Vec<usize> = (0..n).step_by(TRAIL_EVERY).collect();
+    let trail_times = || {
+        [
+            TimeColumn::new_sequence("step", rows.iter().map(|&k| c.step[k])),
+            TimeColumn::new_duration_secs("sim_time", rows.iter().map(|&k| c.sim_time_secs[k])),
+        ]
+    };
+    for (path, points) in [
+        ("world/trails/body", &c.translation),
+        ("world/trails/reference", &c.reference),
+    ] {
+        let strips = rows.iter().map(|&k| {
+            rerun::components::LineStrip3D::from_iter(
+                points[..=k].iter().step_by(TRAIL_EVERY).copied(),
+            )
+        });
+        rec.send_columns(
+            path,
+            trail_times(),
+            rerun::LineStrips3D::new(strips).columns_of_unit_batches()?,
+        )?;
+    }
+    Ok(())
+}

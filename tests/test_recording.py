@@ -1,0 +1,185 @@
+"""Recording to rerun and MCAP: the benchmark's .rrd, RecordEpisode, make_vec(record=...), bad paths, and files
+that are complete after an exception or Ctrl-C."""
+
+from __future__ import annotations
+
+import pathlib
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import quadgym
+from mcap.reader import make_reader
+from quadgym.logs import RRD_ENTITY_PATHS, read_mcap, read_mcap_metadata, read_rrd
+from quadgym.wrappers import RecordEpisode
+from rerun.experimental import RrdReader
+
+ROOT = pathlib.Path(__file__).parents[1]
+PER_STEP = (
+    "/world/body",
+    "/world/body/thrust",
+    "/world/reference",
+    "/errors",
+    "/attitude",
+    "/inputs",
+    "/controller/s",
+    "/controller/kp",
+    "/controller/kd",
+    "/wind",
+)
+
+
+def _entities(reader: RrdReader, entry) -> tuple[dict[str, int], set[str]]:  # type: ignore[no-untyped-def]
+    rows: dict[str, int] = {}
+    static: set[str] = set()
+    for chunk in reader.stream(store=entry):
+        if chunk.is_static:
+            static.add(chunk.entity_path)
+        else:
+            rows[chunk.entity_path] = rows.get(chunk.entity_path, 0) + chunk.num_rows
+    return rows, static
+
+
+def test_the_documented_entity_paths_are_in_the_readme() -> None:
+    readme = (ROOT / "README.md").read_text()
+    for path in RRD_ENTITY_PATHS:
+        assert f"`{path}`" in readme, f"entity path {path} is not documented in the README"
+
+
+def test_benchmark_rrd_has_every_episode_the_entity_paths_rows_and_a_blueprint(paper_run) -> None:  # type: ignore[no-untyped-def]
+    root, stderr = paper_run
+    out = root / "runs" / "paper"
+    assert "paper.rrd" in stderr and "rerun" in stderr
+    reader = RrdReader(out / "paper.rrd")
+    recordings = reader.recordings()
+    # The reader lists recordings by id (lexicographically): compare as a set.
+    assert {r.recording_id for r in recordings} == {f"quadgym-bench/episode-{i}" for i in range(12)}
+    assert {r.application_id for r in recordings} == {"quadgym"}
+    assert len(reader.blueprints()) == 1, "one blueprint, sent from Rust"
+    documented = {f"/{p}" for p in RRD_ENTITY_PATHS}
+    for entry in recordings:
+        rows, static = _entities(reader, entry)
+        assert (set(rows) | static) - {"/__properties"} == documented
+        # 60 s at 100 Hz, the initial state included in the benchmark trace's 6000 samples.
+        for path in PER_STEP:
+            assert rows[path] == 6000, (entry.recording_id, path, rows[path])
+        assert rows["/world/trails/body"] == rows["/world/trails/reference"] == 600
+        assert "/reward" not in rows, "the benchmark computes no rewards"
+    # The footer is there: the lazy store opens (it refuses files without a manifest).
+    assert len(reader.store(store=recordings[0])) > 0
+    # The episode's metadata is in the file too.
+    info = [c for c in reader.stream(store=recordings[0]) if c.entity_path == "/episode/info"]
+    (text,) = info[0].to_record_batch().column("TextDocument:text").to_pylist()[0]
+    assert "seed: 0" in text and "controller:" in text and quadgym.__version__ in text
+
+
+def test_benchmark_rrd_values_equal_the_mcap_and_the_results(paper_run) -> None:  # type: ignore[no-untyped-def]
+    root, _ = paper_run
+    out = root / "runs" / "paper"
+    rrd = read_rrd(out / "paper.rrd")
+    state = read_mcap(out / "paper.mcap")["/quadgym/state"]
+    for episode in (0, 7):
+        mine = state["episode"] == episode
+        errors = rrd[f"quadgym-bench/episode-{episode}"]["/errors"]
+        assert np.array_equal(errors["step"], state["step"][mine].astype(np.int64))
+        np.testing.assert_array_equal(errors["sim_time"], np.round(state["sim_time"][mine] * 1e9) / 1e9)
+        expected = np.column_stack([state["e_x"][mine], state["e_y"][mine], state["e_z"][mine]])
+        assert np.array_equal(errors["Scalars:scalars"], expected), "same float64 values in both files"
+        gains = rrd[f"quadgym-bench/episode-{episode}"]["/controller/kp"]["Scalars:scalars"]
+        assert np.array_equal(gains[:, 2], state["kp_z"][mine])
+
+
+def _rollout(env: gym.Env, steps: int) -> list[np.ndarray]:
+    """Steps with the expert; returns the state after every step (index k = state at step k + 1)."""
+    base = env.unwrapped
+    states = []
+    for _ in range(steps):
+        env.step(base.expert_action("af-pd-smc"))
+        states.append(base.state.copy())
+    return states
+
+
+def test_record_episode_writes_the_simulations_own_values(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    env = RecordEpisode(
+        gym.make("quadgym/Track-v0", action_mode="residual"), mcap=tmp_path / "e.mcap", rrd=tmp_path / "e.rrd"
+    )
+    env.reset(seed=5)
+    initial = env.unwrapped.state.copy()
+    states = [initial, *_rollout(env, 120)]
+    env.reset()
+    second = [env.unwrapped.state.copy(), *_rollout(env, 30)]
+    env.close()
+
+    state = read_mcap(tmp_path / "e.mcap")["/quadgym/state"]
+    meta = read_mcap_metadata(tmp_path / "e.mcap")
+    assert [m["controller"] for _, m in meta] == ["policy", "policy"]
+    first = state["episode"] == 0
+    steps = state["step"][first].astype(int)
+    assert steps[0] == 0 and steps[-1] == 120
+    expected = np.array([states[k] for k in steps])
+    np.testing.assert_array_equal(
+        np.column_stack([state["x"][first], state["y"][first], state["z"][first]]), expected[:, :3]
+    )
+    assert np.all(state["kp_z"][first][1:] > 0), "residual mode logs the AF-PD-SMC gains"
+    assert np.array_equal(steps, np.arange(121)), "Track-v0 controls at 100 Hz: every step is logged"
+    np.testing.assert_array_equal(state["z"][state["episode"] == 1], np.array(second)[:, 2])
+
+    rrd = read_rrd(tmp_path / "e.rrd")
+    assert list(rrd) == ["quadgym-env/episode-0", "quadgym-env/episode-1"]
+    body = rrd["quadgym-env/episode-0"]["/world/body"]
+    assert np.array_equal(body["step"], steps)
+    np.testing.assert_allclose(body["Transform3D:translation"][:, 0, :], expected[:, :3], rtol=1e-6, atol=1e-6)
+    reward = rrd["quadgym-env/episode-0"]["/reward"]["Scalars:scalars"]
+    assert reward.shape == (len(steps), 5) and np.all(reward[1:, 3] > 0), "the alive term is logged"
+
+
+def test_make_vec_records_the_chosen_envs_into_one_file(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    path = tmp_path / "vec.mcap"
+    envs = gym.make_vec("quadgym/Track-v0", num_envs=4, max_episode_steps=50, record={"mcap": path, "envs": [0, 3]})
+    envs.reset(seed=0)
+    for _ in range(120):
+        envs.step(np.zeros((4, 4)))
+    envs.close()
+    meta = read_mcap_metadata(path)
+    labels = [m["scenario"] for _, m in meta]
+    # Two full episodes each (50 steps + the NEXT_STEP reset step), then the third ones written at close.
+    assert labels == ["track (env 0)", "track (env 3)"] * 3
+    state = read_mcap(path)["/quadgym/state"]
+    _, counts = np.unique(state["episode"].astype(int), return_counts=True)
+    # Track-v0 runs its control at 100 Hz, so 100 Hz logging keeps every step.
+    assert list(counts[:4]) == [51, 51, 51, 51]
+    assert np.all(counts[4:] == 19), "120 steps = 2 × (50 + 1 reset step) + 18 steps of the third episode"
+
+
+def test_record_rejects_bad_input_with_clear_errors(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    with pytest.raises(quadgym.errors.RecordingError, match="quadgym-no-dir"):
+        RecordEpisode(gym.make("quadgym/Hover-v0"), mcap="/proc/quadgym-no-dir/x.mcap")
+    with pytest.raises(quadgym.errors.RecordingError, match="quadgym-no-dir"):
+        RecordEpisode(gym.make("quadgym/Hover-v0"), rrd="/proc/quadgym-no-dir/x.rrd")
+    with pytest.raises(quadgym.ConfigError, match="at least one target"):
+        RecordEpisode(gym.make("quadgym/Hover-v0"))
+    with pytest.raises(quadgym.ConfigError, match="rate_hz"):
+        RecordEpisode(gym.make("quadgym/Hover-v0"), mcap=tmp_path / "x.mcap", rate_hz=0)
+    with pytest.raises(quadgym.ConfigError, match="out of range"):
+        gym.make_vec("quadgym/Hover-v0", num_envs=2, record={"mcap": tmp_path / "v.mcap", "envs": [2]})
+    with pytest.raises(quadgym.ConfigError, match="unknown record key"):
+        gym.make_vec("quadgym/Hover-v0", num_envs=2, record={"mcpa": tmp_path / "v.mcap"})
+    assert issubclass(quadgym.errors.RecordingError, OSError)
+
+
+@pytest.mark.parametrize("interrupt", [RuntimeError, KeyboardInterrupt])
+def test_files_are_complete_after_an_exception_or_ctrl_c(tmp_path, interrupt) -> None:  # type: ignore[no-untyped-def]
+    mcap, rrd = tmp_path / "x.mcap", tmp_path / "x.rrd"
+    with pytest.raises(interrupt), RecordEpisode(gym.make("quadgym/Hover-v0"), mcap=mcap, rrd=rrd) as env:
+        env.reset(seed=1)
+        _rollout(env, 40)
+        raise interrupt("stop mid-episode")
+    with mcap.open("rb") as fh:
+        summary = make_reader(fh).get_summary()
+    assert summary is not None and summary.statistics is not None, "MCAP summary and footer written"
+    assert summary.statistics.message_count > 0
+    reader = RrdReader(rrd)
+    (entry,) = reader.recordings()
+    assert len(reader.store(store=entry)) > 0, "rrd footer written (the lazy store needs it)"
+    rows, _ = _entities(reader, entry)
+    assert rows["/errors"] == len(read_mcap(mcap)["/quadgym/state"]["step"])
