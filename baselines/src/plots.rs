@@ -48,6 +48,8 @@ pub type Series = (String, RGBColor, Vec<(f64, f64)>);
 pub struct Panel {
     /// Title above the panel.
     pub title: String,
+    /// x-axis label.
+    pub x_label: String,
     /// y-axis label.
     pub y_label: String,
     /// (legend name, colour, points).
@@ -113,7 +115,7 @@ pub fn draw_panels(
             .map_err(plot_err(path))?;
         chart
             .configure_mesh()
-            .x_desc("t [s]")
+            .x_desc(panel.x_label.as_str())
             .y_desc(panel.y_label.as_str())
             .label_style(("sans-serif", 13))
             .draw()
@@ -227,6 +229,7 @@ pub fn plot_group(dir: &Path, traces: &[&Trace]) -> Result<Vec<PathBuf>> {
         .iter()
         .enumerate()
         .map(|(a, name)| Panel {
+            x_label: "t [s]".into(),
             title: format!("{scenario}: e_{name} = {name}_d − {name}"),
             y_label: format!("e_{name} [m]"),
             series: per_controller(traces, |t, k| {
@@ -250,6 +253,7 @@ pub fn plot_group(dir: &Path, traces: &[&Trace]) -> Result<Vec<PathBuf>> {
             ));
         }
         panels.push(Panel {
+            x_label: "t [s]".into(),
             title: format!("{scenario}: {name}"),
             y_label: "rad".into(),
             series: s,
@@ -273,6 +277,7 @@ pub fn plot_group(dir: &Path, traces: &[&Trace]) -> Result<Vec<PathBuf>> {
                 .filter(|t| t.controller.contains("pd-smc"))
                 .collect();
             panels.push(Panel {
+                x_label: "t [s]".into(),
                 title: format!("{label} of {name}"),
                 y_label: label.into(),
                 series: per_controller(&pd_only, sel),
@@ -294,6 +299,7 @@ pub fn plot_group(dir: &Path, traces: &[&Trace]) -> Result<Vec<PathBuf>> {
         .iter()
         .enumerate()
         .map(|(i, (title, unit))| Panel {
+            x_label: "t [s]".into(),
             title: format!("{scenario}: {title}"),
             y_label: (*unit).into(),
             series: per_controller(traces, |t, k| t.input[k][i]),
@@ -304,12 +310,53 @@ pub fn plot_group(dir: &Path, traces: &[&Trace]) -> Result<Vec<PathBuf>> {
     Ok(written)
 }
 
+/// One chart of named lines (colours from a fixed palette) into `path`, 1000 × 600 px.
+///
+/// # Errors
+/// [`Error::Plot`] if the file cannot be drawn or written.
+pub fn draw_lines(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    lines: &[(String, Vec<(f64, f64)>)],
+) -> Result<()> {
+    const PALETTE: [RGBColor; 8] = [
+        RGBColor(31, 119, 180),
+        RGBColor(255, 127, 14),
+        RGBColor(44, 160, 44),
+        RGBColor(214, 39, 40),
+        RGBColor(148, 103, 189),
+        RGBColor(140, 86, 75),
+        RGBColor(227, 119, 194),
+        RGBColor(127, 127, 127),
+    ];
+    let series = lines
+        .iter()
+        .enumerate()
+        .map(|(i, (name, pts))| (name.clone(), PALETTE[i % PALETTE.len()], pts.clone()))
+        .collect();
+    draw_panels(
+        path,
+        1,
+        1,
+        &[Panel {
+            title: title.into(),
+            x_label: x_label.into(),
+            y_label: y_label.into(),
+            series,
+        }],
+        (1000, 600),
+    )
+}
+
 fn draw_xy(path: &Path, title: &str, series: &[Series]) -> Result<()> {
     draw_panels(
         path,
         1,
         1,
         &[Panel {
+            x_label: "x [m]".into(),
             title: title.into(),
             y_label: "y [m]".into(),
             series: series.to_vec(),

@@ -125,7 +125,7 @@ fn metrics_dict<'py>(py: Python<'py>, m: &metrics::Metrics) -> PyResult<Bound<'p
     Ok(loads.call1((json,))?.cast_into::<PyDict>()?)
 }
 
-/// The metrics row `quadgym-bench` computes for `scenario` (preset name or TOML text) and controller config.
+/// The metrics row `quadgym-bench` computes for `scenario` (preset name, TOML text or `Scenario` JSON) and controller config.
 #[pyfunction]
 #[pyo3(signature = (scenario, controller_json, seed=0))]
 pub fn benchmark_metrics<'py>(
@@ -144,6 +144,9 @@ pub fn benchmark_metrics<'py>(
 }
 
 fn load_scenario(py: Python<'_>, spec: &str) -> PyResult<Scenario> {
+    if spec.trim_start().starts_with('{') {
+        return serde_json::from_str(spec).map_err(|e| json_error(py, "scenario", &e));
+    }
     let r = if spec.contains('=') || spec.contains('\n') {
         Scenario::from_toml_str(spec)
     } else {
@@ -284,5 +287,49 @@ pub fn _bench_raw_batch(
             batch.step(&inputs)?;
         }
         Ok((num_envs * steps) as f64 / start.elapsed().as_secs_f64())
+    })
+}
+
+/// Draws named lines `[(name, x, y), ...]` into a PNG at `path` (the compare command's learning curves and
+/// error traces), with the benchmark's plotting code. Non-finite points are skipped.
+#[pyfunction]
+#[pyo3(signature = (path, title, x_label, y_label, series))]
+pub fn plot_lines<'py>(
+    py: Python<'py>,
+    path: &str,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: Vec<(
+        String,
+        PyReadonlyArray1<'py, f64>,
+        PyReadonlyArray1<'py, f64>,
+    )>,
+) -> PyResult<()> {
+    let mut lines = Vec::with_capacity(series.len());
+    for (name, x, y) in &series {
+        let (x, y) = (x.as_array(), y.as_array());
+        if x.len() != y.len() {
+            return Err(py_error(
+                py,
+                Kind::Config,
+                format!(
+                    "series {name:?}: x has {} points, y has {}",
+                    x.len(),
+                    y.len()
+                ),
+            ));
+        }
+        let pts = x
+            .iter()
+            .zip(y.iter())
+            .filter(|(a, b)| a.is_finite() && b.is_finite())
+            .map(|(a, b)| (*a, *b))
+            .collect();
+        lines.push((name.clone(), pts));
+    }
+    let path = std::path::PathBuf::from(path);
+    guard(py, || {
+        quadgym_baselines::plots::draw_lines(&path, title, x_label, y_label, &lines)
     })
 }

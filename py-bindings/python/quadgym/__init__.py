@@ -1,7 +1,7 @@
 """quadgym: quadrotor gymnasium environments over a Rust core, with the paper's AF-PD-SMC experts.
 
 ``import quadgym`` registers ``quadgym/Hover-v0``, ``quadgym/Track-v0`` and ``quadgym/PaperArc-v0``. It never
-imports torch.
+imports torch; ``quadgym.compare`` (the ``quadgym-compare`` command) imports stable-baselines3 when it trains.
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from quadgym import experts, logs, vector
+from quadgym import experts, logs, vector, wrappers
 from quadgym._core import __version__
 from quadgym.envs import HoverEnv, PaperArcEnv, QuadgymEnv, TrackEnv
 from quadgym.errors import ActionError, ConfigError, InternalError, QuadgymError, ResetNeededError, SimulationError
@@ -33,6 +33,7 @@ __all__ = [
     "experts",
     "logs",
     "vector",
+    "wrappers",
 ]
 
 ENV_IDS = ("quadgym/Hover-v0", "quadgym/Track-v0", "quadgym/PaperArc-v0")

@@ -1,0 +1,618 @@
+"""``quadgym-compare``: train stable-baselines3 agents on ``quadgym/Track-v0`` and compare them with the experts.
+
+Trains PPO and/or SAC through :class:`quadgym.sb3.QuadgymVecEnv`, then evaluates every trained policy and the
+four experts on the same episodes:
+
+- ``heldout``: seeded references of ``quadgym/Track-v0`` (random smooth paths, Dryden wind, plant mass and drag
+  drawn per episode) with seeds ``10_000 + i``, never used in training (training seeds start at ``--seed``);
+- ``paper-a`` and ``paper-b``: the paper's scenarios. The expert rows are the benchmark's own
+  (``quadgym._core.benchmark_metrics``, the code behind ``quadgym-bench``); the policies fly
+  ``quadgym/PaperArc-v0`` and their metrics come from the same Rust implementation
+  (``quadgym._core.episode_metrics``).
+
+On the held-out set the experts act through the env (``expert_action``) in ``thrust_accel`` mode, so their
+angular commands are clipped at the action scale (±20 rad/s²). In ``--mode residual`` the rows
+``af-pd-smc (residual, a=0)`` are AF-PD-SMC exactly as the residual policy's base flies it: the same env,
+control rate (100 Hz) and seeds, with a zero correction; on the paper sets they differ from the benchmark's
+``af-pd-smc`` rows, which control at 1 kHz.
+
+Outputs under ``--out``: ``results.csv`` / ``results.json`` (one row per method and set, means over episodes),
+``episodes.csv`` (one row per episode), ``table.txt`` (printed too), ``curves/<method>.csv`` (timesteps, episode
+return, length, wall seconds), ``models/<method>.zip``, TensorBoard logs in ``tb/`` when ``tensorboard`` is
+installed, and PNGs in ``plots/`` (learning curves; tracking error over time per method, per set).
+
+    python -m quadgym.compare --algos ppo sac --steps 50000 --n-envs 8 --seed 0 --out runs/compare
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from numpy.typing import NDArray
+
+from quadgym import _core
+from quadgym.errors import ConfigError
+
+__all__ = ["EXPERTS", "METRICS", "Comparison", "main", "run"]
+
+EXPERTS = ("smc", "a-pd-smc", "af-pd-smc", "pid")
+ALGOS = ("ppo", "sac")
+HELDOUT_SEED = 10_000
+#: A successful episode ran to its end without a termination and stayed within this distance of the reference.
+SUCCESS_MAX_ERROR_M = 0.5
+#: NOTES §4 metrics are taken from 5 s on; an episode that ended earlier has none (NaN), only its length,
+#: return and success.
+METRIC_WINDOW_START_SECS = 5.0
+#: The table's columns: NOTES §4 metrics (flattened), episode return and success.
+METRICS = (
+    "rmse_x_m",
+    "rmse_y_m",
+    "rmse_z_m",
+    "iae_x_m_s",
+    "iae_y_m_s",
+    "iae_z_m_s",
+    "itae_x_m_s2",
+    "itae_y_m_s2",
+    "itae_z_m_s2",
+    "max_error_m",
+    "yaw_settling_secs",
+    "yaw_overshoot_pct",
+    "peak_error_m",
+    "residual_error_m",
+    "tv_u3",
+    "tv_u4",
+    "tv_u5",
+    "tv_u6",
+    "thrust_effort_n2_s",
+    "angular_effort",
+    "flown_secs",
+    "return",
+    "success",
+)
+
+
+@dataclass
+class Episode:
+    """One evaluated episode."""
+
+    method: str
+    set: str
+    seed: int
+    metrics: dict[str, float]
+    time_secs: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
+    error_m: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
+
+
+def _flatten(m: dict[str, Any], ret: float, terminated: bool, flown_secs: float = float("nan")) -> dict[str, float]:
+    def num(v: Any) -> float:
+        return float("nan") if v is None else float(v)
+
+    out: dict[str, float] = {}
+    for i, axis in enumerate("xyz"):
+        out[f"rmse_{axis}_m"] = num(m["rmse_m"][i])
+        out[f"iae_{axis}_m_s"] = num(m["iae_m_s"][i])
+        out[f"itae_{axis}_m_s2"] = num(m["itae_m_s2"][i])
+    out["max_error_m"] = num(m["max_error_m"])
+    out["yaw_settling_secs"] = num(m["yaw_settling_secs"])
+    out["yaw_overshoot_pct"] = num(m["yaw_overshoot_pct"])
+    dist = m["disturbances"]
+    out["peak_error_m"] = float(np.mean([d["peak_error_m"] for d in dist])) if dist else float("nan")
+    out["residual_error_m"] = float(np.mean([d["residual_error_m"] for d in dist])) if dist else float("nan")
+    for i in range(4):
+        out[f"tv_u{i + 3}"] = num(m["tv_inputs"][i])
+    out["thrust_effort_n2_s"] = num(m["thrust_effort_n2_s"])
+    out["angular_effort"] = num(m["angular_effort"])
+    out["flown_secs"] = flown_secs
+    out["return"] = ret
+    out["success"] = float(not terminated and out["max_error_m"] < SUCCESS_MAX_ERROR_M)
+    return out
+
+
+def rollout(env: gym.Env, act: Callable[[NDArray[np.float32]], Any], seed: int) -> tuple[dict[str, Any], float, bool]:
+    """Runs one episode of ``env`` (reset with ``seed``) under ``act``; returns (metrics, return, terminated).
+
+    Row k holds the state and reference before action k and the plant input applied during step k; the metrics
+    are computed by the benchmark's Rust code.
+    """
+    base = env.unwrapped
+    obs, _ = env.reset(seed=seed)
+    times, states, refs, inputs = [], [], [], []
+    ret, terminated, truncated = 0.0, False, False
+    while not (terminated or truncated):
+        times.append(base.time)
+        states.append(base.state)
+        refs.append(base.reference)
+        obs, reward, terminated, truncated, _ = env.step(act(obs))
+        inputs.append(base.last_input)
+        ret += float(reward)
+    config = json.loads(base._internal.config_json())
+    scenario = config["scenario"]
+    control_dt = scenario["physics_dt_secs"] * scenario["control_decimation"]
+    metrics = _core.episode_metrics(
+        json.dumps(scenario), np.asarray(times), np.asarray(states), np.asarray(refs), np.asarray(inputs), control_dt
+    )
+    metrics["_time"] = np.asarray(times)
+    metrics["_dt"] = control_dt
+    metrics["_error"] = np.linalg.norm(np.asarray(refs)[:, :3] - np.asarray(states)[:, :3], axis=1)
+    return metrics, ret, terminated
+
+
+def _episode(method: str, set_name: str, seed: int, result: tuple[dict[str, Any], float, bool]) -> Episode:
+    m, ret, terminated = result
+    flown = float(m["_time"][-1] + m["_dt"]) if len(m["_time"]) else 0.0
+    row = _flatten(m, ret, terminated, flown)
+    if flown <= METRIC_WINDOW_START_SECS:
+        row.update(dict.fromkeys(METRICS[: METRICS.index("flown_secs")], float("nan")))
+    return Episode(method, set_name, seed, row, m["_time"], m["_error"])
+
+
+def benchmark_row(scenario: str, expert: str, gain_spread: float, seed: int = 0) -> dict[str, float]:
+    """The benchmark's metrics for an expert on a paper scenario (``quadgym-bench``'s own code), flattened."""
+    # As `quadgym-bench --gain-spread`: the spread applies to the PD-SMC family only.
+    config: dict[str, Any] = {"type": expert}
+    if expert in ("a-pd-smc", "af-pd-smc"):
+        config["gain_spread"] = gain_spread
+    letter = scenario.removeprefix("paper-")
+    duration = gym.make("quadgym/PaperArc-v0", scenario=letter).unwrapped._config["scenario"]["duration_secs"]
+    m = _core.benchmark_metrics(scenario, json.dumps(config), seed)
+    return _flatten(m, float("nan"), False, float(duration))
+
+
+class _Progress:
+    """A one-line progress bar on stderr, plus the learning curve (from VecMonitor's episode infos)."""
+
+    def __init__(self, name: str, total: int) -> None:
+        from stable_baselines3.common.callbacks import BaseCallback
+
+        progress = self
+
+        class Callback(BaseCallback):
+            def _on_step(self) -> bool:
+                for info in self.locals.get("infos", []):
+                    ep = info.get("episode")
+                    if ep is not None:
+                        progress.curve.append(
+                            (self.num_timesteps, float(ep["r"]), int(ep["l"]), time.perf_counter() - progress.start)
+                        )
+                progress.show(self.num_timesteps)
+                return True
+
+        self.name, self.total = name, total
+        self.curve: list[tuple[int, float, int, float]] = []
+        self.start = time.perf_counter()
+        self.last_shown = -1
+        self.callback = Callback()
+
+    def show(self, done: int, final: bool = False) -> None:
+        """Redraws the bar in place on a terminal; elsewhere (logs, CI) prints a line every 10 %."""
+        tty = sys.stderr.isatty()
+        pct = min(100, int(100 * done / max(self.total, 1)))
+        step = 1 if tty else 10
+        if not final and (pct // step == self.last_shown // step if self.last_shown >= 0 else pct > 0 and not tty):
+            return
+        if final and not tty and self.last_shown == 100:
+            return
+        self.last_shown = pct
+        bar = "#" * (pct // 4) + "." * (25 - pct // 4)
+        mean = np.mean([c[1] for c in self.curve[-20:]]) if self.curve else float("nan")
+        print(
+            f"{self.name:>14} [{bar}] {pct:3d}% {done}/{self.total} steps, {time.perf_counter() - self.start:6.1f} s,"
+            f" mean return (last 20 episodes) {mean:8.2f}",
+            end="\n" if final or not tty else "\r",
+            file=sys.stderr,
+            flush=True,
+        )
+
+
+def _bc_pretrain(model: Any, demos: dict[str, np.ndarray], epochs: int, seed: int) -> float:
+    """Behaviour cloning: fits the policy's deterministic action to the expert's (MSE); returns the last loss."""
+    import torch
+
+    torch.manual_seed(seed)
+    obs = torch.as_tensor(demos["observations"], dtype=torch.float32)
+    act = torch.as_tensor(demos["actions"], dtype=torch.float32)
+    policy = model.policy
+    params = list(policy.actor.parameters()) if hasattr(policy, "actor") else list(policy.parameters())
+    optimizer = torch.optim.Adam(params, lr=1e-3)
+    rng = np.random.default_rng(seed)
+    loss_value = float("nan")
+    for _ in range(epochs):
+        order = rng.permutation(len(obs))
+        for start in range(0, len(obs), 256):
+            idx = torch.as_tensor(order[start : start + 256])
+            if hasattr(policy, "actor"):  # SAC: the squashed mean action
+                pred = policy.actor(obs[idx], deterministic=True)
+            else:  # PPO: the Gaussian's mean
+                pred = policy.get_distribution(obs[idx]).get_actions(deterministic=True)
+            loss = torch.nn.functional.mse_loss(pred, act[idx])
+            optimizer.zero_grad()
+            loss.backward()
+            optimizer.step()
+            loss_value = float(loss.detach())
+    return loss_value
+
+
+@dataclass
+class Trained:
+    """A trained policy and how it was made."""
+
+    name: str
+    algo: str
+    env_kwargs: dict[str, Any]
+    model: Any
+    curve: list[tuple[int, float, int, float]]
+    wall_secs: float
+    bc_loss: float | None = None
+
+
+def train(
+    algo: str,
+    steps: int,
+    n_envs: int,
+    seed: int,
+    env_kwargs: dict[str, Any],
+    out: Path,
+    warm_start: bool = False,
+    bc_steps: int = 20_000,
+    name: str | None = None,
+) -> Trained:
+    """Trains ``algo`` ("ppo" or "sac") on ``quadgym/Track-v0`` for ``steps`` env steps; saves the model."""
+    try:
+        from stable_baselines3 import PPO, SAC
+        from stable_baselines3.common.vec_env import VecMonitor
+    except ImportError as e:  # pragma: no cover - depends on the environment
+        raise ConfigError("quadgym-compare needs stable-baselines3: pip install 'quadgym[sb3]'") from e
+    from quadgym.sb3 import QuadgymVecEnv
+
+    name = name or (algo + ("+bc" if warm_start else ""))
+    venv = VecMonitor(QuadgymVecEnv("quadgym/Track-v0", num_envs=n_envs, seed=seed, **env_kwargs))
+    tb: str | None = None
+    try:
+        import tensorboard  # noqa: F401
+
+        tb = str(out / "tb")
+    except ImportError:
+        pass
+    common: dict[str, Any] = {"seed": seed, "device": "cpu", "verbose": 0, "tensorboard_log": tb}
+    if algo == "ppo":
+        model = PPO("MlpPolicy", venv, n_steps=max(16, 1024 // n_envs), batch_size=256, **common)
+    elif algo == "sac":
+        model = SAC("MlpPolicy", venv, learning_starts=min(1000, steps // 4), **common)
+    else:
+        raise ConfigError(f"unknown algorithm {algo!r}; allowed: {', '.join(map(repr, ALGOS))}")
+    start = time.perf_counter()
+    bc_loss = None
+    if warm_start:
+        from quadgym import collect_demonstrations
+
+        demos = collect_demonstrations("quadgym/Track-v0", bc_steps, expert="af-pd-smc", seed=seed, **env_kwargs)
+        bc_loss = _bc_pretrain(model, demos, epochs=5, seed=seed)
+    progress = _Progress(name, steps)
+    model.learn(total_timesteps=steps, callback=progress.callback, tb_log_name=name)
+    progress.show(steps, final=True)
+    wall = time.perf_counter() - start
+    (out / "models").mkdir(parents=True, exist_ok=True)
+    model.save(out / "models" / f"{name}.zip")
+    venv.close()
+    return Trained(name, algo, env_kwargs, model, progress.curve, wall, bc_loss)
+
+
+def evaluate(
+    trained: Sequence[Trained],
+    eval_refs: int,
+    mode: str,
+    gain_spread: float = 0.02,
+    paper: bool = True,
+    record: dict[str, str] | None = None,
+) -> list[Episode]:
+    """Evaluates the policies and the experts on the held-out references and the paper scenarios.
+
+    With ``record`` (``{"rrd": path, "mcap": path}``) every env-evaluated episode is recorded, one file per method
+    (the method's name is appended to the file name).
+    """
+    from quadgym.wrappers import RecordEpisode
+
+    seeds = [HELDOUT_SEED + i for i in range(eval_refs)]
+    episodes: list[Episode] = []
+
+    def make(env_id: str, method: str, **kwargs: Any) -> gym.Env:
+        env = gym.make(env_id, **kwargs)
+        if record:
+            slug = "".join(c if c.isalnum() or c in "-+" else "_" for c in method)
+            paths = {k: str(Path(v).with_name(f"{Path(v).stem}-{slug}{Path(v).suffix}")) for k, v in record.items()}
+            env = RecordEpisode(env, label=method, **paths)
+        return env
+
+    def fly(method: str, set_name: str, env: gym.Env, act: Callable[[Any], Any], seed: int) -> None:
+        episodes.append(_episode(method, set_name, seed, rollout(env, act, seed)))
+
+    for t in trained:
+        policy = t.model
+
+        def act(o: Any, p: Any = policy) -> Any:
+            return p.predict(o, deterministic=True)[0]
+
+        with make("quadgym/Track-v0", t.name, **t.env_kwargs) as env:
+            for s in seeds:
+                fly(t.name, "heldout", env, act, s)
+        if paper:
+            for letter in "ab":
+                with make("quadgym/PaperArc-v0", t.name, scenario=letter, **t.env_kwargs) as env:
+                    fly(t.name, f"paper-{letter}", env, act, 0)
+    for expert in EXPERTS:
+        with make("quadgym/Track-v0", expert, action_mode="thrust_accel", gain_spread=gain_spread) as env:
+            base = env.unwrapped
+            for s in seeds:
+                fly(expert, "heldout", env, lambda _o, e=expert, b=base: b.expert_action(e), s)
+        if paper:
+            for letter in "ab":
+                episodes.append(
+                    Episode(expert, f"paper-{letter}", 0, benchmark_row(f"paper-{letter}", expert, gain_spread))
+                )
+    if mode == "residual":
+        # The residual policies' own baseline: AF-PD-SMC inside the same env (100 Hz control), zero correction.
+        name = "af-pd-smc (residual, a=0)"
+        with make("quadgym/Track-v0", name, action_mode="residual", gain_spread=gain_spread) as env:
+            zero = np.zeros(env.action_space.shape, dtype=np.float32)
+            for s in seeds:
+                fly(name, "heldout", env, lambda _o: zero, s)
+        if paper:
+            for letter in "ab":
+                kwargs = {"scenario": letter, "action_mode": "residual", "gain_spread": gain_spread}
+                with make("quadgym/PaperArc-v0", name, **kwargs) as env:
+                    fly(name, f"paper-{letter}", env, lambda _o: zero, 0)
+    return episodes
+
+
+def summarise(episodes: Sequence[Episode]) -> list[dict[str, Any]]:
+    """One row per (method, set): the mean of each metric over the set's episodes (NaN-aware), and the count."""
+    keys: dict[tuple[str, str], list[Episode]] = {}
+    for e in episodes:
+        keys.setdefault((e.method, e.set), []).append(e)
+    rows = []
+    for (method, set_name), eps in keys.items():
+        row: dict[str, Any] = {"method": method, "set": set_name, "episodes": len(eps)}
+        for k in METRICS:
+            values = [e.metrics[k] for e in eps if not math.isnan(e.metrics[k])]
+            row[k] = float(np.mean(values)) if values else float("nan")
+        rows.append(row)
+    return rows
+
+
+def _table(rows: Sequence[dict[str, Any]]) -> str:
+    cols = (
+        "rmse_x_m",
+        "rmse_y_m",
+        "rmse_z_m",
+        "max_error_m",
+        "tv_u4",
+        "angular_effort",
+        "flown_secs",
+        "return",
+        "success",
+    )
+    head = f"{'method':<28} {'set':<8} {'n':>3} " + " ".join(f"{c:>14}" for c in cols)
+    lines = [head, "-" * len(head)]
+    for r in rows:
+        vals = " ".join(f"{r[c]:>14.4g}" for c in cols)
+        lines.append(f"{r['method']:<28} {r['set']:<8} {r['episodes']:>3} {vals}")
+    return "\n".join(lines)
+
+
+def _plots(out: Path, trained: Sequence[Trained], episodes: Sequence[Episode]) -> list[Path]:
+    plots = out / "plots"
+    plots.mkdir(parents=True, exist_ok=True)
+    written = []
+    if trained:
+        series = []
+        for t in trained:
+            if t.curve:
+                x = np.array([c[0] for c in t.curve], dtype=float)
+                y = np.array([c[1] for c in t.curve], dtype=float)
+                k = max(1, min(20, len(y) // 5))
+                smooth = np.convolve(y, np.ones(k) / k, mode="valid")
+                series.append((t.name, x[k - 1 :], smooth))
+        if series:
+            path = plots / "learning_curves.png"
+            _core.plot_lines(str(path), "learning curves (episode return, moving mean)", "env steps", "return", series)
+            written.append(path)
+    for set_name in sorted({e.set for e in episodes}):
+        series = [(e.method, e.time_secs, e.error_m) for e in episodes if e.set == set_name and len(e.time_secs)]
+        seen: set[str] = set()
+        first = []
+        for s in series:
+            if s[0] not in seen:
+                seen.add(s[0])
+                first.append(s)
+        if first:
+            path = plots / f"tracking_error_{set_name}.png"
+            _core.plot_lines(str(path), f"tracking error |r - p|, {set_name} (first episode)", "t [s]", "m", first)
+            written.append(path)
+    return written
+
+
+def _write(
+    out: Path,
+    rows: Sequence[dict[str, Any]],
+    episodes: Sequence[Episode],
+    trained: Sequence[Trained],
+    meta: dict[str, Any],
+) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    with (out / "results.csv").open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=["method", "set", "episodes", *METRICS])
+        w.writeheader()
+        w.writerows(rows)
+    with (out / "episodes.csv").open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=["method", "set", "seed", *METRICS])
+        w.writeheader()
+        for e in episodes:
+            w.writerow({"method": e.method, "set": e.set, "seed": e.seed, **e.metrics})
+    (out / "curves").mkdir(exist_ok=True)
+    for t in trained:
+        with (out / "curves" / f"{t.name}.csv").open("w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(["timesteps", "episode_return", "episode_length", "wall_secs"])
+            w.writerows(t.curve)
+
+    def clean(v: Any) -> Any:
+        return None if isinstance(v, float) and math.isnan(v) else v
+
+    doc = {
+        **meta,
+        "training": [
+            {"method": t.name, "algo": t.algo, "env": t.env_kwargs, "wall_secs": t.wall_secs, "bc_loss": t.bc_loss}
+            for t in trained
+        ],
+        "results": [{k: clean(v) for k, v in r.items()} for r in rows],
+    }
+    (out / "results.json").write_text(json.dumps(doc, indent=2))
+
+
+@dataclass
+class Comparison:
+    """What :func:`run` produced: the summary rows, the trained policies and every evaluated episode."""
+
+    rows: list[dict[str, Any]]
+    trained: list[Trained]
+    episodes: list[Episode]
+    table: str
+
+
+def run(
+    algos: Sequence[str] = ALGOS,
+    steps: int = 50_000,
+    n_envs: int = 8,
+    seed: int = 0,
+    mode: str = "direct",
+    warm_start: str = "none",
+    bc_steps: int = 20_000,
+    eval_refs: int = 5,
+    out: str | Path = "runs/compare",
+    rrd: str | None = None,
+    mcap: str | None = None,
+    plots: bool = True,
+    paper: bool = True,
+) -> Comparison:
+    """Trains, evaluates and writes everything (see the module docstring)."""
+    for a in algos:
+        if a not in ALGOS:
+            raise ConfigError(f"unknown algorithm {a!r}; allowed: {', '.join(map(repr, ALGOS))}")
+    if mode not in ("direct", "residual"):
+        raise ConfigError(f"invalid mode={mode!r}; allowed values: 'direct', 'residual'")
+    if warm_start not in ("none", "bc"):
+        raise ConfigError(f"invalid warm_start={warm_start!r}; allowed values: 'none', 'bc'")
+    for key, value in (("steps", steps), ("n_envs", n_envs), ("eval_refs", eval_refs), ("bc_steps", bc_steps)):
+        if not isinstance(value, int) or value < 1:
+            raise ConfigError(f"invalid {key}={value!r}; expected a positive integer")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    env_kwargs = {"action_mode": "residual" if mode == "residual" else "thrust_accel"}
+    started = time.perf_counter()
+    trained: list[Trained] = []
+    for algo in algos:
+        trained.append(train(algo, steps, n_envs, seed, env_kwargs, out, name=f"{algo}-{mode}"))
+        if warm_start == "bc":
+            trained.append(
+                train(
+                    algo,
+                    steps,
+                    n_envs,
+                    seed,
+                    env_kwargs,
+                    out,
+                    warm_start=True,
+                    bc_steps=bc_steps,
+                    name=f"{algo}-{mode}+bc",
+                )
+            )
+    record = {k: v for k, v in (("rrd", rrd), ("mcap", mcap)) if v is not None}
+    episodes = evaluate(trained, eval_refs, mode, paper=paper, record=record or None)
+    rows = summarise(episodes)
+    meta = {
+        "command": " ".join(sys.argv) if sys.argv else "",
+        "algos": list(algos),
+        "steps": steps,
+        "n_envs": n_envs,
+        "seed": seed,
+        "mode": mode,
+        "warm_start": warm_start,
+        "bc_steps": bc_steps if warm_start == "bc" else 0,
+        "eval_refs": eval_refs,
+        "heldout_seeds": [HELDOUT_SEED + i for i in range(eval_refs)],
+        "wall_secs": time.perf_counter() - started,
+    }
+    _write(out, rows, episodes, trained, meta)
+    table = _table(rows)
+    (out / "table.txt").write_text(table + "\n")
+    print(table)
+    if plots:
+        _plots(out, trained, episodes)
+    print(
+        f"wrote {out} (results.csv, results.json, episodes.csv, table.txt, curves/, models/, plots/)", file=sys.stderr
+    )
+    return Comparison(rows, trained, episodes, table)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """The ``quadgym-compare`` console script."""
+    p = argparse.ArgumentParser(prog="quadgym-compare", description=__doc__.split("\n\n")[0] if __doc__ else None)
+    p.add_argument("--algos", nargs="+", default=list(ALGOS), choices=ALGOS, help="algorithms to train")
+    p.add_argument("--steps", type=int, default=50_000, help="env steps per algorithm")
+    p.add_argument("--n-envs", type=int, default=8, help="environments stepped together")
+    p.add_argument("--seed", type=int, default=0, help="training seed (env i gets seed + i)")
+    p.add_argument(
+        "--mode",
+        choices=("direct", "residual"),
+        default="direct",
+        help="direct: thrust_accel actions; residual: corrections on top of AF-PD-SMC",
+    )
+    p.add_argument(
+        "--warm-start",
+        choices=("none", "bc"),
+        default="none",
+        help="bc: also train a copy pre-trained by behaviour cloning of AF-PD-SMC",
+    )
+    p.add_argument("--bc-steps", type=int, default=20_000, help="demonstration steps for --warm-start bc")
+    p.add_argument("--eval-refs", type=int, default=5, help="held-out references (seeds 10000, 10001, ...)")
+    p.add_argument("--no-paper", action="store_true", help="skip the paper scenarios A and B")
+    p.add_argument("--out", default="runs/compare", help="output folder")
+    p.add_argument("--rrd", help="record the policies' evaluation episodes (one .rrd per policy, suffixed)")
+    p.add_argument("--mcap", help="record the policies' evaluation episodes (one .mcap per policy, suffixed)")
+    p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    a = p.parse_args(argv)
+    try:
+        run(
+            a.algos,
+            a.steps,
+            a.n_envs,
+            a.seed,
+            a.mode,
+            a.warm_start,
+            a.bc_steps,
+            a.eval_refs,
+            a.out,
+            a.rrd,
+            a.mcap,
+            plots=not a.no_plots,
+            paper=not a.no_paper,
+        )
+    except ConfigError as e:
+        print(f"quadgym-compare: error: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
