@@ -77,6 +77,17 @@ impl Default for RecorderConfig {
     }
 }
 
+impl RecorderConfig {
+    /// Whether any target (file or viewer) is set; without one, [`Recorder::new`] opens no sink.
+    pub fn has_target(&self) -> bool {
+        self.mcap.is_some() || self.wants_rerun()
+    }
+
+    fn wants_rerun(&self) -> bool {
+        self.rrd.is_some() || self.spawn || self.connect_grpc.is_some()
+    }
+}
+
 /// What the recorder asks of every sink.
 trait Sink: std::fmt::Debug + Send {
     fn begin_episode(&mut self, meta: &EpisodeMeta, hover_thrust_n: f64) -> Result<()>;
@@ -149,8 +160,7 @@ impl Recorder {
                 path: path.display().to_string(),
             });
         }
-        let wants_rerun = config.rrd.is_some() || config.spawn || config.connect_grpc.is_some();
-        if wants_rerun {
+        if config.wants_rerun() {
             #[cfg(feature = "rerun")]
             sinks.push(Box::new(RerunSink::create(
                 &RerunTargets {

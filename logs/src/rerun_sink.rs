@@ -87,13 +87,6 @@ pub struct RerunTargets {
     pub connect_grpc: Option<String>,
 }
 
-impl RerunTargets {
-    /// Whether any target is set.
-    pub fn any(&self) -> bool {
-        self.rrd.is_some() || self.spawn || self.connect_grpc.is_some()
-    }
-}
-
 /// Forwards to a sink shared by every episode's recording (one file for the whole run).
 struct Shared(Arc<dyn LogSink>);
 

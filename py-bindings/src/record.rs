@@ -94,17 +94,6 @@ impl Feed {
                 ),
             ));
         }
-        if targets.mcap.is_none()
-            && targets.rrd.is_none()
-            && !targets.spawn
-            && targets.connect.is_none()
-        {
-            return Err(py_error(
-                py,
-                Kind::Config,
-                "recording needs at least one target: mcap=, rrd=, spawn=True or connect=".into(),
-            ));
-        }
         let config = RecorderConfig {
             rate_hz: targets.rate_hz,
             mcap: targets.mcap.map(PathBuf::from),
@@ -113,6 +102,13 @@ impl Feed {
             connect_grpc: targets.connect,
             run_id: targets.run_id,
         };
+        if !config.has_target() {
+            return Err(py_error(
+                py,
+                Kind::Config,
+                "recording needs at least one target: mcap=, rrd=, spawn=True or connect=".into(),
+            ));
+        }
         let recorder = Recorder::new(&config, control_dt_secs)
             .map_err(|e| py_error(py, Kind::Recording, e.to_string()))?;
         Ok(Self {

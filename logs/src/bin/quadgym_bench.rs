@@ -203,11 +203,7 @@ fn run(args: &Args) -> Result<(), Error> {
         connect_grpc: args.connect.clone(),
         run_id: "quadgym-bench".into(),
     };
-    let recording = config.mcap.is_some()
-        || config.rrd.is_some()
-        || config.spawn
-        || config.connect_grpc.is_some();
-    if recording {
+    if config.has_target() {
         let control_dt = jobs.first().map_or(0.001, |j| j.scenario.control_dt_secs());
         let targets = || {
             [config.mcap.as_ref(), config.rrd.as_ref()]
