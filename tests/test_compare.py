@@ -17,7 +17,9 @@ pytest.importorskip("stable_baselines3")
 @pytest.fixture(scope="module")
 def smoke(tmp_path_factory):  # type: ignore[no-untyped-def]
     out = tmp_path_factory.mktemp("compare")
-    result = compare.run(algos=("ppo",), steps=2048, n_envs=4, seed=0, eval_refs=2, out=out)
+    result = compare.run(
+        algos=("ppo",), steps=2048, n_envs=4, seed=0, eval_refs=2, out=out, mcap=str(out / "eval.mcap")
+    )
     return out, result
 
 
@@ -52,6 +54,31 @@ def test_the_table_has_every_method_set_and_metric(smoke) -> None:  # type: igno
         assert (out / "plots" / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
     curve = np.loadtxt(out / "curves" / "ppo-direct.csv", delimiter=",", skiprows=1, ndmin=2)
     assert len(curve) > 0 and np.all(np.diff(curve[:, 0]) >= 0), "episode returns by increasing timestep"
+
+
+def test_the_evaluation_episodes_are_recorded_per_method(smoke) -> None:  # type: ignore[no-untyped-def]
+    from quadgym.logs import read_mcap_metadata
+
+    out, _ = smoke
+    heldout = read_mcap_metadata(out / "eval-ppo-direct-heldout.mcap")
+    assert [(m["controller"], m["scenario"]) for _, m in heldout] == [("ppo-direct", "track")] * 2
+    (paper,) = read_mcap_metadata(out / "eval-ppo-direct-paper-a.mcap")
+    assert paper[1]["scenario"] == "paper-a"
+    assert len(read_mcap_metadata(out / "eval-af-pd-smc-heldout.mcap")) == 2
+    # The experts' paper rows come from the benchmark, not from env episodes.
+    assert not (out / "eval-af-pd-smc-paper-a.mcap").exists()
+
+
+def test_bad_arguments_are_clear_errors(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    from quadgym.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="steps"):
+        compare.run(algos=("ppo",), steps=0, out=tmp_path)
+    with pytest.raises(ConfigError, match="unknown algorithm 'td3'"):
+        compare.run(algos=("td3",), out=tmp_path)
+    with pytest.raises(ConfigError, match="mode"):
+        compare.run(mode="hybrid", out=tmp_path)
+    assert compare.main(["--steps", "0", "--out", str(tmp_path)]) == 2
 
 
 def test_the_saved_model_reloads_and_gives_the_same_actions(smoke) -> None:  # type: ignore[no-untyped-def]

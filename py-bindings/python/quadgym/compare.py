@@ -319,17 +319,17 @@ def evaluate(
     """Evaluates the policies and the experts on the held-out references and the paper scenarios.
 
     With ``record`` (``{"rrd": path, "mcap": path}``) every env-evaluated episode is recorded, one file per method
-    (the method's name is appended to the file name).
+    and set (``eval.mcap`` → ``eval-<method>-<set>.mcap``).
     """
     from quadgym.wrappers import RecordEpisode
 
     seeds = [HELDOUT_SEED + i for i in range(eval_refs)]
     episodes: list[Episode] = []
 
-    def make(env_id: str, method: str, **kwargs: Any) -> gym.Env:
+    def make(env_id: str, method: str, set_name: str, **kwargs: Any) -> gym.Env:
         env = gym.make(env_id, **kwargs)
         if record:
-            slug = "".join(c if c.isalnum() or c in "-+" else "_" for c in method)
+            slug = "".join(c if c.isalnum() or c in "-+" else "_" for c in f"{method}-{set_name}")
             paths = {k: str(Path(v).with_name(f"{Path(v).stem}-{slug}{Path(v).suffix}")) for k, v in record.items()}
             env = RecordEpisode(env, label=method, **paths)
         return env
@@ -343,15 +343,15 @@ def evaluate(
         def act(o: Any, p: Any = policy) -> Any:
             return p.predict(o, deterministic=True)[0]
 
-        with make("quadgym/Track-v0", t.name, **t.env_kwargs) as env:
+        with make("quadgym/Track-v0", t.name, "heldout", **t.env_kwargs) as env:
             for s in seeds:
                 fly(t.name, "heldout", env, act, s)
         if paper:
             for letter in "ab":
-                with make("quadgym/PaperArc-v0", t.name, scenario=letter, **t.env_kwargs) as env:
+                with make("quadgym/PaperArc-v0", t.name, f"paper-{letter}", scenario=letter, **t.env_kwargs) as env:
                     fly(t.name, f"paper-{letter}", env, act, 0)
     for expert in EXPERTS:
-        with make("quadgym/Track-v0", expert, action_mode="thrust_accel", gain_spread=gain_spread) as env:
+        with make("quadgym/Track-v0", expert, "heldout", action_mode="thrust_accel", gain_spread=gain_spread) as env:
             base = env.unwrapped
             for s in seeds:
                 fly(expert, "heldout", env, lambda _o, e=expert, b=base: b.expert_action(e), s)
@@ -363,14 +363,14 @@ def evaluate(
     if mode == "residual":
         # The residual policies' own baseline: AF-PD-SMC inside the same env (100 Hz control), zero correction.
         name = "af-pd-smc (residual, a=0)"
-        with make("quadgym/Track-v0", name, action_mode="residual", gain_spread=gain_spread) as env:
+        with make("quadgym/Track-v0", name, "heldout", action_mode="residual", gain_spread=gain_spread) as env:
             zero = np.zeros(env.action_space.shape, dtype=np.float32)
             for s in seeds:
                 fly(name, "heldout", env, lambda _o: zero, s)
         if paper:
             for letter in "ab":
                 kwargs = {"scenario": letter, "action_mode": "residual", "gain_spread": gain_spread}
-                with make("quadgym/PaperArc-v0", name, **kwargs) as env:
+                with make("quadgym/PaperArc-v0", name, f"paper-{letter}", **kwargs) as env:
                     fly(name, f"paper-{letter}", env, lambda _o: zero, 0)
     return episodes
 
@@ -588,8 +588,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--eval-refs", type=int, default=5, help="held-out references (seeds 10000, 10001, ...)")
     p.add_argument("--no-paper", action="store_true", help="skip the paper scenarios A and B")
     p.add_argument("--out", default="runs/compare", help="output folder")
-    p.add_argument("--rrd", help="record the policies' evaluation episodes (one .rrd per policy, suffixed)")
-    p.add_argument("--mcap", help="record the policies' evaluation episodes (one .mcap per policy, suffixed)")
+    p.add_argument("--rrd", help="record the evaluation episodes (eval.rrd -> eval-<method>-<set>.rrd)")
+    p.add_argument("--mcap", help="record the evaluation episodes (eval.mcap -> eval-<method>-<set>.mcap)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     a = p.parse_args(argv)
     try:
