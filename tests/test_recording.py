@@ -4,6 +4,12 @@ that are complete after an exception or Ctrl-C."""
 from __future__ import annotations
 
 import pathlib
+import signal
+import socket
+import subprocess
+import sys
+import time
+import warnings
 
 import gymnasium as gym
 import numpy as np
@@ -183,3 +189,50 @@ def test_files_are_complete_after_an_exception_or_ctrl_c(tmp_path, interrupt) ->
     assert len(reader.store(store=entry)) > 0, "rrd footer written (the lazy store needs it)"
     rows, _ = _entities(reader, entry)
     assert rows["/errors"] == len(read_mcap(mcap)["/quadgym/state"]["step"])
+
+
+def test_the_benchmark_streams_to_a_viewer_over_grpc(binaries, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    # A headless rerun server that saves what it receives stands in for the viewer.
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    saved = tmp_path / "received.rrd"
+    rerun = pathlib.Path(sys.executable).with_name("rerun")
+    server = subprocess.Popen(
+        [rerun, "--port", str(port), "--save", saved], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    )
+    try:
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline:
+            with socket.socket() as probe:
+                if probe.connect_ex(("127.0.0.1", port)) == 0:
+                    break
+            time.sleep(0.2)
+        done = subprocess.run(
+            [
+                binaries["bench"],
+                "--scenario",
+                "paper-b",
+                "--controller",
+                "af-pd-smc",
+                "--no-plots",
+                "--out",
+                str(tmp_path / "out"),
+                "--connect",
+                f"rerun+http://127.0.0.1:{port}/proxy",
+            ],
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
+        assert done.returncode == 0, done.stderr
+        assert "streamed 1 episodes to the rerun viewer" in done.stderr
+    finally:
+        server.send_signal(signal.SIGINT)
+        server.wait(timeout=30)
+    with warnings.catch_warnings():
+        # The server's file has no footer (it is a stream); the reader says so and scans it whole.
+        warnings.simplefilter("ignore")
+        received = read_rrd(saved)
+    assert list(received) == ["quadgym-bench/episode-0"]
+    assert received["quadgym-bench/episode-0"]["/errors"]["Scalars:scalars"].shape == (6000, 3)

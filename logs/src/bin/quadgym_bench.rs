@@ -285,6 +285,9 @@ fn run(args: &Args) -> Result<(), Error> {
             path.display()
         );
     }
+    if args.spawn || args.connect.is_some() {
+        eprintln!("streamed {recorded} episodes to the rerun viewer");
+    }
     if let Some(path) = &args.rrd {
         eprintln!(
             "recorded {recorded} episodes into {} — open it with `rerun {}` (the rerun-sdk in the venv: \
