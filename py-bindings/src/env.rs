@@ -145,7 +145,7 @@ impl PyQuadEnv {
 
     /// Records every episode from the next reset on (`quadgym.wrappers.RecordEpisode`); replaces (and
     /// finishes) a recorder attached before. `label` names the policy in the episode metadata.
-    #[pyo3(signature = (*, mcap=None, rrd=None, spawn=false, connect=None, rate_hz=100.0, run_id="quadgym".to_string(), label="policy".to_string()))]
+    #[pyo3(signature = (*, mcap=None, rrd=None, spawn=false, connect=None, rate_hz=100.0, run_id="quadgym", label="policy"))]
     #[allow(clippy::too_many_arguments)]
     fn attach_recorder(
         &self,
@@ -155,8 +155,8 @@ impl PyQuadEnv {
         spawn: bool,
         connect: Option<String>,
         rate_hz: f64,
-        run_id: String,
-        label: String,
+        run_id: &str,
+        label: &str,
     ) -> PyResult<()> {
         let targets = Targets {
             mcap,
@@ -164,10 +164,10 @@ impl PyQuadEnv {
             spawn,
             connect,
             rate_hz,
-            run_id,
+            run_id: run_id.to_string(),
         };
         let dt = self.0.config().scenario.control_dt_secs();
-        let feed = Feed::open(py, targets, dt, &label)?;
+        let feed = Feed::open(py, targets, dt, label)?;
         let old = self.feed().replace(feed);
         finish(py, old)
     }

@@ -220,7 +220,7 @@ impl PyQuadVecEnv {
 
     /// Records the episodes of envs `envs` into one set of files, from the next reset of each on; replaces
     /// (and finishes) a recorder attached before. NEXT_STEP autoreset only.
-    #[pyo3(signature = (envs, *, mcap=None, rrd=None, spawn=false, connect=None, rate_hz=100.0, run_id="quadgym".to_string(), label="policy".to_string()))]
+    #[pyo3(signature = (envs, *, mcap=None, rrd=None, spawn=false, connect=None, rate_hz=100.0, run_id="quadgym", label="policy"))]
     #[allow(clippy::too_many_arguments)]
     fn attach_recorder(
         &self,
@@ -231,8 +231,8 @@ impl PyQuadVecEnv {
         spawn: bool,
         connect: Option<String>,
         rate_hz: f64,
-        run_id: String,
-        label: String,
+        run_id: &str,
+        label: &str,
     ) -> PyResult<()> {
         let n = self.0.num_envs();
         if self.1 {
@@ -264,9 +264,9 @@ impl PyQuadVecEnv {
             spawn,
             connect,
             rate_hz,
-            run_id,
+            run_id: run_id.to_string(),
         };
-        let feed = Feed::open(py, targets, dt, &label)?;
+        let feed = Feed::open(py, targets, dt, label)?;
         let resets_next = vec![false; envs.len()];
         let old = self.feed().replace(VecFeed {
             feed,
