@@ -201,12 +201,23 @@ fn frame_transform_json(ns: u64, child: &str, t: [f64; 3], q: [f64; 4]) -> Vec<u
     o.into_bytes()
 }
 
-fn time(ns: u64) -> Value {
-    json!({"sec": ns / 1_000_000_000, "nsec": ns % 1_000_000_000})
-}
-
-fn v3(p: [f64; 3]) -> Value {
-    json!({"x": p[0], "y": p[1], "z": p[2]})
+/// A `foxglove.LinePrimitive` line strip (in its entity's frame) through `pts`, written directly: the trails
+/// are the longest messages, and a `serde_json::Value` tree of them cost more than all other messages together.
+fn push_line(out: &mut String, pts: &[[f64; 3]], color: &str) {
+    out.push_str(concat!(
+        "{\"type\":0,\"pose\":{\"position\":{\"x\":0,\"y\":0,\"z\":0},",
+        "\"orientation\":{\"x\":0,\"y\":0,\"z\":0,\"w\":1}},",
+        "\"thickness\":2,\"scale_invariant\":true,\"points\":["
+    ));
+    for (i, p) in pts.iter().enumerate() {
+        if i > 0 {
+            out.push(',');
+        }
+        push_v3(out, *p);
+    }
+    out.push_str("],\"color\":");
+    out.push_str(color);
+    out.push_str(",\"colors\":[],\"indices\":[]}");
 }
 
 struct Open {
@@ -467,10 +478,6 @@ impl McapSink {
                     }
                 }
             }
-            let line = |pts: &[[f64; 3]], rgb: [f64; 3]| json!({"type": 0, "pose": {"position": v3([0.0; 3]),
-                "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}}, "thickness": 2.0, "scale_invariant": true,
-                "points": pts.iter().map(|p| v3(*p)).collect::<Vec<_>>(),
-                "color": {"r": rgb[0], "g": rgb[1], "b": rgb[2], "a": 1.0}, "colors": [], "indices": []});
             // Everything but the time stamp and the arrow length is constant; write it directly (json! trees
             // cost more than the rest of the step). The arrow points along body +z: Foxglove arrows point along
             // their pose's +x, so the pose turns −90° about y.
@@ -497,13 +504,19 @@ impl McapSink {
             scene.push_str("{\"deletions\":[],\"entities\":[");
             scene.push_str(&body);
             if n % TRAILS_SEND_EVERY == 0 {
-                let trails = json!(
-                {"timestamp": time(ts_ns), "frame_id": "world", "id": "trails", "lifetime": time(0),
-                 "frame_locked": false, "metadata": [],
-                 "lines": [line(&o.trail_body, [0.1, 0.7, 0.2]), line(&o.trail_reference, [0.1, 0.1, 0.1])],
-                 "cubes": [], "arrows": [], "spheres": [], "cylinders": [], "triangles": [], "texts": [], "models": []});
+                scene.push_str(",{\"timestamp\":");
+                push_time(&mut scene, ts_ns);
+                scene.push_str(concat!(
+                    ",\"frame_id\":\"world\",\"id\":\"trails\",\"lifetime\":{\"sec\":0,\"nsec\":0},",
+                    "\"frame_locked\":false,\"metadata\":[],\"lines\":["
+                ));
+                push_line(&mut scene, &o.trail_body, "{\"r\":0.1,\"g\":0.7,\"b\":0.2,\"a\":1}");
                 scene.push(',');
-                scene.push_str(&trails.to_string());
+                push_line(&mut scene, &o.trail_reference, "{\"r\":0.1,\"g\":0.1,\"b\":0.1,\"a\":1}");
+                scene.push_str(concat!(
+                    "],\"cubes\":[],\"arrows\":[],\"spheres\":[],\"cylinders\":[],\"triangles\":[],",
+                    "\"texts\":[],\"models\":[]}"
+                ));
             }
             scene.push_str("]}");
             let scene = scene.into_bytes();
