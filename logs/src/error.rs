@@ -21,6 +21,14 @@ pub enum Error {
         /// The file.
         path: String,
     },
+    /// A rerun viewer could not be spawned, or its gRPC URL is invalid.
+    #[error("cannot reach the rerun viewer `{target}`: {message}")]
+    Viewer {
+        /// `spawn` or the URL.
+        target: String,
+        /// What went wrong.
+        message: String,
+    },
     /// A target was configured whose sink this build leaves out.
     #[error("cannot record to `{path}`: quadgym-logs was built without its `{feature}` feature")]
     FeatureOff {

@@ -221,7 +221,8 @@ impl RerunSink {
     /// `run_id` prefixes the recording ids (`<run_id>/episode-<i>`).
     ///
     /// # Errors
-    /// [`Error::Io`] naming the file or viewer when it cannot be opened, and when no target is set.
+    /// [`Error::Io`] naming the file when it cannot be created or when no target is set, [`Error::Viewer`] when a
+    /// viewer cannot be spawned or its URL is invalid.
     pub fn create(targets: &RerunTargets, run_id: &str) -> Result<Self> {
         let mut labels = Vec::new();
         let mut sinks: Vec<Box<dyn LogSink>> = Vec::new();
@@ -237,15 +238,21 @@ impl RerunSink {
         }
         let mut urls = Vec::new();
         if targets.spawn {
-            let info = rerun::spawn(&rerun::SpawnOptions::default())
-                .map_err(|e| rerun_error("rerun viewer (spawn)", &e))?;
+            let info =
+                rerun::spawn(&rerun::SpawnOptions::default()).map_err(|e| Error::Viewer {
+                    target: "spawn (the `rerun` executable on PATH)".into(),
+                    message: e.to_string(),
+                })?;
             urls.push(format!("rerun+http://127.0.0.1:{}/proxy", info.port));
         }
         urls.extend(targets.connect_grpc.iter().cloned());
         for url in urls {
             let uri = url
                 .parse()
-                .map_err(|e| rerun_error(&format!("rerun viewer {url}"), &e))?;
+                .map_err(|e: rerun::external::re_uri::Error| Error::Viewer {
+                    target: url.clone(),
+                    message: e.to_string(),
+                })?;
             sinks.push(Box::new(GrpcSink::new(uri)));
             labels.push(format!("rerun viewer {url}"));
         }
