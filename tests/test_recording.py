@@ -166,8 +166,11 @@ def test_record_rejects_bad_input_with_clear_errors(tmp_path) -> None:  # type: 
         RecordEpisode(gym.make("quadgym/Hover-v0"), connect="not-a-url")
     with pytest.raises(quadgym.ConfigError, match="at least one target"):
         RecordEpisode(gym.make("quadgym/Hover-v0"))
+    for bad_rate in (0, -5.0, float("nan"), "fast"):
+        with pytest.raises(quadgym.ConfigError, match="rate_hz"):
+            RecordEpisode(gym.make("quadgym/Hover-v0"), mcap=tmp_path / "x.mcap", rate_hz=bad_rate)
     with pytest.raises(quadgym.ConfigError, match="rate_hz"):
-        RecordEpisode(gym.make("quadgym/Hover-v0"), mcap=tmp_path / "x.mcap", rate_hz=0)
+        gym.make_vec("quadgym/Hover-v0", num_envs=2, record={"mcap": tmp_path / "v.mcap", "rate_hz": "fast"})
     with pytest.raises(quadgym.ConfigError, match="out of range"):
         gym.make_vec("quadgym/Hover-v0", num_envs=2, record={"mcap": tmp_path / "v.mcap", "envs": [2]})
     with pytest.raises(quadgym.ConfigError, match="unknown record key"):

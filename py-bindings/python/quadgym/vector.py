@@ -26,6 +26,7 @@ from numpy.typing import NDArray
 from quadgym import _core
 from quadgym.envs import HoverEnv, PaperArcEnv, QuadgymEnv, TrackEnv
 from quadgym.errors import ActionError, ConfigError
+from quadgym.wrappers import rate
 
 __all__ = ["QuadgymVectorEnv", "resolve_threads"]
 
@@ -108,7 +109,7 @@ class QuadgymVectorEnv(gym.vector.VectorEnv[NDArray[np.float32], NDArray[np.floa
             rrd=None if record.get("rrd") is None else os.fspath(record["rrd"]),
             spawn=bool(record.get("spawn", False)),
             connect=record.get("connect"),
-            rate_hz=float(record.get("rate_hz", 100.0)),
+            rate_hz=rate(record.get("rate_hz", 100.0)),
             run_id="quadgym-vector",
             label=str(record.get("label", "policy")),
         )

@@ -18,7 +18,14 @@ import gymnasium as gym
 from quadgym.envs import QuadgymEnv
 from quadgym.errors import ConfigError
 
-__all__ = ["RecordEpisode"]
+__all__ = ["RecordEpisode", "rate"]
+
+
+def rate(value: Any) -> float:
+    """``value`` as a logging rate in Hz, or a :class:`ConfigError` naming it."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0 or value == float("inf"):
+        raise ConfigError(f"invalid rate_hz={value!r}; expected a positive number of Hz")
+    return float(value)
 
 
 class RecordEpisode(gym.Wrapper[Any, Any, Any, Any]):
@@ -33,8 +40,11 @@ class RecordEpisode(gym.Wrapper[Any, Any, Any, Any]):
         rate_hz: logging rate (every ``round(1 / (rate · control dt))``-th control step).
         label: the policy's name in the episode metadata.
 
+    Attributes:
+        paths: the files being written (MCAP first).
+
     Raises:
-        ConfigError: ``env`` is not a quadgym env, or no target is given.
+        ConfigError: ``env`` is not a quadgym env, no target is given, or ``rate_hz`` is not a positive number.
         RecordingError: a file cannot be created or a viewer cannot be reached.
     """
 
@@ -60,7 +70,7 @@ class RecordEpisode(gym.Wrapper[Any, Any, Any, Any]):
             rrd=None if rrd is None else os.fspath(rrd),
             spawn=spawn,
             connect=connect,
-            rate_hz=float(rate_hz),
+            rate_hz=rate(rate_hz),
             run_id="quadgym-env",
             label=label,
         )
