@@ -16,6 +16,7 @@
 //! serialised ([`EnvSnapshot`]).
 
 use std::collections::BTreeMap;
+use std::collections::btree_map::Entry;
 
 use quadgym_env_core::task::{self, RewardTerms, TaskConfig, TerminationReason};
 use quadgym_env_core::{
@@ -45,9 +46,6 @@ pub enum ActionMode {
     /// The PD-SMC gains, per channel.
     Gains,
 }
-
-/// Names accepted for [`ActionMode`].
-pub const ACTION_MODES: [&str; 4] = ["thrust-accel", "rotor-speeds", "residual", "gains"];
 
 impl ActionMode {
     /// Action dimension.
@@ -210,27 +208,41 @@ impl EnvConfig {
             }
         }
         let t = &self.task;
-        for (name, v, ok) in [
+        for (name, v, ok, reason) in [
             (
                 "task.lookahead_dt_secs",
                 t.lookahead_dt_secs,
                 t.lookahead_dt_secs >= 0.0,
+                "must be finite and >= 0 s",
             ),
-            ("task.max_tilt_rad", t.max_tilt_rad, t.max_tilt_rad > 0.0),
+            (
+                "task.max_tilt_rad",
+                t.max_tilt_rad,
+                t.max_tilt_rad > 0.0 && t.max_tilt_rad <= std::f64::consts::PI,
+                "must be in (0, pi] rad",
+            ),
             (
                 "task.max_position_error_m",
                 t.max_position_error_m,
                 t.max_position_error_m > 0.0,
+                "must be finite and > 0 m",
             ),
-            ("task.ground_z_m", t.ground_z_m, true),
+            ("task.ground_z_m", t.ground_z_m, true, "must be finite"),
         ] {
             if !(v.is_finite() && ok) {
                 return Err(Error::InvalidConfig {
                     field: name.into(),
                     value: v,
-                    reason: "out of range",
+                    reason,
                 });
             }
+        }
+        if t.lookahead_steps > task::MAX_LOOKAHEAD_STEPS {
+            return Err(Error::InvalidConfig {
+                field: "task.lookahead_steps".into(),
+                value: t.lookahead_steps as f64,
+                reason: "must be at most 1000 (the observation holds 3 values per point)",
+            });
         }
         let w = &t.reward;
         for (name, v) in [
@@ -394,6 +406,13 @@ impl QuadEnv {
         self.sim.as_ref().map(|s| s.model().params().mass_kg)
     }
 
+    /// The hover thrust m g of the current episode's plant (its drawn mass), N.
+    pub fn plant_hover_thrust_n(&self) -> Option<f64> {
+        self.sim
+            .as_ref()
+            .map(|s| s.model().params().hover_thrust_n())
+    }
+
     /// The wind force over the last physics step, N.
     pub fn wind_force_in_world_n(&self) -> [f64; 3] {
         self.sim
@@ -466,6 +485,11 @@ impl QuadEnv {
             state.position_in_world_m[a] += noise(r.position_noise_m);
             state.velocity_in_world_mps[a] += noise(r.velocity_noise_mps);
             state.attitude_rad[a] += noise(r.attitude_noise_rad);
+        }
+        if matches!(scenario.model, ModelConfig::Full { .. }) {
+            // The rotors spin at the speed that holds the episode's own (drawn) mass, so a vehicle that starts
+            // hovering keeps hovering instead of dropping while a motor lag spins them up from rest.
+            state.rotor_speeds_radps = [scenario.params.hover_rotor_speed_radps(); 4];
         }
         sim.set_state(state)?;
         self.sim = Some(sim);
@@ -672,23 +696,18 @@ impl QuadEnv {
     pub fn expert_action(&mut self, name: &str) -> Result<Vec<f64>> {
         let sim = self.sim.as_ref().ok_or(Error::NotReset)?;
         let (t, state, reference) = (sim.time_secs(), *sim.state(), sim.reference_now());
-        if !self.experts.contains_key(name) {
-            let mut config = ControllerConfig::by_name(name, self.config.expert.gain_spread)?;
-            if let ControllerConfig::APdSmc(c) | ControllerConfig::AfPdSmc(c) = &mut config {
-                *c = self.config.expert.clone();
-            }
-            config.set_nominal(self.nominal.clone());
-            self.experts.insert(name.to_string(), config.build()?);
-        }
         // Evaluate a copy: asking must not advance the expert (it is advanced once per `step`).
-        let mut expert = self
-            .experts
-            .get(name)
-            .ok_or_else(|| Error::UnknownController {
-                name: name.into(),
-                known: crate::controllers::CONTROLLER_NAMES.join(", "),
-            })?
-            .clone();
+        let mut expert = match self.experts.entry(name.to_string()) {
+            Entry::Occupied(known) => known.get().clone(),
+            Entry::Vacant(slot) => {
+                let mut config = ControllerConfig::by_name(name, self.config.expert.gain_spread)?;
+                if let ControllerConfig::APdSmc(c) | ControllerConfig::AfPdSmc(c) = &mut config {
+                    *c = self.config.expert.clone();
+                }
+                config.set_nominal(self.nominal.clone());
+                slot.insert(config.build()?).clone()
+            }
+        };
         let u = expert.control(t, &state, &reference)?;
         let s = self.config.action_scaling;
         let mg = self.nominal.mass_kg * self.nominal.gravity_mps2;

@@ -3,7 +3,7 @@
 use thiserror::Error;
 
 /// Everything that can go wrong in `baselines`.
-#[derive(Debug, Error)]
+#[derive(Debug, Error, Clone)]
 pub enum Error {
     /// The controller was given a non-finite state or reference.
     #[error("non-finite {what} given to {controller}: component {component} is {value}")]
@@ -81,11 +81,14 @@ pub enum Error {
         /// Number of values given.
         got: usize,
     },
-    /// An env of a batch failed.
-    #[error("{message}")]
+    /// An env of a batch failed; `source` is its own error, so the batch reports the same kind of failure as
+    /// a scalar env would.
+    #[error("env {env}: {source}")]
     Batch {
-        /// Which env and why.
-        message: String,
+        /// Index of the first env that failed.
+        env: usize,
+        /// Its error.
+        source: Box<Error>,
     },
     /// `step` before the first `reset`.
     #[error("step called before reset; call reset() first")]
@@ -122,6 +125,16 @@ pub enum Error {
         /// The drawing backend's message.
         message: String,
     },
+}
+
+impl Error {
+    /// The error itself, or for [`Error::Batch`] the failing env's own error (recursively).
+    pub fn root(&self) -> &Self {
+        match self {
+            Self::Batch { source, .. } => source.root(),
+            other => other,
+        }
+    }
 }
 
 /// Shorthand for `Result<T, baselines::Error>`.

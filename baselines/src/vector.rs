@@ -250,11 +250,14 @@ impl VecQuadEnv {
             if first_error.is_none()
                 && let Some(e) = &s.error
             {
-                first_error = Some(format!("env {i}: {e}"));
+                first_error = Some((i, e.clone()));
             }
         });
-        if let Some(message) = first_error {
-            return Err(Error::Batch { message });
+        if let Some((env, source)) = first_error {
+            return Err(Error::Batch {
+                env,
+                source: Box::new(source),
+            });
         }
         Ok(out)
     }
@@ -290,7 +293,8 @@ impl VecQuadEnv {
     /// Steps every env with its row of `actions` (`num_envs × action_size`, env-major).
     ///
     /// # Errors
-    /// [`Error::NotReset`], or [`Error::ActionShape`] / [`Error::NonFiniteAction`] naming the env (nothing moves).
+    /// [`Error::NotReset`], [`Error::BatchShape`], or [`Error::Batch`] around [`Error::NonFiniteAction`] naming the
+    /// env and its component (nothing moves).
     pub fn step(&mut self, actions: &[f64]) -> Result<VecOutput> {
         if !self.is_reset {
             return Err(Error::NotReset);
@@ -302,9 +306,12 @@ impl VecQuadEnv {
             });
         }
         if let Some(k) = actions.iter().position(|a| !a.is_finite()) {
-            return Err(Error::NonFiniteAction {
-                index: k,
-                value: actions[k],
+            return Err(Error::Batch {
+                env: k / self.action_size,
+                source: Box::new(Error::NonFiniteAction {
+                    index: k % self.action_size,
+                    value: actions[k],
+                }),
             });
         }
         self.workers.run(|job| {
@@ -324,7 +331,11 @@ impl VecQuadEnv {
             let a = self
                 .workers
                 .with_item_mut(i, |s| s.env.expert_action(name))
-                .ok_or(Error::NotReset)??;
+                .ok_or(Error::NotReset)?
+                .map_err(|e| Error::Batch {
+                    env: i,
+                    source: Box::new(e),
+                })?;
             out.extend(a);
         }
         Ok(out)
@@ -417,10 +428,9 @@ mod tests {
         ));
         let mut bad = [0.0; 12];
         bad[6] = f64::NAN;
-        assert!(matches!(
-            v.step(&bad),
-            Err(Error::NonFiniteAction { index: 6, .. })
-        ));
+        let e = v.step(&bad).unwrap_err();
+        assert!(matches!(e, Error::Batch { env: 1, .. }), "{e:?}");
+        assert!(matches!(e.root(), Error::NonFiniteAction { index: 2, .. }));
         assert!(v.reset(None, Some(&[true, false])).is_err());
     }
 }

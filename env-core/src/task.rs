@@ -26,6 +26,9 @@ use serde::{Deserialize, Serialize};
 use crate::reference::{RefSample, Reference};
 use crate::state::State;
 
+/// Most look-ahead points an observation may hold ([`TaskConfig::lookahead_steps`]).
+pub const MAX_LOOKAHEAD_STEPS: usize = 1000;
+
 /// Clip bound of the unbounded observation components.
 pub const OBS_LIMIT: f32 = 50.0;
 
@@ -61,7 +64,7 @@ impl Default for RewardWeights {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TaskConfig {
-    /// Look-ahead points H. Default 3.
+    /// Look-ahead points H, at most [`MAX_LOOKAHEAD_STEPS`]. Default 3.
     pub lookahead_steps: usize,
     /// Spacing Δ of the look-ahead points, s. Default 0.1.
     pub lookahead_dt_secs: f64,
@@ -69,7 +72,7 @@ pub struct TaskConfig {
     pub reward: RewardWeights,
     /// Terminate below this altitude, m. Default −0.05 (a vehicle resting at z = 0 is not crashed).
     pub ground_z_m: f64,
-    /// Terminate when |θ| or |φ| exceeds this, rad. Default 1.2.
+    /// Terminate when |θ| or |φ| exceeds this, rad, in (0, π]. Default 1.2.
     pub max_tilt_rad: f64,
     /// Terminate when |r − p| exceeds this, m. Default 5.
     pub max_position_error_m: f64,

@@ -21,7 +21,7 @@ pub enum Kind {
     Simulation,
     /// `InternalError(QuadgymError)`: a caught Rust panic.
     Internal,
-    /// `RecordingError(QuadgymError, OSError)`: a log file or viewer cannot be opened or completed.
+    /// `RecordingError(QuadgymError, OSError)`: a log file, viewer, results file or plot cannot be written.
     Recording,
 }
 
@@ -59,16 +59,26 @@ fn env_kind(e: &EnvError) -> Kind {
     }
 }
 
-/// The exception class of a baselines error.
+/// The exception class of a baselines error. A batch error takes the class of the failing env's own error, so
+/// the same failure raises the same class from the scalar and the vector env.
 pub fn kind_of(e: &BaselinesError) -> Kind {
-    match e {
-        BaselinesError::ActionShape { .. } | BaselinesError::NonFiniteAction { .. } => Kind::Action,
+    match e.root() {
+        BaselinesError::ActionShape { .. }
+        | BaselinesError::NonFiniteAction { .. }
+        | BaselinesError::BatchShape { .. } => Kind::Action,
         BaselinesError::NotReset | BaselinesError::EpisodeOver => Kind::ResetNeededError,
-        BaselinesError::NonFiniteCommand { .. }
-        | BaselinesError::Io { .. }
-        | BaselinesError::Plot { .. } => Kind::Simulation,
+        BaselinesError::NonFiniteCommand { .. } => Kind::Simulation,
+        // An output that cannot be written is an OS-level failure: `RecordingError` is the `OSError` class.
+        BaselinesError::Io { .. } | BaselinesError::Plot { .. } => Kind::Recording,
         BaselinesError::Env(inner) => env_kind(inner),
-        _ => Kind::Config,
+        // A NaN state or reference handed to an expert is bad input, like a bad config value.
+        BaselinesError::NonFiniteInput { .. }
+        | BaselinesError::InvalidConfig { .. }
+        | BaselinesError::InvalidFuzzy { .. }
+        | BaselinesError::UnknownController { .. }
+        | BaselinesError::Toml { .. }
+        | BaselinesError::InvalidMode { .. }
+        | BaselinesError::Batch { .. } => Kind::Config,
     }
 }
 

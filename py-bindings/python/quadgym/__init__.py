@@ -15,7 +15,16 @@ import numpy as np
 from quadgym import experts, logs, vector, wrappers
 from quadgym._core import __version__
 from quadgym.envs import HoverEnv, PaperArcEnv, QuadgymEnv, TrackEnv
-from quadgym.errors import ActionError, ConfigError, InternalError, QuadgymError, ResetNeededError, SimulationError
+from quadgym.errors import (
+    ActionError,
+    ConfigError,
+    InternalError,
+    QuadgymError,
+    RecordingError,
+    RecordingWarning,
+    ResetNeededError,
+    SimulationError,
+)
 
 __all__ = [
     "ActionError",
@@ -25,6 +34,8 @@ __all__ = [
     "PaperArcEnv",
     "QuadgymEnv",
     "QuadgymError",
+    "RecordingError",
+    "RecordingWarning",
     "ResetNeededError",
     "SimulationError",
     "TrackEnv",

@@ -163,12 +163,19 @@ def build_config(options: dict[str, Any]) -> dict[str, Any]:
     physics_dt = _number("physics_dt", o["physics_dt"], low=1e-6)
     decimation = _number("control_decimation", o["control_decimation"], low=1, integer=True)
     params = dict(_params(o["params"]))
+    motor_time_constant = _number("motor_time_constant", o["motor_time_constant"], low=0)
     model_cfg: dict[str, Any] = {"type": "reduced"}
     if model == "full":
-        model_cfg = {
-            "type": "full",
-            "motor_time_constant_secs": _number("motor_time_constant", o["motor_time_constant"], low=0),
-        }
+        model_cfg = {"type": "full", "motor_time_constant_secs": motor_time_constant}
+    elif motor_time_constant != 0.0:
+        raise ConfigError(
+            f"motor_time_constant={o['motor_time_constant']!r} has no effect with model='reduced' (the paper's model "
+            "takes u3..u6 directly and has no motors); use model='full' or leave motor_time_constant at 0"
+        )
+    if o["dryden"] is not None and o["wind"] != "dryden":
+        raise ConfigError(
+            f"dryden={o['dryden']!r} has no effect with wind={o['wind']!r}; it configures wind='dryden' only"
+        )
     weights = o["reward_weights"]
     allowed_terms = ("tracking", "effort", "smoothness", "alive", "crash")
     if weights is not None and not isinstance(weights, dict):
@@ -302,7 +309,6 @@ class QuadgymEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
                 f"invalid render_mode={options['render_mode']!r}; allowed values: None "
                 "(use quadgym's logs for visualisation)"
             )
-        self._kwargs = kwargs
         self._config = build_config(options)
         self._internal = _core.QuadEnv(json.dumps(self._config))
         n = self._internal.action_size
@@ -319,7 +325,10 @@ class QuadgymEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
             raise ConfigError(f"invalid seed={seed!r}; expected an integer in [0, 2**64)")
         super().reset(seed=seed)
         obs = self._internal.reset(None if seed is None else int(seed))
-        return obs, {"episode_seed": self._internal.episode_seed, "plant_mass_kg": self._internal.plant_mass_kg}
+        # A numpy uint64, not a Python int: the seed spans [0, 2**64), and gymnasium's vectorisers store an int
+        # info in an int64 array, which overflows above 2**63. A numpy scalar keeps its own dtype there.
+        seed_now = np.uint64(self._internal.episode_seed)
+        return obs, {"episode_seed": seed_now, "plant_mass_kg": self._internal.plant_mass_kg}
 
     def step(self, action: Any) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
         # Fast path: 1-D float32/float64 arrays go straight to Rust, which checks length and finiteness.
@@ -431,5 +440,4 @@ class PaperArcEnv(QuadgymEnv):
     def __init__(self, scenario: str = "a", **kwargs: Any) -> None:
         name = _choice("scenario", scenario, ("a", "b"))
         self._preset = {**type(self)._preset, "_name": f"paper-{name}", "wind": f"paper-{name}"}
-        self._scenario_letter = name
         super().__init__(**kwargs)

@@ -39,7 +39,8 @@ class InternalError(QuadgymError):
 
 
 class RecordingError(QuadgymError, OSError):
-    """A log file (``.mcap``, ``.rrd``) or a rerun viewer cannot be opened or completed; the message names it.
+    """An output cannot be written: a log file (``.mcap``, ``.rrd``), a rerun viewer, a results file or a plot.
+    The message names it.
 
     Raised when a recorder is attached (unwritable path, no viewer) and when it is closed (the file could not be
     completed). What was written before stays readable.
