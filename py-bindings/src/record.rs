@@ -15,9 +15,6 @@ use quadgym_logs::{EpisodeMeta, Recorder, RecorderConfig, StepRecord};
 
 use crate::errors::{Kind, py_error};
 
-/// Standard gravity, as in the plant presets.
-const GRAVITY_MPS2: f64 = 9.81;
-
 /// Where to record, as given from Python.
 pub struct Targets {
     /// MCAP file.
@@ -141,7 +138,10 @@ impl Feed {
             seed: env.episode_seed().unwrap_or_default(),
             controller: self.label.clone(),
         };
-        let hover_thrust_n = env.plant_mass_kg().unwrap_or(1.5) * GRAVITY_MPS2;
+        // The episode's own plant (its drawn mass and gravity); before any reset, the configured one.
+        let hover_thrust_n = env
+            .plant_hover_thrust_n()
+            .unwrap_or_else(|| config.scenario.params.hover_thrust_n());
         let records = record_of(env, 0, None).into_iter().collect();
         self.open.insert(
             index,

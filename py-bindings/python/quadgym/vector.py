@@ -79,7 +79,6 @@ class QuadgymVectorEnv(gym.vector.VectorEnv[NDArray[np.float32], NDArray[np.floa
         if not isinstance(num_envs, int) or num_envs < 1:
             raise ConfigError(f"invalid num_envs={num_envs!r}; expected a positive integer")
         self._template = _template(self.env_class, max_episode_steps, kwargs)
-        self._kwargs = kwargs
         self.num_envs = num_envs
         self.single_observation_space = self._template.observation_space
         self.single_action_space = self._template.action_space
