@@ -2,9 +2,15 @@
 
 from __future__ import annotations
 
+import contextlib
+import dataclasses
 import os
 import pathlib
+import signal
+import socket
 import subprocess
+import time
+from collections.abc import Callable, Iterator
 
 import gymnasium as gym
 import pytest
@@ -77,3 +83,108 @@ def paper_run(binaries, tmp_path_factory) -> tuple[pathlib.Path, str]:  # type: 
     ]
     done = subprocess.run([binaries["bench"], *args], capture_output=True, text=True, check=True)
     return root, done.stderr
+
+
+def rerun_executable() -> pathlib.Path:
+    """The `rerun` binary of the venv's rerun-sdk, not the Python wrapper script in `bin/`: the wrapper runs the
+    binary as a child, so a signal sent to the wrapper never reaches the process that holds the port and the file."""
+    import rerun_cli  # shipped by rerun-sdk
+
+    return pathlib.Path(rerun_cli.__file__).with_name("rerun")
+
+
+def rerun_env(home: pathlib.Path) -> dict[str, str]:
+    """An environment in which rerun keeps its config and data (analytics state) under `home`, fresh per test.
+
+    rerun finds them through the XDG base directories; `$HOME` itself stays, because cargo lives there.
+    """
+    return {
+        **os.environ,
+        "XDG_CONFIG_HOME": str(home / "config"),
+        "XDG_DATA_HOME": str(home / "data"),
+        "XDG_CACHE_HOME": str(home / "cache"),
+    }
+
+
+@dataclasses.dataclass
+class RerunServer:
+    """A headless `rerun --save` gRPC server on loopback, in its own process group."""
+
+    process: subprocess.Popen[bytes]
+    saved: pathlib.Path
+    url: str
+    log: pathlib.Path
+
+    def stop(self) -> None:
+        """Stops the server and everything it started, with bounded waits: SIGINT, then SIGTERM, then SIGKILL."""
+        for sig, wait_secs in ((signal.SIGINT, 10.0), (signal.SIGTERM, 5.0), (signal.SIGKILL, 5.0)):
+            if self.process.poll() is not None:
+                break
+            try:
+                os.killpg(self.process.pid, sig)
+            except ProcessLookupError:
+                break
+            try:
+                self.process.wait(timeout=wait_secs)
+            except subprocess.TimeoutExpired:
+                continue
+        # Whatever the server left in its group (it is the group leader) goes too.
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(self.process.pid, signal.SIGKILL)
+        self.process.wait(timeout=5)
+
+    def group_is_empty(self) -> bool:
+        try:
+            os.killpg(self.process.pid, 0)
+        except ProcessLookupError:
+            return True
+        return False
+
+
+@pytest.fixture
+def rerun_server(tmp_path: pathlib.Path) -> Iterator[Callable[[], RerunServer]]:
+    """Starts headless rerun servers that save what they receive; each is stopped at teardown, pass or fail, and
+    the test fails if any process of its group outlives that.
+
+    Every server gets a fresh rerun config and data directory in which analytics are disabled first with
+    `rerun analytics disable`, so no server ever runs rerun's first-run analytics path (a notice, a session file
+    and, from the second run on, an upload attempt) and every run starts from the same state.
+    """
+    started: list[RerunServer] = []
+
+    def start() -> RerunServer:
+        home = tmp_path / f"rerun-home-{len(started)}"
+        env = rerun_env(home)
+        rerun = rerun_executable()
+        subprocess.run([rerun, "analytics", "disable"], env=env, capture_output=True, check=True, timeout=60)
+        with socket.socket() as s:
+            s.bind(("127.0.0.1", 0))
+            port = s.getsockname()[1]
+        saved = tmp_path / f"received-{len(started)}.rrd"
+        log = tmp_path / f"rerun-server-{len(started)}.log"
+        with log.open("wb") as out:
+            process = subprocess.Popen(
+                [rerun, "--bind", "127.0.0.1", "--port", str(port), "--save", saved],
+                env=env,
+                stdout=out,
+                stderr=subprocess.STDOUT,
+                stdin=subprocess.DEVNULL,
+                start_new_session=True,
+            )
+        server = RerunServer(process, saved, f"rerun+http://127.0.0.1:{port}/proxy", log)
+        started.append(server)
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline:
+            if process.poll() is not None:
+                pytest.fail(f"the rerun server exited with {process.returncode}: {log.read_text()}")
+            with socket.socket() as probe:
+                if probe.connect_ex(("127.0.0.1", port)) == 0:
+                    return server
+            time.sleep(0.1)
+        pytest.fail(f"the rerun server did not listen on 127.0.0.1:{port} within 30 s: {log.read_text()}")
+
+    yield start
+    for server in started:
+        server.stop()
+    leaked = [server.process.pid for server in started if not server.group_is_empty()]
+    assert not leaked, f"rerun server process groups outlived their test: {leaked}"

@@ -4,10 +4,7 @@ that are complete after an exception or Ctrl-C."""
 from __future__ import annotations
 
 import pathlib
-import signal
-import socket
 import subprocess
-import sys
 import time
 import warnings
 
@@ -196,48 +193,51 @@ def test_files_are_complete_after_an_exception_or_ctrl_c(tmp_path, interrupt) ->
     assert rows["/errors"] == len(read_mcap(mcap)["/quadgym/state"]["step"])
 
 
-def test_the_benchmark_streams_to_a_viewer_over_grpc(binaries, tmp_path) -> None:  # type: ignore[no-untyped-def]
-    # A headless rerun server that saves what it receives stands in for the viewer.
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    saved = tmp_path / "received.rrd"
-    rerun = pathlib.Path(sys.executable).with_name("rerun")
-    server = subprocess.Popen(
-        [rerun, "--port", str(port), "--save", saved], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
-    )
+def _rows_saved(path: pathlib.Path, recording: str, entity: str) -> int:
+    """Rows of ``entity`` that a (possibly still growing) ``.rrd`` file holds so far; 0 if it cannot be read yet."""
+    if not path.is_file() or path.stat().st_size == 0:
+        return 0
     try:
-        deadline = time.monotonic() + 30
-        while time.monotonic() < deadline:
-            with socket.socket() as probe:
-                if probe.connect_ex(("127.0.0.1", port)) == 0:
-                    break
-            time.sleep(0.2)
-        done = subprocess.run(
-            [
-                binaries["bench"],
-                "--scenario",
-                "paper-b",
-                "--controller",
-                "af-pd-smc",
-                "--no-plots",
-                "--out",
-                str(tmp_path / "out"),
-                "--connect",
-                f"rerun+http://127.0.0.1:{port}/proxy",
-            ],
-            capture_output=True,
-            text=True,
-            timeout=120,
-        )
-        assert done.returncode == 0, done.stderr
-        assert "streamed 1 episodes to the rerun viewer" in done.stderr
-    finally:
-        server.send_signal(signal.SIGINT)
-        server.wait(timeout=30)
+        with warnings.catch_warnings():
+            # A stream being written has no footer yet; the reader says so and scans it whole.
+            warnings.simplefilter("ignore")
+            data = read_rrd(path)
+    except Exception:  # a chunk cut mid-write: read again later
+        return 0
+    return len(data.get(recording, {}).get(entity, {}).get("step", ()))
+
+
+def test_the_benchmark_streams_to_a_viewer_over_grpc(binaries, rerun_server) -> None:  # type: ignore[no-untyped-def]
+    # A headless rerun server that saves what it receives stands in for the viewer.
+    server = rerun_server()
+    done = subprocess.run(
+        [
+            binaries["bench"],
+            "--scenario",
+            "paper-b",
+            "--controller",
+            "af-pd-smc",
+            "--no-plots",
+            "--out",
+            str(server.saved.parent / "out"),
+            "--connect",
+            server.url,
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 0, done.stderr
+    assert "streamed 1 episodes to the rerun viewer" in done.stderr
+    # The bench has flushed its side; the server writes what it received on its own time. Assert on the file
+    # itself, waiting (bounded) until the whole episode is on disk, and only then stop the server.
+    deadline = time.monotonic() + 60
+    while _rows_saved(server.saved, "quadgym-bench/episode-0", "/errors") < 6000 and time.monotonic() < deadline:
+        time.sleep(0.25)
+    server.stop()
     with warnings.catch_warnings():
         # The server's file has no footer (it is a stream); the reader says so and scans it whole.
         warnings.simplefilter("ignore")
-        received = read_rrd(saved)
+        received = read_rrd(server.saved)
     assert list(received) == ["quadgym-bench/episode-0"]
     assert received["quadgym-bench/episode-0"]["/errors"]["Scalars:scalars"].shape == (6000, 3)

@@ -1,0 +1,53 @@
+"""The SB3 adapter (``quadgym.sb3.QuadgymVecEnv``): SB3's VecEnv contract, terminal observations and a short PPO
+run. Skipped as a module without stable-baselines3; the native VectorEnv tests (``test_vector.py``) never are."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from tests.test_vector import KW, actions_for
+
+pytest.importorskip("stable_baselines3", reason="stable-baselines3 (and torch) could not be installed")
+
+
+def test_sb3_vec_env_conformance_and_terminal_observation() -> None:
+    from quadgym.sb3 import QuadgymVecEnv
+    from stable_baselines3.common.vec_env import VecEnv
+
+    env = QuadgymVecEnv("quadgym/Hover-v0", num_envs=4, seed=0, **KW)
+    assert isinstance(env, VecEnv) and env.num_envs == 4
+    obs = env.reset()
+    assert obs.shape == (4, 28) and env.reset_infos == [{}, {}, {}, {}]
+    # Shadow scalar env 2 to know the true last observation.
+    shadow = gym.make("quadgym/Hover-v0", **KW)
+    shadow.reset(seed=2)
+    for k in range(30):
+        a = actions_for(k, 4)
+        obs, _rewards, dones, infos = env.step(a)
+        s_obs, _, _s_term, _s_trunc, _ = shadow.step(a[2])
+        if not dones[2]:
+            assert infos[2] == {}
+            np.testing.assert_array_equal(obs[2], s_obs)
+    assert dones.all()
+    np.testing.assert_array_equal(infos[2]["terminal_observation"], s_obs)
+    assert infos[2]["TimeLimit.truncated"] is True
+    assert env.seed(7) == [7, 8, 9, 10]
+    assert env.get_attr("observation_space")[0] == env.observation_space
+    env.set_attr("custom", 5)
+    assert env.get_attr("custom", [0, 1]) == [5, 5]
+    assert env.env_is_wrapped(gym.Wrapper) == [False] * 4
+    experts = env.env_method("expert_action", "af-pd-smc", indices=[1, 3])
+    assert len(experts) == 2 and experts[0].shape == (4,)
+    env.close()
+
+
+def test_ppo_runs_2048_steps_on_8_envs() -> None:
+    from quadgym.sb3 import QuadgymVecEnv
+    from stable_baselines3 import PPO
+
+    env = QuadgymVecEnv("quadgym/Track-v0", num_envs=8, seed=0, episode_secs=2.0)
+    model = PPO("MlpPolicy", env, n_steps=256, batch_size=256, n_epochs=1, seed=0, device="cpu", verbose=0)
+    model.learn(total_timesteps=2048)
+    assert model.num_timesteps >= 2048
