@@ -14,8 +14,65 @@ use plotters::style::FontStyle;
 use crate::error::{Error, Result};
 use crate::run::Trace;
 
-/// At most this many points per drawn series (traces are decimated evenly).
-const MAX_POINTS: usize = 2000;
+/// At most this many points per drawn parametric curve (the 3D and top views, decimated evenly in time; those
+/// curves are smooth, so nothing narrower than a pixel is lost). Time series are reduced per pixel column
+/// instead, by [`min_max_per_column`].
+const MAX_CURVE_POINTS: usize = 1500;
+
+/// Reduces a series whose x never decreases to at most four points per pixel column: of the points in each of
+/// `columns` equal x-intervals it keeps the first, the lowest, the highest and the last, in their order. The
+/// drawn line then looks exactly like the full series at that width (every peak is kept) without thousands of
+/// overdrawn segments per column. Non-finite points are dropped; a series whose x decreases anywhere is returned
+/// with only those dropped.
+pub fn min_max_per_column(points: &[(f64, f64)], columns: usize) -> Vec<(f64, f64)> {
+    let finite: Vec<(f64, f64)> = points
+        .iter()
+        .copied()
+        .filter(|(x, y)| x.is_finite() && y.is_finite())
+        .collect();
+    let monotonic = finite.windows(2).all(|w| w[1].0 >= w[0].0);
+    if !monotonic || columns == 0 || finite.len() <= 4 * columns {
+        return finite;
+    }
+    let (x0, x1) = (finite[0].0, finite[finite.len() - 1].0);
+    let width = (x1 - x0).max(f64::MIN_POSITIVE);
+    let column_of = |x: f64| {
+        // x is within [x0, x1], so the ratio is in [0, 1] and the cast cannot wrap.
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+        let c = ((x - x0) / width * columns as f64) as usize;
+        c.min(columns - 1)
+    };
+    let mut out = Vec::with_capacity(4 * columns);
+    let mut start = 0;
+    while start < finite.len() {
+        let column = column_of(finite[start].0);
+        let mut end = start + 1;
+        while end < finite.len() && column_of(finite[end].0) == column {
+            end += 1;
+        }
+        let bucket = &finite[start..end];
+        let (mut lo, mut hi) = (0, 0);
+        for (i, p) in bucket.iter().enumerate() {
+            if p.1 < bucket[lo].1 {
+                lo = i;
+            }
+            if p.1 > bucket[hi].1 {
+                hi = i;
+            }
+        }
+        let mut keep = [0, lo, hi, bucket.len() - 1];
+        keep.sort_unstable();
+        let mut last = usize::MAX;
+        for i in keep {
+            if i != last {
+                out.push(bucket[i]);
+                last = i;
+            }
+        }
+        start = end;
+    }
+    out
+}
 
 static FONT: Once = Once::new();
 
@@ -89,7 +146,13 @@ fn bounds(series: &[Series]) -> ((f64, f64), (f64, f64)) {
     ((x0, x1.max(x0 + 1e-9)), (y0 - pad, y1 + pad))
 }
 
-/// Draws `panels` on a `rows × cols` grid into `path`.
+/// Margin around each panel, px.
+const MARGIN_PX: u32 = 8;
+/// Width of a panel's y-label area, px.
+const Y_LABEL_AREA_PX: u32 = 60;
+
+/// Draws `panels` on a `rows × cols` grid into `path`; each series is reduced to its min and max per pixel
+/// column ([`min_max_per_column`]) and clipped to the panel.
 ///
 /// # Errors
 /// [`Error::Plot`] if the file cannot be drawn or written.
@@ -104,13 +167,16 @@ pub fn draw_panels(
     let root = BitMapBackend::new(path, size).into_drawing_area();
     root.fill(&WHITE).map_err(plot_err(path))?;
     let areas = root.split_evenly((rows, cols));
+    // Pixel columns of one panel's plotting area: its width less the y-label area and the margins.
+    let columns = (size.0 / u32::try_from(cols.max(1)).unwrap_or(u32::MAX))
+        .saturating_sub(Y_LABEL_AREA_PX + 2 * MARGIN_PX) as usize;
     for (area, panel) in areas.iter().zip(panels) {
         let ((x0, x1), (y0, y1)) = bounds(&panel.series);
         let mut chart = ChartBuilder::on(area)
             .caption(&panel.title, ("sans-serif", 18))
-            .margin(8)
+            .margin(MARGIN_PX)
             .x_label_area_size(30)
-            .y_label_area_size(60)
+            .y_label_area_size(Y_LABEL_AREA_PX)
             .build_cartesian_2d(x0..x1, y0..y1)
             .map_err(plot_err(path))?;
         chart
@@ -122,8 +188,12 @@ pub fn draw_panels(
             .map_err(plot_err(path))?;
         for (name, c, pts) in &panel.series {
             let c = *c;
+            // Clipped to the panel's ranges, so that no segment is drawn past the panel's edge.
+            let drawn = min_max_per_column(pts, columns)
+                .into_iter()
+                .map(|(x, y)| (x.clamp(x0, x1), y.clamp(y0, y1)));
             chart
-                .draw_series(LineSeries::new(pts.iter().copied(), c.stroke_width(2)))
+                .draw_series(LineSeries::new(drawn, c.stroke_width(1)))
                 .map_err(plot_err(path))?
                 .label(name.as_str())
                 .legend(move |(x, y)| {
@@ -144,13 +214,12 @@ pub fn draw_panels(
 }
 
 fn decimate(n: usize) -> usize {
-    n.div_ceil(MAX_POINTS).max(1)
+    n.div_ceil(MAX_CURVE_POINTS).max(1)
 }
 
+/// Every sample of a trace against time; [`draw_panels`] reduces it per pixel column.
 fn series(trace: &Trace, f: impl Fn(usize) -> f64) -> Vec<(f64, f64)> {
-    let step = decimate(trace.len());
     (0..trace.len())
-        .step_by(step)
         .map(|k| (trace.time_secs[k], f(k)))
         .collect()
 }
@@ -390,10 +459,17 @@ fn draw_trajectory_3d(path: &Path, traces: &[&Trace]) -> Result<()> {
             lo[a] = -1.0;
             hi[a] = 1.0;
         }
+        // A margin of 5 % keeps the tick labels of two axes from meeting at their shared corner.
+        let pad = 0.05 * (hi[a] - lo[a]);
+        lo[a] -= pad;
+        hi[a] += pad;
     }
     let mut chart = ChartBuilder::on(&root)
         .caption(
-            format!("{}: trajectory (x, y, z in m)", first.scenario),
+            format!(
+                "{}: trajectory in m (x across, y into the page, z up)",
+                first.scenario
+            ),
             ("sans-serif", 22),
         )
         .margin(20)
@@ -407,6 +483,9 @@ fn draw_trajectory_3d(path: &Path, traces: &[&Trace]) -> Result<()> {
     });
     chart
         .configure_axes()
+        .x_labels(6)
+        .y_labels(5)
+        .z_labels(6)
         .label_style(("sans-serif", 13))
         .draw()
         .map_err(plot_err(path))?;
@@ -416,7 +495,7 @@ fn draw_trajectory_3d(path: &Path, traces: &[&Trace]) -> Result<()> {
         (p[0], p[2], p[1])
     });
     chart
-        .draw_series(LineSeries::new(reference, BLACK.stroke_width(2)))
+        .draw_series(LineSeries::new(reference, BLACK.stroke_width(1)))
         .map_err(plot_err(path))?
         .label("reference")
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], BLACK.stroke_width(2)));
@@ -427,7 +506,7 @@ fn draw_trajectory_3d(path: &Path, traces: &[&Trace]) -> Result<()> {
             (p[0], p[2], p[1])
         });
         chart
-            .draw_series(LineSeries::new(pts, c.stroke_width(2)))
+            .draw_series(LineSeries::new(pts, c.stroke_width(1)))
             .map_err(plot_err(path))?
             .label(t.controller.as_str())
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)));
@@ -441,4 +520,42 @@ fn draw_trajectory_3d(path: &Path, traces: &[&Trace]) -> Result<()> {
         .map_err(plot_err(path))?;
     root.present().map_err(plot_err(path))?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn min_max_per_column_keeps_every_peak_and_at_most_four_points_a_column() {
+        // 60,000 samples of a slow sine with one-sample spikes, as a 60 s run at 1 kHz has.
+        let mut pts: Vec<(f64, f64)> = (0..60_000)
+            .map(|k| {
+                let t = f64::from(k) * 1e-3;
+                (t, t.sin())
+            })
+            .collect();
+        pts[12_345].1 = 7.0;
+        pts[40_001].1 = -9.0;
+        let drawn = min_max_per_column(&pts, 1000);
+        assert!(drawn.len() <= 4000, "{} points", drawn.len());
+        assert!(drawn.contains(&pts[12_345]) && drawn.contains(&pts[40_001]));
+        assert_eq!(drawn.first(), pts.first());
+        assert_eq!(drawn.last(), pts.last());
+        assert!(
+            drawn.windows(2).all(|w| w[1].0 >= w[0].0),
+            "x order is kept"
+        );
+    }
+
+    #[test]
+    fn min_max_per_column_leaves_short_and_non_monotonic_series_alone() {
+        let short = vec![(0.0, 1.0), (1.0, 2.0), (2.0, f64::NAN)];
+        assert_eq!(
+            min_max_per_column(&short, 1000),
+            vec![(0.0, 1.0), (1.0, 2.0)]
+        );
+        let looped: Vec<(f64, f64)> = (0..10_000).map(|k| (f64::from(k % 100), 0.0)).collect();
+        assert_eq!(min_max_per_column(&looped, 10).len(), 10_000);
+    }
 }

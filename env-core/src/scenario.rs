@@ -20,7 +20,13 @@ use crate::state::State;
 use crate::wind::WindConfig;
 
 /// Names accepted by [`Scenario::preset`].
-pub const PRESETS: [&str; 3] = ["paper-a", "paper-b", "hover"];
+pub const PRESETS: [&str; 5] = [
+    "paper-a",
+    "paper-b",
+    "paper-a-reversed",
+    "paper-b-reversed",
+    "hover",
+];
 
 /// A complete, reproducible simulation setting.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -111,6 +117,29 @@ impl Scenario {
         }
     }
 
+    /// Scenario A with every wind force reversed ([`WindConfig::paper_forces_reversed`]).
+    pub fn paper_a_reversed() -> Self {
+        Self {
+            name: "paper-a-reversed".into(),
+            wind: vec![WindConfig::Steps {
+                steps: WindConfig::paper_forces_reversed(),
+            }],
+            ..Self::default()
+        }
+    }
+
+    /// Scenario B with every wind pulse reversed.
+    pub fn paper_b_reversed() -> Self {
+        Self {
+            name: "paper-b-reversed".into(),
+            wind: vec![WindConfig::Pulses {
+                pulses: WindConfig::paper_forces_reversed(),
+                duration_secs: 2.0,
+            }],
+            ..Self::default()
+        }
+    }
+
     /// Hover at (0, 0, 2) from there, no wind, 10 s.
     pub fn hover() -> Self {
         Self {
@@ -133,6 +162,8 @@ impl Scenario {
         match name {
             "paper-a" => Ok(Self::paper_a()),
             "paper-b" => Ok(Self::paper_b()),
+            "paper-a-reversed" => Ok(Self::paper_a_reversed()),
+            "paper-b-reversed" => Ok(Self::paper_b_reversed()),
             "hover" => Ok(Self::hover()),
             _ => Err(Error::UnknownPreset {
                 name: name.into(),
@@ -280,13 +311,34 @@ mod tests {
             s.validate().unwrap();
             let text = s.to_toml_string().unwrap();
             assert_eq!(Scenario::from_toml_str(&text).unwrap(), s, "{name}\n{text}");
+            assert_eq!(s.name, name);
         }
+    }
+
+    #[test]
+    fn reversed_presets_negate_every_paper_force_and_nothing_else() {
+        let (a, ra) = (Scenario::paper_a(), Scenario::paper_a_reversed());
+        let forward = WindConfig::paper_forces();
+        let reversed = WindConfig::paper_forces_reversed();
+        for (f, r) in forward.iter().zip(&reversed) {
+            assert_eq!(f.start_secs, r.start_secs);
+            assert_eq!(f.force_in_world_n.map(|v| -v), r.force_in_world_n);
+        }
+        assert_eq!(
+            Scenario {
+                name: a.name.clone(),
+                wind: a.wind.clone(),
+                ..ra
+            },
+            a
+        );
     }
 
     #[test]
     fn unknown_preset_lists_the_known_ones() {
         let e = Scenario::preset("paper-c").unwrap_err();
-        assert!(e.to_string().contains("paper-a, paper-b, hover"), "{e}");
+        assert!(e.to_string().contains(&PRESETS.join(", ")), "{e}");
+        assert!(PRESETS.iter().all(|p| e.to_string().contains(p)));
     }
 
     #[test]

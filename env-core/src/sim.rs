@@ -1,4 +1,4 @@
-//! The stateful simulator of one environment, and the stateless functional step.
+//! The stateful simulator of one environment. The stateless step is [`Model::step`].
 
 use crate::error::{Error, Result, check_finite};
 use crate::integrator::Integrator;
@@ -7,22 +7,6 @@ use crate::reference::{RefSample, Reference};
 use crate::scenario::Scenario;
 use crate::state::{Command, State};
 use crate::wind::Wind;
-
-/// The functional step: `(state, command, force, dt)` → next state, for any model and integrator.
-/// Checks nothing; see [`Simulator::step`] for the checked, stateful version.
-///
-/// # Errors
-/// [`Error::UnsupportedCommand`] for rotor-speed commands on the reduced model.
-pub fn step(
-    model: &Model,
-    integrator: Integrator,
-    state: &State,
-    command: &Command,
-    force_in_world_n: [f64; 3],
-    dt_secs: f64,
-) -> Result<State> {
-    model.step(integrator, state, command, force_in_world_n, dt_secs)
-}
 
 /// One environment: plant, integrator, wind, reference, time.
 #[derive(Clone, Debug)]

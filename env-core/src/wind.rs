@@ -172,6 +172,16 @@ impl WindConfig {
         ]
     }
 
+    /// The paper's disturbances with every force reversed (F_z = −2 N, F_x = −1.5 N, F_y = −2 N): the evidence
+    /// run for how much of a result comes from the direction of the wind (the README's reading of Table 1).
+    pub fn paper_forces_reversed() -> Vec<ForceStep> {
+        let mut forces = Self::paper_forces();
+        for f in &mut forces {
+            f.force_in_world_n = f.force_in_world_n.map(|v| -v);
+        }
+        forces
+    }
+
     /// Scenario A's persistent steps.
     pub fn paper_steps() -> Self {
         Self::Steps {

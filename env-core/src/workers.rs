@@ -1,7 +1,8 @@
 //! A small persistent worker set for short, repeated parallel steps.
 //!
-//! A batch step of 1024 reduced-model envs takes about 45 µs, which is comparable to the time a sleeping thread
-//! needs to wake up; a general-purpose pool (rayon) parks its workers between steps and loses most of the gain.
+//! A batch step of 1024 reduced-model envs takes about 45 µs on one thread and 27 µs on two (the README's
+//! Performance table: 22.7 and 37.2 M env-steps/s), which is comparable to the time a sleeping thread needs to
+//! wake up; a general-purpose pool (rayon) parks its workers between steps and loses most of the gain.
 //! Here every worker owns a fixed, contiguous partition of the items, spins for a short while
 //! ([`SPIN_BEFORE_PARK`]) waiting for the next step and only then parks, and the calling thread steps partition 0
 //! itself. Everything is safe Rust: partitions sit behind uncontended mutexes, the step's shared data behind a

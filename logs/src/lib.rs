@@ -139,8 +139,9 @@ impl Recorder {
     /// Opens the configured targets.
     ///
     /// # Errors
-    /// [`Error::Io`] naming the path when a file cannot be created or a viewer cannot be reached, and
-    /// [`Error::FeatureOff`] when a target needs a sink that was compiled out.
+    /// [`Error::Io`] naming the path when a file cannot be created, [`Error::Viewer`] naming the viewer when one
+    /// cannot be spawned or its gRPC URL is invalid, and [`Error::FeatureOff`] when a target needs a sink that was
+    /// compiled out.
     pub fn new(config: &RecorderConfig, control_dt_secs: f64) -> Result<Self> {
         let ratio = 1.0 / (config.rate_hz.max(1e-9) * control_dt_secs.max(1e-12));
         // A finite, positive ratio rounded to a step count; huge values saturate.
@@ -150,6 +151,8 @@ impl Recorder {
         } else {
             1
         };
+        // Without either sink feature nothing is ever pushed.
+        #[cfg_attr(not(any(feature = "mcap", feature = "rerun")), allow(unused_mut))]
         let mut sinks: Vec<Box<dyn Sink>> = Vec::new();
         if let Some(path) = &config.mcap {
             #[cfg(feature = "mcap")]

@@ -10,8 +10,9 @@
 //!
 //! **Episodes** are told apart by the `episode` field, by a metadata record `episode-<i>` (scenario, seed,
 //! controller, crate version) and an attachment `episode-<i>/scenario.toml`. Log times are nanoseconds of a
-//! run clock: each episode starts 1 s after the previous one ended, so times strictly increase per channel
-//! across the whole file; `sim_time` is the episode's own clock.
+//! run clock: each episode starts 1 s after the previous one ended, so times never decrease within a channel
+//! across the whole file (`/tf` writes two transforms per step with one time, so they are not strictly
+//! increasing); `sim_time` is the episode's own clock.
 //!
 //! **Crash safety.** The current chunk is closed and the file flushed at every episode end, so after a SIGKILL
 //! every finished episode is in complete chunks (readable by a non-seeking reader). The sink finishes the file

@@ -22,7 +22,7 @@
 //! | `world/trails/body`, `world/trails/reference` | `LineStrips3D` | n / 10 | the paths so far, at 10 Hz of the log rate |
 //! | `errors` | `Scalars` ×3 | n | e_x, e_y, e_z = reference − position, m |
 //! | `attitude` | `Scalars` ×6 | n | θ, φ, ψ and θ_d, φ_d, ψ_d, rad |
-//! | `inputs` | `Scalars` ×4 | n | u3 (N), u4..u6 (N m) |
+//! | `inputs` | `Scalars` ×4 | n | u3 (N), u4..u6 = θ̈, φ̈, ψ̈ (rad/s²) |
 //! | `controller/s`, `controller/kp`, `controller/kd` | `Scalars` ×6 | n | per channel x, y, z, θ, φ, ψ (zeros without an expert) |
 //! | `wind` | `Scalars` ×3 | n | wind force in world, N |
 //! | `reward` | `Scalars` ×5 | n, when a task computed rewards | tracking, effort, smoothness, alive, crash |

@@ -1,6 +1,7 @@
 //! MCAP round trip: a recorded episode read back with the `mcap` crate has one message per logged step on each
-//! channel (two on `/tf`), strictly increasing log times per channel, Foxglove's exact schema names with
-//! `jsonschema` / `json` encodings, and the simulation's own values. An unwritable path is a typed error.
+//! channel (two on `/tf`), log times that never decrease per channel (and strictly increase on all but `/tf`),
+//! Foxglove's exact schema names with `jsonschema` / `json` encodings, and the simulation's own values. An
+//! unwritable path is a typed error.
 #![allow(
     clippy::unwrap_used,
     clippy::float_cmp,

@@ -20,7 +20,8 @@ use rayon::prelude::*;
 #[derive(Debug, Parser)]
 #[command(name = "quadgym-bench", version, about)]
 struct Args {
-    /// Scenario presets (paper-a, paper-b, hover) or TOML files. Repeatable. Default: paper-a and paper-b.
+    /// Scenario presets (paper-a, paper-b, paper-a-reversed, paper-b-reversed, hover) or TOML files. Repeatable.
+    /// Default: paper-a and paper-b.
     #[arg(long = "scenario", value_name = "NAME|FILE")]
     scenarios: Vec<String>,
     /// Controllers (smc, a-pd-smc, af-pd-smc, pid). Repeatable. Default: all four.
