@@ -111,9 +111,9 @@ def test_truncation_at_the_episode_length() -> None:
         "quadgym/Hover-v0",
         episode_secs=0.5,
         action_mode="residual",
-        position_noise=0.0,
-        velocity_noise=0.0,
-        attitude_noise=0.0,
+        start_position_spread=0.0,
+        start_velocity_spread=0.0,
+        start_attitude_spread=0.0,
     )
     env.reset(seed=0)
     steps = 0
@@ -152,8 +152,10 @@ def test_step_before_reset_raises() -> None:
     "kwargs,needle",
     [
         ({"bogus": 1}, "allowed: action_mode"),
-        ({"action_mode": "torques"}, "'thrust_accel', 'rotor_speeds', 'residual', 'gains'"),
-        ({"model": "quantum"}, "'reduced', 'full'"),
+        ({"action_mode": "torques"}, "action_mode: unknown variant `torques`, expected one of `thrust_accel`"),
+        ({"model": "quantum"}, "model: unknown variant `quantum`, expected `reduced` or `full`"),
+        ({"position_noise": 0.1}, "renamed start_position_spread"),
+        ({"scenario_seed": -1}, "scenario_seed"),
         ({"action_mode": "rotor_speeds"}, "rotor-speeds needs model"),
         ({"wind": "hurricane"}, "'none', 'dryden', 'paper-a', 'paper-b'"),
         ({"physics_dt": -1.0}, "physics_dt"),

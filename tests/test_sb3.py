@@ -35,7 +35,7 @@ def test_sb3_vec_env_conformance_and_terminal_observation() -> None:
     assert infos[2]["TimeLimit.truncated"] is True
     assert env.seed(7) == [7, 8, 9, 10]
     assert env.get_attr("observation_space")[0] == env.observation_space
-    env.set_attr("custom", 5)
+    env.set_attr("custom", 5, indices=[0, 1])
     assert env.get_attr("custom", [0, 1]) == [5, 5]
     assert env.env_is_wrapped(gym.Wrapper) == [False] * 4
     experts = env.env_method("expert_action", "af-pd-smc", indices=[1, 3])
@@ -51,3 +51,37 @@ def test_ppo_runs_2048_steps_on_8_envs() -> None:
     model = PPO("MlpPolicy", env, n_steps=256, batch_size=256, n_epochs=1, seed=0, device="cpu", verbose=0)
     model.learn(total_timesteps=2048)
     assert model.num_timesteps >= 2048
+
+
+def test_get_attr_set_attr_and_env_method_act_on_the_real_envs() -> None:
+    from quadgym.errors import ConfigError
+    from quadgym.sb3 import QuadgymVecEnv
+
+    env = QuadgymVecEnv("quadgym/Hover-v0", num_envs=3, seed=0, **KW)
+    env.reset()
+    for k in range(10):
+        env.step(actions_for(k, 3))
+    before = np.stack(env.get_attr("state"))
+    # Each env's own state, not a never-stepped template's.
+    np.testing.assert_array_equal(before, env.unwrapped._internal.states())
+    assert not np.array_equal(before[0], before[1])
+    # env_method("reset") resets exactly the chosen env: env 1 restarts, envs 0 and 2 are untouched.
+    (obs1,) = env.env_method("reset", indices=[1])
+    after = np.stack(env.get_attr("state"))
+    np.testing.assert_array_equal(after[[0, 2]], before[[0, 2]])
+    assert not np.array_equal(after[1], before[1])
+    # Env 1's next episode is the scalar env's second episode after reset(seed=1).
+    shadow = gym.make("quadgym/Hover-v0", **KW)
+    shadow.reset(seed=1)
+    s_obs, _ = shadow.reset()
+    np.testing.assert_array_equal(obs1, s_obs)
+    # set_attr is per env.
+    env.set_attr("label", "a", indices=0)
+    assert env.get_attr("label", 0) == ["a"]
+    with pytest.raises(AttributeError, match="env 1"):
+        env.get_attr("label", 1)
+    with pytest.raises(ConfigError, match="allowed: 'reset', 'expert_action'"):
+        env.env_method("close")
+    with pytest.raises(ConfigError, match="out of range"):
+        env.get_attr("state", [3])
+    env.close()

@@ -24,9 +24,9 @@ OUT_OF_DOMAIN: list[tuple[str, Any, dict[str, Any], str]] = [
     ("mass_range", (-1.0, 2.0), {}, "mass_range"),
     ("mass_range", (2.0, 1.0), {}, "mass_range"),
     ("drag_scale_range", (-0.5, 2.0), {}, "drag_scale_range"),
-    ("position_noise", -0.1, {}, "position_noise"),
-    ("velocity_noise", -0.1, {}, "velocity_noise"),
-    ("attitude_noise", -0.1, {}, "attitude_noise"),
+    ("start_position_spread", -0.1, {}, "start_position_spread"),
+    ("start_velocity_spread", -0.1, {}, "start_velocity_spread"),
+    ("start_attitude_spread", -0.1, {}, "start_attitude_spread"),
     ("lookahead_steps", -1, {}, "lookahead_steps"),
     ("lookahead_steps", 10**6, {}, "lookahead_steps"),
     ("lookahead_dt", -0.1, {}, "lookahead_dt"),
@@ -104,3 +104,28 @@ def test_every_error_class_is_exported_from_the_package() -> None:
     for name in ("RecordingError", "RecordingWarning", "SimulationError"):
         assert name in quadgym.__all__ and hasattr(quadgym, name)
     assert issubclass(RecordingError, OSError) and issubclass(SimulationError, RuntimeError)
+
+
+def test_help_lists_every_rust_option_with_its_rust_default() -> None:
+    import json
+    import pydoc
+
+    from quadgym import _core
+
+    text = pydoc.render_doc(quadgym.QuadgymEnv, renderer=pydoc.plaintext)
+    defaults = json.loads(_core.option_defaults("custom"))
+    documented = [key for key, _ in _core.option_docs()]
+    assert sorted(documented) == sorted(defaults), "every Rust option has a doc line and nothing else does"
+    for key, value in defaults.items():
+        assert f"``{key}`` (default ``{value!r}``)" in text, key
+
+
+@pytest.mark.parametrize(("cls", "preset"), [(quadgym.HoverEnv, "hover"), (quadgym.TrackEnv, "track")])
+def test_registered_ids_are_the_rust_presets(cls: type, preset: str) -> None:
+    import json
+
+    from quadgym import _core
+
+    env = gym.make(cls.__name__.replace("Env", "").join(("quadgym/", "-v0"))).unwrapped
+    assert isinstance(env, cls)
+    assert env._options == json.loads(_core.option_defaults(preset))

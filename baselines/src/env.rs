@@ -94,12 +94,12 @@ pub struct Randomisation {
     pub mass_range_kg: Option<[f64; 2]>,
     /// Factor on the drag coefficients drawn uniformly from [lo, hi]; `None` keeps them.
     pub drag_scale_range: Option<[f64; 2]>,
-    /// Uniform noise on the start position, ±m per axis. Default 0.
-    pub position_noise_m: f64,
-    /// Uniform noise on the start velocity, ±m/s per axis. Default 0.
-    pub velocity_noise_mps: f64,
-    /// Uniform noise on the start θ, φ, ψ, ±rad. Default 0.
-    pub attitude_noise_rad: f64,
+    /// Uniform spread of the start position, ±m per axis (a perturbed start, not sensor noise). Default 0.
+    pub start_position_spread_m: f64,
+    /// Uniform spread of the start velocity, ±m/s per axis. Default 0.
+    pub start_velocity_spread_mps: f64,
+    /// Uniform spread of the start θ, φ, ψ, ±rad. Default 0.
+    pub start_attitude_spread_rad: f64,
     /// Draw a new reference (random family) and wind seed every episode. Default false.
     pub resample_seeds: bool,
 }
@@ -195,9 +195,18 @@ impl EnvConfig {
             }
         }
         for (name, v) in [
-            ("randomisation.position_noise_m", r.position_noise_m),
-            ("randomisation.velocity_noise_mps", r.velocity_noise_mps),
-            ("randomisation.attitude_noise_rad", r.attitude_noise_rad),
+            (
+                "randomisation.start_position_spread_m",
+                r.start_position_spread_m,
+            ),
+            (
+                "randomisation.start_velocity_spread_mps",
+                r.start_velocity_spread_mps,
+            ),
+            (
+                "randomisation.start_attitude_spread_rad",
+                r.start_attitude_spread_rad,
+            ),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(Error::InvalidConfig {
@@ -474,7 +483,7 @@ impl QuadEnv {
             state.velocity_in_world_mps = r0.velocity_in_world_mps;
             state.attitude_rad[2] = r0.yaw_rad;
         }
-        let mut noise = |scale: f64| {
+        let mut spread = |scale: f64| {
             if scale > 0.0 {
                 scale * (2.0 * rng.random::<f64>() - 1.0)
             } else {
@@ -482,9 +491,9 @@ impl QuadEnv {
             }
         };
         for a in 0..3 {
-            state.position_in_world_m[a] += noise(r.position_noise_m);
-            state.velocity_in_world_mps[a] += noise(r.velocity_noise_mps);
-            state.attitude_rad[a] += noise(r.attitude_noise_rad);
+            state.position_in_world_m[a] += spread(r.start_position_spread_m);
+            state.velocity_in_world_mps[a] += spread(r.start_velocity_spread_mps);
+            state.attitude_rad[a] += spread(r.start_attitude_spread_rad);
         }
         if matches!(scenario.model, ModelConfig::Full { .. }) {
             // The rotors spin at the speed that holds the episode's own (drawn) mass, so a vehicle that starts

@@ -106,6 +106,15 @@ pub enum Error {
         /// The allowed values.
         allowed: String,
     },
+    /// An environment option (a Python keyword argument) is unknown, of the wrong type, out of range, or has no
+    /// effect in the chosen configuration.
+    #[error("{message}")]
+    InvalidOption {
+        /// The option as the user wrote it (`max_tilt`, `params.mass_kg`).
+        key: String,
+        /// What is wrong, naming the key and, where there are any, the allowed values.
+        message: String,
+    },
     /// An error from the simulator.
     #[error(transparent)]
     Env(#[from] quadgym_env_core::Error),

@@ -34,6 +34,7 @@ pub mod controllers;
 pub mod env;
 pub mod fuzzy;
 pub mod metrics;
+pub mod options;
 pub mod plots;
 pub mod report;
 pub mod run;

@@ -366,7 +366,7 @@ mod tests {
             action_mode: ActionMode::ThrustAccel,
             action_scaling: ActionScaling::default(),
             randomisation: Randomisation {
-                position_noise_m: 0.1,
+                start_position_spread_m: 0.1,
                 ..Randomisation::default()
             },
             start_at_reference: true,

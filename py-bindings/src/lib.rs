@@ -13,6 +13,7 @@
 mod env;
 mod errors;
 mod experts;
+mod options;
 mod record;
 mod vector;
 
@@ -26,6 +27,10 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<env::PyQuadEnv>()?;
     m.add_class::<experts::PyExpert>()?;
     m.add_class::<vector::PyQuadVecEnv>()?;
+    m.add_function(wrap_pyfunction!(options::resolve_options, m)?)?;
+    m.add_function(wrap_pyfunction!(options::option_defaults, m)?)?;
+    m.add_function(wrap_pyfunction!(options::option_docs, m)?)?;
+    m.add_function(wrap_pyfunction!(options::env_spaces, m)?)?;
     m.add_function(wrap_pyfunction!(experts::benchmark_metrics, m)?)?;
     m.add_function(wrap_pyfunction!(experts::episode_metrics, m)?)?;
     m.add_function(wrap_pyfunction!(experts::simulate, m)?)?;

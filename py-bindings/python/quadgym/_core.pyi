@@ -14,13 +14,22 @@ __all__ = [
     "_bench_raw_batch",
     "_raise_panic_for_tests",
     "benchmark_metrics",
+    "env_spaces",
     "episode_metrics",
+    "option_defaults",
+    "option_docs",
     "plot_lines",
+    "resolve_options",
     "simulate",
 ]
 
 __version__: str
 RRD_ENTITY_PATHS: list[str]
+
+def resolve_options(preset: str, given_json: str) -> tuple[str, str]: ...
+def option_defaults(preset: str) -> str: ...
+def option_docs() -> list[tuple[str, str]]: ...
+def env_spaces(config_json: str) -> tuple[int, NDArray[np.float32], NDArray[np.float32]]: ...
 
 @final
 class QuadEnv:

@@ -4,6 +4,16 @@ Importing this module imports stable-baselines3 (and so torch); ``import quadgym
 Episodes are reset within the step (SB3's convention); ``infos`` holds dicts only for the envs that finished,
 with ``terminal_observation`` and ``TimeLimit.truncated = truncated and not terminated`` as ``DummyVecEnv`` sets
 them; the other entries are empty dicts.
+
+The adapter owns its batch (a ``quadgym._core.QuadVecEnv`` in SB3's same-step autoreset mode), and ``get_attr``,
+``set_attr`` and ``env_method`` act on its envs, one by one:
+
+- ``get_attr``: an attribute set with ``set_attr`` on that env; else ``state`` (the env's own state row); else an
+  attribute of the configuration all envs share (``observation_space``, ``action_space``, ``metadata``,
+  ``render_mode``, ``spec``);
+- ``set_attr``: stored per env, so setting it on env 0 leaves env 1 alone;
+- ``env_method``: ``reset`` resets just the chosen envs (returning their new observations) and ``expert_action``
+  runs per env in Rust; any other name is a ConfigError naming these two.
 """
 
 from __future__ import annotations
@@ -15,32 +25,57 @@ import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvObs, VecEnvStepReturn
 
+from quadgym import _core
+from quadgym.envs import HoverEnv, PaperArcEnv, QuadgymEnv, TrackEnv
 from quadgym.errors import ConfigError
-from quadgym.vector import HoverVectorEnv, PaperArcVectorEnv, QuadgymVectorEnv, TrackVectorEnv
+from quadgym.vector import batch_config, resolve_threads, validated_actions
 
 __all__ = ["QuadgymVecEnv"]
 
-_VECTOR_CLASSES: dict[str, type[QuadgymVectorEnv]] = {
-    "quadgym/Hover-v0": HoverVectorEnv,
-    "quadgym/Track-v0": TrackVectorEnv,
-    "quadgym/PaperArc-v0": PaperArcVectorEnv,
+_ENV_CLASSES: dict[str, type[QuadgymEnv]] = {
+    "quadgym/Hover-v0": HoverEnv,
+    "quadgym/Track-v0": TrackEnv,
+    "quadgym/PaperArc-v0": PaperArcEnv,
 }
+
+#: Attributes that every env of the batch shares (they come from the one configuration).
+SHARED_ATTRIBUTES = ("observation_space", "action_space", "metadata", "render_mode", "spec")
+#: Methods that ``env_method`` runs on the chosen envs.
+ENV_METHODS = ("reset", "expert_action")
 
 
 class QuadgymVecEnv(VecEnv):
     """``QuadgymVecEnv("quadgym/Track-v0", num_envs=8, seed=0, threads=None, **env_kwargs)``."""
 
     def __init__(self, env_id: str, num_envs: int, seed: int | None = None, threads: int | None = None, **kwargs: Any):
-        if env_id not in _VECTOR_CLASSES:
-            raise ConfigError(f"unknown env_id {env_id!r}; allowed: {', '.join(map(repr, _VECTOR_CLASSES))}")
-        self._vec = _VECTOR_CLASSES[env_id](num_envs, threads=threads, _same_step=True, **kwargs)
+        if env_id not in _ENV_CLASSES:
+            raise ConfigError(f"unknown env_id {env_id!r}; allowed: {', '.join(map(repr, _ENV_CLASSES))}")
+        if not isinstance(num_envs, int) or num_envs < 1:
+            raise ConfigError(f"invalid num_envs={num_envs!r}; expected a positive integer")
+        env_class = _ENV_CLASSES[env_id]
+        config_json, observation_space, action_space = batch_config(env_class, None, kwargs)
+        self._internal = _core.QuadVecEnv(config_json, num_envs, resolve_threads(threads), True)
+        self._shared: dict[str, Any] = {
+            "observation_space": observation_space,
+            "action_space": action_space,
+            "metadata": env_class.metadata,
+            "render_mode": None,
+            "spec": gym.spec(env_id),
+        }
+        self._attributes: list[dict[str, Any]] = [{} for _ in range(num_envs)]
         self.env_id = env_id
-        super().__init__(num_envs, self._vec.single_observation_space, self._vec.single_action_space)
+        super().__init__(num_envs, observation_space, action_space)
+        self._action_shape = (num_envs, *action_space.shape)
         self._seed = seed
         self._actions: np.ndarray | None = None
 
+    @property
+    def threads(self) -> int:
+        """Threads taking part in a step (small batches use fewer than requested)."""
+        return self._internal.threads
+
     def reset(self) -> VecEnvObs:
-        obs, *_ = self._vec._internal.reset(self._seed, None)
+        obs, *_ = self._internal.reset(self._seed, None)
         self._seed = None
         self.reset_infos = [{} for _ in range(self.num_envs)]
         return obs
@@ -53,7 +88,9 @@ class QuadgymVecEnv(VecEnv):
             raise ConfigError("step_wait() called without step_async(actions)")
         actions = np.asarray(self._actions).reshape(self.num_envs, -1)
         self._actions = None
-        obs, rewards, terminated, truncated, _, _, finals = self._vec._internal.step(self._vec._validated(actions))
+        obs, rewards, terminated, truncated, _, _, finals = self._internal.step(
+            validated_actions(actions, self._action_shape)
+        )
         dones = terminated | truncated
         infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
         for i, final in finals:
@@ -61,7 +98,7 @@ class QuadgymVecEnv(VecEnv):
         return obs, rewards.astype(np.float32), dones, infos
 
     def close(self) -> None:
-        self._vec.close()
+        self._internal.detach_recorder()
 
     def seed(self, seed: int | None = None) -> Sequence[int | None]:
         """The seed of the next reset: env i gets ``seed + i``."""
@@ -69,31 +106,54 @@ class QuadgymVecEnv(VecEnv):
         return [None if seed is None else seed + i for i in range(self.num_envs)]
 
     def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
-        """Attributes are those of the (identical) per-env configuration."""
-        value = getattr(self._vec._template, attr_name)
-        return [value for _ in self._get_indices(indices)]
+        """The attribute of each chosen env (see the module docs for where it comes from)."""
+        idx = self._get_indices(indices)
+        states = self._internal.states() if attr_name == "state" else None
+        out = []
+        for i in idx:
+            if attr_name in self._attributes[i]:
+                out.append(self._attributes[i][attr_name])
+            elif states is not None:
+                out.append(states[i].copy())
+            elif attr_name in self._shared:
+                out.append(self._shared[attr_name])
+            else:
+                raise AttributeError(f"env {i} of {self.env_id} has no attribute {attr_name!r}")
+        return out
 
     def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
-        """Sets the attribute on the shared template (all envs share one configuration)."""
-        setattr(self._vec._template, attr_name, value)
+        """Sets the attribute on each chosen env only."""
+        if attr_name in SHARED_ATTRIBUTES or attr_name == "state":
+            raise ConfigError(f"{attr_name!r} comes from the configuration or the physics; it cannot be set per env")
+        for i in self._get_indices(indices):
+            self._attributes[i][attr_name] = value
 
     def env_method(
         self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **method_kwargs: Any
     ) -> list[Any]:
-        """``expert_action`` runs per env in Rust; other methods are called on the shared template."""
-        idx = list(self._get_indices(indices))
+        """Runs ``reset`` or ``expert_action`` on the chosen envs."""
+        idx = self._get_indices(indices)
         if method_name == "expert_action":
-            actions = self._vec.expert_actions(*method_args, **method_kwargs)
+            actions = self._internal.expert_actions(*method_args, **method_kwargs)
             return [actions[i] for i in idx]
-        method = getattr(self._vec._template, method_name)
-        return [method(*method_args, **method_kwargs) for _ in idx]
+        if method_name == "reset":
+            if method_args or method_kwargs:
+                raise ConfigError("env_method('reset') takes no arguments; seed the batch with seed() before reset()")
+            mask = np.zeros(self.num_envs, dtype=bool)
+            mask[idx] = True
+            obs, *_ = self._internal.reset(None, mask)
+            return [obs[i] for i in idx]
+        raise ConfigError(f"unknown env method {method_name!r}; allowed: {', '.join(map(repr, ENV_METHODS))}")
 
     def env_is_wrapped(self, wrapper_class: type[gym.Wrapper], indices: VecEnvIndices = None) -> list[bool]:
         return [False for _ in self._get_indices(indices)]
 
-    def _get_indices(self, indices: VecEnvIndices) -> Iterable[int]:
+    def _get_indices(self, indices: VecEnvIndices) -> list[int]:
         if indices is None:
-            return range(self.num_envs)
-        if isinstance(indices, int):
-            return [indices]
-        return indices
+            return list(range(self.num_envs))
+        chosen: Iterable[int] = [indices] if isinstance(indices, int) else indices
+        out = [int(i) for i in chosen]
+        bad = [i for i in out if not 0 <= i < self.num_envs]
+        if bad:
+            raise ConfigError(f"env indices {bad} out of range for {self.num_envs} envs")
+        return out

@@ -13,7 +13,6 @@ the available cores; with 1 thread nothing is spawned.
 
 from __future__ import annotations
 
-import json
 import os
 from typing import Any, ClassVar
 
@@ -24,11 +23,11 @@ from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
 from quadgym import _core
-from quadgym.envs import HoverEnv, PaperArcEnv, QuadgymEnv, TrackEnv
+from quadgym.envs import HoverEnv, PaperArcEnv, QuadgymEnv, TrackEnv, resolve
 from quadgym.errors import ActionError, ConfigError
 from quadgym.wrappers import rate
 
-__all__ = ["QuadgymVectorEnv", "resolve_threads"]
+__all__ = ["QuadgymVectorEnv", "batch_config", "resolve_threads", "validated_actions"]
 
 THREADS_ENV_VAR = "QUADGYM_NUM_THREADS"
 
@@ -49,15 +48,34 @@ def resolve_threads(threads: int | None) -> int:
     return threads
 
 
-def _template(env_class: type[QuadgymEnv], max_episode_steps: int | None, kwargs: dict[str, Any]) -> QuadgymEnv:
-    env = env_class(**kwargs)
+def batch_config(
+    env_class: type[QuadgymEnv], max_episode_steps: int | None, kwargs: dict[str, Any]
+) -> tuple[str, gym.spaces.Box, gym.spaces.Box]:
+    """(Rust ``EnvConfig`` JSON, single observation space, single action space) of ``env_class``'s preset with
+    ``kwargs``; ``max_episode_steps`` (gymnasium's vector entry point passes it) sets the episode length in control
+    steps. No env is built for it: Rust resolves the options and reports the spaces' sizes."""
+    given = dict(kwargs)
     if max_episode_steps is not None:
-        if not isinstance(max_episode_steps, int) or max_episode_steps < 1:
-            raise ConfigError(f"invalid max_episode_steps={max_episode_steps!r}; expected a positive integer")
-        scenario = env._config["scenario"]
-        control_dt = scenario["physics_dt_secs"] * scenario["control_decimation"]
-        env = env_class(**{**kwargs, "episode_secs": max_episode_steps * control_dt})
-    return env
+        given["max_episode_steps"] = max_episode_steps
+    _, config_json = resolve(env_class._preset, given)
+    n, low, high = _core.env_spaces(config_json)
+    observation = gym.spaces.Box(low, high, dtype=np.float32)
+    action = gym.spaces.Box(-1.0, 1.0, shape=(n,), dtype=np.float32)
+    return config_json, observation, action
+
+
+def validated_actions(actions: Any, shape: tuple[int, ...]) -> NDArray[np.float64]:
+    """``actions`` as a contiguous float64 array of ``shape`` (num_envs, action_size), or an ActionError."""
+    arr = np.asarray(actions)
+    if arr.dtype.kind not in "fiu":
+        raise ActionError(f"actions must be a real numeric array of shape {shape}, got dtype {arr.dtype}")
+    if arr.shape != shape:
+        raise ActionError(f"actions must have shape {shape}, got {arr.shape}")
+    arr = np.ascontiguousarray(arr, dtype=np.float64)
+    if not np.all(np.isfinite(arr)):
+        env, comp = np.argwhere(~np.isfinite(arr))[0]
+        raise ActionError(f"action of env {env}, component {comp} is {arr[env, comp]}; actions must be finite")
+    return arr
 
 
 class QuadgymVectorEnv(gym.vector.VectorEnv[NDArray[np.float32], NDArray[np.float32], NDArray[np.float32]]):
@@ -78,16 +96,14 @@ class QuadgymVectorEnv(gym.vector.VectorEnv[NDArray[np.float32], NDArray[np.floa
     ) -> None:
         if not isinstance(num_envs, int) or num_envs < 1:
             raise ConfigError(f"invalid num_envs={num_envs!r}; expected a positive integer")
-        self._template = _template(self.env_class, max_episode_steps, kwargs)
+        config_json, self.single_observation_space, self.single_action_space = batch_config(
+            self.env_class, max_episode_steps, kwargs
+        )
         self.num_envs = num_envs
-        self.single_observation_space = self._template.observation_space
-        self.single_action_space = self._template.action_space
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
         self.render_mode = None
-        self._internal = _core.QuadVecEnv(
-            json.dumps(self._template._config), num_envs, resolve_threads(threads), _same_step
-        )
+        self._internal = _core.QuadVecEnv(config_json, num_envs, resolve_threads(threads), _same_step)
         self._action_shape = (num_envs, *self.single_action_space.shape)
         if record is not None:
             self._attach(record)
@@ -159,19 +175,7 @@ class QuadgymVectorEnv(gym.vector.VectorEnv[NDArray[np.float32], NDArray[np.floa
         return obs, rewards, terminated, truncated, self._info(terms, reasons, terminated)
 
     def _validated(self, actions: Any) -> NDArray[np.float64]:
-        """The actions as a contiguous float64 (num_envs, action_size) array, or an ActionError."""
-        arr = np.asarray(actions)
-        if arr.dtype.kind not in "fiu":
-            raise ActionError(
-                f"actions must be a real numeric array of shape {self._action_shape}, got dtype {arr.dtype}"
-            )
-        if arr.shape != self._action_shape:
-            raise ActionError(f"actions must have shape {self._action_shape}, got {arr.shape}")
-        arr = np.ascontiguousarray(arr, dtype=np.float64)
-        if not np.all(np.isfinite(arr)):
-            env, comp = np.argwhere(~np.isfinite(arr))[0]
-            raise ActionError(f"action of env {env}, component {comp} is {arr[env, comp]}; actions must be finite")
-        return arr
+        return validated_actions(actions, self._action_shape)
 
     def expert_actions(self, name: str = "af-pd-smc") -> NDArray[np.float32]:
         """Expert ``name``'s action for every env, (num_envs, action_size)."""

@@ -1,0 +1,750 @@
+//! The options of an environment as users write them (Python keyword arguments, or a JSON/TOML table), their
+//! defaults, the presets of the registered ids, and their resolution into an [`EnvConfig`].
+//!
+//! This is the only place where an option, its default or a preset is defined: the Python package passes its
+//! keyword arguments through [`resolve`] and builds nothing but the spaces and the arrays.
+//!
+//! **Resolution.** [`resolve`] starts from the preset's [`EnvOptions`], lays the given keys over it (an unknown
+//! key is an error that lists the allowed ones), builds the [`EnvConfig`] and validates it. Every error names
+//! the option the user wrote (`max_tilt`, `params.mass_kg`), never only an internal config path. An option that
+//! would have no effect in the chosen configuration is an error too (a motor time constant with the reduced
+//! model, Dryden settings without Dryden wind, `scenario` outside `paper-arc`, both `episode_secs` and
+//! `max_episode_steps`).
+//!
+//! | preset | registered id | over the defaults |
+//! |---|---|---|
+//! | `custom` | – (`QuadgymEnv`) | nothing |
+//! | `hover` | `quadgym/Hover-v0` | start spread 0.2 m, 0.2 m/s, 0.1 rad |
+//! | `track` | `quadgym/Track-v0` | random reference, Dryden wind, 20 s, mass in [1.2, 1.8] kg, drag ×[0.5, 2], start spread 0.05 m |
+//! | `paper-arc` | `quadgym/PaperArc-v0` | the paper's arc, 60 s, wind `paper-a` (`scenario = "b"`: `paper-b`), start at rest at the origin |
+
+use std::f64::consts::{FRAC_PI_3, PI};
+
+use quadgym_env_core::reference::RandomSmoothConfig;
+use quadgym_env_core::task::{RewardWeights, TaskConfig};
+use quadgym_env_core::{
+    DrydenConfig, Integrator, ModelConfig, QuadrotorParams, ReferenceConfig, Scenario, State,
+    WindConfig,
+};
+use serde::{Deserialize, Serialize};
+use serde_json::{Map, Value};
+
+use crate::controllers::{NominalModel, PdSmcConfig};
+use crate::env::{ActionMode, ActionScaling, EnvConfig, Randomisation};
+use crate::error::{Error, Result};
+
+/// The presets, by name.
+pub const PRESETS: [&str; 4] = ["custom", "hover", "track", "paper-arc"];
+
+/// Options that were renamed, with their new names: an old name is an error that says what to write instead.
+pub const RENAMED: [(&str, &str); 3] = [
+    ("position_noise", "start_position_spread"),
+    ("velocity_noise", "start_velocity_spread"),
+    ("attitude_noise", "start_attitude_spread"),
+];
+
+/// Keys taken by [`resolve`] besides the fields of [`EnvOptions`].
+pub const EXTRA_KEYS: [&str; 2] = ["max_episode_steps", "scenario"];
+
+/// The plant model.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ModelName {
+    /// The paper's model (Eq. 2-3): u3..u6 act directly.
+    Reduced,
+    /// The rigid-body model with rotors (Eq. 1).
+    Full,
+}
+
+/// The action modes by their option names.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ActionModeName {
+    /// See [`ActionMode::ThrustAccel`].
+    ThrustAccel,
+    /// See [`ActionMode::RotorSpeeds`].
+    RotorSpeeds,
+    /// See [`ActionMode::Residual`].
+    Residual,
+    /// See [`ActionMode::Gains`].
+    Gains,
+}
+
+impl From<ActionModeName> for ActionMode {
+    fn from(m: ActionModeName) -> Self {
+        match m {
+            ActionModeName::ThrustAccel => Self::ThrustAccel,
+            ActionModeName::RotorSpeeds => Self::RotorSpeeds,
+            ActionModeName::Residual => Self::Residual,
+            ActionModeName::Gains => Self::Gains,
+        }
+    }
+}
+
+/// Every option of an environment, with its default. The field names are the keyword arguments of the Python
+/// envs; [`OPTION_DOCS`] documents each for `help()`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EnvOptions {
+    /// `"reduced"` (default) or `"full"`.
+    pub model: ModelName,
+    /// Motor time constant of the full model, s. Default 0 (no lag).
+    pub motor_time_constant: f64,
+    /// `"paper"` (default), `"os4"`, or a table of `QuadrotorParams` fields over the paper preset.
+    pub params: Value,
+    /// Physics step, s, in (0, 0.1]. Default 0.001.
+    pub physics_dt: f64,
+    /// Physics steps per control step. Default 10 (100 Hz control).
+    pub control_decimation: u32,
+    /// Episode length, s. Default 10.
+    pub episode_secs: f64,
+    /// `"hover"` (default), `"paper-arc"`, `"random"`, `"circle"`, `"helix"`, `"lemniscate"`, or a
+    /// `ReferenceConfig` table.
+    pub reference: Value,
+    /// `"none"` (default), `"dryden"`, `"paper-a"`, `"paper-b"`, or a list of `WindConfig` tables.
+    pub wind: Value,
+    /// `DrydenConfig` fields for `wind = "dryden"`. Default none (the Dryden defaults).
+    pub dryden: Option<DrydenConfig>,
+    /// Plant mass drawn per episode from [low, high] kg. Default none (the preset's mass).
+    pub mass_range: Option<[f64; 2]>,
+    /// Factor on the drag drawn per episode from [low, high]. Default none.
+    pub drag_scale_range: Option<[f64; 2]>,
+    /// Uniform spread of the start position, ± m per axis. Default 0.
+    pub start_position_spread: f64,
+    /// Uniform spread of the start velocity, ± m/s per axis. Default 0.
+    pub start_velocity_spread: f64,
+    /// Uniform spread of the start θ, φ, ψ, ± rad. Default 0.
+    pub start_attitude_spread: f64,
+    /// Start on the reference (position, velocity, yaw at t = 0) rather than at rest at the origin. Default true.
+    pub start_at_reference: bool,
+    /// Look-ahead points of the reference in the observation. Default 3.
+    pub lookahead_steps: usize,
+    /// Spacing of the look-ahead points, s. Default 0.1.
+    pub lookahead_dt: f64,
+    /// `"thrust_accel"` (default), `"rotor_speeds"`, `"residual"` or `"gains"`.
+    pub action_mode: ActionModeName,
+    /// Reward weights (`tracking`, `effort`, `smoothness`, `alive`, `crash`). Default none (1, 0.05, 0.05, 0.5, 50).
+    pub reward_weights: Option<RewardWeights>,
+    /// Terminate when |θ| or |φ| exceeds this, rad. Default 1.2.
+    pub max_tilt: f64,
+    /// Terminate when the position error exceeds this, m. Default 5.
+    pub max_position_error: f64,
+    /// The PD-SMC experts' a/b/c gain spread, in [0, 1). Default 0.02.
+    pub gain_spread: f64,
+    /// Seed of the wind and reference when they are not drawn per episode. Default 0.
+    pub scenario_seed: u64,
+}
+
+impl Default for EnvOptions {
+    fn default() -> Self {
+        Self {
+            model: ModelName::Reduced,
+            motor_time_constant: 0.0,
+            params: Value::from("paper"),
+            physics_dt: 0.001,
+            control_decimation: 10,
+            episode_secs: 10.0,
+            reference: Value::from("hover"),
+            wind: Value::from("none"),
+            dryden: None,
+            mass_range: None,
+            drag_scale_range: None,
+            start_position_spread: 0.0,
+            start_velocity_spread: 0.0,
+            start_attitude_spread: 0.0,
+            start_at_reference: true,
+            lookahead_steps: 3,
+            lookahead_dt: 0.1,
+            action_mode: ActionModeName::ThrustAccel,
+            reward_weights: None,
+            max_tilt: 1.2,
+            max_position_error: 5.0,
+            gain_spread: 0.02,
+            scenario_seed: 0,
+        }
+    }
+}
+
+/// One line of documentation per option, in the order of [`EnvOptions`] (a test checks that every field has
+/// one); `help(quadgym.QuadgymEnv)` shows them with the defaults.
+pub const OPTION_DOCS: [(&str, &str); 23] = [
+    (
+        "model",
+        "\"reduced\" (the paper's model) or \"full\" (rigid body with rotors)",
+    ),
+    (
+        "motor_time_constant",
+        "first-order motor lag of the full model, s; 0 = none",
+    ),
+    (
+        "params",
+        "\"paper\", \"os4\", or a dict of QuadrotorParams fields over the paper preset",
+    ),
+    ("physics_dt", "physics step, s, in (0, 0.1]; RK4"),
+    (
+        "control_decimation",
+        "physics steps per control step (the agent acts every k-th)",
+    ),
+    ("episode_secs", "episode length, s (truncation)"),
+    (
+        "reference",
+        "\"hover\", \"paper-arc\", \"random\", \"circle\", \"helix\", \"lemniscate\", or a ReferenceConfig dict",
+    ),
+    (
+        "wind",
+        "\"none\", \"dryden\", \"paper-a\", \"paper-b\", or a list of WindConfig dicts",
+    ),
+    ("dryden", "DrydenConfig fields for wind=\"dryden\""),
+    (
+        "mass_range",
+        "(low, high) kg: plant mass drawn per episode (the experts keep the nominal mass)",
+    ),
+    (
+        "drag_scale_range",
+        "(low, high): factor on the drag drawn per episode",
+    ),
+    (
+        "start_position_spread",
+        "uniform spread of the start position, ± m per axis (not sensor noise)",
+    ),
+    (
+        "start_velocity_spread",
+        "uniform spread of the start velocity, ± m/s per axis",
+    ),
+    (
+        "start_attitude_spread",
+        "uniform spread of the start θ, φ, ψ, ± rad",
+    ),
+    (
+        "start_at_reference",
+        "start on the reference at t = 0, else at rest at the origin",
+    ),
+    (
+        "lookahead_steps",
+        "reference look-ahead points in the observation (at most 1000)",
+    ),
+    ("lookahead_dt", "spacing of the look-ahead points, s"),
+    (
+        "action_mode",
+        "\"thrust_accel\", \"rotor_speeds\" (full model), \"residual\" or \"gains\"",
+    ),
+    (
+        "reward_weights",
+        "dict of tracking, effort, smoothness, alive, crash weights; None = (1, 0.05, 0.05, 0.5, 50)",
+    ),
+    (
+        "max_tilt",
+        "terminate when |θ| or |φ| exceeds this, rad, in (0, π]",
+    ),
+    (
+        "max_position_error",
+        "terminate when the position error exceeds this, m",
+    ),
+    (
+        "gain_spread",
+        "the PD-SMC experts' a/b/c gain spread, in [0, 1)",
+    ),
+    (
+        "scenario_seed",
+        "seed of the wind and reference when they are not drawn per episode",
+    ),
+];
+
+impl EnvOptions {
+    /// The options of preset `name` (see [`PRESETS`]); `paper_scenario` is `"a"` or `"b"` for `paper-arc`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidOption`] for an unknown preset or scenario letter.
+    pub fn preset(name: &str) -> Result<Self> {
+        let base = Self::default();
+        Ok(match name {
+            "custom" => base,
+            "hover" => Self {
+                start_position_spread: 0.2,
+                start_velocity_spread: 0.2,
+                start_attitude_spread: 0.1,
+                ..base
+            },
+            "track" => Self {
+                reference: Value::from("random"),
+                episode_secs: 20.0,
+                wind: Value::from("dryden"),
+                mass_range: Some([1.2, 1.8]),
+                drag_scale_range: Some([0.5, 2.0]),
+                start_position_spread: 0.05,
+                ..base
+            },
+            "paper-arc" => Self {
+                reference: Value::from("paper-arc"),
+                episode_secs: 60.0,
+                wind: Value::from("paper-a"),
+                start_at_reference: false,
+                ..base
+            },
+            other => {
+                return Err(Error::InvalidOption {
+                    key: "preset".into(),
+                    message: format!("unknown preset {other:?}; allowed: {}", PRESETS.join(", ")),
+                });
+            }
+        })
+    }
+
+    /// The config these options describe, validated; `name` is the scenario's name.
+    ///
+    /// # Errors
+    /// [`Error::InvalidOption`] naming the option.
+    pub fn to_config(&self, name: &str) -> Result<EnvConfig> {
+        let bad = |key: &str, message: String| Error::InvalidOption {
+            key: key.into(),
+            message,
+        };
+        let model = match self.model {
+            ModelName::Full => ModelConfig::Full {
+                motor_time_constant_secs: self.motor_time_constant,
+            },
+            ModelName::Reduced => {
+                if self.motor_time_constant != 0.0 {
+                    return Err(bad(
+                        "motor_time_constant",
+                        format!(
+                            "motor_time_constant={} has no effect with model='reduced' (the paper's model takes \
+                             u3..u6 directly and has no motors); use model='full' or leave it at 0",
+                            self.motor_time_constant
+                        ),
+                    ));
+                }
+                ModelConfig::Reduced
+            }
+        };
+        let params = resolve_params(&self.params)?;
+        let reference = resolve_reference(&self.reference, self.episode_secs)?;
+        let wind = resolve_wind(&self.wind, self.dryden)?;
+        let resample_seeds = matches!(reference, ReferenceConfig::RandomSmooth(_))
+            || wind.iter().any(|w| matches!(w, WindConfig::Dryden(_)));
+        let expert = PdSmcConfig {
+            gain_spread: self.gain_spread,
+            nominal: NominalModel::from_params(&params),
+            ..PdSmcConfig::default()
+        };
+        let config = EnvConfig {
+            scenario: Scenario {
+                name: name.into(),
+                duration_secs: self.episode_secs,
+                physics_dt_secs: self.physics_dt,
+                control_decimation: self.control_decimation,
+                integrator: Integrator::Rk4,
+                seed: self.scenario_seed,
+                params,
+                model,
+                reference,
+                wind,
+                initial_state: State::default(),
+            },
+            task: TaskConfig {
+                lookahead_steps: self.lookahead_steps,
+                lookahead_dt_secs: self.lookahead_dt,
+                reward: self.reward_weights.unwrap_or_default(),
+                max_tilt_rad: self.max_tilt,
+                max_position_error_m: self.max_position_error,
+                ..TaskConfig::default()
+            },
+            action_mode: self.action_mode.into(),
+            action_scaling: ActionScaling::default(),
+            randomisation: Randomisation {
+                mass_range_kg: self.mass_range,
+                drag_scale_range: self.drag_scale_range,
+                start_position_spread_m: self.start_position_spread,
+                start_velocity_spread_mps: self.start_velocity_spread,
+                start_attitude_spread_rad: self.start_attitude_spread,
+                resample_seeds,
+            },
+            start_at_reference: self.start_at_reference,
+            expert,
+        };
+        config.validate().map_err(|e| relabel(&e))?;
+        Ok(config)
+    }
+}
+
+/// The option key behind a config field path, for errors.
+fn option_key(field: &str) -> String {
+    const PLAIN: [(&str, &str); 16] = [
+        ("physics_dt_secs", "physics_dt"),
+        ("duration_secs", "episode_secs"),
+        ("control_decimation", "control_decimation"),
+        ("model.motor_time_constant_secs", "motor_time_constant"),
+        ("randomisation.mass_range_kg", "mass_range"),
+        ("randomisation.drag_scale_range", "drag_scale_range"),
+        (
+            "randomisation.start_position_spread_m",
+            "start_position_spread",
+        ),
+        (
+            "randomisation.start_velocity_spread_mps",
+            "start_velocity_spread",
+        ),
+        (
+            "randomisation.start_attitude_spread_rad",
+            "start_attitude_spread",
+        ),
+        ("task.lookahead_dt_secs", "lookahead_dt"),
+        ("task.lookahead_steps", "lookahead_steps"),
+        ("task.max_tilt_rad", "max_tilt"),
+        ("task.max_position_error_m", "max_position_error"),
+        ("gain_spread", "gain_spread"),
+        ("action_mode", "action_mode"),
+        ("initial_state", "start_at_reference"),
+    ];
+    if let Some((_, key)) = PLAIN.iter().find(|(f, _)| *f == field) {
+        return (*key).into();
+    }
+    if let Some(rest) = field.strip_prefix("task.reward.") {
+        return format!("reward_weights.{rest}");
+    }
+    if field.starts_with("params.") {
+        return field.into();
+    }
+    if field.starts_with("wind") {
+        return "wind".into();
+    }
+    if field.starts_with("reference") {
+        return "reference".into();
+    }
+    field.into()
+}
+
+/// A config validation error, told in terms of the option that caused it.
+fn relabel(e: &Error) -> Error {
+    let field = match e {
+        Error::InvalidConfig { field, .. }
+        | Error::InvalidMode { field, .. }
+        | Error::Env(
+            quadgym_env_core::Error::InvalidParameter { field, .. }
+            | quadgym_env_core::Error::InvalidConfig { field, .. },
+        ) => Some(field.clone()),
+        _ => None,
+    };
+    let message = e.to_string();
+    let key = field.map_or_else(|| "options".into(), |f| option_key(&f));
+    let message = if message.contains(&key) {
+        message
+    } else {
+        format!("{key}: {message}")
+    };
+    Error::InvalidOption { key, message }
+}
+
+fn typed<T: for<'de> Deserialize<'de>>(key: &str, value: &Value) -> Result<T> {
+    serde_path_to_error::deserialize(value).map_err(|e| {
+        let path = e.path().to_string();
+        let key = if path == "." {
+            key.to_string()
+        } else {
+            format!("{key}.{path}")
+        };
+        Error::InvalidOption {
+            message: format!("invalid {key}: {}", e.inner()),
+            key,
+        }
+    })
+}
+
+fn choice_error(key: &str, value: &Value, allowed: &[&str], or: &str) -> Error {
+    let names: Vec<String> = allowed.iter().map(|a| format!("'{a}'")).collect();
+    Error::InvalidOption {
+        key: key.into(),
+        message: format!(
+            "invalid {key}={value}; allowed values: {}{or}",
+            names.join(", ")
+        ),
+    }
+}
+
+fn resolve_params(value: &Value) -> Result<QuadrotorParams> {
+    match value {
+        Value::String(s) if s == "paper" => Ok(QuadrotorParams::paper()),
+        Value::String(s) if s == "os4" => Ok(QuadrotorParams::os4()),
+        Value::Object(_) => typed("params", value),
+        other => Err(choice_error(
+            "params",
+            other,
+            &["paper", "os4"],
+            ", or a dict of QuadrotorParams fields",
+        )),
+    }
+}
+
+fn resolve_reference(value: &Value, episode_secs: f64) -> Result<ReferenceConfig> {
+    const NAMES: [&str; 6] = [
+        "hover",
+        "paper-arc",
+        "random",
+        "circle",
+        "helix",
+        "lemniscate",
+    ];
+    let name = match value {
+        Value::Object(_) => return typed("reference", value),
+        Value::String(s) if NAMES.contains(&s.as_str()) => s.as_str(),
+        other => {
+            return Err(choice_error(
+                "reference",
+                other,
+                &NAMES,
+                ", or a ReferenceConfig dict",
+            ));
+        }
+    };
+    Ok(match name {
+        "hover" => ReferenceConfig::Hover {
+            position_in_world_m: [0.0, 0.0, 2.0],
+            yaw_rad: 0.0,
+        },
+        "paper-arc" => ReferenceConfig::PaperArc {
+            radius_m: 2.0,
+            angular_rate_radps: PI / 30.0,
+            climb_height_m: 2.0,
+            climb_secs: 5.0,
+            yaw_rad: FRAC_PI_3,
+        },
+        "random" => ReferenceConfig::RandomSmooth(RandomSmoothConfig::default()),
+        "circle" => ReferenceConfig::Circle {
+            start_in_world_m: [0.0, 0.0, 2.0],
+            radius_m: 1.0,
+            angular_rate_radps: 0.5,
+            yaw_rad: 0.0,
+        },
+        // One metre of climb over the episode (at least 1 s).
+        "helix" => ReferenceConfig::Helix {
+            start_in_world_m: [0.0, 0.0, 1.0],
+            radius_m: 1.0,
+            angular_rate_radps: 0.5,
+            climb_rate_mps: 1.0 / episode_secs.max(1.0),
+            yaw_rad: 0.0,
+        },
+        _ => ReferenceConfig::Lemniscate {
+            start_in_world_m: [0.0, 0.0, 2.0],
+            amplitude_m: 1.5,
+            angular_rate_radps: 0.4,
+            yaw_rad: 0.0,
+        },
+    })
+}
+
+fn resolve_wind(value: &Value, dryden: Option<DrydenConfig>) -> Result<Vec<WindConfig>> {
+    const NAMES: [&str; 4] = ["none", "dryden", "paper-a", "paper-b"];
+    let is_dryden = value.as_str() == Some("dryden");
+    if let Some(d) = dryden
+        && !is_dryden
+    {
+        return Err(Error::InvalidOption {
+            key: "dryden".into(),
+            message: format!(
+                "dryden={d:?} has no effect with wind={value}; it configures wind='dryden' only"
+            ),
+        });
+    }
+    match value {
+        Value::Null => Ok(Vec::new()),
+        Value::Array(_) => typed("wind", value),
+        Value::String(s) => match s.as_str() {
+            "none" => Ok(Vec::new()),
+            "dryden" => Ok(vec![WindConfig::Dryden(dryden.unwrap_or_default())]),
+            "paper-a" => Ok(vec![WindConfig::paper_steps()]),
+            "paper-b" => Ok(vec![WindConfig::paper_pulses()]),
+            _ => Err(choice_error(
+                "wind",
+                value,
+                &NAMES,
+                ", or a list of WindConfig dicts",
+            )),
+        },
+        other => Err(choice_error(
+            "wind",
+            other,
+            &NAMES,
+            ", or a list of WindConfig dicts",
+        )),
+    }
+}
+
+/// The options of `preset` with `given` laid over them, and the config they describe.
+///
+/// `given` may also hold `max_episode_steps` (the episode length in control steps, instead of `episode_secs`)
+/// and, for `paper-arc`, `scenario` (`"a"` or `"b"`).
+///
+/// # Errors
+/// [`Error::InvalidOption`] naming the key: unknown, renamed, of the wrong type, out of range, or without
+/// effect.
+pub fn resolve(preset: &str, given: &Map<String, Value>) -> Result<(EnvOptions, EnvConfig)> {
+    let mut options = EnvOptions::preset(preset)?;
+    let mut name = preset.to_string();
+    let mut given = given.clone();
+    if let Some(letter) = given.remove("scenario") {
+        if preset != "paper-arc" {
+            return Err(Error::InvalidOption {
+                key: "scenario".into(),
+                message: format!(
+                    "scenario={letter} has no effect: it selects paper scenario a or b of quadgym/PaperArc-v0 only"
+                ),
+            });
+        }
+        let wind = match letter.as_str() {
+            Some("a") => "paper-a",
+            Some("b") => "paper-b",
+            _ => return Err(choice_error("scenario", &letter, &["a", "b"], "")),
+        };
+        options.wind = Value::from(wind);
+        name = wind.into();
+    } else if preset == "paper-arc" {
+        name = "paper-a".into();
+    }
+    let steps = given.remove("max_episode_steps").filter(|v| !v.is_null());
+    for (old, new) in RENAMED {
+        if given.contains_key(old) {
+            return Err(Error::InvalidOption {
+                key: old.into(),
+                message: format!(
+                    "option {old} was renamed {new}: it spreads the start state, it is not sensor noise"
+                ),
+            });
+        }
+    }
+    let mut merged = match serde_json::to_value(&options) {
+        Ok(Value::Object(m)) => m,
+        _ => Map::new(),
+    };
+    let unknown: Vec<&String> = given.keys().filter(|k| !merged.contains_key(*k)).collect();
+    if !unknown.is_empty() {
+        let mut allowed: Vec<&str> = merged.keys().map(String::as_str).collect();
+        allowed.extend(EXTRA_KEYS);
+        allowed.sort_unstable();
+        return Err(Error::InvalidOption {
+            key: unknown[0].clone(),
+            message: format!(
+                "unknown keyword argument(s) {unknown:?}; allowed: {}",
+                allowed.join(", ")
+            ),
+        });
+    }
+    for (k, v) in &given {
+        merged.insert(k.clone(), v.clone());
+    }
+    options = typed("options", &Value::Object(merged)).map_err(|e| match e {
+        // `options.physics_dt` → `physics_dt`: the user wrote keyword arguments, not a table.
+        Error::InvalidOption { key, message } => Error::InvalidOption {
+            key: key.trim_start_matches("options.").into(),
+            message: message.replacen("options.", "", 1),
+        },
+        other => other,
+    })?;
+    if let Some(steps) = steps {
+        if given.contains_key("episode_secs") {
+            return Err(Error::InvalidOption {
+                key: "max_episode_steps".into(),
+                message: "give episode_secs or max_episode_steps, not both".into(),
+            });
+        }
+        let n = steps
+            .as_u64()
+            .filter(|n| *n >= 1)
+            .ok_or_else(|| Error::InvalidOption {
+                key: "max_episode_steps".into(),
+                message: format!("invalid max_episode_steps={steps}; expected a positive integer"),
+            })?;
+        options.episode_secs =
+            n as f64 * options.physics_dt * f64::from(options.control_decimation);
+    }
+    let config = options.to_config(&name)?;
+    Ok((options, config))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn given(json: &str) -> Map<String, Value> {
+        serde_json::from_str(json).unwrap()
+    }
+
+    #[test]
+    fn every_preset_round_trips_through_serde_and_resolves() {
+        for p in PRESETS {
+            let o = EnvOptions::preset(p).unwrap();
+            let text = serde_json::to_string(&o).unwrap();
+            assert_eq!(serde_json::from_str::<EnvOptions>(&text).unwrap(), o, "{p}");
+            let (_, config) = resolve(p, &Map::new()).unwrap();
+            let text = serde_json::to_string(&config).unwrap();
+            assert_eq!(
+                serde_json::from_str::<EnvConfig>(&text).unwrap(),
+                config,
+                "{p}"
+            );
+        }
+    }
+
+    #[test]
+    fn every_option_is_documented_in_order() {
+        let Value::Object(fields) = serde_json::to_value(EnvOptions::default()).unwrap() else {
+            panic!("options serialise to a table")
+        };
+        let documented: Vec<&str> = OPTION_DOCS.iter().map(|(k, _)| *k).collect();
+        let mut keys: Vec<&str> = fields.keys().map(String::as_str).collect();
+        let mut sorted_docs = documented.clone();
+        keys.sort_unstable();
+        sorted_docs.sort_unstable();
+        assert_eq!(keys, sorted_docs);
+    }
+
+    #[test]
+    fn errors_name_the_option_the_user_wrote() {
+        let cases = [
+            (r#"{"bogus": 1}"#, "allowed: action_mode"),
+            (
+                r#"{"position_noise": 0.1}"#,
+                "renamed start_position_spread",
+            ),
+            (r#"{"physics_dt": 0.5}"#, "physics_dt"),
+            (r#"{"control_decimation": 2.5}"#, "control_decimation"),
+            (r#"{"max_tilt": 4.0}"#, "max_tilt"),
+            (r#"{"mass_range": [2.0, 1.0]}"#, "mass_range"),
+            (r#"{"params": {"mass_kg": -1.0}}"#, "params.mass_kg"),
+            (r#"{"params": {"mas_kg": 1.0}}"#, "mas_kg"),
+            (
+                r#"{"reference": {"type": "circle", "radius_m": 1.0}}"#,
+                "reference",
+            ),
+            (
+                r#"{"wind": "hurricane"}"#,
+                "'none', 'dryden', 'paper-a', 'paper-b'",
+            ),
+            (r#"{"motor_time_constant": 0.02}"#, "has no effect"),
+            (r#"{"dryden": {"altitude_m": 50.0}}"#, "has no effect"),
+            (r#"{"scenario": "b"}"#, "PaperArc-v0 only"),
+            (
+                r#"{"action_mode": "rotor_speeds"}"#,
+                "rotor-speeds needs model",
+            ),
+            (
+                r#"{"episode_secs": 2.0, "max_episode_steps": 5}"#,
+                "not both",
+            ),
+        ];
+        for (json, needle) in cases {
+            let e = resolve("hover", &given(json)).unwrap_err();
+            assert!(matches!(e, Error::InvalidOption { .. }), "{json}: {e:?}");
+            assert!(e.to_string().contains(needle), "{json}: {e}");
+        }
+    }
+
+    #[test]
+    fn max_episode_steps_sets_the_length_in_control_steps() {
+        let (o, c) = resolve("track", &given(r#"{"max_episode_steps": 20}"#)).unwrap();
+        assert!((o.episode_secs - 0.2).abs() < 1e-12);
+        assert_eq!(c.scenario.control_steps(), 20);
+        let (_, b) = resolve("paper-arc", &given(r#"{"scenario": "b"}"#)).unwrap();
+        assert_eq!(b.scenario.name, "paper-b");
+        assert_eq!(b.scenario.wind, vec![WindConfig::paper_pulses()]);
+    }
+}

@@ -1,0 +1,69 @@
+//! Environment options (`quadgym_baselines::options`): Python hands its keyword arguments over as JSON and gets
+//! back the resolved options and the config; the defaults and the per-option docs come from here too.
+
+use numpy::PyArray1;
+use pyo3::prelude::*;
+use quadgym_baselines::env::EnvConfig;
+use quadgym_baselines::options::{self, EnvOptions, OPTION_DOCS};
+use serde_json::{Map, Value};
+
+use crate::errors::{Kind, guard, json_error, py_error};
+
+/// `(options_json, config_json)` for preset `preset` with the keyword arguments `given_json` (a JSON object)
+/// laid over it; a `ConfigError` naming the key otherwise.
+#[pyfunction]
+pub fn resolve_options(
+    py: Python<'_>,
+    preset: &str,
+    given_json: &str,
+) -> PyResult<(String, String)> {
+    let given: Map<String, Value> =
+        serde_json::from_str(given_json).map_err(|e| json_error(py, "keyword arguments", &e))?;
+    let (options, config) = guard(py, || options::resolve(preset, &given))?;
+    let to_json = |v: serde_json::Result<String>| {
+        v.map_err(|e| {
+            py_error(
+                py,
+                Kind::Internal,
+                format!("cannot serialise the options: {e}"),
+            )
+        })
+    };
+    Ok((
+        to_json(serde_json::to_string(&options))?,
+        to_json(serde_json::to_string(&config))?,
+    ))
+}
+
+/// The options of `preset` before any keyword argument, as JSON.
+#[pyfunction]
+pub fn option_defaults(py: Python<'_>, preset: &str) -> PyResult<String> {
+    let options = guard(py, || EnvOptions::preset(preset))?;
+    serde_json::to_string(&options).map_err(|e| {
+        py_error(
+            py,
+            Kind::Internal,
+            format!("cannot serialise the options: {e}"),
+        )
+    })
+}
+
+/// `(key, doc)` of every option, in their documented order.
+#[pyfunction]
+pub fn option_docs() -> Vec<(&'static str, &'static str)> {
+    OPTION_DOCS.to_vec()
+}
+
+/// Action size and the observation bounds (low, high).
+type Spaces<'py> = (usize, Bound<'py, PyArray1<f32>>, Bound<'py, PyArray1<f32>>);
+
+/// `(action_size, low, high)` of the spaces of a config: the action is in [−1, 1]^n, the observation in
+/// [low, high].
+#[pyfunction]
+pub fn env_spaces<'py>(py: Python<'py>, config_json: &str) -> PyResult<Spaces<'py>> {
+    let config: EnvConfig =
+        serde_json::from_str(config_json).map_err(|e| json_error(py, "environment config", &e))?;
+    let n = config.action_mode.size();
+    let (lo, hi) = config.task.observation_bounds(n);
+    Ok((n, PyArray1::from_vec(py, lo), PyArray1::from_vec(py, hi)))
+}
