@@ -30,13 +30,13 @@ help: ## List the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-12s %s\n", $$1, $$2}'
 
 paper: ## Main job: the paper benchmark (A and B, all experts, ±2 %/±20 % gains, plant 1.5/1.0/2.0 kg; reversed wind) into runs/paper
-	$(CARGO) run --release --locked -p quadgym-logs --bin quadgym-bench -- \
+	$(CARGO) run --release --locked -p quadgym-baselines --bin quadgym-bench -- \
 		--scenario paper-a --scenario paper-b \
 		--gain-spread 0.02 --gain-spread 0.2 \
 		--mass 1.5 --mass 1.0 --mass 2.0 \
 		--out $(PAPER_OUT) --mcap $(PAPER_OUT)/paper.mcap --rrd $(PAPER_OUT)/paper.rrd
 	# Evidence for the README's reading of the ±20 % z result: the same runs with every wind force reversed.
-	$(CARGO) run --release --locked -p quadgym-logs --bin quadgym-bench -- \
+	$(CARGO) run --release --locked -p quadgym-baselines --bin quadgym-bench -- \
 		--scenario paper-a-reversed --scenario paper-b-reversed \
 		--gain-spread 0.02 --gain-spread 0.2 --no-plots --out $(PAPER_OUT)/reversed-wind
 
@@ -67,8 +67,8 @@ rust-check: ## Rust gates: fmt, clippy (pedantic, -D warnings), docs, tests
 	# Everything in the release profile, like the benchmark binary and the Python extension: rerun's build scripts
 	# and proc-macros are then built once for all commands, not again in the dev profile.
 	$(CARGO) clippy --release --locked --workspace --all-targets -- -D warnings
-	# The logs crate's `cfg` branches for builds without its sinks.
-	$(CARGO) clippy --release --locked -p quadgym-logs --no-default-features --all-targets -- -D warnings
+	# The `cfg` branches of logs and baselines for builds without the sinks.
+	$(CARGO) clippy --release --locked -p quadgym-logs -p quadgym-baselines --no-default-features --all-targets -- -D warnings
 	RUSTDOCFLAGS="-D warnings" $(CARGO) doc --release --locked --no-deps -p quadgym-env-core -p quadgym-baselines \
 		-p quadgym-logs -p quadgym-py
 	$(CARGO) test --locked --release

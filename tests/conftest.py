@@ -37,7 +37,7 @@ def binaries() -> dict[str, pathlib.Path]:
             "--locked",
             "-q",
             "-p",
-            "quadgym-logs",
+            "quadgym-baselines",
             "--bin",
             "quadgym-bench",
             "--example",

@@ -1,6 +1,9 @@
 //! # quadgym-baselines
 //!
-//! The expert controllers of the paper and the benchmark that compares them.
+//! The expert controllers of the paper and the benchmark that compares them (the `quadgym-bench` command).
+//! It sits on `quadgym-env-core` (the plant) and `quadgym-logs` (the recorder); the RL environment (`env`,
+//! `vector`, `options`) lives here too until it moves to env-core, where the expert interface that it hosts
+//! already starts (`quadgym_env_core::expert`).
 //!
 //! **Data flow of one benchmark run:**
 //!
@@ -10,6 +13,7 @@
 //!                                                             │  fuzzy tuning via `fuzzy`)
 //!                                                             └─ Internals (e, ė, s, k_p, k_d, θ_d, φ_d)
 //! per control step ──► Trace ──► metrics (NOTES §4) ──► table, CSV, JSON ──► plots (PNG)
+//!                         └──► Trace::record ──► quadgym-logs Recorder ──► .rrd / .mcap
 //! ```
 //!
 //! ```

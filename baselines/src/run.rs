@@ -5,6 +5,7 @@
 //! with the command held. The wind force recorded for step k is the one the plant felt over that step.
 
 use quadgym_env_core::{Command, RefSample, Scenario, Simulator, State, WindConfig};
+use quadgym_logs::{EpisodeMeta, Recorder, StepRecord};
 use serde::{Deserialize, Serialize};
 
 use crate::controllers::{Controller, ControllerConfig, Internals};
@@ -44,6 +45,32 @@ pub struct Trace {
 }
 
 impl Trace {
+    /// Records the trace as one episode: every `recorder.every()`-th control step, with the expert's internals
+    /// and no reward terms (see `quadgym_logs::Recorder::record_episode`).
+    ///
+    /// # Errors
+    /// The recorder's first sink error.
+    pub fn record(&self, recorder: &mut Recorder, meta: &EpisodeMeta) -> quadgym_logs::Result<()> {
+        let records: Vec<StepRecord> = (0..self.len())
+            .step_by(
+                usize::try_from(recorder.every())
+                    .unwrap_or(usize::MAX)
+                    .max(1),
+            )
+            .map(|k| StepRecord {
+                step: k as u64,
+                sim_time_secs: self.time_secs[k],
+                state: self.state[k],
+                reference: self.reference[k],
+                input: self.input[k],
+                internals: Some(self.internals[k]),
+                wind_force_in_world_n: self.wind_force_n[k],
+                reward_terms: None,
+            })
+            .collect();
+        recorder.record_episode(meta, self.plant_hover_thrust_n, &records)
+    }
+
     /// Position error vectors r − p, m.
     pub fn position_error_m(&self) -> Vec<[f64; 3]> {
         self.state

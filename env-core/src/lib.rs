@@ -38,6 +38,7 @@ mod error;
 
 // Public modules
 pub mod batch;
+pub mod expert;
 pub mod integrator;
 pub mod math;
 pub mod model;

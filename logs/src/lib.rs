@@ -1,7 +1,8 @@
 //! # quadgym-logs
 //!
-//! Episode recording. **Data flow:** the simulator and the experts (or an RL task) produce one [`StepRecord`]
-//! per control step → a [`Recorder`] keeps every k-th one (default 100 Hz) → its sinks:
+//! Episode recording, on `quadgym-env-core` alone (the record types are env-core's state, reference, reward
+//! terms and expert internals). **Data flow:** the simulator and the experts (the benchmark in
+//! `quadgym-baselines`) or an RL task (the envs) produce one [`StepRecord`] per control step → a [`Recorder`] keeps every k-th one (default 100 Hz) → its sinks:
 //! - [`McapSink`]: MCAP with zstd chunks and Foxglove's JSON-schema messages, written as the steps come
 //!   (cargo feature `mcap`, on by default);
 //! - [`RerunSink`]: one rerun recording per episode, buffered and sent in columns at the episode's end to an
@@ -38,7 +39,6 @@ mod rerun_sink;
 pub use error::{Error, Result};
 #[cfg(feature = "mcap")]
 pub use mcap_sink::{FRAME_TRANSFORM, McapSink, SCENE_UPDATE, STATE, STATE_FIELDS};
-pub use quadgym_baselines as baselines;
 pub use record::{EpisodeMeta, StepRecord, rotation_world_from_body};
 #[cfg(feature = "rerun")]
 pub use rerun_sink::{APPLICATION_ID, ENTITY_PATHS, RerunSink, RerunTargets};
@@ -304,30 +304,5 @@ impl Recorder {
             true
         });
         first
-    }
-
-    /// Records a whole benchmark trace as one episode (see [`Self::record_episode`]).
-    ///
-    /// # Errors
-    /// The first sink error.
-    pub fn record_trace(
-        &mut self,
-        trace: &quadgym_baselines::run::Trace,
-        meta: &EpisodeMeta,
-    ) -> Result<()> {
-        let records: Vec<StepRecord> = (0..trace.len())
-            .step_by(usize::try_from(self.every).unwrap_or(usize::MAX).max(1))
-            .map(|k| StepRecord {
-                step: k as u64,
-                sim_time_secs: trace.time_secs[k],
-                state: trace.state[k],
-                reference: trace.reference[k],
-                input: trace.input[k],
-                internals: Some(trace.internals[k]),
-                wind_force_in_world_n: trace.wind_force_n[k],
-                reward_terms: None,
-            })
-            .collect();
-        self.record_episode(meta, trace.plant_hover_thrust_n, &records)
     }
 }

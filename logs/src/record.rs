@@ -1,7 +1,7 @@
 //! What is logged per step, and the pose of the body as a quaternion.
 
 use nalgebra::{UnitQuaternion, Vector3};
-use quadgym_baselines::Internals;
+use quadgym_env_core::expert::Internals;
 use quadgym_env_core::task::RewardTerms;
 use quadgym_env_core::{RefSample, State};
 

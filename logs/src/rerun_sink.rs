@@ -462,7 +462,7 @@ fn log_static_parts(rec: &RecordingStream, meta: &EpisodeMeta) -> rerun::Recordi
         ("controller/kp", "k_p"),
         ("controller/kd", "k_d"),
     ] {
-        let n: Vec<String> = quadgym_baselines::controllers::CHANNEL_NAMES
+        let n: Vec<String> = quadgym_env_core::expert::CHANNEL_NAMES
             .iter()
             .map(|c| format!("{prefix} {c}"))
             .collect();

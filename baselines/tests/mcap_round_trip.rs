@@ -2,6 +2,7 @@
 //! channel (two on `/tf`), log times that never decrease per channel (and strictly increase on all but `/tf`),
 //! Foxglove's exact schema names with `jsonschema` / `json` encodings, and the simulation's own values. An
 //! unwritable path is a typed error.
+#![cfg(feature = "mcap")]
 #![allow(
     clippy::unwrap_used,
     clippy::float_cmp,
@@ -42,8 +43,8 @@ fn recorded_episodes_read_back_exactly() {
         scenario_toml: scenario.to_toml_string().unwrap(),
         ..EpisodeMeta::default()
     };
-    rec.record_trace(&trace, &meta).unwrap();
-    rec.record_trace(&trace, &meta).unwrap();
+    trace.record(&mut rec, &meta).unwrap();
+    trace.record(&mut rec, &meta).unwrap();
     rec.finish().unwrap();
 
     let bytes = std::fs::read(&path).unwrap();

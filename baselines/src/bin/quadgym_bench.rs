@@ -226,7 +226,7 @@ fn run(args: &Args) -> Result<(), Error> {
                 seed: job.seed,
                 controller: format!("{} (gain spread {})", trace.controller, trace.gain_spread),
             };
-            if let Err(e) = recorder.record_trace(trace, &meta) {
+            if let Err(e) = trace.record(&mut recorder, &meta) {
                 eprintln!("quadgym-bench: warning: recording stopped: {e}");
                 break;
             }

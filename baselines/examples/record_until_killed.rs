@@ -1,7 +1,7 @@
 //! Records short AF-PD-SMC hover episodes into an MCAP file, printing `flushed <i>` after each episode end,
 //! until killed (or `--episodes N`). Used by the crash-safety test: kill it with SIGKILL and read the file.
 //!
-//! `cargo run --release -p quadgym-logs --example record_until_killed -- PATH [EPISODES]`
+//! `cargo run --release -p quadgym-baselines --example record_until_killed -- PATH [EPISODES]`
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -47,7 +47,7 @@ fn main() -> ExitCode {
     for i in 0..episodes {
         let result = run_episode(&scenario, &controller, i)
             .map_err(|e| e.to_string())
-            .and_then(|t| recorder.record_trace(&t, &meta).map_err(|e| e.to_string()));
+            .and_then(|t| t.record(&mut recorder, &meta).map_err(|e| e.to_string()));
         if let Err(e) = result {
             eprintln!("{e}");
             return ExitCode::FAILURE;

@@ -31,13 +31,13 @@ fn both_sinks_write_their_files() {
     };
     let mut rec = Recorder::new(&config, 0.001).unwrap();
     let trace = short_trace();
-    rec.record_trace(&trace, &EpisodeMeta::default()).unwrap();
+    trace.record(&mut rec, &EpisodeMeta::default()).unwrap();
     let after_one = std::fs::metadata(dir.join("run.rrd")).unwrap().len();
     assert!(
         after_one > 1000,
         "the first episode is flushed at its end: {after_one} bytes"
     );
-    rec.record_trace(&trace, &EpisodeMeta::default()).unwrap();
+    trace.record(&mut rec, &EpisodeMeta::default()).unwrap();
     rec.finish().unwrap();
     rec.finish().unwrap();
     let total = std::fs::metadata(dir.join("run.rrd")).unwrap().len();
