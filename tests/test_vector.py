@@ -106,6 +106,12 @@ def test_bad_action_batches_raise_the_scalar_errors() -> None:
 
 def test_thread_count_from_keyword_and_environment(monkeypatch: pytest.MonkeyPatch) -> None:
     assert quadgym.vector.resolve_threads(3) == 3
+    # One convention everywhere (env-core's resolve_threads): at most one thread per 16 envs.
+    assert quadgym.vector.resolve_threads(8, num_envs=20) == 2
+    assert gym.make_vec("quadgym/Hover-v0", num_envs=20, threads=8).unwrapped.threads == 2
+    for bad in (0, -1, "two", 1.5, True):
+        with pytest.raises(ConfigError, match="threads"):
+            quadgym.vector.resolve_threads(bad)
     monkeypatch.setenv("QUADGYM_NUM_THREADS", "1")
     v = gym.make_vec("quadgym/Hover-v0", num_envs=64)
     assert v.unwrapped.threads == 1

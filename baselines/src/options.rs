@@ -18,8 +18,6 @@
 //! | `track` | `quadgym/Track-v0` | random reference, Dryden wind, 20 s, mass in [1.2, 1.8] kg, drag ×[0.5, 2], start spread 0.05 m |
 //! | `paper-arc` | `quadgym/PaperArc-v0` | the paper's arc, 60 s, wind `paper-a` (`scenario = "b"`: `paper-b`), start at rest at the origin |
 
-use std::f64::consts::{FRAC_PI_3, PI};
-
 use quadgym_env_core::reference::RandomSmoothConfig;
 use quadgym_env_core::task::{RewardWeights, TaskConfig};
 use quadgym_env_core::{
@@ -501,13 +499,8 @@ fn resolve_reference(value: &Value, episode_secs: f64) -> Result<ReferenceConfig
             position_in_world_m: [0.0, 0.0, 2.0],
             yaw_rad: 0.0,
         },
-        "paper-arc" => ReferenceConfig::PaperArc {
-            radius_m: 2.0,
-            angular_rate_radps: PI / 30.0,
-            climb_height_m: 2.0,
-            climb_secs: 5.0,
-            yaw_rad: FRAC_PI_3,
-        },
+        // The benchmark's own arc (the Python layer used to rebuild it with a yaw one ulp off π/3).
+        "paper-arc" => ReferenceConfig::paper_arc(),
         "random" => ReferenceConfig::RandomSmooth(RandomSmoothConfig::default()),
         "circle" => ReferenceConfig::Circle {
             start_in_world_m: [0.0, 0.0, 2.0],

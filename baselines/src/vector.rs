@@ -147,14 +147,15 @@ pub struct VecQuadEnv {
 }
 
 impl VecQuadEnv {
-    /// `num_envs` copies of `config` on `threads` threads (the caller's included).
+    /// `num_envs` copies of `config` on the threads that [`quadgym_env_core::resolve_threads`] gives for
+    /// `threads` (the caller's included).
     ///
     /// # Errors
-    /// The config's validation error, or a thread that cannot be spawned.
+    /// The config's validation error, a bad thread count, or a thread that cannot be spawned.
     pub fn new(
         config: &EnvConfig,
         num_envs: usize,
-        threads: usize,
+        threads: Option<usize>,
         mode: AutoresetMode,
     ) -> Result<Self> {
         if num_envs == 0 {
@@ -192,8 +193,7 @@ impl VecQuadEnv {
             seed: None,
             mask: vec![true; num_envs],
         };
-        // At least 16 envs per thread: below that the hand-off costs more than it saves.
-        let threads = threads.clamp(1, num_envs.div_ceil(16).max(1));
+        let threads = quadgym_env_core::resolve_threads(threads, num_envs)?;
         Ok(Self {
             workers: Workers::new(slots, threads, job, run_slot)?,
             num_envs,
@@ -381,7 +381,7 @@ mod tests {
             (2, AutoresetMode::NextStep),
             (2, AutoresetMode::SameStep),
         ] {
-            let mut v = VecQuadEnv::new(&config(), 40, threads, mode).unwrap();
+            let mut v = VecQuadEnv::new(&config(), 40, Some(threads), mode).unwrap();
             let first = v.reset(Some(7), None).unwrap();
             let mut scalar = QuadEnv::new(config()).unwrap();
             let obs0 = scalar.reset(Some(7 + 13)).unwrap();
@@ -416,7 +416,7 @@ mod tests {
 
     #[test]
     fn bad_batches_are_rejected_before_anything_moves() {
-        let mut v = VecQuadEnv::new(&config(), 3, 1, AutoresetMode::NextStep).unwrap();
+        let mut v = VecQuadEnv::new(&config(), 3, Some(1), AutoresetMode::NextStep).unwrap();
         assert!(matches!(v.step(&[0.0; 12]), Err(Error::NotReset)));
         v.reset(Some(0), None).unwrap();
         assert!(matches!(

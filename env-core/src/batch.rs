@@ -26,23 +26,50 @@ use crate::workers::Workers;
 /// Environments per SIMD block.
 pub const LANES: usize = 8;
 
+/// Environment variable read when no thread count is given (see [`resolve_threads`]).
+pub const THREADS_ENV_VAR: &str = "QUADGYM_NUM_THREADS";
+
+/// Fewest envs per thread: a step of fewer costs less than waking a thread for it.
+pub const MIN_ENVS_PER_THREAD: usize = 16;
+
+/// The one thread convention of every batch (the physics batch, the env batch, the Python vector envs and the
+/// SB3 adapter): `requested`, else `$QUADGYM_NUM_THREADS`, else the cores this process may use; then at most
+/// one thread per [`MIN_ENVS_PER_THREAD`] envs, and at least one. With one thread nothing is spawned.
+///
+/// # Errors
+/// [`Error::InvalidConfig`] for `Some(0)` (field `threads`) or a variable that is not a positive integer
+/// (field `QUADGYM_NUM_THREADS`).
+pub fn resolve_threads(requested: Option<usize>, num_envs: usize) -> Result<usize> {
+    let wanted = match requested {
+        Some(0) => {
+            return Err(Error::InvalidConfig {
+                field: "threads".into(),
+                reason: "must be a positive integer".into(),
+            });
+        }
+        Some(n) => n,
+        None => match std::env::var(THREADS_ENV_VAR) {
+            Ok(raw) => raw
+                .trim()
+                .parse::<usize>()
+                .ok()
+                .filter(|n| *n > 0)
+                .ok_or_else(|| Error::InvalidConfig {
+                    field: THREADS_ENV_VAR.into(),
+                    reason: format!("{raw:?} is not a positive integer"),
+                })?,
+            Err(_) => std::thread::available_parallelism().map_or(1, std::num::NonZero::get),
+        },
+    };
+    Ok(wanted.min(num_envs.div_ceil(MIN_ENVS_PER_THREAD)).max(1))
+}
+
 /// Thread settings of a batch.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct BatchConfig {
-    /// Threads taking part in a step, the caller's included; `None` = the available cores; `Some(1)` steps on
-    /// the calling thread and spawns nothing.
+    /// Threads taking part in a step, the caller's included; `None` follows [`resolve_threads`]; `Some(1)` steps
+    /// on the calling thread and spawns nothing.
     pub threads: Option<usize>,
-}
-
-impl BatchConfig {
-    /// The thread count this config resolves to.
-    pub fn resolved_threads(&self) -> usize {
-        self.threads
-            .unwrap_or_else(|| {
-                std::thread::available_parallelism().map_or(1, std::num::NonZero::get)
-            })
-            .max(1)
-    }
 }
 
 #[derive(Clone, Debug)]
@@ -153,7 +180,7 @@ impl BatchSimulator {
         let winds = (0..num_envs)
             .map(|i| Wind::new(&scenario.wind, seed.wrapping_add(i as u64)))
             .collect::<Result<Vec<_>>>()?;
-        let threads = config.resolved_threads();
+        let threads = resolve_threads(config.threads, num_envs)?;
         let job = BatchJob {
             inputs: vec![PlantInput::default(); num_envs],
             t_secs: 0.0,

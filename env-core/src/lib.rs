@@ -52,7 +52,9 @@ pub mod wind;
 pub mod workers;
 
 // Public items
-pub use batch::{BatchConfig, BatchSimulator};
+pub use batch::{
+    BatchConfig, BatchSimulator, MIN_ENVS_PER_THREAD, THREADS_ENV_VAR, resolve_threads,
+};
 pub use error::{Error, Result};
 pub use integrator::Integrator;
 pub use model::{Dynamics, FullModel, Model, ModelConfig, ReducedModel};

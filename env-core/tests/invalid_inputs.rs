@@ -121,3 +121,23 @@ fn batch_errors_name_the_problem() {
         Error::BatchSize { expected: 36, .. }
     ));
 }
+
+#[test]
+fn one_thread_convention_caps_threads_by_batch_size_and_rejects_zero() {
+    use quadgym_env_core::{MIN_ENVS_PER_THREAD, resolve_threads};
+    assert_eq!(resolve_threads(Some(8), 20).unwrap(), 2);
+    assert_eq!(resolve_threads(Some(8), 1).unwrap(), 1);
+    assert_eq!(
+        resolve_threads(Some(3), 1000).unwrap(),
+        3.min(1000usize.div_ceil(MIN_ENVS_PER_THREAD))
+    );
+    let e = resolve_threads(Some(0), 64).unwrap_err();
+    assert!(
+        matches!(e, Error::InvalidConfig { ref field, .. } if field == "threads"),
+        "{e}"
+    );
+    // The physics batch follows the same convention: 9 envs never take a second thread.
+    let batch =
+        BatchSimulator::new(&Scenario::hover(), 9, 0, BatchConfig { threads: Some(2) }).unwrap();
+    assert_eq!(batch.threads(), 1);
+}

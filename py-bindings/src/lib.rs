@@ -24,6 +24,7 @@ use pyo3::prelude::*;
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("RRD_ENTITY_PATHS", quadgym_logs::ENTITY_PATHS.to_vec())?;
+    m.add("THREADS_ENV_VAR", quadgym_env_core::THREADS_ENV_VAR)?;
     m.add_class::<env::PyQuadEnv>()?;
     m.add_class::<experts::PyExpert>()?;
     m.add_class::<vector::PyQuadVecEnv>()?;
@@ -31,6 +32,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(options::option_defaults, m)?)?;
     m.add_function(wrap_pyfunction!(options::option_docs, m)?)?;
     m.add_function(wrap_pyfunction!(options::env_spaces, m)?)?;
+    m.add_function(wrap_pyfunction!(options::resolve_threads, m)?)?;
     m.add_function(wrap_pyfunction!(experts::benchmark_metrics, m)?)?;
     m.add_function(wrap_pyfunction!(experts::episode_metrics, m)?)?;
     m.add_function(wrap_pyfunction!(experts::simulate, m)?)?;

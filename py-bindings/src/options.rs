@@ -67,3 +67,18 @@ pub fn env_spaces<'py>(py: Python<'py>, config_json: &str) -> PyResult<Spaces<'p
     let (lo, hi) = config.task.observation_bounds(n);
     Ok((n, PyArray1::from_vec(py, lo), PyArray1::from_vec(py, hi)))
 }
+
+/// The thread count of a batch of `num_envs` envs (None: no cap) for `threads` (None: `$QUADGYM_NUM_THREADS`,
+/// else the cores), by env-core's one convention (`quadgym_env_core::resolve_threads`).
+#[pyfunction]
+#[pyo3(signature = (threads=None, num_envs=None))]
+pub fn resolve_threads(
+    py: Python<'_>,
+    threads: Option<usize>,
+    num_envs: Option<usize>,
+) -> PyResult<usize> {
+    guard(py, || {
+        quadgym_env_core::resolve_threads(threads, num_envs.unwrap_or(usize::MAX))
+            .map_err(Into::into)
+    })
+}

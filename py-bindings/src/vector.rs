@@ -123,14 +123,15 @@ fn to_python(py: Python<'_>, out: VecOutput, n: usize, obs_size: usize) -> PyRes
 
 #[pymethods]
 impl PyQuadVecEnv {
-    /// From an `EnvConfig` JSON; `same_step` selects stable-baselines3's autoreset (else gymnasium's NEXT_STEP).
+    /// From an `EnvConfig` JSON; `threads` follows env-core's `resolve_threads` (None: `$QUADGYM_NUM_THREADS`,
+    /// else the cores); `same_step` selects stable-baselines3's autoreset (else gymnasium's NEXT_STEP).
     #[new]
-    #[pyo3(signature = (config_json, num_envs, threads, same_step=false))]
+    #[pyo3(signature = (config_json, num_envs, threads=None, same_step=false))]
     fn new(
         py: Python<'_>,
         config_json: &str,
         num_envs: usize,
-        threads: usize,
+        threads: Option<usize>,
         same_step: bool,
     ) -> PyResult<Self> {
         let config: EnvConfig = serde_json::from_str(config_json)

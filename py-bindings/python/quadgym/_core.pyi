@@ -7,6 +7,7 @@ from numpy.typing import NDArray
 
 __all__ = [
     "RRD_ENTITY_PATHS",
+    "THREADS_ENV_VAR",
     "Expert",
     "QuadEnv",
     "QuadVecEnv",
@@ -20,16 +21,19 @@ __all__ = [
     "option_docs",
     "plot_lines",
     "resolve_options",
+    "resolve_threads",
     "simulate",
 ]
 
 __version__: str
 RRD_ENTITY_PATHS: list[str]
+THREADS_ENV_VAR: str
 
 def resolve_options(preset: str, given_json: str) -> tuple[str, str]: ...
 def option_defaults(preset: str) -> str: ...
 def option_docs() -> list[tuple[str, str]]: ...
 def env_spaces(config_json: str) -> tuple[int, NDArray[np.float32], NDArray[np.float32]]: ...
+def resolve_threads(threads: int | None = None, num_envs: int | None = None) -> int: ...
 
 @final
 class QuadEnv:
@@ -122,7 +126,9 @@ _BatchResult: TypeAlias = tuple[
 
 @final
 class QuadVecEnv:
-    def __new__(cls, config_json: str, num_envs: int, threads: int, same_step: bool = False) -> QuadVecEnv: ...
+    def __new__(
+        cls, config_json: str, num_envs: int, threads: int | None = None, same_step: bool = False
+    ) -> QuadVecEnv: ...
     @property
     def num_envs(self) -> int: ...
     @property

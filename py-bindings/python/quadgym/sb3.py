@@ -28,7 +28,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices,
 from quadgym import _core
 from quadgym.envs import HoverEnv, PaperArcEnv, QuadgymEnv, TrackEnv
 from quadgym.errors import ConfigError
-from quadgym.vector import batch_config, resolve_threads, validated_actions
+from quadgym.vector import _thread_count, batch_config, validated_actions
 
 __all__ = ["QuadgymVecEnv"]
 
@@ -54,7 +54,7 @@ class QuadgymVecEnv(VecEnv):
             raise ConfigError(f"invalid num_envs={num_envs!r}; expected a positive integer")
         env_class = _ENV_CLASSES[env_id]
         config_json, observation_space, action_space = batch_config(env_class, None, kwargs)
-        self._internal = _core.QuadVecEnv(config_json, num_envs, resolve_threads(threads), True)
+        self._internal = _core.QuadVecEnv(config_json, num_envs, _thread_count(threads), True)
         self._shared: dict[str, Any] = {
             "observation_space": observation_space,
             "action_space": action_space,

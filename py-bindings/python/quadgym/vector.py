@@ -29,23 +29,22 @@ from quadgym.wrappers import rate
 
 __all__ = ["QuadgymVectorEnv", "batch_config", "resolve_threads", "validated_actions"]
 
-THREADS_ENV_VAR = "QUADGYM_NUM_THREADS"
+#: The environment variable of the thread count (defined in env-core).
+THREADS_ENV_VAR = _core.THREADS_ENV_VAR
 
 
-def resolve_threads(threads: int | None) -> int:
-    """The thread count: ``threads``, else ``$QUADGYM_NUM_THREADS``, else the cores this process may use."""
-    if threads is None:
-        raw = os.environ.get(THREADS_ENV_VAR)
-        if raw is not None:
-            try:
-                threads = int(raw)
-            except ValueError as e:
-                raise ConfigError(f"invalid {THREADS_ENV_VAR}={raw!r}; expected a positive integer") from e
-        else:
-            threads = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-    if not isinstance(threads, int) or threads < 1:
-        raise ConfigError(f"invalid threads={threads!r}; expected a positive integer")
-    return threads
+def resolve_threads(threads: int | None = None, num_envs: int | None = None) -> int:
+    """The thread count of a batch, by env-core's one convention: ``threads``, else ``$QUADGYM_NUM_THREADS``,
+    else the cores this process may use; at most one thread per 16 of ``num_envs``. A ConfigError names a bad
+    keyword or variable."""
+    return _core.resolve_threads(_thread_count(threads), num_envs)
+
+
+def _thread_count(threads: Any) -> int | None:
+    """``threads`` as Rust takes it: None or a non-negative int (Rust rejects 0 with its own message)."""
+    if threads is None or (isinstance(threads, (int, np.integer)) and not isinstance(threads, bool) and threads >= 0):
+        return None if threads is None else int(threads)
+    raise ConfigError(f"invalid threads={threads!r}; expected a positive integer")
 
 
 def batch_config(
@@ -103,7 +102,7 @@ class QuadgymVectorEnv(gym.vector.VectorEnv[NDArray[np.float32], NDArray[np.floa
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
         self.render_mode = None
-        self._internal = _core.QuadVecEnv(config_json, num_envs, resolve_threads(threads), _same_step)
+        self._internal = _core.QuadVecEnv(config_json, num_envs, _thread_count(threads), _same_step)
         self._action_shape = (num_envs, *self.single_action_space.shape)
         if record is not None:
             self._attach(record)
