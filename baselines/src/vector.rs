@@ -193,7 +193,11 @@ impl VecQuadEnv {
             seed: None,
             mask: vec![true; num_envs],
         };
-        let threads = quadgym_env_core::resolve_threads(threads, num_envs)?;
+        let threads = quadgym_env_core::resolve_threads(
+            threads,
+            num_envs,
+            quadgym_env_core::MIN_ENVS_PER_THREAD,
+        )?;
         Ok(Self {
             workers: Workers::new(slots, threads, job, run_slot)?,
             num_envs,

@@ -77,6 +77,7 @@ fn batch_of(c: &mut Criterion, n: usize) {
                 0,
                 BatchConfig {
                     threads: Some(threads),
+                    ..Default::default()
                 },
             )
             .unwrap();

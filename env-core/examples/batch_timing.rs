@@ -25,6 +25,7 @@ fn main() {
         0,
         BatchConfig {
             threads: Some(threads),
+            ..Default::default()
         },
     ) else {
         eprintln!("invalid batch");

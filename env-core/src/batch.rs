@@ -29,17 +29,27 @@ pub const LANES: usize = 8;
 /// Environment variable read when no thread count is given (see [`resolve_threads`]).
 pub const THREADS_ENV_VAR: &str = "QUADGYM_NUM_THREADS";
 
-/// Fewest envs per thread: a step of fewer costs less than waking a thread for it.
+/// Fewest envs per thread of an RL env batch (task, experts and physics per env): a step of fewer costs less
+/// than waking a thread for it.
 pub const MIN_ENVS_PER_THREAD: usize = 16;
+
+/// Fewest envs per thread of the physics-only [`BatchSimulator`], whose step per env is about ten times cheaper
+/// (four SIMD blocks of [`LANES`] envs for the reduced model).
+pub const MIN_PHYSICS_ENVS_PER_THREAD: usize = 32;
 
 /// The one thread convention of every batch (the physics batch, the env batch, the Python vector envs and the
 /// SB3 adapter): `requested`, else `$QUADGYM_NUM_THREADS`, else the cores this process may use; then at most
-/// one thread per [`MIN_ENVS_PER_THREAD`] envs, and at least one. With one thread nothing is spawned.
+/// one thread per `min_envs_per_thread` envs ([`MIN_ENVS_PER_THREAD`] for env batches,
+/// [`MIN_PHYSICS_ENVS_PER_THREAD`] for the physics batch), and at least one. With one thread nothing is spawned.
 ///
 /// # Errors
 /// [`Error::InvalidConfig`] for `Some(0)` (field `threads`) or a variable that is not a positive integer
 /// (field `QUADGYM_NUM_THREADS`).
-pub fn resolve_threads(requested: Option<usize>, num_envs: usize) -> Result<usize> {
+pub fn resolve_threads(
+    requested: Option<usize>,
+    num_envs: usize,
+    min_envs_per_thread: usize,
+) -> Result<usize> {
     let wanted = match requested {
         Some(0) => {
             return Err(Error::InvalidConfig {
@@ -61,15 +71,21 @@ pub fn resolve_threads(requested: Option<usize>, num_envs: usize) -> Result<usiz
             Err(_) => std::thread::available_parallelism().map_or(1, std::num::NonZero::get),
         },
     };
-    Ok(wanted.min(num_envs.div_ceil(MIN_ENVS_PER_THREAD)).max(1))
+    Ok(wanted
+        .min(num_envs.div_ceil(min_envs_per_thread.max(1)))
+        .max(1))
 }
 
-/// Thread settings of a batch.
+/// Thread and vector settings of a batch.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct BatchConfig {
     /// Threads taking part in a step, the caller's included; `None` follows [`resolve_threads`]; `Some(1)` steps
-    /// on the calling thread and spawns nothing.
+    /// on the calling thread and spawns nothing. Default `None`.
     pub threads: Option<usize>,
+    /// The widest vector extension to use, for tests and comparisons across CPUs; `None` (default) uses the
+    /// widest the CPU has. A level the CPU lacks is never used. Every level gives the same bits.
+    pub max_simd: Option<SimdLevel>,
 }
 
 #[derive(Clone, Debug)]
@@ -131,6 +147,7 @@ fn full_env_step(job: &BatchJob, i: usize, env: &mut FullEnv) {
 #[derive(Debug)]
 pub struct BatchSimulator {
     storage: Storage,
+    simd: SimdLevel,
     num_envs: usize,
     physics_dt_secs: f64,
     physics_step: u64,
@@ -180,13 +197,15 @@ impl BatchSimulator {
         let winds = (0..num_envs)
             .map(|i| Wind::new(&scenario.wind, seed.wrapping_add(i as u64)))
             .collect::<Result<Vec<_>>>()?;
-        let threads = resolve_threads(config.threads, num_envs)?;
+        let threads = resolve_threads(config.threads, num_envs, MIN_PHYSICS_ENVS_PER_THREAD)?;
+        let widest = SimdLevel::detect();
+        let simd = config.max_simd.map_or(widest, |cap| cap.min(widest));
         let job = BatchJob {
             inputs: vec![PlantInput::default(); num_envs],
             t_secs: 0.0,
             dt_secs: scenario.physics_dt_secs,
             integrator: scenario.integrator,
-            simd: SimdLevel::detect(),
+            simd,
         };
         let storage = match scenario.model {
             ModelConfig::Reduced => {
@@ -214,8 +233,6 @@ impl BatchSimulator {
                         forces: [[0.0; 3]; LANES],
                     });
                 }
-                // Give each thread at least a few blocks' worth of work.
-                let threads = threads.min(num_blocks.div_ceil(4)).max(1);
                 Storage::Reduced(Workers::new(blocks, threads, job, reduced_block_step)?)
             }
             ModelConfig::Full {
@@ -231,12 +248,12 @@ impl BatchSimulator {
                         force: [0.0; 3],
                     })
                     .collect();
-                let threads = threads.min(num_envs.div_ceil(32)).max(1);
                 Storage::Full(Workers::new(envs, threads, job, full_env_step)?)
             }
         };
         Ok(Self {
             storage,
+            simd,
             num_envs,
             physics_dt_secs: scenario.physics_dt_secs,
             physics_step: 0,
@@ -248,8 +265,13 @@ impl BatchSimulator {
         self.num_envs
     }
 
+    /// The vector extension the block step runs with.
+    pub fn simd_level(&self) -> SimdLevel {
+        self.simd
+    }
+
     /// Threads taking part in a step (1 when stepping on the caller's thread only). Small batches use fewer
-    /// threads than requested: at least 4 blocks (reduced) or 32 envs (full) per thread.
+    /// threads than requested ([`resolve_threads`] with [`MIN_PHYSICS_ENVS_PER_THREAD`]).
     pub fn threads(&self) -> usize {
         match &self.storage {
             Storage::Reduced(w) => w.threads(),
@@ -387,18 +409,25 @@ fn step_block(
     );
 }
 
-/// The widest vector extension this CPU offers for the block step.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum SimdLevel {
+/// A vector extension the batch's block step can be compiled for, narrowest first (so `Ord` compares width).
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "lowercase")]
+pub enum SimdLevel {
+    /// Plain x86-64 (SSE2) or any other target.
     Baseline,
+    /// AVX2.
     #[cfg(target_arch = "x86_64")]
     Avx2,
+    /// AVX-512F.
     #[cfg(target_arch = "x86_64")]
     Avx512,
 }
 
 impl SimdLevel {
-    fn detect() -> Self {
+    /// The widest level this CPU offers.
+    pub fn detect() -> Self {
         #[cfg(target_arch = "x86_64")]
         {
             if std::arch::is_x86_feature_detected!("avx512f") {
@@ -409,6 +438,19 @@ impl SimdLevel {
             }
         }
         Self::Baseline
+    }
+
+    /// Every level this CPU can run, narrowest first.
+    pub fn available() -> Vec<Self> {
+        let widest = Self::detect();
+        let all = [
+            Self::Baseline,
+            #[cfg(target_arch = "x86_64")]
+            Self::Avx2,
+            #[cfg(target_arch = "x86_64")]
+            Self::Avx512,
+        ];
+        all.into_iter().filter(|l| *l <= widest).collect()
     }
 }
 

@@ -53,7 +53,8 @@ pub mod workers;
 
 // Public items
 pub use batch::{
-    BatchConfig, BatchSimulator, MIN_ENVS_PER_THREAD, THREADS_ENV_VAR, resolve_threads,
+    BatchConfig, BatchSimulator, MIN_ENVS_PER_THREAD, MIN_PHYSICS_ENVS_PER_THREAD, SimdLevel,
+    THREADS_ENV_VAR, resolve_threads,
 };
 pub use error::{Error, Result};
 pub use integrator::Integrator;

@@ -12,7 +12,7 @@
 
 use quadgym_env_core::{
     BatchConfig, BatchSimulator, Command, DrydenConfig, ModelConfig, PlantInput, Scenario,
-    Simulator, WindConfig,
+    SimdLevel, Simulator, WindConfig,
 };
 
 fn scenario(model: ModelConfig) -> Scenario {
@@ -41,6 +41,7 @@ fn run_batch(model: ModelConfig, n: usize, threads: usize, steps: usize) -> Vec<
         100,
         BatchConfig {
             threads: Some(threads),
+            ..BatchConfig::default()
         },
     )
     .unwrap();
@@ -107,5 +108,41 @@ fn batch_equals_scalar_and_ignores_size_and_threads() {
                 "{model:?}: env {env} vs scalar"
             );
         }
+    }
+}
+
+#[test]
+fn every_simd_level_gives_the_scalar_bits() {
+    // Forcing each level this CPU has (the baseline everywhere, AVX2 and AVX-512 where present) runs the block
+    // step compiled for that width; each must equal the scalar simulator bit for bit, so a machine without
+    // AVX-512 gives the same results as one with it.
+    let levels = SimdLevel::available();
+    assert_eq!(levels[0], SimdLevel::Baseline);
+    let (n, steps) = (19, 1500);
+    let scalar: Vec<[f64; 12]> = (0..n)
+        .map(|i| run_scalar(ModelConfig::Reduced, i, steps))
+        .collect();
+    for level in levels {
+        let mut b = BatchSimulator::new(
+            &scenario(ModelConfig::Reduced),
+            n,
+            100,
+            BatchConfig {
+                threads: Some(1),
+                max_simd: Some(level),
+            },
+        )
+        .unwrap();
+        assert_eq!(b.simd_level(), level);
+        for k in 0..steps {
+            let inputs: Vec<_> = (0..n).map(|i| input(i, k)).collect();
+            b.step(&inputs).unwrap();
+        }
+        let states: Vec<[f64; 12]> = b
+            .states()
+            .iter()
+            .map(quadgym_env_core::State::to_array)
+            .collect();
+        assert_eq!(states, scalar, "{level:?}");
     }
 }

@@ -89,8 +89,16 @@ fn rotor_commands_need_the_full_model() {
 
 #[test]
 fn batch_errors_name_the_problem() {
-    let mut b =
-        BatchSimulator::new(&Scenario::hover(), 3, 0, BatchConfig { threads: Some(1) }).unwrap();
+    let mut b = BatchSimulator::new(
+        &Scenario::hover(),
+        3,
+        0,
+        BatchConfig {
+            threads: Some(1),
+            ..BatchConfig::default()
+        },
+    )
+    .unwrap();
     let e = b.step(&[PlantInput::default(); 2]).unwrap_err();
     assert!(
         matches!(
@@ -125,19 +133,22 @@ fn batch_errors_name_the_problem() {
 #[test]
 fn one_thread_convention_caps_threads_by_batch_size_and_rejects_zero() {
     use quadgym_env_core::{MIN_ENVS_PER_THREAD, resolve_threads};
-    assert_eq!(resolve_threads(Some(8), 20).unwrap(), 2);
-    assert_eq!(resolve_threads(Some(8), 1).unwrap(), 1);
-    assert_eq!(
-        resolve_threads(Some(3), 1000).unwrap(),
-        3.min(1000usize.div_ceil(MIN_ENVS_PER_THREAD))
-    );
-    let e = resolve_threads(Some(0), 64).unwrap_err();
+    let env_batch = |t, n| resolve_threads(t, n, MIN_ENVS_PER_THREAD);
+    assert_eq!(env_batch(Some(8), 20).unwrap(), 2);
+    assert_eq!(env_batch(Some(8), 1).unwrap(), 1);
+    assert_eq!(env_batch(Some(3), 1000).unwrap(), 3);
+    let e = env_batch(Some(0), 64).unwrap_err();
     assert!(
         matches!(e, Error::InvalidConfig { ref field, .. } if field == "threads"),
         "{e}"
     );
-    // The physics batch follows the same convention: 9 envs never take a second thread.
-    let batch =
-        BatchSimulator::new(&Scenario::hover(), 9, 0, BatchConfig { threads: Some(2) }).unwrap();
-    assert_eq!(batch.threads(), 1);
+    // The physics batch follows the same convention, with its own floor of work: 40 envs take 2 threads of 2.
+    for (n, threads) in [(9, 1), (40, 2)] {
+        let config = BatchConfig {
+            threads: Some(2),
+            ..BatchConfig::default()
+        };
+        let batch = BatchSimulator::new(&Scenario::hover(), n, 0, config).unwrap();
+        assert_eq!(batch.threads(), threads, "{n} envs");
+    }
 }

@@ -280,6 +280,7 @@ pub fn _bench_raw_batch(
             0,
             quadgym_env_core::BatchConfig {
                 threads: Some(threads),
+                ..Default::default()
             },
         )?;
         let start = std::time::Instant::now();

@@ -78,7 +78,11 @@ pub fn resolve_threads(
     num_envs: Option<usize>,
 ) -> PyResult<usize> {
     guard(py, || {
-        quadgym_env_core::resolve_threads(threads, num_envs.unwrap_or(usize::MAX))
-            .map_err(Into::into)
+        quadgym_env_core::resolve_threads(
+            threads,
+            num_envs.unwrap_or(usize::MAX),
+            quadgym_env_core::MIN_ENVS_PER_THREAD,
+        )
+        .map_err(Into::into)
     })
 }
