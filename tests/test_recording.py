@@ -241,3 +241,18 @@ def test_the_benchmark_streams_to_a_viewer_over_grpc(binaries, rerun_server) -> 
         received = read_rrd(server.saved)
     assert list(received) == ["quadgym-bench/episode-0"]
     assert received["quadgym-bench/episode-0"]["/errors"]["Scalars:scalars"].shape == (6000, 3)
+
+
+def test_the_thrust_arrow_is_scaled_by_the_episodes_own_hover_thrust(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    # With g = 9 m/s², zero action commands u3 = m g = 13.5 N: exactly hover, so the arrow is 0.3 m long. A
+    # recorder that assumed 9.81 m/s² (or 1.5 kg) would draw 0.3 · 13.5 / 14.715 ≈ 0.275 m.
+    still = {"start_position_spread": 0.0, "start_velocity_spread": 0.0, "start_attitude_spread": 0.0}
+    for params in ({"gravity_mps2": 9.0}, {"gravity_mps2": 9.0, "mass_kg": 0.8}):
+        env = RecordEpisode(gym.make("quadgym/Hover-v0", params=params, **still), rrd=tmp_path / "g.rrd")
+        env.reset(seed=0)
+        for _ in range(5):
+            env.step(np.zeros(4, dtype=np.float32))
+        env.close()
+        (recording,) = read_rrd(tmp_path / "g.rrd").values()
+        arrows = recording["/world/body/thrust"]["Arrows3D:vectors"][1:, 0, 2]
+        np.testing.assert_allclose(arrows, 0.3, rtol=1e-6)
