@@ -15,6 +15,12 @@
 //! Reference::sample(t) ──► desired position/velocity/acceleration/yaw for controllers and tasks
 //! ```
 //!
+//! Around the step: [`task`] turns state and reference into the RL observation, reward and termination;
+//! [`expert`] is the record of one expert control call that the envs and the logs share (the experts themselves
+//! live in `quadgym-baselines`); [`batch`] steps many envs on SIMD lanes ([`SimdLevel`]) on threads resolved by
+//! the one convention of every batch, [`resolve_threads`]. `quadgym-logs` records these types, and
+//! `quadgym-baselines` builds the experts, the benchmark and (for now) the RL env on top.
+//!
 //! The state order is defined once, in [`state`]. Angles follow NOTES §1: θ is pitch (drives x), φ is roll
 //! (drives y). All quantities are SI with units in the names.
 //!
