@@ -367,10 +367,10 @@ impl EnvOptions {
 
 /// The option key behind a config field path, for errors.
 fn option_key(field: &str) -> String {
-    const PLAIN: [(&str, &str); 16] = [
+    // Fields whose option has another name; any other field is its own option name.
+    const RENAMED_FIELDS: [(&str, &str); 12] = [
         ("physics_dt_secs", "physics_dt"),
         ("duration_secs", "episode_secs"),
-        ("control_decimation", "control_decimation"),
         ("model.motor_time_constant_secs", "motor_time_constant"),
         ("randomisation.mass_range_kg", "mass_range"),
         ("randomisation.drag_scale_range", "drag_scale_range"),
@@ -390,11 +390,8 @@ fn option_key(field: &str) -> String {
         ("task.lookahead_steps", "lookahead_steps"),
         ("task.max_tilt_rad", "max_tilt"),
         ("task.max_position_error_m", "max_position_error"),
-        ("gain_spread", "gain_spread"),
-        ("action_mode", "action_mode"),
-        ("initial_state", "start_at_reference"),
     ];
-    if let Some((_, key)) = PLAIN.iter().find(|(f, _)| *f == field) {
+    if let Some((_, key)) = RENAMED_FIELDS.iter().find(|(f, _)| *f == field) {
         return (*key).into();
     }
     if let Some(rest) = field.strip_prefix("task.reward.") {
@@ -433,13 +430,15 @@ fn relabel(e: &Error) -> Error {
     Error::InvalidOption { key, message }
 }
 
+/// `value` as a `T`; an error names `key` and the path inside it. An empty `key` is the keyword arguments
+/// themselves, whose paths are option names.
 fn typed<T: for<'de> Deserialize<'de>>(key: &str, value: &Value) -> Result<T> {
     serde_path_to_error::deserialize(value).map_err(|e| {
         let path = e.path().to_string();
-        let key = if path == "." {
-            key.to_string()
-        } else {
-            format!("{key}.{path}")
+        let key = match (key.is_empty(), path == ".") {
+            (true, _) => path,
+            (false, true) => key.to_string(),
+            (false, false) => format!("{key}.{path}"),
         };
         Error::InvalidOption {
             message: format!("invalid {key}: {}", e.inner()),
@@ -624,14 +623,7 @@ pub fn resolve(preset: &str, given: &Map<String, Value>) -> Result<(EnvOptions, 
     for (k, v) in &given {
         merged.insert(k.clone(), v.clone());
     }
-    options = typed("options", &Value::Object(merged)).map_err(|e| match e {
-        // `options.physics_dt` → `physics_dt`: the user wrote keyword arguments, not a table.
-        Error::InvalidOption { key, message } => Error::InvalidOption {
-            key: key.trim_start_matches("options.").into(),
-            message: message.replacen("options.", "", 1),
-        },
-        other => other,
-    })?;
+    options = typed("", &Value::Object(merged))?;
     if let Some(steps) = steps {
         if given.contains_key("episode_secs") {
             return Err(Error::InvalidOption {

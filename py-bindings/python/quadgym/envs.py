@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 from quadgym import _core
 from quadgym.errors import ActionError, ConfigError, ResetNeededError
 
-__all__ = ["HoverEnv", "PaperArcEnv", "QuadgymEnv", "TrackEnv", "options_json", "resolve"]
+__all__ = ["HoverEnv", "PaperArcEnv", "QuadgymEnv", "TrackEnv", "options_json", "resolve", "spaces"]
 
 
 def _plain(key: str, value: Any) -> Any:
@@ -49,6 +49,12 @@ def resolve(preset: str, kwargs: dict[str, Any]) -> tuple[dict[str, Any], str]:
     """(resolved options, Rust ``EnvConfig`` JSON) of ``preset`` with ``kwargs`` over it; ConfigError otherwise."""
     options, config = _core.resolve_options(preset, options_json(kwargs))
     return json.loads(options), config
+
+
+def spaces(config_json: str) -> tuple[gym.spaces.Box, gym.spaces.Box]:
+    """(observation space, action space) of one env of a config, with the sizes and bounds Rust reports."""
+    n, low, high = _core.env_spaces(config_json)
+    return gym.spaces.Box(low, high, dtype=np.float32), gym.spaces.Box(-1.0, 1.0, shape=(n,), dtype=np.float32)
 
 
 def _arguments_doc() -> str:
@@ -144,12 +150,9 @@ class QuadgymEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self._options, config_json = resolve(self._preset, kwargs)
         self._config = json.loads(config_json)
         self._internal = _core.QuadEnv(config_json)
-        n = self._internal.action_size
-        low, high = self._internal.observation_bounds()
-        self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(n,), dtype=np.float32)
-        self.observation_space = gym.spaces.Box(low, high, dtype=np.float32)
+        self.observation_space, self.action_space = spaces(config_json)
         self.render_mode = None
-        self._n = n
+        self._n = self._internal.action_size
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None

@@ -23,7 +23,7 @@ from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
 from quadgym import _core
-from quadgym.envs import HoverEnv, PaperArcEnv, QuadgymEnv, TrackEnv, resolve
+from quadgym.envs import HoverEnv, PaperArcEnv, QuadgymEnv, TrackEnv, resolve, spaces
 from quadgym.errors import ActionError, ConfigError
 from quadgym.wrappers import rate
 
@@ -57,10 +57,7 @@ def batch_config(
     if max_episode_steps is not None:
         given["max_episode_steps"] = max_episode_steps
     _, config_json = resolve(env_class._preset, given)
-    n, low, high = _core.env_spaces(config_json)
-    observation = gym.spaces.Box(low, high, dtype=np.float32)
-    action = gym.spaces.Box(-1.0, 1.0, shape=(n,), dtype=np.float32)
-    return config_json, observation, action
+    return (config_json, *spaces(config_json))
 
 
 def validated_actions(actions: Any, shape: tuple[int, ...]) -> NDArray[np.float64]:
@@ -170,11 +167,10 @@ class QuadgymVectorEnv(gym.vector.VectorEnv[NDArray[np.float32], NDArray[np.floa
     def step(
         self, actions: Any
     ) -> tuple[NDArray[np.float32], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]]:
-        obs, rewards, terminated, truncated, terms, reasons, _ = self._internal.step(self._validated(actions))
+        obs, rewards, terminated, truncated, terms, reasons, _ = self._internal.step(
+            validated_actions(actions, self._action_shape)
+        )
         return obs, rewards, terminated, truncated, self._info(terms, reasons, terminated)
-
-    def _validated(self, actions: Any) -> NDArray[np.float64]:
-        return validated_actions(actions, self._action_shape)
 
     def expert_actions(self, name: str = "af-pd-smc") -> NDArray[np.float32]:
         """Expert ``name``'s action for every env, (num_envs, action_size)."""
