@@ -1,9 +1,9 @@
 //! # quadgym-baselines
 //!
 //! The expert controllers of the paper and the benchmark that compares them (the `quadgym-bench` command).
-//! It sits on `quadgym-env-core` (the plant) and `quadgym-logs` (the recorder); the RL environment (`env`,
-//! `vector`, `options`) lives here too until it moves to env-core, where the expert interface that it hosts
-//! already starts (`quadgym_env_core::expert`).
+//! It sits on `quadgym-env-core` (the plant and the RL environment) and `quadgym-logs` (the recorder), and it
+//! gives the environment its experts: [`PaperExperts`] implements env-core's `ExpertSource`, so the env's
+//! `residual` and `gains` modes and `expert_action` run the controllers of [`controllers`].
 //!
 //! **Data flow of one benchmark run:**
 //!
@@ -35,17 +35,16 @@ mod error;
 
 // Public modules
 pub mod controllers;
-pub mod env;
+pub mod experts;
 pub mod fuzzy;
 pub mod metrics;
-pub mod options;
 pub mod plots;
 pub mod report;
 pub mod run;
-pub mod vector;
 
 // Public items
 pub use controllers::{
     Channel, Controller, ControllerConfig, ControllerKind, Internals, NominalModel,
 };
 pub use error::{Error, Result};
+pub use experts::PaperExperts;

@@ -6,9 +6,11 @@
 // Test code: panics are the failure signal; exact float equality is the determinism check.
 #![allow(clippy::unwrap_used, clippy::float_cmp, clippy::cast_precision_loss)]
 
-use quadgym_baselines::env::QuadEnv;
-use quadgym_baselines::options;
-use quadgym_baselines::vector::{AutoresetMode, VecQuadEnv};
+use std::sync::Arc;
+
+use quadgym_baselines::PaperExperts;
+use quadgym_env_core::options;
+use quadgym_env_core::{AutoresetMode, BatchConfig, EnvConfig, QuadEnv, SimdLevel, VecQuadEnv};
 use serde_json::{Map, Value, json};
 
 /// A deterministic, env- and step-dependent action in [−0.4, 0.4].
@@ -16,7 +18,7 @@ fn action(env: usize, step: usize, k: usize) -> f64 {
     0.4 * ((env as f64) * 0.37 + (step as f64) * 0.11 + (k as f64) * 1.3).sin()
 }
 
-fn config(mode: &str) -> quadgym_baselines::env::EnvConfig {
+fn config(mode: &str) -> EnvConfig {
     let mut given: Map<String, Value> = Map::new();
     given.insert("action_mode".into(), json!(mode));
     given.insert("episode_secs".into(), json!(0.3));
@@ -38,7 +40,7 @@ fn env_i_of_any_batch_is_the_scalar_env_seeded_seed_plus_i() {
             // The scalar twins, stepped once and compared with every batch of this size.
             let mut twins: Vec<QuadEnv> = (0..n)
                 .map(|_| {
-                    let mut e = QuadEnv::new(config.clone()).unwrap();
+                    let mut e = QuadEnv::new(config.clone(), Arc::new(PaperExperts)).unwrap();
                     e.set_record_actions(false);
                     e
                 })
@@ -68,9 +70,24 @@ fn env_i_of_any_batch_is_the_scalar_env_seeded_seed_plus_i() {
                 }
                 expected.push(row);
             }
-            for threads in [1, 2] {
-                let mut v =
-                    VecQuadEnv::new(&config, n, Some(threads), AutoresetMode::NextStep).unwrap();
+            // Every thread count, and on one thread every SIMD level of this CPU (the scalar env runs the
+            // baseline level).
+            let runs = [(1, None), (2, None)]
+                .into_iter()
+                .chain(SimdLevel::available().into_iter().map(|l| (1, Some(l))));
+            for (threads, max_simd) in runs {
+                let batch = BatchConfig {
+                    threads: Some(threads),
+                    max_simd,
+                };
+                let mut v = VecQuadEnv::new(
+                    &config,
+                    Arc::new(PaperExperts),
+                    n,
+                    batch,
+                    AutoresetMode::NextStep,
+                )
+                .unwrap();
                 let out = v.reset(Some(seed), None).unwrap();
                 let o = out.observations.len() / n;
                 for i in 0..n {
@@ -83,8 +100,9 @@ fn env_i_of_any_batch_is_the_scalar_env_seeded_seed_plus_i() {
                     let out = v.step(&actions).unwrap();
                     for i in 0..n {
                         let (obs, reward) = &expected[k + 1][i];
-                        let what =
-                            format!("{mode}, {n} envs, {threads} threads, env {i}, step {k}");
+                        let what = format!(
+                            "{mode}, {n} envs, {threads} threads, {max_simd:?}, env {i}, step {k}"
+                        );
                         assert_eq!(out.observations[i * o..(i + 1) * o], obs[..], "{what}");
                         assert_eq!(out.rewards[i], *reward, "{what}");
                     }

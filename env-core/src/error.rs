@@ -95,6 +95,93 @@ pub enum Error {
         /// The OS or worker message.
         message: String,
     },
+    /// An action has the wrong number of components.
+    #[error("action has {got} components, expected shape ({expected},)")]
+    ActionShape {
+        /// Expected length.
+        expected: usize,
+        /// Given length.
+        got: usize,
+    },
+    /// An action component is NaN or infinite.
+    #[error("action component {index} is {value}; actions must be finite")]
+    NonFiniteAction {
+        /// Index of the component.
+        index: usize,
+        /// The value.
+        value: f64,
+    },
+    /// A batch of actions has the wrong size.
+    #[error("action batch has {got} values, expected shape ({}, {})", expected[0], expected[1])]
+    BatchShape {
+        /// (num_envs, action_size).
+        expected: [usize; 2],
+        /// Number of values given.
+        got: usize,
+    },
+    /// An env of a batch failed; `source` is its own error, so the batch reports the same kind of failure as
+    /// a scalar env would.
+    #[error("env {env}: {source}")]
+    Batch {
+        /// Index of the first env that failed.
+        env: usize,
+        /// Its error.
+        source: Box<Error>,
+    },
+    /// `step` before the first `reset`.
+    #[error("step called before reset; call reset() first")]
+    NotReset,
+    /// `step` after the episode terminated or was truncated.
+    #[error("the episode is over (terminated or truncated); call reset() first")]
+    EpisodeOver,
+    /// A value is not one of the allowed choices.
+    #[error("invalid `{field}` = {value:?}; allowed: {allowed}")]
+    InvalidMode {
+        /// The key.
+        field: String,
+        /// The given value.
+        value: String,
+        /// The allowed values.
+        allowed: String,
+    },
+    /// An environment option (a Python keyword argument) is unknown, of the wrong type, out of range, or has no
+    /// effect in the chosen configuration.
+    #[error("{message}")]
+    InvalidOption {
+        /// The option as the user wrote it (`max_tilt`, `params.mass_kg`).
+        key: String,
+        /// What is wrong, naming the key and, where there are any, the allowed values.
+        message: String,
+    },
+    /// The env's expert source has no expert of that name.
+    #[error("unknown controller `{name}`; known: {known}")]
+    UnknownExpert {
+        /// Requested name.
+        name: String,
+        /// Valid names.
+        known: String,
+    },
+    /// An expert could not be built or its control call failed (for a state it cannot handle).
+    #[error("expert {expert}: {message}")]
+    Expert {
+        /// The expert's name.
+        expert: String,
+        /// The expert's own error message.
+        message: String,
+        /// True when the cause is bad input (a configuration or a non-finite value), false for a failure of
+        /// the expert's own computation.
+        bad_input: bool,
+    },
+}
+
+impl Error {
+    /// The error itself, or for [`Error::Batch`] the failing env's own error (recursively).
+    pub fn root(&self) -> &Self {
+        match self {
+            Self::Batch { source, .. } => source.root(),
+            other => other,
+        }
+    }
 }
 
 /// Shorthand for `Result<T, env_core::Error>`.

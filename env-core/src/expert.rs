@@ -1,11 +1,157 @@
-//! What an expert controller exposes to the environment that hosts it and to the logs that record it.
+//! The expert interface that the environment hosts, and what an expert exposes to the logs.
 //!
-//! The controllers themselves live in `quadgym-baselines`; the env, the recorder and the bindings only need
-//! the record of one control call, [`Internals`]: per channel (x, y, z, θ, φ, ψ, [`Channel`] order) the error,
-//! its rate, the sliding surface, the gains in use, the switching term and the channel command, plus the
-//! commanded tilt and its filtered rate.
+//! The controllers themselves live in `quadgym-baselines`, which implements [`ExpertSource`]; the env
+//! ([`crate::env`]) asks its source for the experts that its `residual` and `gains` action modes and
+//! `expert_action` need, and holds them as [`Expert`] trait objects, one set per env. The env, the recorder and
+//! the bindings see an expert only through the trait and the record of one control call, [`Internals`]: per
+//! channel (x, y, z, θ, φ, ψ, [`Channel`] order) the error, its rate, the sliding surface, the gains in use, the
+//! switching term and the channel command, plus the commanded tilt and its filtered rate.
+//!
+//! ```text
+//! EnvConfig.expert (ExpertSettings) ─► ExpertSource::build(role, nominal params) ─► Box<dyn Expert> per env
+//!     residual mode: ExpertRole::ResidualBase (AF-PD-SMC) + the action's correction
+//!     gains mode:    ExpertRole::GainsLaw (PD-SMC whose k_p, k_d the action sets)
+//!     expert_action: ExpertRole::Named("af-pd-smc" | …), registered on first use, then following the episode
+//! ```
 
 use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+use crate::params::QuadrotorParams;
+use crate::reference::RefSample;
+use crate::state::{PlantInput, State};
+
+/// A controller as the env hosts it: reset, a control call, its internals, and (for the `gains` action mode)
+/// its PD gains.
+pub trait Expert: Send + Sync + std::fmt::Debug {
+    /// Short name (`af-pd-smc`, `pid`, …).
+    fn name(&self) -> &str;
+    /// Forgets all internal state (filters, integrators); called at every episode start.
+    fn reset(&mut self);
+    /// The plant input for `state` and `reference` at `t_secs`.
+    ///
+    /// # Errors
+    /// [`Error::Expert`] for a state or reference it cannot handle; a failed call leaves the expert unchanged.
+    fn control(&mut self, t_secs: f64, state: &State, reference: &RefSample) -> Result<PlantInput>;
+    /// The internals of the last successful control call.
+    fn internals(&self) -> Internals;
+    /// A boxed copy (the env evaluates `expert_action` on a copy, so that asking does not advance the expert).
+    fn clone_box(&self) -> Box<dyn Expert>;
+    /// The (k_p, k_d) per channel at the middle of the expert's gain range: the gains that the `gains` action
+    /// mode scales, and against which `expert_action` in that mode expresses an expert's gains. `None` for an
+    /// expert without PD-SMC gains.
+    fn middle_gains(&self) -> Option<([f64; 6], [f64; 6])> {
+        None
+    }
+    /// Sets the (k_p, k_d) per channel of the next control calls.
+    ///
+    /// # Errors
+    /// [`Error::Expert`] for an expert whose gains are not set from outside.
+    fn set_gains(&mut self, kp: [f64; 6], kd: [f64; 6]) -> Result<()> {
+        let _ = (kp, kd);
+        Err(Error::Expert {
+            expert: self.name().to_string(),
+            message: "its gains are not set from outside".into(),
+            bad_input: true,
+        })
+    }
+}
+
+impl Clone for Box<dyn Expert> {
+    fn clone(&self) -> Self {
+        self.clone_box()
+    }
+}
+
+/// Which expert the env asks its source for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ExpertRole<'a> {
+    /// The base command of the `residual` action mode (AF-PD-SMC in `quadgym-baselines`).
+    ResidualBase,
+    /// The law of the `gains` action mode: a PD-SMC whose gains the action sets ([`Expert::set_gains`]).
+    GainsLaw,
+    /// An expert by name, for `expert_action`.
+    Named(&'a str),
+}
+
+/// Builds the experts of an env. `quadgym-baselines` implements it; [`NoExperts`] is the source of an env that
+/// needs none.
+pub trait ExpertSource: Send + Sync + std::fmt::Debug {
+    /// The names that [`ExpertRole::Named`] accepts.
+    fn names(&self) -> Vec<String>;
+    /// The expert of `role` for a vehicle with the nominal parameters `nominal` (the scenario's: the experts
+    /// never see the randomised plant).
+    ///
+    /// # Errors
+    /// [`Error::UnknownExpert`] for an unknown name, [`Error::Expert`] for settings it cannot use.
+    fn build(
+        &self,
+        role: ExpertRole<'_>,
+        nominal: &QuadrotorParams,
+        settings: &ExpertSettings,
+    ) -> Result<Box<dyn Expert>>;
+}
+
+/// The source of an env without experts: every request is an [`Error::UnknownExpert`]. Envs in the
+/// `thrust-accel` and `rotor-speeds` modes run with it; `expert_action` then fails with a clear error.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct NoExperts;
+
+impl ExpertSource for NoExperts {
+    fn names(&self) -> Vec<String> {
+        Vec::new()
+    }
+
+    fn build(
+        &self,
+        role: ExpertRole<'_>,
+        _nominal: &QuadrotorParams,
+        _settings: &ExpertSettings,
+    ) -> Result<Box<dyn Expert>> {
+        let name = match role {
+            ExpertRole::ResidualBase => "the residual base",
+            ExpertRole::GainsLaw => "the gains law",
+            ExpertRole::Named(name) => name,
+        };
+        Err(Error::UnknownExpert {
+            name: name.into(),
+            known:
+                "none (this env was built without an expert source; quadgym-baselines provides one)"
+                    .into(),
+        })
+    }
+}
+
+/// The settings the env hands to its expert source.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ExpertSettings {
+    /// Relative spread of the PD-SMC experts' a / b / c gains, in [0, 1): 0.02 reproduces the paper's
+    /// 51/50/49. Default 0.02.
+    pub gain_spread: f64,
+}
+
+impl Default for ExpertSettings {
+    fn default() -> Self {
+        Self { gain_spread: 0.02 }
+    }
+}
+
+impl ExpertSettings {
+    /// Checks the values.
+    ///
+    /// # Errors
+    /// [`Error::InvalidConfig`] naming `expert.gain_spread`.
+    pub fn validate(&self) -> Result<()> {
+        if !(self.gain_spread.is_finite() && (0.0..1.0).contains(&self.gain_spread)) {
+            return Err(Error::InvalidConfig {
+                field: "expert.gain_spread".into(),
+                reason: format!("{} must be in [0, 1)", self.gain_spread),
+            });
+        }
+        Ok(())
+    }
+}
 
 /// The six channels, in the order used by [`Internals::channels`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]

@@ -44,10 +44,12 @@ mod error;
 
 // Public modules
 pub mod batch;
+pub mod env;
 pub mod expert;
 pub mod integrator;
 pub mod math;
 pub mod model;
+pub mod options;
 pub mod params;
 pub mod reference;
 pub mod scenario;
@@ -62,7 +64,12 @@ pub use batch::{
     BatchConfig, BatchSimulator, MIN_ENVS_PER_THREAD, MIN_PHYSICS_ENVS_PER_THREAD, SimdLevel,
     THREADS_ENV_VAR, resolve_threads,
 };
+pub use env::{
+    ActionMode, ActionScaling, AutoresetMode, EnvConfig, EnvProbe, EnvSnapshot, QuadEnv,
+    Randomisation, StepResult, VecOutput, VecQuadEnv,
+};
 pub use error::{Error, Result};
+pub use expert::{Expert, ExpertRole, ExpertSettings, ExpertSource, NoExperts};
 pub use integrator::Integrator;
 pub use model::{Dynamics, FullModel, Model, ModelConfig, ReducedModel};
 pub use params::QuadrotorParams;

@@ -1,4 +1,6 @@
-//! The RL task, split functionally: [`observation`], [`reward`], [`termination`].
+//! The RL task, split functionally: [`observation`], [`reward`], [`termination`], each written once over `L`
+//! envs side by side ([`observation_lanes`], [`reward_lanes`], [`termination_lanes`]) for the batched env's
+//! SIMD lanes; the scalar functions are the one-lane case.
 //!
 //! **Observation** (float32, in this order; `H` = [`TaskConfig::lookahead_steps`], `A` = action size):
 //!
@@ -24,7 +26,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::reference::{RefSample, Reference};
-use crate::state::State;
+use crate::state::{STATE_DIM, State};
 
 /// Most look-ahead points an observation may hold ([`TaskConfig::lookahead_steps`]).
 pub const MAX_LOOKAHEAD_STEPS: usize = 1000;
@@ -177,6 +179,101 @@ fn clip(v: f64) -> f32 {
     if out.is_nan() { 0.0 } else { out }
 }
 
+/// What the task reads of the reference for `L` envs side by side (structure of arrays: component `a` of lane
+/// `l` is `[a][l]`): the sample now and the look-ahead positions.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LaneReferences<const L: usize> {
+    /// r, world frame, m.
+    pub position_in_world_m: [[f64; L]; 3],
+    /// ṙ, world frame, m/s.
+    pub velocity_in_world_mps: [[f64; L]; 3],
+    /// r(t + k Δ) for k = 1..H, world frame, m.
+    pub ahead_in_world_m: Vec<[[f64; L]; 3]>,
+}
+
+impl<const L: usize> LaneReferences<L> {
+    /// Zeros for `lookahead_steps` points.
+    pub fn new(lookahead_steps: usize) -> Self {
+        Self {
+            position_in_world_m: [[0.0; L]; 3],
+            velocity_in_world_mps: [[0.0; L]; 3],
+            ahead_in_world_m: vec![[[0.0; L]; 3]; lookahead_steps],
+        }
+    }
+
+    /// Writes lane `l`: `current` is the sample at `t_secs`; the look-ahead points are sampled here.
+    pub fn set_lane(
+        &mut self,
+        l: usize,
+        config: &TaskConfig,
+        t_secs: f64,
+        current: &RefSample,
+        reference: &Reference,
+    ) {
+        for a in 0..3 {
+            self.position_in_world_m[a][l] = current.position_in_world_m[a];
+            self.velocity_in_world_mps[a][l] = current.velocity_in_world_mps[a];
+        }
+        for (k, ahead) in self.ahead_in_world_m.iter_mut().enumerate() {
+            let r = reference.sample(t_secs + (k + 1) as f64 * config.lookahead_dt_secs);
+            for a in 0..3 {
+                ahead[a][l] = r.position_in_world_m[a];
+            }
+        }
+    }
+}
+
+/// The observations of `L` envs (state `y` in the [`crate::state`] order, component-major), written as rows of
+/// `out` (`L × observation_size`, row-major) for the lanes where `write[l]`. The one implementation of the
+/// observation: the scalar [`observation`] is its one-lane case.
+#[inline(always)]
+#[allow(clippy::inline_always)] // inlined into the env's SIMD step copies
+pub fn observation_lanes<const L: usize>(
+    config: &TaskConfig,
+    y: &[[f64; L]; STATE_DIM],
+    references: &LaneReferences<L>,
+    previous_action: &[[f64; L]],
+    write: &[bool; L],
+    out: &mut [f32],
+) {
+    let n = config.observation_size(previous_action.len());
+    let h = config.lookahead_steps;
+    let mut trig = [[0.0; L]; 6];
+    for a in 0..3 {
+        let (sin, cos) = crate::math::sin_cos_lanes(&y[3 + a]);
+        trig[2 * a] = sin;
+        trig[2 * a + 1] = cos;
+    }
+    for l in 0..L {
+        if !write[l] {
+            continue;
+        }
+        let row = &mut out[l * n..(l + 1) * n];
+        for a in 0..3 {
+            row[a] = clip(references.position_in_world_m[a][l] - y[a][l]);
+            row[3 + a] = clip(references.velocity_in_world_mps[a][l] - y[6 + a][l]);
+            row[12 + a] = clip(y[9 + a][l]);
+        }
+        for (k, t) in trig.iter().enumerate() {
+            row[6 + k] = clip(t[l]);
+        }
+        for (k, ahead) in references.ahead_in_world_m.iter().enumerate() {
+            for a in 0..3 {
+                row[15 + 3 * k + a] = clip(ahead[a][l] - y[a][l]);
+            }
+        }
+        for (k, p) in previous_action.iter().enumerate() {
+            #[allow(clippy::cast_possible_truncation)]
+            let v = p[l].clamp(-1.0, 1.0) as f32;
+            row[15 + 3 * h + k] = v;
+        }
+    }
+}
+
+fn lanes_of(state: &State) -> [[f64; 1]; STATE_DIM] {
+    state.to_array().map(|v| [v])
+}
+
 /// The observation of `state` at `t_secs` (see the module docs for the layout), written into `out`.
 pub fn observation(
     config: &TaskConfig,
@@ -186,56 +283,49 @@ pub fn observation(
     previous_action: &[f64],
     out: &mut Vec<f32>,
 ) {
-    observation_with_current(
-        config,
-        state,
-        t_secs,
-        &reference.sample(t_secs),
-        reference,
-        previous_action,
-        out,
-    );
+    let mut refs = LaneReferences::<1>::new(config.lookahead_steps);
+    refs.set_lane(0, config, t_secs, &reference.sample(t_secs), reference);
+    let previous: Vec<[f64; 1]> = previous_action.iter().map(|a| [*a]).collect();
+    out.clear();
+    out.resize(config.observation_size(previous_action.len()), 0.0);
+    observation_lanes(config, &lanes_of(state), &refs, &previous, &[true], out);
 }
 
-/// [`observation`] when the reference at `t_secs` (`current`) is already known: only the look-ahead points are
-/// sampled.
-pub fn observation_with_current(
+/// Why each of `L` envs ends its episode, if it does, for the lanes where `check[l]` (the others are `None`).
+/// A lane whose state is not finite is [`TerminationReason::NonFiniteState`].
+#[inline(always)]
+#[allow(clippy::inline_always)]
+pub fn termination_lanes<const L: usize>(
     config: &TaskConfig,
-    state: &State,
-    t_secs: f64,
-    current: &RefSample,
-    reference: &Reference,
-    previous_action: &[f64],
-    out: &mut Vec<f32>,
-) {
-    out.clear();
-    let r = current;
-    let p = state.position_in_world_m;
-    let v = state.velocity_in_world_mps;
+    y: &[[f64; L]; STATE_DIM],
+    references: &LaneReferences<L>,
+    check: &[bool; L],
+) -> [Option<TerminationReason>; L] {
+    let mut e2 = [0.0; L];
     for a in 0..3 {
-        out.push(clip(r.position_in_world_m[a] - p[a]));
-    }
-    for a in 0..3 {
-        out.push(clip(r.velocity_in_world_mps[a] - v[a]));
-    }
-    for angle in state.attitude_rad {
-        let (s, c) = angle.sin_cos();
-        out.push(clip(s));
-        out.push(clip(c));
-    }
-    for w in state.attitude_rate_radps {
-        out.push(clip(w));
-    }
-    for k in 1..=config.lookahead_steps {
-        let ahead = reference.sample(t_secs + k as f64 * config.lookahead_dt_secs);
-        for a in 0..3 {
-            out.push(clip(ahead.position_in_world_m[a] - p[a]));
+        for l in 0..L {
+            let d = references.position_in_world_m[a][l] - y[a][l];
+            e2[l] += d * d;
         }
     }
-    for &a in previous_action {
-        #[allow(clippy::cast_possible_truncation)]
-        out.push(a.clamp(-1.0, 1.0) as f32);
+    let mut out = [None; L];
+    for l in 0..L {
+        if !check[l] {
+            continue;
+        }
+        out[l] = if (0..STATE_DIM).any(|k| !y[k][l].is_finite()) {
+            Some(TerminationReason::NonFiniteState)
+        } else if y[2][l] < config.ground_z_m {
+            Some(TerminationReason::BelowGround)
+        } else if y[3][l].abs() > config.max_tilt_rad || y[4][l].abs() > config.max_tilt_rad {
+            Some(TerminationReason::TiltLimit)
+        } else if e2[l].sqrt() > config.max_position_error_m {
+            Some(TerminationReason::OutOfBounds)
+        } else {
+            None
+        };
     }
+    out
 }
 
 /// Why `state` ends the episode, if it does.
@@ -247,22 +337,62 @@ pub fn termination(
     if !state.is_finite() {
         return Some(TerminationReason::NonFiniteState);
     }
-    if state.position_in_world_m[2] < config.ground_z_m {
-        return Some(TerminationReason::BelowGround);
+    let refs = LaneReferences::<1> {
+        position_in_world_m: reference.position_in_world_m.map(|v| [v]),
+        velocity_in_world_mps: reference.velocity_in_world_mps.map(|v| [v]),
+        ahead_in_world_m: Vec::new(),
+    };
+    termination_lanes(config, &lanes_of(state), &refs, &[true])[0]
+}
+
+/// The reward terms of `L` envs for reaching `y` (tracked against `references`) after the clipped `action`
+/// (component-major, `A` entries) that followed `previous_action`; `terminated[l]` adds the crash term.
+#[inline(always)]
+#[allow(clippy::inline_always)]
+pub fn reward_lanes<const L: usize>(
+    config: &TaskConfig,
+    y: &[[f64; L]; STATE_DIM],
+    references: &LaneReferences<L>,
+    action: &[[f64; L]],
+    previous_action: &[[f64; L]],
+    terminated: &[bool; L],
+) -> [RewardTerms; L] {
+    let w = &config.reward;
+    let mut e_p = [0.0; L];
+    let mut e_v = [0.0; L];
+    for a in 0..3 {
+        for l in 0..L {
+            let dp = references.position_in_world_m[a][l] - y[a][l];
+            let dv = references.velocity_in_world_mps[a][l] - y[6 + a][l];
+            e_p[l] += dp * dp;
+            e_v[l] += dv * dv;
+        }
     }
-    if state.attitude_rad[0].abs() > config.max_tilt_rad
-        || state.attitude_rad[1].abs() > config.max_tilt_rad
-    {
-        return Some(TerminationReason::TiltLimit);
+    let mut effort = [0.0; L];
+    let mut change = [0.0; L];
+    for (a, p) in action.iter().zip(previous_action) {
+        for l in 0..L {
+            effort[l] += a[l] * a[l];
+            let d = a[l] - p[l];
+            change[l] += d * d;
+        }
     }
-    let e: f64 = (0..3)
-        .map(|a| (reference.position_in_world_m[a] - state.position_in_world_m[a]).powi(2))
-        .sum::<f64>()
-        .sqrt();
-    if e > config.max_position_error_m {
-        return Some(TerminationReason::OutOfBounds);
-    }
-    None
+    let n = action.len().max(1) as f64;
+    std::array::from_fn(|l| {
+        let (p, v) = (e_p[l].sqrt(), e_v[l].sqrt());
+        let tracking = if p.is_finite() && v.is_finite() {
+            -w.tracking * (p + 0.1 * v)
+        } else {
+            -w.tracking * 1e3
+        };
+        RewardTerms {
+            tracking,
+            effort: -w.effort * (effort[l] / n),
+            smoothness: -w.smoothness * (change[l] / n),
+            alive: w.alive,
+            crash: if terminated[l] { -w.crash } else { 0.0 },
+        }
+    })
 }
 
 /// The reward terms for reaching `state` (tracked against `reference`) after `action`.
@@ -274,30 +404,14 @@ pub fn reward(
     previous_action: &[f64],
     terminated: bool,
 ) -> RewardTerms {
-    let w = &config.reward;
-    let norm = |f: &dyn Fn(usize) -> f64| (0..3).map(|a| f(a).powi(2)).sum::<f64>().sqrt();
-    let e_p = norm(&|a| reference.position_in_world_m[a] - state.position_in_world_m[a]);
-    let e_v = norm(&|a| reference.velocity_in_world_mps[a] - state.velocity_in_world_mps[a]);
-    let n = action.len().max(1) as f64;
-    let effort = action.iter().map(|a| a * a).sum::<f64>() / n;
-    let change = action
-        .iter()
-        .zip(previous_action)
-        .map(|(a, b)| (a - b).powi(2))
-        .sum::<f64>()
-        / n;
-    let tracking = if e_p.is_finite() && e_v.is_finite() {
-        -w.tracking * (e_p + 0.1 * e_v)
-    } else {
-        -w.tracking * 1e3
+    let refs = LaneReferences::<1> {
+        position_in_world_m: reference.position_in_world_m.map(|v| [v]),
+        velocity_in_world_mps: reference.velocity_in_world_mps.map(|v| [v]),
+        ahead_in_world_m: Vec::new(),
     };
-    RewardTerms {
-        tracking,
-        effort: -w.effort * effort,
-        smoothness: -w.smoothness * change,
-        alive: w.alive,
-        crash: if terminated { -w.crash } else { 0.0 },
-    }
+    let a: Vec<[f64; 1]> = action.iter().map(|v| [*v]).collect();
+    let p: Vec<[f64; 1]> = previous_action.iter().map(|v| [*v]).collect();
+    reward_lanes(config, &lanes_of(state), &refs, &a, &p, &[terminated])[0]
 }
 
 #[cfg(test)]

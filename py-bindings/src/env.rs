@@ -1,11 +1,13 @@
-//! `quadgym._core.QuadEnv`: the Rust environment of `quadgym_baselines::env`, with numpy at the edge.
+//! `quadgym._core.QuadEnv`: the Rust environment of `quadgym_env_core::env` with the experts of
+//! `quadgym_baselines`, with numpy at the edge.
 
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use quadgym_baselines::env::{EnvConfig, EnvSnapshot, QuadEnv};
+use quadgym_baselines::PaperExperts;
+use quadgym_env_core::{EnvConfig, EnvSnapshot, QuadEnv};
 
 use crate::errors::{guard, json_error};
 use crate::record::{Feed, Targets, warn};
@@ -30,7 +32,8 @@ impl PyQuadEnv {
     fn new(py: Python<'_>, config_json: &str) -> PyResult<Self> {
         let config: EnvConfig = serde_json::from_str(config_json)
             .map_err(|e| json_error(py, "environment config", &e))?;
-        guard(py, || QuadEnv::new(config)).map(|e| Self(e, Mutex::new(None)))
+        guard(py, || QuadEnv::new(config, Arc::new(PaperExperts)))
+            .map(|e| Self(e, Mutex::new(None)))
     }
 
     /// Rebuilds an env from `snapshot_json()` output.
@@ -38,7 +41,10 @@ impl PyQuadEnv {
     fn from_snapshot_json(py: Python<'_>, snapshot_json: &str) -> PyResult<Self> {
         let snapshot: EnvSnapshot =
             serde_json::from_str(snapshot_json).map_err(|e| json_error(py, "snapshot", &e))?;
-        guard(py, || QuadEnv::from_snapshot(&snapshot)).map(|e| Self(e, Mutex::new(None)))
+        guard(py, || {
+            QuadEnv::from_snapshot(&snapshot, Arc::new(PaperExperts))
+        })
+        .map(|e| Self(e, Mutex::new(None)))
     }
 
     /// The env's identity (config, generator position, episode seed and actions) as JSON.
@@ -83,7 +89,7 @@ impl PyQuadEnv {
     ) -> PyResult<Bound<'py, PyArray1<f32>>> {
         let obs = guard(py, || self.0.reset(seed))?;
         if let Some(feed) = self.feed().as_mut() {
-            feed.begin(0, &self.0, None);
+            feed.begin(0, self.0.config(), self.0.probe().as_ref(), None);
             warn(py, feed)?;
         }
         Ok(PyArray1::from_vec(py, obs))
@@ -124,8 +130,12 @@ impl PyQuadEnv {
             ));
         };
         if let Some(feed) = self.feed().as_mut() {
-            let steps = self.0.control_steps();
-            feed.step(0, &self.0, steps, r.terms, r.terminated || r.truncated);
+            feed.step(
+                0,
+                self.0.probe().as_ref(),
+                r.terms,
+                r.terminated || r.truncated,
+            );
             warn(py, feed)?;
         }
         let terms = PyDict::new(py);

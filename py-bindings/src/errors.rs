@@ -53,20 +53,39 @@ pub fn py_error(py: Python<'_>, kind: Kind, message: String) -> PyErr {
 }
 
 fn env_kind(e: &EnvError) -> Kind {
-    match e {
-        EnvError::NonFinite { .. } => Kind::Simulation,
-        _ => Kind::Config,
+    match e.root() {
+        EnvError::ActionShape { .. }
+        | EnvError::NonFiniteAction { .. }
+        | EnvError::BatchShape { .. } => Kind::Action,
+        EnvError::NotReset | EnvError::EpisodeOver => Kind::ResetNeededError,
+        EnvError::NonFinite { .. } | EnvError::ThreadPool { .. } => Kind::Simulation,
+        EnvError::Expert { bad_input, .. } => {
+            if *bad_input {
+                Kind::Config
+            } else {
+                Kind::Simulation
+            }
+        }
+        // A file that cannot be read is bad input, like a bad config value.
+        EnvError::InvalidParameter { .. }
+        | EnvError::InvalidConfig { .. }
+        | EnvError::Toml { .. }
+        | EnvError::Serialise { .. }
+        | EnvError::Io { .. }
+        | EnvError::UnknownPreset { .. }
+        | EnvError::UnsupportedCommand { .. }
+        | EnvError::BatchSize { .. }
+        | EnvError::InvalidMode { .. }
+        | EnvError::InvalidOption { .. }
+        | EnvError::UnknownExpert { .. }
+        | EnvError::Batch { .. } => Kind::Config,
     }
 }
 
-/// The exception class of a baselines error. A batch error takes the class of the failing env's own error, so
-/// the same failure raises the same class from the scalar and the vector env.
+/// The exception class of an error. A batch error takes the class of the failing env's own error, so the same
+/// failure raises the same class from the scalar and the vector env.
 pub fn kind_of(e: &BaselinesError) -> Kind {
-    match e.root() {
-        BaselinesError::ActionShape { .. }
-        | BaselinesError::NonFiniteAction { .. }
-        | BaselinesError::BatchShape { .. } => Kind::Action,
-        BaselinesError::NotReset | BaselinesError::EpisodeOver => Kind::ResetNeededError,
+    match e {
         BaselinesError::NonFiniteCommand { .. } => Kind::Simulation,
         // An output that cannot be written is an OS-level failure: `RecordingError` is the `OSError` class.
         BaselinesError::Io { .. } | BaselinesError::Plot { .. } => Kind::Recording,
@@ -74,26 +93,29 @@ pub fn kind_of(e: &BaselinesError) -> Kind {
         // A NaN state or reference handed to an expert is bad input, like a bad config value.
         BaselinesError::NonFiniteInput { .. }
         | BaselinesError::InvalidConfig { .. }
-        | BaselinesError::InvalidOption { .. }
         | BaselinesError::InvalidFuzzy { .. }
         | BaselinesError::UnknownController { .. }
-        | BaselinesError::Toml { .. }
-        | BaselinesError::InvalidMode { .. }
-        | BaselinesError::Batch { .. } => Kind::Config,
+        | BaselinesError::Toml { .. } => Kind::Config,
     }
 }
 
-/// Runs `f`, turning its error and any panic into the documented Python exceptions.
-pub fn guard<T>(py: Python<'_>, f: impl FnOnce() -> Result<T, BaselinesError>) -> PyResult<T> {
-    convert(py, catch_unwind(AssertUnwindSafe(f)))
+/// Runs `f`, turning its error (of env-core or baselines) and any panic into the documented Python exceptions.
+pub fn guard<T, E: Into<BaselinesError>>(
+    py: Python<'_>,
+    f: impl FnOnce() -> Result<T, E>,
+) -> PyResult<T> {
+    convert(
+        py,
+        catch_unwind(AssertUnwindSafe(|| f().map_err(Into::into))),
+    )
 }
 
 /// Like [`guard`], with the GIL released while `f` runs (`py.detach`).
-pub fn guard_detached<T: Send>(
+pub fn guard_detached<T: Send, E: Into<BaselinesError>>(
     py: Python<'_>,
-    f: impl FnOnce() -> Result<T, BaselinesError> + Send,
+    f: impl FnOnce() -> Result<T, E> + Send,
 ) -> PyResult<T> {
-    let result = py.detach(|| catch_unwind(AssertUnwindSafe(f)));
+    let result = py.detach(|| catch_unwind(AssertUnwindSafe(|| f().map_err(Into::into))));
     convert(py, result)
 }
 

@@ -244,7 +244,7 @@ pub fn simulate<'py>(
             ))?;
             out.push(sim.state().to_array().to_vec());
         }
-        Ok(out)
+        Ok::<_, quadgym_env_core::Error>(out)
     })?;
     numpy::PyArray2::from_vec2(py, &states).map_err(|e| py_error(py, Kind::Internal, e.to_string()))
 }
@@ -287,7 +287,7 @@ pub fn _bench_raw_batch(
         for _ in 0..steps {
             batch.step(&inputs)?;
         }
-        Ok((num_envs * steps) as f64 / start.elapsed().as_secs_f64())
+        Ok::<_, quadgym_env_core::Error>((num_envs * steps) as f64 / start.elapsed().as_secs_f64())
     })
 }
 

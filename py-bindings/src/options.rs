@@ -1,10 +1,10 @@
-//! Environment options (`quadgym_baselines::options`): Python hands its keyword arguments over as JSON and gets
+//! Environment options (`quadgym_env_core::options`): Python hands its keyword arguments over as JSON and gets
 //! back the resolved options and the config; the defaults and the per-option docs come from here too.
 
 use numpy::PyArray1;
 use pyo3::prelude::*;
-use quadgym_baselines::env::EnvConfig;
-use quadgym_baselines::options::{self, EnvOptions, OPTION_DOCS};
+use quadgym_env_core::EnvConfig;
+use quadgym_env_core::options::{self, EnvOptions, OPTION_DOCS};
 use serde_json::{Map, Value};
 
 use crate::errors::{Kind, guard, json_error, py_error};
@@ -83,6 +83,5 @@ pub fn resolve_threads(
             num_envs.unwrap_or(usize::MAX),
             quadgym_env_core::MIN_ENVS_PER_THREAD,
         )
-        .map_err(Into::into)
     })
 }

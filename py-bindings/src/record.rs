@@ -9,8 +9,8 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 use pyo3::prelude::*;
-use quadgym_baselines::env::QuadEnv;
 use quadgym_env_core::task::RewardTerms;
+use quadgym_env_core::{EnvConfig, EnvProbe};
 use quadgym_logs::{EpisodeMeta, Recorder, RecorderConfig, StepRecord};
 
 use crate::errors::{Kind, py_error};
@@ -55,18 +55,18 @@ impl std::fmt::Debug for Feed {
     }
 }
 
-/// The step record of `env` now.
-fn record_of(env: &QuadEnv, step: u64, terms: Option<RewardTerms>) -> Option<StepRecord> {
-    Some(StepRecord {
+/// The step record of an env now.
+fn record_of(env: &EnvProbe, step: u64, terms: Option<RewardTerms>) -> StepRecord {
+    StepRecord {
         step,
-        sim_time_secs: env.time_secs(),
-        state: env.state()?,
-        reference: env.reference_now()?,
-        input: env.last_input().to_array(),
-        internals: env.internals(),
-        wind_force_in_world_n: env.wind_force_in_world_n(),
+        sim_time_secs: env.time_secs,
+        state: env.state,
+        reference: env.reference,
+        input: env.last_input.to_array(),
+        internals: env.internals,
+        wind_force_in_world_n: env.wind_force_in_world_n,
         reward_terms: terms,
-    })
+    }
 }
 
 impl Feed {
@@ -124,10 +124,16 @@ impl Feed {
         }
     }
 
-    /// Starts env `index`'s episode (ending the one it had open) and records its first state.
-    pub fn begin(&mut self, index: usize, env: &QuadEnv, env_label: Option<usize>) {
+    /// Starts env `index`'s episode (ending the one it had open) and records its first state; `env` is `None`
+    /// before the env's first reset.
+    pub fn begin(
+        &mut self,
+        index: usize,
+        config: &EnvConfig,
+        env: Option<&EnvProbe>,
+        env_label: Option<usize>,
+    ) {
         self.end(index);
-        let config = env.config();
         let scenario = match env_label {
             Some(i) => format!("{} (env {i})", config.scenario.name),
             None => config.scenario.name.clone(),
@@ -135,14 +141,15 @@ impl Feed {
         let meta = EpisodeMeta {
             scenario_toml: config.scenario.to_toml_string().unwrap_or_default(),
             scenario,
-            seed: env.episode_seed().unwrap_or_default(),
+            seed: env.map(|e| e.episode_seed).unwrap_or_default(),
             controller: self.label.clone(),
         };
         // The episode's own plant (its drawn mass and gravity); before any reset, the configured one.
-        let hover_thrust_n = env
-            .plant_hover_thrust_n()
-            .unwrap_or_else(|| config.scenario.params.hover_thrust_n());
-        let records = record_of(env, 0, None).into_iter().collect();
+        let hover_thrust_n = env.map_or_else(
+            || config.scenario.params.hover_thrust_n(),
+            |e| e.plant_hover_thrust_n,
+        );
+        let records = env.map(|e| record_of(e, 0, None)).into_iter().collect();
         self.open.insert(
             index,
             OpenEpisode {
@@ -154,15 +161,16 @@ impl Feed {
         );
     }
 
-    /// Records env `index`'s step number `step`; `done` ends its episode.
-    pub fn step(&mut self, index: usize, env: &QuadEnv, step: u64, terms: RewardTerms, done: bool) {
+    /// Records env `index`'s last step; `done` ends its episode.
+    pub fn step(&mut self, index: usize, env: Option<&EnvProbe>, terms: RewardTerms, done: bool) {
         let every = self.recorder.every();
         if let Some(open) = self.open.get_mut(&index) {
             open.steps += 1;
-            if step.is_multiple_of(every)
-                && let Some(r) = record_of(env, step, Some(terms))
+            if let Some(e) = env
+                && e.control_steps.is_multiple_of(every)
             {
-                open.records.push(r);
+                open.records
+                    .push(record_of(e, e.control_steps, Some(terms)));
             }
         }
         if done {

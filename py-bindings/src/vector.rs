@@ -1,16 +1,16 @@
-//! `quadgym._core.QuadVecEnv`: the batched environment of `quadgym_baselines::vector`, one Rust call per step
+//! `quadgym._core.QuadVecEnv`: the batched environment of `quadgym_env_core::env`, one Rust call per step
 //! with the GIL released.
 
 use numpy::{
     PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods,
 };
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
-use quadgym_baselines::env::EnvConfig;
-use quadgym_baselines::vector::{AutoresetMode, VecOutput, VecQuadEnv};
+use quadgym_baselines::PaperExperts;
 use quadgym_env_core::task::RewardTerms;
+use quadgym_env_core::{AutoresetMode, BatchConfig, EnvConfig, VecOutput, VecQuadEnv};
 
 use crate::errors::{Kind, guard, guard_detached, json_error, py_error};
 use crate::record::{Feed, Targets, warn};
@@ -61,20 +61,19 @@ impl PyQuadVecEnv {
             let done = stepped && (out.terminated[i] || out.truncated[i]);
             vf.resets_next[k] = done;
             let feed = &mut vf.feed;
-            env.with_env(i, |e| {
-                if begins {
-                    feed.begin(i, e, Some(i));
-                } else if stepped {
-                    let terms = RewardTerms {
-                        tracking: out.terms[0][i],
-                        effort: out.terms[1][i],
-                        smoothness: out.terms[2][i],
-                        alive: out.terms[3][i],
-                        crash: out.terms[4][i],
-                    };
-                    feed.step(i, e, e.control_steps(), terms, done);
-                }
-            });
+            let probe = env.probe(i);
+            if begins {
+                feed.begin(i, env.config(), probe.as_ref(), Some(i));
+            } else if stepped {
+                let terms = RewardTerms {
+                    tracking: out.terms[0][i],
+                    effort: out.terms[1][i],
+                    smoothness: out.terms[2][i],
+                    alive: out.terms[3][i],
+                    crash: out.terms[4][i],
+                };
+                feed.step(i, probe.as_ref(), terms, done);
+            }
         }
         warn(py, &mut vf.feed)
     }
@@ -141,8 +140,14 @@ impl PyQuadVecEnv {
         } else {
             AutoresetMode::NextStep
         };
-        guard(py, || VecQuadEnv::new(&config, num_envs, threads, mode))
-            .map(|v| Self(v, same_step, Mutex::new(None)))
+        let batch = BatchConfig {
+            threads,
+            max_simd: None,
+        };
+        guard(py, || {
+            VecQuadEnv::new(&config, Arc::new(PaperExperts), num_envs, batch, mode)
+        })
+        .map(|v| Self(v, same_step, Mutex::new(None)))
     }
 
     #[getter]
@@ -255,10 +260,7 @@ impl PyQuadVecEnv {
         let mut envs = envs;
         envs.sort_unstable();
         envs.dedup();
-        let dt = self
-            .0
-            .with_env(0, |e| e.config().scenario.control_dt_secs())
-            .unwrap_or(0.001);
+        let dt = self.0.config().scenario.control_dt_secs();
         let targets = Targets {
             mcap,
             rrd,
@@ -286,15 +288,12 @@ impl PyQuadVecEnv {
     /// States of every env, (num_envs, 12).
     fn states<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let n = self.0.num_envs();
-        let mut flat = Vec::with_capacity(n * 12);
-        for i in 0..n {
-            let s = self
-                .0
-                .with_env(i, quadgym_baselines::env::QuadEnv::state)
-                .flatten()
-                .unwrap_or_default();
-            flat.extend_from_slice(&s.to_array());
-        }
+        let flat: Vec<f64> = self
+            .0
+            .states()
+            .iter()
+            .flat_map(quadgym_env_core::State::to_array)
+            .collect();
         PyArray1::from_vec(py, flat).reshape([n, 12])
     }
 }

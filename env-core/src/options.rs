@@ -18,18 +18,18 @@
 //! | `track` | `quadgym/Track-v0` | random reference, Dryden wind, 20 s, mass in [1.2, 1.8] kg, drag ×[0.5, 2], start spread 0.05 m |
 //! | `paper-arc` | `quadgym/PaperArc-v0` | the paper's arc, 60 s, wind `paper-a` (`scenario = "b"`: `paper-b`), start at rest at the origin |
 
-use quadgym_env_core::reference::RandomSmoothConfig;
-use quadgym_env_core::task::{RewardWeights, TaskConfig};
-use quadgym_env_core::{
-    DrydenConfig, Integrator, ModelConfig, QuadrotorParams, ReferenceConfig, Scenario, State,
-    WindConfig,
-};
 use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
 
-use crate::controllers::{NominalModel, PdSmcConfig};
 use crate::env::{ActionMode, ActionScaling, EnvConfig, Randomisation};
 use crate::error::{Error, Result};
+use crate::expert::ExpertSettings;
+use crate::reference::RandomSmoothConfig;
+use crate::task::{RewardWeights, TaskConfig};
+use crate::{
+    DrydenConfig, Integrator, ModelConfig, QuadrotorParams, ReferenceConfig, Scenario, State,
+    WindConfig,
+};
 
 /// The presets, by name.
 pub const PRESETS: [&str; 4] = ["custom", "hover", "track", "paper-arc"];
@@ -320,10 +320,8 @@ impl EnvOptions {
         let wind = resolve_wind(&self.wind, self.dryden)?;
         let resample_seeds = matches!(reference, ReferenceConfig::RandomSmooth(_))
             || wind.iter().any(|w| matches!(w, WindConfig::Dryden(_)));
-        let expert = PdSmcConfig {
+        let expert = ExpertSettings {
             gain_spread: self.gain_spread,
-            nominal: NominalModel::from_params(&params),
-            ..PdSmcConfig::default()
         };
         let config = EnvConfig {
             scenario: Scenario {
@@ -368,7 +366,8 @@ impl EnvOptions {
 /// The option key behind a config field path, for errors.
 fn option_key(field: &str) -> String {
     // Fields whose option has another name; any other field is its own option name.
-    const RENAMED_FIELDS: [(&str, &str); 12] = [
+    const RENAMED_FIELDS: [(&str, &str); 13] = [
+        ("expert.gain_spread", "gain_spread"),
         ("physics_dt_secs", "physics_dt"),
         ("duration_secs", "episode_secs"),
         ("model.motor_time_constant_secs", "motor_time_constant"),
@@ -414,10 +413,7 @@ fn relabel(e: &Error) -> Error {
     let field = match e {
         Error::InvalidConfig { field, .. }
         | Error::InvalidMode { field, .. }
-        | Error::Env(
-            quadgym_env_core::Error::InvalidParameter { field, .. }
-            | quadgym_env_core::Error::InvalidConfig { field, .. },
-        ) => Some(field.clone()),
+        | Error::InvalidParameter { field, .. } => Some(field.clone()),
         _ => None,
     };
     let message = e.to_string();

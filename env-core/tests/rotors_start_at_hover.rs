@@ -1,4 +1,4 @@
-//! Issue 11: an episode of the full model starts with its rotors at the hover speed of its own plant.
+//! An episode of the full model starts with its rotors at the hover speed of its own plant.
 //!
 //! With a first-order motor lag Ω̇ = (Ω_cmd − Ω)/τ, rotors starting from rest deliver no thrust at first: a
 //! vehicle placed on its reference then falls about g t²/2 until the rotors catch up (about 12 cm in the first
@@ -8,35 +8,27 @@
 // Test code: panics are the failure signal; the start speed is set, not computed, so it is compared exactly.
 #![allow(clippy::unwrap_used, clippy::float_cmp)]
 
-use quadgym_baselines::controllers::PdSmcConfig;
-use quadgym_baselines::env::{ActionMode, ActionScaling, EnvConfig, QuadEnv, Randomisation};
-use quadgym_env_core::task::TaskConfig;
-use quadgym_env_core::{ModelConfig, Scenario};
+use std::sync::Arc;
+
+use quadgym_env_core::{EnvConfig, ModelConfig, NoExperts, QuadEnv, Scenario};
 
 fn hover_config(mass_range_kg: Option<[f64; 2]>) -> EnvConfig {
-    let mut config = EnvConfig {
-        scenario: Scenario {
-            model: ModelConfig::Full {
-                motor_time_constant_secs: 0.02,
-            },
-            duration_secs: 2.0,
-            control_decimation: 10,
-            ..Scenario::hover()
+    let mut config = EnvConfig::new(Scenario {
+        model: ModelConfig::Full {
+            motor_time_constant_secs: 0.02,
         },
-        task: TaskConfig::default(),
-        action_mode: ActionMode::ThrustAccel,
-        action_scaling: ActionScaling::default(),
-        randomisation: Randomisation::default(),
-        start_at_reference: true,
-        expert: PdSmcConfig::default(),
-    };
+        duration_secs: 2.0,
+        control_decimation: 10,
+        ..Scenario::hover()
+    });
+    config.start_at_reference = true;
     config.randomisation.mass_range_kg = mass_range_kg;
     config
 }
 
 #[test]
 fn the_full_model_with_motor_lag_holds_its_hover_start_for_a_second() {
-    let mut env = QuadEnv::new(hover_config(None)).unwrap();
+    let mut env = QuadEnv::new(hover_config(None), Arc::new(NoExperts)).unwrap();
     env.reset(Some(0)).unwrap();
     let start = env.state().unwrap();
     let hover = env.config().scenario.params.hover_rotor_speed_radps();
@@ -54,7 +46,7 @@ fn the_full_model_with_motor_lag_holds_its_hover_start_for_a_second() {
 
 #[test]
 fn the_start_rotor_speed_follows_the_drawn_mass() {
-    let mut env = QuadEnv::new(hover_config(Some([1.2, 1.8]))).unwrap();
+    let mut env = QuadEnv::new(hover_config(Some([1.2, 1.8])), Arc::new(NoExperts)).unwrap();
     for seed in 0..5 {
         env.reset(Some(seed)).unwrap();
         let mass = env.plant_mass_kg().unwrap();

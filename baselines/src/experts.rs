@@ -1,0 +1,159 @@
+//! The paper's experts as the environment hosts them: [`PaperExperts`] implements env-core's
+//! [`ExpertSource`], and [`Hosted`] / [`GainsLaw`] wrap the controllers of [`crate::controllers`] as
+//! [`Expert`]s.
+//!
+//! | role | expert |
+//! |---|---|
+//! | `ResidualBase` | AF-PD-SMC |
+//! | `GainsLaw` | PD-SMC whose gains the action sets (its switching term and cascade as A-PD-SMC's) |
+//! | `Named(name)` | any of [`CONTROLLER_NAMES`] |
+//!
+//! Every expert assumes the nominal plant it is given (the scenario's, never the randomised one) and the
+//! env's gain spread; the other PD-SMC settings are [`PdSmcConfig`]'s defaults.
+
+use quadgym_env_core::expert::{Expert, ExpertRole, ExpertSettings, ExpertSource, Internals};
+use quadgym_env_core::{PlantInput, QuadrotorParams, RefSample, State};
+
+use crate::controllers::{
+    CONTROLLER_NAMES, Cascade, Controller, ControllerConfig, ControllerKind, NominalModel,
+    PdSmcConfig, PdSmcLaw,
+};
+use crate::error::Error;
+
+/// A baselines error as env-core's [`quadgym_env_core::Error::Expert`].
+fn hosted_error(expert: &str, e: &Error) -> quadgym_env_core::Error {
+    match e {
+        Error::UnknownController { name, known } => quadgym_env_core::Error::UnknownExpert {
+            name: name.clone(),
+            known: known.clone(),
+        },
+        Error::Env(inner) => inner.clone(),
+        other => quadgym_env_core::Error::Expert {
+            expert: expert.into(),
+            message: other.to_string(),
+            bad_input: !matches!(other, Error::NonFiniteCommand { .. }),
+        },
+    }
+}
+
+/// One of the four controllers, hosted by an env.
+#[derive(Clone, Debug)]
+pub struct Hosted(pub ControllerKind);
+
+impl Expert for Hosted {
+    fn name(&self) -> &str {
+        Controller::name(&self.0)
+    }
+
+    fn reset(&mut self) {
+        Controller::reset(&mut self.0);
+    }
+
+    fn control(
+        &mut self,
+        t_secs: f64,
+        state: &State,
+        reference: &RefSample,
+    ) -> quadgym_env_core::Result<PlantInput> {
+        Controller::control(&mut self.0, t_secs, state, reference)
+            .map_err(|e| hosted_error(Controller::name(&self.0), &e))
+    }
+
+    fn internals(&self) -> Internals {
+        *Controller::internals(&self.0)
+    }
+
+    fn clone_box(&self) -> Box<dyn Expert> {
+        Box::new(self.clone())
+    }
+
+    fn middle_gains(&self) -> Option<([f64; 6], [f64; 6])> {
+        match &self.0 {
+            ControllerKind::APdSmc(c) | ControllerKind::AfPdSmc(c) => Some(c.law().middle_gains()),
+            ControllerKind::Smc(_) | ControllerKind::Pid(_) => None,
+        }
+    }
+}
+
+/// The law of the `gains` action mode: PD-SMC with gains set from outside.
+#[derive(Clone, Debug)]
+pub struct GainsLaw(pub Cascade<PdSmcLaw>);
+
+impl Expert for GainsLaw {
+    fn name(&self) -> &'static str {
+        "pd-smc (gains)"
+    }
+
+    fn reset(&mut self) {
+        Controller::reset(&mut self.0);
+    }
+
+    fn control(
+        &mut self,
+        t_secs: f64,
+        state: &State,
+        reference: &RefSample,
+    ) -> quadgym_env_core::Result<PlantInput> {
+        Controller::control(&mut self.0, t_secs, state, reference)
+            .map_err(|e| hosted_error("pd-smc (gains)", &e))
+    }
+
+    fn internals(&self) -> Internals {
+        *Controller::internals(&self.0)
+    }
+
+    fn clone_box(&self) -> Box<dyn Expert> {
+        Box::new(self.clone())
+    }
+
+    fn middle_gains(&self) -> Option<([f64; 6], [f64; 6])> {
+        Some(self.0.law().middle_gains())
+    }
+
+    fn set_gains(&mut self, kp: [f64; 6], kd: [f64; 6]) -> quadgym_env_core::Result<()> {
+        self.0.law_mut().set_gains(kp, kd);
+        Ok(())
+    }
+}
+
+/// The experts of this crate, for envs (see the module docs).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct PaperExperts;
+
+impl ExpertSource for PaperExperts {
+    fn names(&self) -> Vec<String> {
+        CONTROLLER_NAMES.iter().map(ToString::to_string).collect()
+    }
+
+    fn build(
+        &self,
+        role: ExpertRole<'_>,
+        nominal: &QuadrotorParams,
+        settings: &ExpertSettings,
+    ) -> quadgym_env_core::Result<Box<dyn Expert>> {
+        let nominal = NominalModel::from_params(nominal);
+        let pd = PdSmcConfig {
+            gain_spread: settings.gain_spread,
+            nominal: nominal.clone(),
+            ..PdSmcConfig::default()
+        };
+        let built: Result<Box<dyn Expert>, (String, Error)> = match role {
+            ExpertRole::ResidualBase => ControllerConfig::AfPdSmc(pd)
+                .build()
+                .map(|c| Box::new(Hosted(c)) as Box<dyn Expert>)
+                .map_err(|e| ("af-pd-smc".to_string(), e)),
+            ExpertRole::GainsLaw => PdSmcLaw::external(&pd)
+                .and_then(|law| Cascade::new(nominal.clone(), law))
+                .map(|c| Box::new(GainsLaw(c)) as Box<dyn Expert>)
+                .map_err(|e| ("pd-smc (gains)".to_string(), e)),
+            ExpertRole::Named(name) => ControllerConfig::by_name(name, settings.gain_spread)
+                .and_then(|mut config| {
+                    config.set_nominal(nominal.clone());
+                    config.build()
+                })
+                .map(|c| Box::new(Hosted(c)) as Box<dyn Expert>)
+                .map_err(|e| (name.to_string(), e)),
+        };
+        built.map_err(|(name, e)| hosted_error(&name, &e))
+    }
+}

@@ -1,0 +1,264 @@
+//! What defines an environment: [`EnvConfig`] (scenario, task, action mode and scales, randomisation, expert
+//! settings) and its validation, which names the offending field.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+use crate::expert::ExpertSettings;
+use crate::model::ModelConfig;
+use crate::scenario::Scenario;
+use crate::task::{self, TaskConfig};
+
+/// How actions drive the plant.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ActionMode {
+    /// Normalised thrust and angular accelerations (default).
+    #[default]
+    ThrustAccel,
+    /// Normalised rotor speeds (full model only).
+    RotorSpeeds,
+    /// A correction on top of AF-PD-SMC.
+    Residual,
+    /// The PD-SMC gains, per channel.
+    Gains,
+}
+
+impl ActionMode {
+    /// Action dimension.
+    pub fn size(self) -> usize {
+        match self {
+            Self::Gains => 12,
+            _ => 4,
+        }
+    }
+
+    /// Whether the mode runs an expert inside every step (`residual`, `gains`).
+    pub fn hosts_expert(self) -> bool {
+        matches!(self, Self::Residual | Self::Gains)
+    }
+}
+
+/// Scales of the action modes.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ActionScaling {
+    /// |u4..u6| at |a| = 1 in `thrust-accel`, rad/s². Default 20.
+    pub max_angular_accel_radps2: f64,
+    /// Residual thrust at |a0| = 1, as a fraction of m g. Default 0.2.
+    pub residual_thrust_fraction: f64,
+    /// Residual angular acceleration at |a| = 1, rad/s². Default 5.
+    pub residual_angular_accel_radps2: f64,
+    /// Relative gain range of the `gains` mode: k ∈ M [1 − r, 1 + r]. Default 0.5.
+    pub gain_range: f64,
+    /// Relative rotor-speed range of `rotor-speeds` around hover. Default 0.5.
+    pub rotor_speed_range: f64,
+}
+
+impl Default for ActionScaling {
+    fn default() -> Self {
+        Self {
+            max_angular_accel_radps2: 20.0,
+            residual_thrust_fraction: 0.2,
+            residual_angular_accel_radps2: 5.0,
+            gain_range: 0.5,
+            rotor_speed_range: 0.5,
+        }
+    }
+}
+
+/// Domain randomisation and the start-state spread, drawn per episode.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Randomisation {
+    /// Plant mass drawn uniformly from [lo, hi] kg; `None` keeps the scenario's. The experts and the action
+    /// scaling keep assuming the scenario's mass.
+    pub mass_range_kg: Option<[f64; 2]>,
+    /// Factor on the drag coefficients drawn uniformly from [lo, hi]; `None` keeps them.
+    pub drag_scale_range: Option<[f64; 2]>,
+    /// Uniform spread of the start position, ±m per axis (a perturbed start, not sensor noise). Default 0.
+    pub start_position_spread_m: f64,
+    /// Uniform spread of the start velocity, ±m/s per axis. Default 0.
+    pub start_velocity_spread_mps: f64,
+    /// Uniform spread of the start θ, φ, ψ, ±rad. Default 0.
+    pub start_attitude_spread_rad: f64,
+    /// Draw a new reference (random family) and wind seed every episode. Default false.
+    pub resample_seeds: bool,
+}
+
+/// Everything that defines an environment.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EnvConfig {
+    /// Plant, rates, reference, wind; `duration_secs` is the episode length.
+    pub scenario: Scenario,
+    /// Observation, reward and termination settings.
+    #[serde(default)]
+    pub task: TaskConfig,
+    /// Action mode. Default `thrust-accel`.
+    #[serde(default)]
+    pub action_mode: ActionMode,
+    /// Action scales.
+    #[serde(default)]
+    pub action_scaling: ActionScaling,
+    /// Per-episode randomisation. Default none.
+    #[serde(default)]
+    pub randomisation: Randomisation,
+    /// Start on the reference (its position, velocity and yaw at t = 0) instead of the scenario's initial
+    /// state. Default false.
+    #[serde(default)]
+    pub start_at_reference: bool,
+    /// What the expert source is told (the PD-SMC gain spread).
+    #[serde(default)]
+    pub expert: ExpertSettings,
+}
+
+fn check(field: &str, value: f64, ok: bool, reason: &str) -> Result<()> {
+    if value.is_finite() && ok {
+        Ok(())
+    } else {
+        Err(Error::InvalidConfig {
+            field: field.into(),
+            reason: format!("{value} {reason}"),
+        })
+    }
+}
+
+impl EnvConfig {
+    /// A config of `scenario` with every other setting at its default.
+    pub fn new(scenario: Scenario) -> Self {
+        Self {
+            scenario,
+            task: TaskConfig::default(),
+            action_mode: ActionMode::default(),
+            action_scaling: ActionScaling::default(),
+            randomisation: Randomisation::default(),
+            start_at_reference: false,
+            expert: ExpertSettings::default(),
+        }
+    }
+
+    /// Action dimension.
+    pub fn action_size(&self) -> usize {
+        self.action_mode.size()
+    }
+
+    /// Observation dimension.
+    pub fn observation_size(&self) -> usize {
+        self.task.observation_size(self.action_size())
+    }
+
+    /// Checks the whole config.
+    ///
+    /// # Errors
+    /// [`Error::InvalidConfig`], [`Error::InvalidMode`] or a scenario error, naming the field.
+    pub fn validate(&self) -> Result<()> {
+        self.scenario.validate()?;
+        if self.action_mode == ActionMode::RotorSpeeds
+            && self.scenario.model == ModelConfig::Reduced
+        {
+            return Err(Error::InvalidMode {
+                field: "action_mode".into(),
+                value: "rotor-speeds".into(),
+                allowed: "thrust-accel, residual, gains (rotor-speeds needs model = \"full\")"
+                    .into(),
+            });
+        }
+        let s = &self.action_scaling;
+        for (name, v) in [
+            (
+                "action_scaling.max_angular_accel_radps2",
+                s.max_angular_accel_radps2,
+            ),
+            (
+                "action_scaling.residual_thrust_fraction",
+                s.residual_thrust_fraction,
+            ),
+            (
+                "action_scaling.residual_angular_accel_radps2",
+                s.residual_angular_accel_radps2,
+            ),
+            ("action_scaling.gain_range", s.gain_range),
+            ("action_scaling.rotor_speed_range", s.rotor_speed_range),
+        ] {
+            check(name, v, v > 0.0, "must be finite and > 0")?;
+        }
+        check(
+            "action_scaling.gain_range",
+            s.gain_range,
+            s.gain_range < 1.0,
+            "must be < 1 so gains stay positive",
+        )?;
+        let r = &self.randomisation;
+        for (name, range) in [
+            ("randomisation.mass_range_kg", r.mass_range_kg),
+            ("randomisation.drag_scale_range", r.drag_scale_range),
+        ] {
+            if let Some([lo, hi]) = range {
+                check(
+                    name,
+                    lo,
+                    hi.is_finite() && lo > 0.0 && hi >= lo,
+                    &format!("(low, with high {hi}) needs 0 < low <= high"),
+                )?;
+            }
+        }
+        for (name, v) in [
+            (
+                "randomisation.start_position_spread_m",
+                r.start_position_spread_m,
+            ),
+            (
+                "randomisation.start_velocity_spread_mps",
+                r.start_velocity_spread_mps,
+            ),
+            (
+                "randomisation.start_attitude_spread_rad",
+                r.start_attitude_spread_rad,
+            ),
+        ] {
+            check(name, v, v >= 0.0, "must be finite and >= 0")?;
+        }
+        let t = &self.task;
+        check(
+            "task.lookahead_dt_secs",
+            t.lookahead_dt_secs,
+            t.lookahead_dt_secs >= 0.0,
+            "must be finite and >= 0 s",
+        )?;
+        check(
+            "task.max_tilt_rad",
+            t.max_tilt_rad,
+            t.max_tilt_rad > 0.0 && t.max_tilt_rad <= std::f64::consts::PI,
+            "must be in (0, pi] rad",
+        )?;
+        check(
+            "task.max_position_error_m",
+            t.max_position_error_m,
+            t.max_position_error_m > 0.0,
+            "must be finite and > 0 m",
+        )?;
+        check("task.ground_z_m", t.ground_z_m, true, "must be finite")?;
+        if t.lookahead_steps > task::MAX_LOOKAHEAD_STEPS {
+            return Err(Error::InvalidConfig {
+                field: "task.lookahead_steps".into(),
+                reason: format!(
+                    "{} must be at most {} (the observation holds 3 values per point)",
+                    t.lookahead_steps,
+                    task::MAX_LOOKAHEAD_STEPS
+                ),
+            });
+        }
+        let w = &t.reward;
+        for (name, v) in [
+            ("task.reward.tracking", w.tracking),
+            ("task.reward.effort", w.effort),
+            ("task.reward.smoothness", w.smoothness),
+            ("task.reward.alive", w.alive),
+            ("task.reward.crash", w.crash),
+        ] {
+            check(name, v, true, "must be finite")?;
+        }
+        self.expert.validate()
+    }
+}

@@ -1,0 +1,987 @@
+//! The one implementation of the environment: a block of up to `L` envs side by side.
+//!
+//! A [`Block`] holds the rigid-body states of its envs component-major (`y[component][lane]`), like
+//! [`crate::batch`], and everything else per env ([`LaneEnv`]: generator, plant, wind, reference, experts,
+//! counters). One call ([`Block::step`] / [`Block::reset`]) runs, for all its envs:
+//!
+//! ```text
+//! actions ─► clip ─► action map per env (thrust-accel, rotor-speeds; residual / gains ask the env's expert)
+//!         ─► decimation loop: wind per env ─► one RK step over all lanes (SIMD) ─► finiteness per lane
+//!         ─► reference per env ─► termination, reward, observation over all lanes
+//!         ─► autoreset (NEXT_STEP: on the next call; SAME_STEP: now, keeping the final observation)
+//! ```
+//!
+//! The scalar env is the block of one lane (`L = 1`) and the batched env runs blocks of [`crate::batch::LANES`]:
+//! lanes never mix, and every lane operation is the same IEEE arithmetic in the same order whatever `L`, so env
+//! i of a batch equals a scalar env seeded `seed + i` bit for bit.
+
+use std::collections::BTreeMap;
+use std::collections::btree_map::Entry;
+use std::sync::Arc;
+
+use rand::{Rng, RngCore, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::batch::SimdLevel;
+use crate::env::config::{ActionMode, EnvConfig};
+use crate::error::{Error, Result};
+use crate::expert::{Expert, ExpertRole, ExpertSource, Internals};
+use crate::integrator::Integrator;
+use crate::model::reduced::{LaneDrive, LaneScratch, rk_step_lanes};
+use crate::model::{FullModel, ModelConfig};
+use crate::params::QuadrotorParams;
+use crate::reference::{RefSample, Reference};
+use crate::state::{Command, PlantInput, STATE_DIM, State};
+use crate::task::{self, LaneReferences, RewardTerms, TerminationReason};
+use crate::wind::Wind;
+
+/// Most action components of any mode.
+const MAX_ACTION: usize = 12;
+
+/// When a finished env starts its next episode.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum AutoresetMode {
+    /// Never by itself: a step after the end is [`Error::EpisodeOver`] (the scalar env).
+    Disabled,
+    /// On the next step (gymnasium `AutoresetMode.NEXT_STEP`): that step resets the env instead of stepping it
+    /// (its action is ignored; reward 0, not done).
+    NextStep,
+    /// Within the same step (stable-baselines3): the final observation is kept aside.
+    SameStep,
+}
+
+/// What every env of one configuration shares, computed once.
+#[derive(Debug)]
+pub struct Shared {
+    /// The config.
+    pub config: EnvConfig,
+    /// Where the experts come from.
+    pub source: Arc<dyn ExpertSource>,
+    /// m g of the nominal (scenario) plant, N.
+    pub nominal_hover_thrust_n: f64,
+    /// [min, max] thrust of the nominal plant, N.
+    pub thrust_limits_n: [f64; 2],
+    /// Episode length in control steps.
+    pub max_control_steps: u64,
+    /// The full model's motor time constant, if the plant is the full model.
+    pub full_motor_time_constant_secs: Option<f64>,
+    /// Vector extension of the batched step.
+    pub simd: SimdLevel,
+}
+
+impl Shared {
+    /// Validates `config` and precomputes what its envs share. An expert mode builds its expert once here, so
+    /// that an expert the source cannot build is an error now rather than at the first reset.
+    ///
+    /// # Errors
+    /// The config's first validation error, or the expert source's error.
+    pub fn new(config: EnvConfig, source: Arc<dyn ExpertSource>, simd: SimdLevel) -> Result<Self> {
+        config.validate()?;
+        let p = &config.scenario.params;
+        let shared = Self {
+            nominal_hover_thrust_n: p.mass_kg * p.gravity_mps2,
+            thrust_limits_n: [p.min_thrust_n, p.max_thrust_limit_n()],
+            max_control_steps: config.scenario.control_steps().max(1),
+            full_motor_time_constant_secs: match config.scenario.model {
+                ModelConfig::Full {
+                    motor_time_constant_secs,
+                } => Some(motor_time_constant_secs),
+                ModelConfig::Reduced => None,
+            },
+            simd,
+            source,
+            config,
+        };
+        shared.base_expert()?;
+        Ok(shared)
+    }
+
+    fn base_expert(&self) -> Result<Option<Box<dyn Expert>>> {
+        let role = match self.config.action_mode {
+            ActionMode::Residual => ExpertRole::ResidualBase,
+            ActionMode::Gains => ExpertRole::GainsLaw,
+            ActionMode::ThrustAccel | ActionMode::RotorSpeeds => return Ok(None),
+        };
+        self.source
+            .build(role, &self.config.scenario.params, &self.config.expert)
+            .map(Some)
+    }
+
+    fn named_expert(&self, name: &str) -> Result<Box<dyn Expert>> {
+        self.source.build(
+            ExpertRole::Named(name),
+            &self.config.scenario.params,
+            &self.config.expert,
+        )
+    }
+
+    /// Action dimension.
+    pub fn action_size(&self) -> usize {
+        self.config.action_size()
+    }
+
+    /// Observation dimension.
+    pub fn observation_size(&self) -> usize {
+        self.config.observation_size()
+    }
+}
+
+/// The per-env part of a lane: everything that is not the rigid-body state.
+#[derive(Debug, Clone)]
+pub struct LaneEnv {
+    rng_seed: u64,
+    rng: ChaCha8Rng,
+    episode_seed: Option<u64>,
+    params: QuadrotorParams,
+    full: Option<FullModel>,
+    rotor_speeds_radps: [f64; 4],
+    wind: Wind,
+    reference: Reference,
+    base: Option<Box<dyn Expert>>,
+    named: BTreeMap<String, Box<dyn Expert>>,
+    physics_step: u64,
+    control_steps: u64,
+    finished: bool,
+    pending_reset: bool,
+    last_input: PlantInput,
+    wind_force_in_world_n: [f64; 3],
+}
+
+/// A read-only view of one env, for recorders and accessors.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EnvProbe {
+    /// Simulated time of the episode, s.
+    pub time_secs: f64,
+    /// The state.
+    pub state: State,
+    /// The reference now.
+    pub reference: RefSample,
+    /// The plant input the last step applied (u3..u6; for rotor speeds the input they realise).
+    pub last_input: PlantInput,
+    /// The internals of the expert inside the action mode after the last step (`residual`, `gains`).
+    pub internals: Option<Internals>,
+    /// The wind force over the last physics step, N.
+    pub wind_force_in_world_n: [f64; 3],
+    /// The episode's seed.
+    pub episode_seed: u64,
+    /// The episode's true plant mass, kg.
+    pub plant_mass_kg: f64,
+    /// m g of the episode's plant, N.
+    pub plant_hover_thrust_n: f64,
+    /// Control steps taken in the episode.
+    pub control_steps: u64,
+}
+
+/// The results of one call for the envs of a block.
+#[derive(Clone, Debug)]
+pub struct BlockOutput<const L: usize> {
+    /// Observations, `L × observation_size`, row-major.
+    pub observations: Vec<f32>,
+    /// Reward terms per lane.
+    pub terms: [RewardTerms; L],
+    /// Terminated flags.
+    pub terminated: [bool; L],
+    /// Truncated flags.
+    pub truncated: [bool; L],
+    /// Termination reasons.
+    pub reasons: [Option<TerminationReason>; L],
+    /// `SameStep`: the final observation of lanes that were reset in this call.
+    pub final_observations: Vec<(usize, Vec<f32>)>,
+    /// The first error of the call: (lane, error).
+    pub error: Option<(usize, Error)>,
+}
+
+/// Up to `L` envs stepped side by side.
+#[derive(Debug, Clone)]
+pub struct Block<const L: usize> {
+    lanes: Vec<LaneEnv>,
+    y: [[f64; L]; STATE_DIM],
+    drive: LaneDrive<L>,
+    scratch: LaneScratch<L>,
+    action: [[f64; L]; MAX_ACTION],
+    previous_action: [[f64; L]; MAX_ACTION],
+    references: LaneReferences<L>,
+    /// The output of the last call.
+    pub out: BlockOutput<L>,
+}
+
+fn finite_lane<const L: usize>(y: &[[f64; L]; STATE_DIM], l: usize) -> bool {
+    (0..STATE_DIM).all(|k| y[k][l].is_finite())
+}
+
+impl<const L: usize> Block<L> {
+    /// `count` (1..=L) envs of `shared`, not reset yet.
+    ///
+    /// # Errors
+    /// A wind or reference that cannot be built.
+    pub fn new(shared: &Shared, count: usize) -> Result<Self> {
+        let scenario = &shared.config.scenario;
+        let mut lanes = Vec::with_capacity(count);
+        for _ in 0..count.clamp(1, L) {
+            lanes.push(LaneEnv {
+                rng_seed: 0,
+                rng: ChaCha8Rng::seed_from_u64(0),
+                episode_seed: None,
+                params: scenario.params.clone(),
+                full: None,
+                rotor_speeds_radps: [0.0; 4],
+                wind: Wind::calm(),
+                reference: Reference::new(&scenario.reference, scenario.seed)?,
+                base: None,
+                named: BTreeMap::new(),
+                physics_step: 0,
+                control_steps: 0,
+                finished: false,
+                pending_reset: false,
+                last_input: PlantInput::default(),
+                wind_force_in_world_n: [0.0; 3],
+            });
+        }
+        let mut drive = LaneDrive::<L>::default();
+        for l in 0..L {
+            drive.set_params(l, &scenario.params);
+        }
+        let s0 = scenario.initial_state.to_array();
+        Ok(Self {
+            lanes,
+            y: s0.map(|v| [v; L]),
+            drive,
+            scratch: LaneScratch::default(),
+            action: [[0.0; L]; MAX_ACTION],
+            previous_action: [[0.0; L]; MAX_ACTION],
+            references: LaneReferences::new(shared.config.task.lookahead_steps),
+            out: BlockOutput {
+                observations: vec![0.0; L * shared.observation_size()],
+                terms: [RewardTerms::default(); L],
+                terminated: [false; L],
+                truncated: [false; L],
+                reasons: [None; L],
+                final_observations: Vec::new(),
+                error: None,
+            },
+        })
+    }
+
+    /// Number of envs.
+    pub fn len(&self) -> usize {
+        self.lanes.len()
+    }
+
+    /// Never true: a block holds at least one env.
+    pub fn is_empty(&self) -> bool {
+        self.lanes.is_empty()
+    }
+
+    /// The state of lane `l`.
+    pub fn state(&self, l: usize) -> Option<State> {
+        let lane = self.lanes.get(l)?;
+        let mut s = State::from_array(&std::array::from_fn(|k| self.y[k][l]));
+        s.rotor_speeds_radps = lane.rotor_speeds_radps;
+        Some(s)
+    }
+
+    fn lane_time_secs(shared: &Shared, lane: &LaneEnv) -> f64 {
+        lane.physics_step as f64 * shared.config.scenario.physics_dt_secs
+    }
+
+    /// Whether lane `l` has been reset.
+    pub fn is_reset(&self, l: usize) -> bool {
+        self.lanes.get(l).is_some_and(|e| e.episode_seed.is_some())
+    }
+
+    /// The view of lane `l`, `None` before its first reset.
+    pub fn probe(&self, shared: &Shared, l: usize) -> Option<EnvProbe> {
+        let lane = self.lanes.get(l)?;
+        let episode_seed = lane.episode_seed?;
+        let t = Self::lane_time_secs(shared, lane);
+        Some(EnvProbe {
+            time_secs: t,
+            state: self.state(l)?,
+            reference: lane.reference.sample(t),
+            last_input: lane.last_input,
+            internals: lane.base.as_ref().map(|b| b.internals()),
+            wind_force_in_world_n: lane.wind_force_in_world_n,
+            episode_seed,
+            plant_mass_kg: lane.params.mass_kg,
+            plant_hover_thrust_n: lane.params.hover_thrust_n(),
+            control_steps: lane.control_steps,
+        })
+    }
+
+    /// The generator position of lane `l`: (seed of the last `reset(seed)`, 32-bit words drawn since).
+    pub fn rng_position(&self, l: usize) -> Option<(u64, u128)> {
+        self.lanes
+            .get(l)
+            .map(|e| (e.rng_seed, e.rng.get_word_pos()))
+    }
+
+    /// Moves lane `l`'s generator to a recorded position (for snapshots).
+    pub fn set_rng_position(&mut self, l: usize, seed: u64, word_pos: u128) {
+        if let Some(e) = self.lanes.get_mut(l) {
+            e.rng_seed = seed;
+            e.rng = ChaCha8Rng::seed_from_u64(seed);
+            e.rng.set_word_pos(word_pos);
+        }
+    }
+
+    /// Starts a new episode in lane `l` (reseeding its generator with `Some(seed)` first) and writes its
+    /// observation. Returns the episode seed.
+    ///
+    /// # Errors
+    /// A validation error of the randomised plant or start state, or of the expert source.
+    pub fn reset_lane(&mut self, shared: &Shared, l: usize, seed: Option<u64>) -> Result<u64> {
+        let lane = &mut self.lanes[l];
+        if let Some(s) = seed {
+            lane.rng_seed = s;
+            lane.rng = ChaCha8Rng::seed_from_u64(s);
+        }
+        let episode_seed = lane.rng.next_u64();
+        self.start_episode(shared, l, episode_seed)?;
+        Ok(episode_seed)
+    }
+
+    /// Starts the episode of seed `episode_seed` in lane `l`: the plant mass and drag, the reference, the wind
+    /// and the start state are drawn from it.
+    ///
+    /// # Errors
+    /// As [`Self::reset_lane`].
+    pub fn start_episode(&mut self, shared: &Shared, l: usize, episode_seed: u64) -> Result<()> {
+        let c = &shared.config;
+        let r = &c.randomisation;
+        let mut rng = ChaCha8Rng::seed_from_u64(episode_seed);
+        let mut params = c.scenario.params.clone();
+        if let Some([lo, hi]) = r.mass_range_kg {
+            params.mass_kg = lo + (hi - lo) * rng.random::<f64>();
+        }
+        if let Some([lo, hi]) = r.drag_scale_range {
+            let f = lo + (hi - lo) * rng.random::<f64>();
+            params.translational_drag_n_s_per_m =
+                params.translational_drag_n_s_per_m.map(|k| k * f);
+        }
+        params.validate()?;
+        let sim_seed = if r.resample_seeds {
+            rng.next_u64()
+        } else {
+            c.scenario.seed
+        };
+        let wind = Wind::new(&c.scenario.wind, sim_seed)?;
+        let reference = Reference::new(&c.scenario.reference, sim_seed)?;
+        let mut state = c.scenario.initial_state;
+        if c.start_at_reference {
+            let r0 = reference.sample(0.0);
+            state.position_in_world_m = r0.position_in_world_m;
+            state.velocity_in_world_mps = r0.velocity_in_world_mps;
+            state.attitude_rad[2] = r0.yaw_rad;
+        }
+        let mut spread = |scale: f64| {
+            if scale > 0.0 {
+                scale * (2.0 * rng.random::<f64>() - 1.0)
+            } else {
+                0.0
+            }
+        };
+        for a in 0..3 {
+            state.position_in_world_m[a] += spread(r.start_position_spread_m);
+            state.velocity_in_world_mps[a] += spread(r.start_velocity_spread_mps);
+            state.attitude_rad[a] += spread(r.start_attitude_spread_rad);
+        }
+        let full = shared
+            .full_motor_time_constant_secs
+            .map(|tau| FullModel::new(params.clone(), tau));
+        if full.is_some() {
+            // The rotors spin at the speed that holds the episode's own (drawn) mass, so a vehicle that starts
+            // hovering keeps hovering instead of dropping while a motor lag spins them up from rest.
+            state.rotor_speeds_radps = [params.hover_rotor_speed_radps(); 4];
+        }
+        if let Some(component) = state.to_full_array().iter().position(|v| !v.is_finite()) {
+            return Err(Error::NonFinite {
+                what: "start state",
+                step: 0,
+                component,
+                value: state.to_full_array()[component],
+            });
+        }
+        let lane = &mut self.lanes[l];
+        if lane.base.is_none() {
+            lane.base = shared.base_expert()?;
+        }
+        if let Some(b) = &mut lane.base {
+            b.reset();
+        }
+        for e in lane.named.values_mut() {
+            e.reset();
+        }
+        self.drive.set_params(l, &params);
+        let y = state.to_array();
+        for k in 0..STATE_DIM {
+            self.y[k][l] = y[k];
+        }
+        for a in &mut self.previous_action {
+            a[l] = 0.0;
+        }
+        lane.rotor_speeds_radps = state.rotor_speeds_radps;
+        lane.params = params;
+        lane.full = full;
+        lane.wind = wind;
+        lane.reference = reference;
+        lane.episode_seed = Some(episode_seed);
+        lane.physics_step = 0;
+        lane.control_steps = 0;
+        lane.finished = false;
+        lane.pending_reset = false;
+        lane.last_input = PlantInput::default();
+        lane.wind_force_in_world_n = [0.0; 3];
+        Ok(())
+    }
+
+    /// Resets the lanes where `mask[l]` (lane `l` reseeded with `seeds(l)`), writing their observations and
+    /// clearing their step results.
+    pub fn reset(&mut self, shared: &Shared, mask: &[bool], seeds: impl Fn(usize) -> Option<u64>) {
+        self.out.error = None;
+        self.out.final_observations.clear();
+        let mut write = [false; L];
+        for l in 0..self.lanes.len() {
+            if !mask.get(l).copied().unwrap_or(false) {
+                continue;
+            }
+            if let Err(e) = self.reset_lane(shared, l, seeds(l)) {
+                self.out.error.get_or_insert((l, e));
+                continue;
+            }
+            self.clear_result(l);
+            write[l] = true;
+        }
+        self.observe(shared, &write);
+    }
+
+    fn clear_result(&mut self, l: usize) {
+        self.out.terms[l] = RewardTerms::default();
+        self.out.terminated[l] = false;
+        self.out.truncated[l] = false;
+        self.out.reasons[l] = None;
+    }
+
+    /// Writes the observation of every env of the block (after [`Self::start_episode`]).
+    pub fn observe_all(&mut self, shared: &Shared) {
+        let write: [bool; L] = std::array::from_fn(|l| l < self.lanes.len());
+        self.observe(shared, &write);
+    }
+
+    /// Samples the references of the lanes in `write` at their time and writes their observations.
+    fn observe(&mut self, shared: &Shared, write: &[bool; L]) {
+        let task = &shared.config.task;
+        for (l, lane) in self.lanes.iter().enumerate() {
+            if write[l] {
+                let t = Self::lane_time_secs(shared, lane);
+                let now = lane.reference.sample(t);
+                self.references.set_lane(l, task, t, &now, &lane.reference);
+            }
+        }
+        let a = shared.action_size();
+        task::observation_lanes(
+            task,
+            &self.y,
+            &self.references,
+            &self.previous_action[..a],
+            write,
+            &mut self.out.observations,
+        );
+    }
+
+    /// The command of lane `l` for the clipped action `a`; advances the registered experts.
+    fn command(&mut self, shared: &Shared, l: usize, a: &[f64; MAX_ACTION]) -> Result<Command> {
+        let s = &shared.config.action_scaling;
+        let mg = shared.nominal_hover_thrust_n;
+        let [lo, hi] = shared.thrust_limits_n;
+        let state = self.state(l).ok_or(Error::NotReset)?;
+        let lane = &mut self.lanes[l];
+        let t = lane.physics_step as f64 * shared.config.scenario.physics_dt_secs;
+        let needs_reference = lane.base.is_some() || !lane.named.is_empty();
+        let reference = if needs_reference {
+            lane.reference.sample(t)
+        } else {
+            RefSample::default()
+        };
+        let command = match shared.config.action_mode {
+            ActionMode::ThrustAccel => Command::Virtual(PlantInput {
+                thrust_n: (mg * (1.0 + a[0])).clamp(lo, hi),
+                angular_accel_radps2: [a[1], a[2], a[3]].map(|v| v * s.max_angular_accel_radps2),
+            }),
+            ActionMode::RotorSpeeds => {
+                // Around the hover speed of the *nominal* mass: the agent does not know the drawn one.
+                let nominal_hover = (mg / (4.0 * lane.params.thrust_factor_n_s2)).sqrt();
+                Command::RotorSpeeds {
+                    rotor_speeds_radps: [a[0], a[1], a[2], a[3]]
+                        .map(|v| nominal_hover * (1.0 + s.rotor_speed_range * v)),
+                }
+            }
+            ActionMode::Residual => {
+                let base = lane
+                    .base
+                    .as_mut()
+                    .ok_or(Error::NotReset)?
+                    .control(t, &state, &reference)?;
+                Command::Virtual(PlantInput {
+                    thrust_n: (base.thrust_n + a[0] * s.residual_thrust_fraction * mg)
+                        .clamp(lo, hi),
+                    angular_accel_radps2: std::array::from_fn(|i| {
+                        base.angular_accel_radps2[i] + a[i + 1] * s.residual_angular_accel_radps2
+                    }),
+                })
+            }
+            ActionMode::Gains => {
+                let law = lane.base.as_mut().ok_or(Error::NotReset)?;
+                let (kp_m, kd_m) = law.middle_gains().ok_or_else(|| Error::Expert {
+                    expert: law.name().to_string(),
+                    message: "the gains mode needs an expert with PD-SMC gains".into(),
+                    bad_input: true,
+                })?;
+                let kp = std::array::from_fn(|c| kp_m[c] * (1.0 + s.gain_range * a[c]));
+                let kd = std::array::from_fn(|c| kd_m[c] * (1.0 + s.gain_range * a[6 + c]));
+                law.set_gains(kp, kd)?;
+                Command::Virtual(law.control(t, &state, &reference)?)
+            }
+        };
+        // Registered experts follow the trajectory, so their filters match what they would have seen.
+        for e in lane.named.values_mut() {
+            // A failure here cannot happen for a finite state; the expert then simply keeps its memory.
+            let _ = e.control(t, &state, &reference);
+        }
+        lane.last_input = PlantInput::from_array(match &lane.full {
+            None => command.to_array(),
+            Some(m) => {
+                let rotor_cmd = match &command {
+                    Command::Virtual(u) => m.rotor_command_from_virtual(&state, u),
+                    Command::RotorSpeeds { rotor_speeds_radps } => *rotor_speeds_radps,
+                };
+                m.virtual_from_rotor_speeds(&state, &m.effective_rotor_speeds(&state, rotor_cmd))
+            }
+        });
+        Ok(command)
+    }
+
+    /// One control step of every lane with its row of `actions` (`len × action_size`, row-major, finite).
+    pub fn step(&mut self, shared: &Shared, actions: &[f64], mode: AutoresetMode) {
+        self.out.error = None;
+        self.out.final_observations.clear();
+        let n_act = shared.action_size();
+        let mut stepping = [false; L];
+        let mut write = [false; L];
+        let mut commands = [Command::Virtual(PlantInput::default()); L];
+        for l in 0..self.lanes.len() {
+            let lane = &self.lanes[l];
+            if lane.episode_seed.is_none() {
+                self.out.error.get_or_insert((l, Error::NotReset));
+                continue;
+            }
+            if lane.pending_reset || (lane.finished && mode != AutoresetMode::Disabled) {
+                match self.reset_lane(shared, l, None) {
+                    Ok(_) => {
+                        self.clear_result(l);
+                        write[l] = true;
+                    }
+                    Err(e) => {
+                        self.out.error.get_or_insert((l, e));
+                    }
+                }
+                continue;
+            }
+            if lane.finished {
+                self.out.error.get_or_insert((l, Error::EpisodeOver));
+                continue;
+            }
+            let row = &actions[l * n_act..(l + 1) * n_act];
+            let mut a = [0.0; MAX_ACTION];
+            for (dst, v) in a.iter_mut().zip(row) {
+                *dst = v.clamp(-1.0, 1.0);
+            }
+            match self.command(shared, l, &a) {
+                Ok(c) => {
+                    commands[l] = c;
+                    stepping[l] = true;
+                    for k in 0..n_act {
+                        self.action[k][l] = a[k];
+                    }
+                }
+                Err(e) => {
+                    self.out.error.get_or_insert((l, e));
+                }
+            }
+        }
+        let diverged = self.physics(shared, &commands, &stepping);
+        // Termination, reward and observation over all lanes at once.
+        let task = &shared.config.task;
+        for (l, lane) in self.lanes.iter_mut().enumerate() {
+            if stepping[l] {
+                lane.control_steps += 1;
+                let t = lane.physics_step as f64 * shared.config.scenario.physics_dt_secs;
+                let now = lane.reference.sample(t);
+                self.references.set_lane(l, task, t, &now, &lane.reference);
+            }
+        }
+        let mut reasons = task::termination_lanes(task, &self.y, &self.references, &stepping);
+        for l in 0..L {
+            if diverged[l] {
+                reasons[l] = Some(TerminationReason::NonFiniteState);
+            }
+        }
+        let terminated: [bool; L] = std::array::from_fn(|l| reasons[l].is_some());
+        let terms = task::reward_lanes(
+            task,
+            &self.y,
+            &self.references,
+            &self.action[..n_act],
+            &self.previous_action[..n_act],
+            &terminated,
+        );
+        let mut done = [false; L];
+        for l in 0..self.lanes.len() {
+            if !stepping[l] {
+                continue;
+            }
+            for k in 0..n_act {
+                self.previous_action[k][l] = self.action[k][l];
+            }
+            let lane = &mut self.lanes[l];
+            let truncated = !terminated[l] && lane.control_steps >= shared.max_control_steps;
+            self.out.terms[l] = terms[l];
+            self.out.terminated[l] = terminated[l];
+            self.out.truncated[l] = truncated;
+            self.out.reasons[l] = reasons[l];
+            lane.finished = terminated[l] || truncated;
+            done[l] = lane.finished;
+            write[l] = true;
+        }
+        self.observe(shared, &write);
+        match mode {
+            AutoresetMode::Disabled => {}
+            AutoresetMode::NextStep => {
+                for l in 0..self.lanes.len() {
+                    self.lanes[l].pending_reset = done[l];
+                }
+            }
+            AutoresetMode::SameStep => {
+                if done.iter().any(|d| *d) {
+                    let n = shared.observation_size();
+                    let mut again = [false; L];
+                    for l in 0..self.lanes.len() {
+                        if !done[l] {
+                            continue;
+                        }
+                        let last = self.out.observations[l * n..(l + 1) * n].to_vec();
+                        if let Err(e) = self.reset_lane(shared, l, None) {
+                            self.out.error.get_or_insert((l, e));
+                            continue;
+                        }
+                        self.out.final_observations.push((l, last));
+                        again[l] = true;
+                    }
+                    self.observe(shared, &again);
+                }
+            }
+        }
+    }
+
+    /// The decimation loop: `control_decimation` physics steps of the `stepping` lanes under their commands.
+    /// Returns the lanes whose state stopped being finite; such a lane keeps its last finite state.
+    fn physics(
+        &mut self,
+        shared: &Shared,
+        commands: &[Command; L],
+        stepping: &[bool; L],
+    ) -> [bool; L] {
+        let scenario = &shared.config.scenario;
+        let dt = scenario.physics_dt_secs;
+        let mut diverged = [false; L];
+        if !stepping.iter().any(|s| *s) {
+            return diverged;
+        }
+        if shared.full_motor_time_constant_secs.is_some() {
+            for l in 0..self.lanes.len() {
+                if stepping[l] {
+                    diverged[l] = self.full_lane(
+                        scenario.integrator,
+                        l,
+                        &commands[l],
+                        scenario.control_decimation,
+                        dt,
+                    );
+                }
+            }
+            return diverged;
+        }
+        let mut inputs = [PlantInput::default(); L];
+        for l in 0..L {
+            if let Command::Virtual(u) = commands[l] {
+                inputs[l] = u;
+            }
+        }
+        physics_reduced_dispatch(
+            shared.simd,
+            self,
+            &inputs,
+            stepping,
+            &mut diverged,
+            scenario.integrator,
+            scenario.control_decimation,
+            dt,
+        );
+        diverged
+    }
+
+    /// The full model's decimation loop for lane `l`, scalar (the rigid-body model has no lane form).
+    fn full_lane(
+        &mut self,
+        integrator: Integrator,
+        l: usize,
+        command: &Command,
+        decimation: u32,
+        dt: f64,
+    ) -> bool {
+        let Some(mut state) = self.state(l) else {
+            return false;
+        };
+        let lane = &mut self.lanes[l];
+        let Some(model) = &lane.full else {
+            return false;
+        };
+        let mut diverged = false;
+        for _ in 0..decimation {
+            let t = lane.physics_step as f64 * dt;
+            let force = lane.wind.sample(t, dt);
+            let rotor_cmd = match command {
+                Command::Virtual(u) => model.rotor_command_from_virtual(&state, u),
+                Command::RotorSpeeds { rotor_speeds_radps } => *rotor_speeds_radps,
+            };
+            let next = model.step(integrator, &state, rotor_cmd, force, dt);
+            if !next.is_finite() {
+                diverged = true;
+                break;
+            }
+            state = next;
+            lane.physics_step += 1;
+            lane.wind_force_in_world_n = force;
+        }
+        lane.rotor_speeds_radps = state.rotor_speeds_radps;
+        let y = state.to_array();
+        for k in 0..STATE_DIM {
+            self.y[k][l] = y[k];
+        }
+        diverged
+    }
+
+    /// The action expert `name` would give lane `l` now, in the env's action mode, clipped to [−1, 1].
+    ///
+    /// An expert is created on first use and from then on follows the episode (it sees every step's state),
+    /// so its filters and integrators match the trajectory; asking does not advance it.
+    ///
+    /// # Errors
+    /// [`Error::NotReset`], [`Error::UnknownExpert`], or [`Error::InvalidMode`] for `gains` with an expert
+    /// that has no PD-SMC gains.
+    pub fn expert_action(&mut self, shared: &Shared, l: usize, name: &str) -> Result<Vec<f64>> {
+        let state = self.state(l).ok_or(Error::NotReset)?;
+        let lane = self.lanes.get_mut(l).ok_or(Error::NotReset)?;
+        if lane.episode_seed.is_none() {
+            return Err(Error::NotReset);
+        }
+        let t = lane.physics_step as f64 * shared.config.scenario.physics_dt_secs;
+        let reference = lane.reference.sample(t);
+        // Evaluate a copy: asking must not advance the expert (it is advanced once per `step`).
+        let mut expert = match lane.named.entry(name.to_string()) {
+            Entry::Occupied(known) => known.get().clone(),
+            Entry::Vacant(slot) => slot.insert(shared.named_expert(name)?).clone(),
+        };
+        let u = expert.control(t, &state, &reference)?;
+        let s = shared.config.action_scaling;
+        let mg = shared.nominal_hover_thrust_n;
+        let clip = |v: f64| v.clamp(-1.0, 1.0);
+        Ok(match shared.config.action_mode {
+            ActionMode::ThrustAccel => {
+                let mut a = vec![clip(u.thrust_n / mg - 1.0)];
+                a.extend(
+                    u.angular_accel_radps2
+                        .iter()
+                        .map(|v| clip(v / s.max_angular_accel_radps2)),
+                );
+                a
+            }
+            ActionMode::RotorSpeeds => {
+                let full = FullModel::new(lane.params.clone(), 0.0);
+                let omega = full.rotor_command_from_virtual(&state, &u);
+                let nominal_hover = (mg / (4.0 * lane.params.thrust_factor_n_s2)).sqrt();
+                omega
+                    .iter()
+                    .map(|w| clip((w / nominal_hover - 1.0) / s.rotor_speed_range))
+                    .collect()
+            }
+            ActionMode::Residual => {
+                // The residual that turns AF-PD-SMC's command into this expert's (zero for af-pd-smc itself).
+                let mut base_law = lane.base.clone().ok_or(Error::NotReset)?;
+                let base = base_law.control(t, &state, &reference)?;
+                let mut a = vec![clip(
+                    (u.thrust_n - base.thrust_n) / (s.residual_thrust_fraction * mg),
+                )];
+                a.extend((0..3).map(|i| {
+                    clip(
+                        (u.angular_accel_radps2[i] - base.angular_accel_radps2[i])
+                            / s.residual_angular_accel_radps2,
+                    )
+                }));
+                a
+            }
+            ActionMode::Gains => {
+                let (kp_m, kd_m) = lane
+                    .base
+                    .as_ref()
+                    .and_then(|b| b.middle_gains())
+                    .ok_or(Error::NotReset)?;
+                if expert.middle_gains().is_none() {
+                    return Err(Error::InvalidMode {
+                        field: "expert_action name".into(),
+                        value: name.into(),
+                        allowed: "a-pd-smc, af-pd-smc (the gains mode needs PD-SMC gains)".into(),
+                    });
+                }
+                let internals = expert.internals();
+                let mut a: Vec<f64> = (0..6)
+                    .map(|c| clip((internals.channels[c].kp / kp_m[c] - 1.0) / s.gain_range))
+                    .collect();
+                a.extend(
+                    (0..6).map(|c| clip((internals.channels[c].kd / kd_m[c] - 1.0) / s.gain_range)),
+                );
+                a
+            }
+        })
+    }
+}
+
+/// The reduced model's decimation loop over all lanes. Lanes that do not step (padding, resets, errors)
+/// and lanes that diverge are put back after every sub-step, so they keep their state.
+#[inline(always)]
+#[allow(clippy::inline_always, clippy::too_many_arguments)] // inlined into each target-feature copy below
+fn physics_reduced<const L: usize>(
+    block: &mut Block<L>,
+    inputs: &[PlantInput; L],
+    stepping: &[bool; L],
+    diverged: &mut [bool; L],
+    integrator: Integrator,
+    decimation: u32,
+    dt: f64,
+) {
+    let mut active = *stepping;
+    let all_active = block.lanes.len() == L && active.iter().all(|a| *a);
+    let mut forces = [[0.0; 3]; L];
+    for _ in 0..decimation {
+        for (l, lane) in block.lanes.iter_mut().enumerate() {
+            if active[l] {
+                let t = lane.physics_step as f64 * dt;
+                forces[l] = lane.wind.sample(t, dt);
+                block.drive.set_input(l, &inputs[l], forces[l]);
+            }
+        }
+        let before = block.y;
+        rk_step_lanes(
+            integrator,
+            &mut block.y,
+            &block.drive,
+            dt,
+            &mut block.scratch,
+        );
+        let mut restore = [false; L];
+        for l in 0..L {
+            restore[l] = !active[l];
+        }
+        for (l, lane) in block.lanes.iter_mut().enumerate() {
+            if !active[l] {
+                continue;
+            }
+            if finite_lane(&block.y, l) {
+                lane.physics_step += 1;
+                lane.wind_force_in_world_n = forces[l];
+            } else {
+                active[l] = false;
+                diverged[l] = true;
+                restore[l] = true;
+            }
+        }
+        if !all_active || restore.iter().any(|r| *r) {
+            for k in 0..STATE_DIM {
+                for l in 0..L {
+                    if restore[l] {
+                        block.y[k][l] = before[k][l];
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Runs [`physics_reduced`] compiled for the chosen vector width: the same IEEE operations in the same order in
+/// every copy (Rust never contracts `a * b + c` into an FMA), so every level gives the same bits.
+#[allow(unsafe_code, clippy::too_many_arguments)]
+fn physics_reduced_dispatch<const L: usize>(
+    simd: SimdLevel,
+    block: &mut Block<L>,
+    inputs: &[PlantInput; L],
+    stepping: &[bool; L],
+    diverged: &mut [bool; L],
+    integrator: Integrator,
+    decimation: u32,
+    dt: f64,
+) {
+    match simd {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: a `SimdLevel` above Baseline is only ever chosen after `SimdLevel::detect` found the feature.
+        SimdLevel::Avx512 => unsafe {
+            physics_reduced_avx512(
+                block, inputs, stepping, diverged, integrator, decimation, dt,
+            );
+        },
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: as above, for AVX2.
+        SimdLevel::Avx2 => unsafe {
+            physics_reduced_avx2(
+                block, inputs, stepping, diverged, integrator, decimation, dt,
+            );
+        },
+        SimdLevel::Baseline => {
+            physics_reduced(
+                block, inputs, stepping, diverged, integrator, decimation, dt,
+            );
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[allow(clippy::too_many_arguments)]
+fn physics_reduced_avx2<const L: usize>(
+    block: &mut Block<L>,
+    inputs: &[PlantInput; L],
+    stepping: &[bool; L],
+    diverged: &mut [bool; L],
+    integrator: Integrator,
+    decimation: u32,
+    dt: f64,
+) {
+    physics_reduced(
+        block, inputs, stepping, diverged, integrator, decimation, dt,
+    );
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+#[allow(clippy::too_many_arguments)]
+fn physics_reduced_avx512<const L: usize>(
+    block: &mut Block<L>,
+    inputs: &[PlantInput; L],
+    stepping: &[bool; L],
+    diverged: &mut [bool; L],
+    integrator: Integrator,
+    decimation: u32,
+    dt: f64,
+) {
+    physics_reduced(
+        block, inputs, stepping, diverged, integrator, decimation, dt,
+    );
+}

@@ -1,0 +1,174 @@
+//! The env's contract without experts: typed errors before anything moves, the reward is the sum of its
+//! terms, an episode ends once, the rotor-speed mode needs the full model, snapshots replay exactly, and the
+//! batch's two autoreset modes.
+// Test code: panics are the failure signal; exact float equality is the determinism check.
+#![allow(clippy::unwrap_used, clippy::float_cmp)]
+
+use std::sync::Arc;
+
+use quadgym_env_core::{
+    ActionMode, AutoresetMode, BatchConfig, EnvConfig, Error, ModelConfig, NoExperts, QuadEnv,
+    Scenario, VecQuadEnv,
+};
+
+fn config(duration_secs: f64) -> EnvConfig {
+    let mut c = EnvConfig::new(Scenario {
+        duration_secs,
+        control_decimation: 10,
+        ..Scenario::hover()
+    });
+    c.randomisation.start_position_spread_m = 0.1;
+    c.start_at_reference = true;
+    c
+}
+
+fn env(c: EnvConfig) -> QuadEnv {
+    QuadEnv::new(c, Arc::new(NoExperts)).unwrap()
+}
+
+#[test]
+fn errors_are_typed_and_the_reward_is_the_sum_of_its_terms() {
+    let mut e = env(config(1.0));
+    assert!(matches!(e.step(&[0.0; 4]), Err(Error::NotReset)));
+    e.reset(Some(1)).unwrap();
+    assert!(matches!(
+        e.step(&[0.0; 3]),
+        Err(Error::ActionShape {
+            expected: 4,
+            got: 3
+        })
+    ));
+    assert!(matches!(
+        e.step(&[0.0, f64::NAN, 0.0, 0.0]),
+        Err(Error::NonFiniteAction { index: 1, .. })
+    ));
+    assert_eq!(e.control_steps(), 0, "a rejected action moves nothing");
+    let r = e.step(&[0.1, 0.0, 0.0, 0.0]).unwrap();
+    assert_eq!(r.reward, r.terms.total());
+    assert!(matches!(
+        e.expert_action("af-pd-smc"),
+        Err(Error::UnknownExpert { .. })
+    ));
+}
+
+#[test]
+fn an_episode_ends_once_and_then_needs_a_reset() {
+    let mut e = env(config(0.2));
+    e.reset(Some(0)).unwrap();
+    let mut last = None;
+    for _ in 0..20 {
+        last = Some(e.step(&[0.0; 4]).unwrap());
+    }
+    assert!(last.unwrap().truncated);
+    assert!(matches!(e.step(&[0.0; 4]), Err(Error::EpisodeOver)));
+    e.reset(None).unwrap();
+    e.step(&[0.0; 4]).unwrap();
+}
+
+#[test]
+fn rotor_speeds_need_the_full_model() {
+    let mut c = config(1.0);
+    c.action_mode = ActionMode::RotorSpeeds;
+    let e = QuadEnv::new(c.clone(), Arc::new(NoExperts)).unwrap_err();
+    assert!(e.to_string().contains("rotor-speeds"), "{e}");
+    c.scenario.model = ModelConfig::Full {
+        motor_time_constant_secs: 0.0,
+    };
+    env(c).reset(Some(0)).unwrap();
+}
+
+#[test]
+fn snapshots_replay_exactly() {
+    let mut e = env(config(5.0));
+    e.reset(Some(5)).unwrap();
+    for k in 0..50 {
+        e.step(&[0.1 * f64::from(k % 3); 4]).unwrap();
+    }
+    let copy = QuadEnv::from_snapshot(&e.snapshot(), Arc::new(NoExperts)).unwrap();
+    assert_eq!(copy.state(), e.state());
+    assert_eq!(copy.observation(), e.observation());
+}
+
+#[test]
+fn both_autoreset_modes_equal_the_scalar_env() {
+    for (threads, mode) in [
+        (1, AutoresetMode::NextStep),
+        (2, AutoresetMode::NextStep),
+        (2, AutoresetMode::SameStep),
+    ] {
+        let batch = BatchConfig {
+            threads: Some(threads),
+            max_simd: None,
+        };
+        let mut v = VecQuadEnv::new(&config(0.3), Arc::new(NoExperts), 40, batch, mode).unwrap();
+        let first = v.reset(Some(7), None).unwrap();
+        let mut scalar = env(config(0.3));
+        let obs0 = scalar.reset(Some(7 + 13)).unwrap();
+        let o = obs0.len();
+        assert_eq!(&first.observations[13 * o..14 * o], &obs0[..]);
+        let actions = vec![0.05; 40 * 4];
+        for k in 0..30 {
+            let out = v.step(&actions).unwrap();
+            let s = scalar.step(&actions[..4]).unwrap();
+            assert_eq!(out.rewards[13], s.reward, "{mode:?} step {k}");
+            assert_eq!(out.truncated[13], s.truncated);
+            if s.truncated {
+                match mode {
+                    AutoresetMode::SameStep => {
+                        assert!(
+                            out.final_observations
+                                .iter()
+                                .any(|(i, f)| *i == 13 && *f == s.observation)
+                        );
+                        let next = scalar.reset(None).unwrap();
+                        assert_eq!(&out.observations[13 * o..14 * o], &next[..]);
+                    }
+                    AutoresetMode::NextStep => {
+                        let next = v.step(&actions).unwrap();
+                        assert_eq!(next.rewards[13], 0.0);
+                        assert!(!next.truncated[13]);
+                        assert_eq!(
+                            &next.observations[13 * o..14 * o],
+                            &scalar.reset(None).unwrap()[..]
+                        );
+                    }
+                    AutoresetMode::Disabled => unreachable!(),
+                }
+                break;
+            }
+        }
+    }
+}
+
+#[test]
+fn bad_batches_are_rejected_before_anything_moves() {
+    let batch = BatchConfig {
+        threads: Some(1),
+        max_simd: None,
+    };
+    let mut v = VecQuadEnv::new(
+        &config(1.0),
+        Arc::new(NoExperts),
+        3,
+        batch,
+        AutoresetMode::NextStep,
+    )
+    .unwrap();
+    assert!(matches!(v.step(&[0.0; 12]), Err(Error::NotReset)));
+    v.reset(Some(0), None).unwrap();
+    let before = v.states();
+    assert!(matches!(
+        v.step(&[0.0; 11]),
+        Err(Error::BatchShape {
+            expected: [3, 4],
+            got: 11
+        })
+    ));
+    let mut bad = [0.0; 12];
+    bad[6] = f64::NAN;
+    let e = v.step(&bad).unwrap_err();
+    assert!(matches!(e, Error::Batch { env: 1, .. }), "{e:?}");
+    assert!(matches!(e.root(), Error::NonFiniteAction { index: 2, .. }));
+    assert!(v.reset(None, Some(&[true, false])).is_err());
+    assert_eq!(v.states(), before, "nothing moved");
+}
