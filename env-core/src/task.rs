@@ -201,6 +201,17 @@ impl<const L: usize> LaneReferences<L> {
         }
     }
 
+    /// Writes lane `l` for a reference that is `r` at all times.
+    pub fn set_constant_lane(&mut self, l: usize, r: &RefSample) {
+        for a in 0..3 {
+            self.position_in_world_m[a][l] = r.position_in_world_m[a];
+            self.velocity_in_world_mps[a][l] = r.velocity_in_world_mps[a];
+            for ahead in &mut self.ahead_in_world_m {
+                ahead[a][l] = r.position_in_world_m[a];
+            }
+        }
+    }
+
     /// Writes lane `l`: `current` is the sample at `t_secs`; the look-ahead points are sampled here.
     pub fn set_lane(
         &mut self,

@@ -30,7 +30,7 @@ use crate::integrator::Integrator;
 use crate::model::reduced::{LaneDrive, LaneScratch, rk_step_lanes};
 use crate::model::{FullModel, ModelConfig};
 use crate::params::QuadrotorParams;
-use crate::reference::{RefSample, Reference};
+use crate::reference::{RefSample, Reference, ReferenceConfig};
 use crate::state::{Command, PlantInput, STATE_DIM, State};
 use crate::task::{self, LaneReferences, RewardTerms, TerminationReason};
 use crate::wind::Wind;
@@ -67,6 +67,8 @@ pub struct Shared {
     pub full_motor_time_constant_secs: Option<f64>,
     /// Vector extension of the batched step.
     pub simd: SimdLevel,
+    /// The reference sample of a reference that depends neither on time nor on the seed (hover).
+    pub constant_reference: Option<RefSample>,
 }
 
 impl Shared {
@@ -89,6 +91,12 @@ impl Shared {
                 ModelConfig::Reduced => None,
             },
             simd,
+            constant_reference: match &config.scenario.reference {
+                ReferenceConfig::Hover { .. } => {
+                    Some(Reference::new(&config.scenario.reference, 0)?.sample(0.0))
+                }
+                _ => None,
+            },
             source,
             config,
         };
@@ -134,17 +142,38 @@ pub struct LaneEnv {
     episode_seed: Option<u64>,
     params: QuadrotorParams,
     full: Option<FullModel>,
-    rotor_speeds_radps: [f64; 4],
     wind: Wind,
     reference: Reference,
     base: Option<Box<dyn Expert>>,
     named: BTreeMap<String, Box<dyn Expert>>,
+}
+
+/// Where an env is in its episode.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+enum Phase {
+    /// Never reset.
+    #[default]
+    NotReset,
+    /// In an episode.
+    Running,
+    /// The episode ended (the scalar env, and SAME_STEP before its reset).
+    Finished,
+    /// The episode ended; the next step resets (NEXT_STEP).
+    PendingReset,
+}
+
+/// The per-env counters and flags that every step touches, kept together in the block (not in the large
+/// [`LaneEnv`]) so that a step reads few cache lines.
+#[derive(Debug, Clone, Copy, Default)]
+struct LaneHot {
     physics_step: u64,
     control_steps: u64,
-    finished: bool,
-    pending_reset: bool,
-    last_input: PlantInput,
+    phase: Phase,
+    /// Experts registered by `expert_action` follow this env's episodes.
+    has_named_experts: bool,
     wind_force_in_world_n: [f64; 3],
+    rotor_speeds_radps: [f64; 4],
+    last_input: PlantInput,
 }
 
 /// A read-only view of one env, for recorders and accessors.
@@ -195,6 +224,7 @@ pub struct BlockOutput<const L: usize> {
 #[derive(Debug, Clone)]
 pub struct Block<const L: usize> {
     lanes: Vec<LaneEnv>,
+    hot: [LaneHot; L],
     y: [[f64; L]; STATE_DIM],
     drive: LaneDrive<L>,
     scratch: LaneScratch<L>,
@@ -224,17 +254,10 @@ impl<const L: usize> Block<L> {
                 episode_seed: None,
                 params: scenario.params.clone(),
                 full: None,
-                rotor_speeds_radps: [0.0; 4],
                 wind: Wind::calm(),
                 reference: Reference::new(&scenario.reference, scenario.seed)?,
                 base: None,
                 named: BTreeMap::new(),
-                physics_step: 0,
-                control_steps: 0,
-                finished: false,
-                pending_reset: false,
-                last_input: PlantInput::default(),
-                wind_force_in_world_n: [0.0; 3],
             });
         }
         let mut drive = LaneDrive::<L>::default();
@@ -244,6 +267,7 @@ impl<const L: usize> Block<L> {
         let s0 = scenario.initial_state.to_array();
         Ok(Self {
             lanes,
+            hot: [LaneHot::default(); L],
             y: s0.map(|v| [v; L]),
             drive,
             scratch: LaneScratch::default(),
@@ -274,37 +298,39 @@ impl<const L: usize> Block<L> {
 
     /// The state of lane `l`.
     pub fn state(&self, l: usize) -> Option<State> {
-        let lane = self.lanes.get(l)?;
+        if l >= self.lanes.len() {
+            return None;
+        }
         let mut s = State::from_array(&std::array::from_fn(|k| self.y[k][l]));
-        s.rotor_speeds_radps = lane.rotor_speeds_radps;
+        s.rotor_speeds_radps = self.hot[l].rotor_speeds_radps;
         Some(s)
     }
 
-    fn lane_time_secs(shared: &Shared, lane: &LaneEnv) -> f64 {
-        lane.physics_step as f64 * shared.config.scenario.physics_dt_secs
+    fn lane_time_secs(&self, shared: &Shared, l: usize) -> f64 {
+        self.hot[l].physics_step as f64 * shared.config.scenario.physics_dt_secs
     }
 
     /// Whether lane `l` has been reset.
     pub fn is_reset(&self, l: usize) -> bool {
-        self.lanes.get(l).is_some_and(|e| e.episode_seed.is_some())
+        l < self.lanes.len() && self.hot[l].phase != Phase::NotReset
     }
 
     /// The view of lane `l`, `None` before its first reset.
     pub fn probe(&self, shared: &Shared, l: usize) -> Option<EnvProbe> {
         let lane = self.lanes.get(l)?;
         let episode_seed = lane.episode_seed?;
-        let t = Self::lane_time_secs(shared, lane);
+        let t = self.lane_time_secs(shared, l);
         Some(EnvProbe {
             time_secs: t,
             state: self.state(l)?,
             reference: lane.reference.sample(t),
-            last_input: lane.last_input,
+            last_input: self.hot[l].last_input,
             internals: lane.base.as_ref().map(|b| b.internals()),
-            wind_force_in_world_n: lane.wind_force_in_world_n,
+            wind_force_in_world_n: self.hot[l].wind_force_in_world_n,
             episode_seed,
             plant_mass_kg: lane.params.mass_kg,
             plant_hover_thrust_n: lane.params.hover_thrust_n(),
-            control_steps: lane.control_steps,
+            control_steps: self.hot[l].control_steps,
         })
     }
 
@@ -419,18 +445,17 @@ impl<const L: usize> Block<L> {
         for a in &mut self.previous_action {
             a[l] = 0.0;
         }
-        lane.rotor_speeds_radps = state.rotor_speeds_radps;
         lane.params = params;
         lane.full = full;
         lane.wind = wind;
         lane.reference = reference;
         lane.episode_seed = Some(episode_seed);
-        lane.physics_step = 0;
-        lane.control_steps = 0;
-        lane.finished = false;
-        lane.pending_reset = false;
-        lane.last_input = PlantInput::default();
-        lane.wind_force_in_world_n = [0.0; 3];
+        self.hot[l] = LaneHot {
+            phase: Phase::Running,
+            has_named_experts: !lane.named.is_empty(),
+            rotor_speeds_radps: state.rotor_speeds_radps,
+            ..LaneHot::default()
+        };
         Ok(())
     }
 
@@ -467,19 +492,40 @@ impl<const L: usize> Block<L> {
         self.observe(shared, &write);
     }
 
-    /// Samples the references of the lanes in `write` at their time and writes their observations.
-    fn observe(&mut self, shared: &Shared, write: &[bool; L]) {
+    /// Samples the references of the lanes in `lanes` at their time (the current sample and the look-ahead).
+    fn sample_references(&mut self, shared: &Shared, lanes: &[bool; L]) {
         let task = &shared.config.task;
+        if let Some(r) = &shared.constant_reference {
+            // A hover reference is the same at every time and in every episode: no env's sampler is read.
+            for l in 0..self.lanes.len() {
+                if lanes[l] {
+                    self.references.set_constant_lane(l, r);
+                }
+            }
+            return;
+        }
         for (l, lane) in self.lanes.iter().enumerate() {
-            if write[l] {
-                let t = Self::lane_time_secs(shared, lane);
+            if lanes[l] {
+                let t = self.hot[l].physics_step as f64 * shared.config.scenario.physics_dt_secs;
                 let now = lane.reference.sample(t);
                 self.references.set_lane(l, task, t, &now, &lane.reference);
             }
         }
+    }
+
+    /// Samples the references of the lanes in `write` and writes their observations.
+    fn observe(&mut self, shared: &Shared, write: &[bool; L]) {
+        self.sample_references(shared, write);
+        self.write_observations(shared, write);
+    }
+
+    /// Writes the observations of the lanes in `write` from the references sampled last.
+    #[inline(always)]
+    #[allow(clippy::inline_always)] // vectorised inside the step's target-feature copies
+    fn write_observations(&mut self, shared: &Shared, write: &[bool; L]) {
         let a = shared.action_size();
         task::observation_lanes(
-            task,
+            &shared.config.task,
             &self.y,
             &self.references,
             &self.previous_action[..a],
@@ -493,9 +539,21 @@ impl<const L: usize> Block<L> {
         let s = &shared.config.action_scaling;
         let mg = shared.nominal_hover_thrust_n;
         let [lo, hi] = shared.thrust_limits_n;
+        if shared.config.action_mode == ActionMode::ThrustAccel
+            && shared.full_motor_time_constant_secs.is_none()
+            && !self.hot[l].has_named_experts
+        {
+            // The common case reads nothing of the env but its hot counters.
+            let u = PlantInput {
+                thrust_n: (mg * (1.0 + a[0])).clamp(lo, hi),
+                angular_accel_radps2: [a[1], a[2], a[3]].map(|v| v * s.max_angular_accel_radps2),
+            };
+            self.hot[l].last_input = u;
+            return Ok(Command::Virtual(u));
+        }
         let state = self.state(l).ok_or(Error::NotReset)?;
+        let t = self.lane_time_secs(shared, l);
         let lane = &mut self.lanes[l];
-        let t = lane.physics_step as f64 * shared.config.scenario.physics_dt_secs;
         let needs_reference = lane.base.is_some() || !lane.named.is_empty();
         let reference = if needs_reference {
             lane.reference.sample(t)
@@ -547,7 +605,7 @@ impl<const L: usize> Block<L> {
             // A failure here cannot happen for a finite state; the expert then simply keeps its memory.
             let _ = e.control(t, &state, &reference);
         }
-        lane.last_input = PlantInput::from_array(match &lane.full {
+        self.hot[l].last_input = PlantInput::from_array(match &lane.full {
             None => command.to_array(),
             Some(m) => {
                 let rotor_cmd = match &command {
@@ -560,8 +618,24 @@ impl<const L: usize> Block<L> {
         Ok(command)
     }
 
-    /// One control step of every lane with its row of `actions` (`len × action_size`, row-major, finite).
+    /// One control step of every lane with its row of `actions` (`len × action_size`, row-major, finite),
+    /// compiled for the batch's vector extension.
+    #[allow(unsafe_code)]
     pub fn step(&mut self, shared: &Shared, actions: &[f64], mode: AutoresetMode) {
+        match shared.simd {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: a `SimdLevel` above Baseline is only ever chosen after `SimdLevel::detect` found it.
+            SimdLevel::Avx512 => unsafe { step_avx512(self, shared, actions, mode) },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: as above, for AVX2.
+            SimdLevel::Avx2 => unsafe { step_avx2(self, shared, actions, mode) },
+            SimdLevel::Baseline => self.step_impl(shared, actions, mode),
+        }
+    }
+
+    #[inline(always)]
+    #[allow(clippy::inline_always)] // inlined into each target-feature copy
+    fn step_impl(&mut self, shared: &Shared, actions: &[f64], mode: AutoresetMode) {
         self.out.error = None;
         self.out.final_observations.clear();
         let n_act = shared.action_size();
@@ -569,12 +643,13 @@ impl<const L: usize> Block<L> {
         let mut write = [false; L];
         let mut commands = [Command::Virtual(PlantInput::default()); L];
         for l in 0..self.lanes.len() {
-            let lane = &self.lanes[l];
-            if lane.episode_seed.is_none() {
+            let hot = self.hot[l];
+            if hot.phase == Phase::NotReset {
                 self.out.error.get_or_insert((l, Error::NotReset));
                 continue;
             }
-            if lane.pending_reset || (lane.finished && mode != AutoresetMode::Disabled) {
+            let ended = hot.phase == Phase::Finished;
+            if hot.phase == Phase::PendingReset || (ended && mode != AutoresetMode::Disabled) {
                 match self.reset_lane(shared, l, None) {
                     Ok(_) => {
                         self.clear_result(l);
@@ -586,7 +661,7 @@ impl<const L: usize> Block<L> {
                 }
                 continue;
             }
-            if lane.finished {
+            if ended {
                 self.out.error.get_or_insert((l, Error::EpisodeOver));
                 continue;
             }
@@ -609,16 +684,15 @@ impl<const L: usize> Block<L> {
             }
         }
         let diverged = self.physics(shared, &commands, &stepping);
-        // Termination, reward and observation over all lanes at once.
-        let task = &shared.config.task;
-        for (l, lane) in self.lanes.iter_mut().enumerate() {
+        for l in 0..L {
             if stepping[l] {
-                lane.control_steps += 1;
-                let t = lane.physics_step as f64 * shared.config.scenario.physics_dt_secs;
-                let now = lane.reference.sample(t);
-                self.references.set_lane(l, task, t, &now, &lane.reference);
+                self.hot[l].control_steps += 1;
             }
         }
+        // Termination, reward and observation over all lanes at once; the lanes reset above (NEXT_STEP) have
+        // their references sampled with their observation.
+        self.sample_references(shared, &stepping);
+        let task = &shared.config.task;
         let mut reasons = task::termination_lanes(task, &self.y, &self.references, &stepping);
         for l in 0..L {
             if diverged[l] {
@@ -642,24 +716,28 @@ impl<const L: usize> Block<L> {
             for k in 0..n_act {
                 self.previous_action[k][l] = self.action[k][l];
             }
-            let lane = &mut self.lanes[l];
-            let truncated = !terminated[l] && lane.control_steps >= shared.max_control_steps;
+            let hot = &mut self.hot[l];
+            let truncated = !terminated[l] && hot.control_steps >= shared.max_control_steps;
             self.out.terms[l] = terms[l];
             self.out.terminated[l] = terminated[l];
             self.out.truncated[l] = truncated;
             self.out.reasons[l] = reasons[l];
-            lane.finished = terminated[l] || truncated;
-            done[l] = lane.finished;
-            write[l] = true;
-        }
-        self.observe(shared, &write);
-        match mode {
-            AutoresetMode::Disabled => {}
-            AutoresetMode::NextStep => {
-                for l in 0..self.lanes.len() {
-                    self.lanes[l].pending_reset = done[l];
-                }
+            done[l] = terminated[l] || truncated;
+            if done[l] {
+                hot.phase = if mode == AutoresetMode::NextStep {
+                    Phase::PendingReset
+                } else {
+                    Phase::Finished
+                };
             }
+        }
+        self.sample_references(shared, &write);
+        for l in 0..L {
+            write[l] |= stepping[l];
+        }
+        self.write_observations(shared, &write);
+        match mode {
+            AutoresetMode::Disabled | AutoresetMode::NextStep => {}
             AutoresetMode::SameStep => {
                 if done.iter().any(|d| *d) {
                     let n = shared.observation_size();
@@ -725,6 +803,7 @@ impl<const L: usize> Block<L> {
             scenario.integrator,
             scenario.control_decimation,
             dt,
+            scenario.wind.is_empty(),
         );
         diverged
     }
@@ -742,12 +821,13 @@ impl<const L: usize> Block<L> {
             return false;
         };
         let lane = &mut self.lanes[l];
+        let hot = &mut self.hot[l];
         let Some(model) = &lane.full else {
             return false;
         };
         let mut diverged = false;
         for _ in 0..decimation {
-            let t = lane.physics_step as f64 * dt;
+            let t = hot.physics_step as f64 * dt;
             let force = lane.wind.sample(t, dt);
             let rotor_cmd = match command {
                 Command::Virtual(u) => model.rotor_command_from_virtual(&state, u),
@@ -759,10 +839,10 @@ impl<const L: usize> Block<L> {
                 break;
             }
             state = next;
-            lane.physics_step += 1;
-            lane.wind_force_in_world_n = force;
+            hot.physics_step += 1;
+            hot.wind_force_in_world_n = force;
         }
-        lane.rotor_speeds_radps = state.rotor_speeds_radps;
+        hot.rotor_speeds_radps = state.rotor_speeds_radps;
         let y = state.to_array();
         for k in 0..STATE_DIM {
             self.y[k][l] = y[k];
@@ -779,17 +859,21 @@ impl<const L: usize> Block<L> {
     /// [`Error::NotReset`], [`Error::UnknownExpert`], or [`Error::InvalidMode`] for `gains` with an expert
     /// that has no PD-SMC gains.
     pub fn expert_action(&mut self, shared: &Shared, l: usize, name: &str) -> Result<Vec<f64>> {
-        let state = self.state(l).ok_or(Error::NotReset)?;
-        let lane = self.lanes.get_mut(l).ok_or(Error::NotReset)?;
-        if lane.episode_seed.is_none() {
+        if !self.is_reset(l) {
             return Err(Error::NotReset);
         }
-        let t = lane.physics_step as f64 * shared.config.scenario.physics_dt_secs;
+        let state = self.state(l).ok_or(Error::NotReset)?;
+        let t = self.lane_time_secs(shared, l);
+        let lane = self.lanes.get_mut(l).ok_or(Error::NotReset)?;
         let reference = lane.reference.sample(t);
         // Evaluate a copy: asking must not advance the expert (it is advanced once per `step`).
         let mut expert = match lane.named.entry(name.to_string()) {
             Entry::Occupied(known) => known.get().clone(),
-            Entry::Vacant(slot) => slot.insert(shared.named_expert(name)?).clone(),
+            Entry::Vacant(slot) => {
+                let expert = slot.insert(shared.named_expert(name)?).clone();
+                self.hot[l].has_named_experts = true;
+                expert
+            }
         };
         let u = expert.control(t, &state, &reference)?;
         let s = shared.config.action_scaling;
@@ -855,6 +939,28 @@ impl<const L: usize> Block<L> {
     }
 }
 
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn step_avx2<const L: usize>(
+    block: &mut Block<L>,
+    shared: &Shared,
+    actions: &[f64],
+    mode: AutoresetMode,
+) {
+    block.step_impl(shared, actions, mode);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn step_avx512<const L: usize>(
+    block: &mut Block<L>,
+    shared: &Shared,
+    actions: &[f64],
+    mode: AutoresetMode,
+) {
+    block.step_impl(shared, actions, mode);
+}
+
 /// The reduced model's decimation loop over all lanes. Lanes that do not step (padding, resets, errors)
 /// and lanes that diverge are put back after every sub-step, so they keep their state.
 #[inline(always)]
@@ -867,16 +973,25 @@ fn physics_reduced<const L: usize>(
     integrator: Integrator,
     decimation: u32,
     dt: f64,
+    calm: bool,
 ) {
     let mut active = *stepping;
     let all_active = block.lanes.len() == L && active.iter().all(|a| *a);
     let mut forces = [[0.0; 3]; L];
     for _ in 0..decimation {
-        for (l, lane) in block.lanes.iter_mut().enumerate() {
-            if active[l] {
-                let t = lane.physics_step as f64 * dt;
-                forces[l] = lane.wind.sample(t, dt);
-                block.drive.set_input(l, &inputs[l], forces[l]);
+        if calm {
+            for l in 0..L {
+                if active[l] {
+                    block.drive.set_input(l, &inputs[l], [0.0; 3]);
+                }
+            }
+        } else {
+            for (l, lane) in block.lanes.iter_mut().enumerate() {
+                if active[l] {
+                    let t = block.hot[l].physics_step as f64 * dt;
+                    forces[l] = lane.wind.sample(t, dt);
+                    block.drive.set_input(l, &inputs[l], forces[l]);
+                }
             }
         }
         let before = block.y;
@@ -891,13 +1006,13 @@ fn physics_reduced<const L: usize>(
         for l in 0..L {
             restore[l] = !active[l];
         }
-        for (l, lane) in block.lanes.iter_mut().enumerate() {
+        for l in 0..block.lanes.len() {
             if !active[l] {
                 continue;
             }
             if finite_lane(&block.y, l) {
-                lane.physics_step += 1;
-                lane.wind_force_in_world_n = forces[l];
+                block.hot[l].physics_step += 1;
+                block.hot[l].wind_force_in_world_n = forces[l];
             } else {
                 active[l] = false;
                 diverged[l] = true;
@@ -928,25 +1043,26 @@ fn physics_reduced_dispatch<const L: usize>(
     integrator: Integrator,
     decimation: u32,
     dt: f64,
+    calm: bool,
 ) {
     match simd {
         #[cfg(target_arch = "x86_64")]
         // SAFETY: a `SimdLevel` above Baseline is only ever chosen after `SimdLevel::detect` found the feature.
         SimdLevel::Avx512 => unsafe {
             physics_reduced_avx512(
-                block, inputs, stepping, diverged, integrator, decimation, dt,
+                block, inputs, stepping, diverged, integrator, decimation, dt, calm,
             );
         },
         #[cfg(target_arch = "x86_64")]
         // SAFETY: as above, for AVX2.
         SimdLevel::Avx2 => unsafe {
             physics_reduced_avx2(
-                block, inputs, stepping, diverged, integrator, decimation, dt,
+                block, inputs, stepping, diverged, integrator, decimation, dt, calm,
             );
         },
         SimdLevel::Baseline => {
             physics_reduced(
-                block, inputs, stepping, diverged, integrator, decimation, dt,
+                block, inputs, stepping, diverged, integrator, decimation, dt, calm,
             );
         }
     }
@@ -963,9 +1079,10 @@ fn physics_reduced_avx2<const L: usize>(
     integrator: Integrator,
     decimation: u32,
     dt: f64,
+    calm: bool,
 ) {
     physics_reduced(
-        block, inputs, stepping, diverged, integrator, decimation, dt,
+        block, inputs, stepping, diverged, integrator, decimation, dt, calm,
     );
 }
 
@@ -980,8 +1097,9 @@ fn physics_reduced_avx512<const L: usize>(
     integrator: Integrator,
     decimation: u32,
     dt: f64,
+    calm: bool,
 ) {
     physics_reduced(
-        block, inputs, stepping, diverged, integrator, decimation, dt,
+        block, inputs, stepping, diverged, integrator, decimation, dt, calm,
     );
 }
