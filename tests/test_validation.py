@@ -81,8 +81,8 @@ def test_the_same_failure_raises_the_same_class_from_the_scalar_and_the_vector_e
     with pytest.raises(quadgym.ActionError) as from_vector:
         vector.step(np.where(np.arange(12).reshape(3, 4) == 5, math.nan, 0.0))
     assert type(from_scalar.value) is type(from_vector.value)
-    # The same check inside the batch, in Rust (the Python layer's own check bypassed): the failing env's error
-    # keeps its class through the batch instead of becoming a ConfigError.
+    # The check is Rust's, for both: the failing env's error keeps its class through the batch instead of becoming a
+    # ConfigError, and names the env and the component.
     bad = np.zeros((3, 4))
     bad[2, 1] = math.nan
     with pytest.raises(quadgym.ActionError, match="env 2: action component 1 is NaN"):

@@ -172,6 +172,8 @@ impl RewardTerms {
     }
 }
 
+#[inline(always)]
+#[allow(clippy::inline_always)]
 fn clip(v: f64) -> f32 {
     // Clipping in f64 first keeps the cast in range.
     #[allow(clippy::cast_possible_truncation)]
@@ -249,36 +251,52 @@ pub fn observation_lanes<const L: usize>(
 ) {
     let n = config.observation_size(previous_action.len());
     let h = config.lookahead_steps;
-    let mut trig = [[0.0; L]; 6];
-    for a in 0..3 {
-        let (sin, cos) = crate::math::sin_cos_lanes(&y[3 + a]);
-        trig[2 * a] = sin;
-        trig[2 * a + 1] = cos;
-    }
-    for l in 0..L {
-        if !write[l] {
-            continue;
-        }
-        let row = &mut out[l * n..(l + 1) * n];
-        for a in 0..3 {
-            row[a] = clip(references.position_in_world_m[a][l] - y[a][l]);
-            row[3 + a] = clip(references.velocity_in_world_mps[a][l] - y[6 + a][l]);
-            row[12 + a] = clip(y[9 + a][l]);
-        }
-        for (k, t) in trig.iter().enumerate() {
-            row[6 + k] = clip(t[l]);
-        }
-        for (k, ahead) in references.ahead_in_world_m.iter().enumerate() {
-            for a in 0..3 {
-                row[15 + 3 * k + a] = clip(ahead[a][l] - y[a][l]);
+    // Each component is computed over all lanes at once (vectorised), then scattered into the rows.
+    let scatter = |out: &mut [f32], c: usize, v: &[f32; L]| {
+        for l in 0..L {
+            if write[l] {
+                out[l * n + c] = v[l];
             }
         }
-        for (k, p) in previous_action.iter().enumerate() {
-            #[allow(clippy::cast_possible_truncation)]
-            let v = p[l].clamp(-1.0, 1.0) as f32;
-            row[15 + 3 * h + k] = v;
+    };
+    for a in 0..3 {
+        scatter(
+            out,
+            a,
+            &clip_lanes(&std::array::from_fn(|l| {
+                references.position_in_world_m[a][l] - y[a][l]
+            })),
+        );
+        scatter(
+            out,
+            3 + a,
+            &clip_lanes(&std::array::from_fn(|l| {
+                references.velocity_in_world_mps[a][l] - y[6 + a][l]
+            })),
+        );
+        let (sin, cos) = crate::math::sin_cos_lanes(&y[3 + a]);
+        scatter(out, 6 + 2 * a, &clip_lanes(&sin));
+        scatter(out, 7 + 2 * a, &clip_lanes(&cos));
+        scatter(out, 12 + a, &clip_lanes(&y[9 + a]));
+    }
+    for (k, ahead) in references.ahead_in_world_m.iter().enumerate() {
+        for a in 0..3 {
+            let v = clip_lanes(&std::array::from_fn(|l| ahead[a][l] - y[a][l]));
+            scatter(out, 15 + 3 * k + a, &v);
         }
     }
+    for (k, p) in previous_action.iter().enumerate() {
+        #[allow(clippy::cast_possible_truncation)]
+        let v: [f32; L] = std::array::from_fn(|l| p[l].clamp(-1.0, 1.0) as f32);
+        scatter(out, 15 + 3 * h + k, &v);
+    }
+}
+
+/// [`clip`] over lanes.
+#[inline(always)]
+#[allow(clippy::inline_always)]
+fn clip_lanes<const L: usize>(v: &[f64; L]) -> [f32; L] {
+    std::array::from_fn(|l| clip(v[l]))
 }
 
 fn lanes_of(state: &State) -> [[f64; 1]; STATE_DIM] {
@@ -319,12 +337,18 @@ pub fn termination_lanes<const L: usize>(
             e2[l] += d * d;
         }
     }
+    let mut non_finite = [false; L];
+    for component in y {
+        for l in 0..L {
+            non_finite[l] |= !component[l].is_finite();
+        }
+    }
     let mut out = [None; L];
     for l in 0..L {
         if !check[l] {
             continue;
         }
-        out[l] = if (0..STATE_DIM).any(|k| !y[k][l].is_finite()) {
+        out[l] = if non_finite[l] {
             Some(TerminationReason::NonFiniteState)
         } else if y[2][l] < config.ground_z_m {
             Some(TerminationReason::BelowGround)

@@ -172,3 +172,67 @@ fn bad_batches_are_rejected_before_anything_moves() {
     assert!(v.reset(None, Some(&[true, false])).is_err());
     assert_eq!(v.states(), before, "nothing moved");
 }
+
+#[test]
+fn a_diverging_env_terminates_with_a_finite_state_and_alone() {
+    // An absurd drag makes the explicit integration blow up (a stiff plant): the velocity overflows.
+    let mut c = config(1.0);
+    c.scenario.params.translational_drag_n_s_per_m = [1e300; 3];
+    c.randomisation.start_velocity_spread_mps = 0.2;
+    let mut scalar = env(c.clone());
+    scalar.reset(Some(0)).unwrap();
+    let r = (0..20)
+        .map(|_| scalar.step(&[0.0; 4]).unwrap())
+        .find(|r| r.terminated)
+        .unwrap();
+    assert_eq!(
+        r.reason,
+        Some(quadgym_env_core::task::TerminationReason::NonFiniteState)
+    );
+    assert!(
+        scalar.state().unwrap().is_finite(),
+        "the last finite state is kept"
+    );
+    assert!(r.observation.iter().all(|v| v.is_finite()));
+    assert!(r.reward.is_finite());
+    // The same in a batch: every env diverges, and each ends with the same reason and finite outputs.
+    let batch = BatchConfig {
+        threads: Some(1),
+        max_simd: None,
+    };
+    let mut v =
+        VecQuadEnv::new(&c, Arc::new(NoExperts), 9, batch, AutoresetMode::SameStep).unwrap();
+    v.reset(Some(0), None).unwrap();
+    let out = v.step(&[0.0; 36]).unwrap();
+    assert!(out.observations.iter().all(|x| x.is_finite()));
+    assert!(out.rewards.iter().all(|x| x.is_finite()));
+    assert!(
+        out.reasons
+            .iter()
+            .all(|r| *r == Some(quadgym_env_core::task::TerminationReason::NonFiniteState))
+    );
+    assert!(v.states().iter().all(quadgym_env_core::State::is_finite));
+    // In a batch, only the env that ends is affected: its neighbours in the SIMD block go on.
+    c.scenario.params.translational_drag_n_s_per_m = [0.0; 3];
+    c.randomisation.start_velocity_spread_mps = 0.0;
+    c.action_scaling.max_angular_accel_radps2 = 1e307;
+    let batch = BatchConfig {
+        threads: Some(1),
+        max_simd: None,
+    };
+    let mut v =
+        VecQuadEnv::new(&c, Arc::new(NoExperts), 8, batch, AutoresetMode::NextStep).unwrap();
+    v.reset(Some(0), None).unwrap();
+    let mut actions = vec![0.0; 32];
+    actions[4 * 3 + 1] = 1.0;
+    let mut ended = false;
+    for _ in 0..20 {
+        let out = v.step(&actions).unwrap();
+        assert!(out.observations.iter().all(|x| x.is_finite()));
+        ended |= out.terminated[3];
+        for i in [0, 1, 2, 4, 5, 6, 7] {
+            assert!(!out.terminated[i], "env {i} is not touched by env 3");
+        }
+    }
+    assert!(ended, "env 3 tilted past the limit");
+}

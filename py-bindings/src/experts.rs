@@ -334,3 +334,9 @@ pub fn plot_lines<'py>(
         quadgym_baselines::plots::draw_lines(&path, title, x_label, y_label, &lines)
     })
 }
+
+/// Benchmark helper: the widest vector extension that the batched env's step uses on this CPU.
+#[pyfunction]
+pub fn _simd_level() -> String {
+    format!("{:?}", quadgym_env_core::SimdLevel::detect()).to_lowercase()
+}

@@ -1,8 +1,10 @@
 //! # quadgym-py: the private compiled module `quadgym._core`
 //!
-//! **Data flow.** Python (`quadgym/envs.py`, `quadgym/experts.py`) builds a JSON config and calls a class here;
-//! numpy arrays are converted at the edge; the work is done by plain Rust functions of `quadgym-baselines`
-//! (`env::QuadEnv`, the experts, the metrics) and `quadgym-env-core`; results come back as fresh numpy arrays.
+//! **Data flow.** Python (`quadgym/envs.py`, `quadgym/vector.py`) hands its keyword arguments over as JSON
+//! (`options.rs` resolves them with `quadgym_env_core::options`) and calls a class here; numpy arrays are
+//! converted at the edge; the work is done by plain Rust: the environment of `quadgym-env-core` (`QuadEnv`,
+//! `VecQuadEnv`) with the experts of `quadgym-baselines` (`PaperExperts`), the experts and metrics of
+//! `quadgym-baselines`, and the recorder of `quadgym-logs`; results come back as fresh numpy arrays.
 //! Every error and every panic is turned into a `quadgym.errors.QuadgymError` subclass (`errors::guard`).
 //! Files mirror the Rust areas: `env.rs` (environments), `experts.rs` (controllers and metrics), `vector.rs` (batched envs),
 //! `record.rs` (episode recording into `quadgym-logs`), `errors.rs`.
@@ -39,5 +41,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(experts::plot_lines, m)?)?;
     m.add_function(wrap_pyfunction!(experts::_raise_panic_for_tests, m)?)?;
     m.add_function(wrap_pyfunction!(experts::_bench_raw_batch, m)?)?;
+    m.add_function(wrap_pyfunction!(experts::_simd_level, m)?)?;
     Ok(())
 }

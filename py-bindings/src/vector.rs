@@ -201,12 +201,15 @@ impl PyQuadVecEnv {
                 ),
             ));
         }
-        let flat: Vec<f64> = match actions.as_slice() {
-            Ok(s) => s.to_vec(),
-            Err(_) => actions.as_array().iter().copied().collect(),
+        let copied: Vec<f64>;
+        let flat = if let Ok(s) = actions.as_slice() {
+            s
+        } else {
+            copied = actions.as_array().iter().copied().collect();
+            &copied
         };
         let env = &mut self.0;
-        let out = guard_detached(py, || env.step(&flat))?;
+        let out = guard_detached(py, || env.step(flat))?;
         self.record(py, &out, Event::Step)?;
         to_python(py, out, n, o)
     }

@@ -235,10 +235,6 @@ pub struct Block<const L: usize> {
     pub out: BlockOutput<L>,
 }
 
-fn finite_lane<const L: usize>(y: &[[f64; L]; STATE_DIM], l: usize) -> bool {
-    (0..STATE_DIM).all(|k| y[k][l].is_finite())
-}
-
 impl<const L: usize> Block<L> {
     /// `count` (1..=L) envs of `shared`, not reset yet.
     ///
@@ -539,18 +535,7 @@ impl<const L: usize> Block<L> {
         let s = &shared.config.action_scaling;
         let mg = shared.nominal_hover_thrust_n;
         let [lo, hi] = shared.thrust_limits_n;
-        if shared.config.action_mode == ActionMode::ThrustAccel
-            && shared.full_motor_time_constant_secs.is_none()
-            && !self.hot[l].has_named_experts
-        {
-            // The common case reads nothing of the env but its hot counters.
-            let u = PlantInput {
-                thrust_n: (mg * (1.0 + a[0])).clamp(lo, hi),
-                angular_accel_radps2: [a[1], a[2], a[3]].map(|v| v * s.max_angular_accel_radps2),
-            };
-            self.hot[l].last_input = u;
-            return Ok(Command::Virtual(u));
-        }
+
         let state = self.state(l).ok_or(Error::NotReset)?;
         let t = self.lane_time_secs(shared, l);
         let lane = &mut self.lanes[l];
@@ -642,6 +627,10 @@ impl<const L: usize> Block<L> {
         let mut stepping = [false; L];
         let mut write = [false; L];
         let mut commands = [Command::Virtual(PlantInput::default()); L];
+        // Thrust-accel on the reduced model maps actions to inputs without reading anything of the env.
+        let direct = shared.config.action_mode == ActionMode::ThrustAccel
+            && shared.full_motor_time_constant_secs.is_none();
+        let mut direct_lanes = [false; L];
         for l in 0..self.lanes.len() {
             let hot = self.hot[l];
             if hot.phase == Phase::NotReset {
@@ -667,19 +656,39 @@ impl<const L: usize> Block<L> {
             }
             let row = &actions[l * n_act..(l + 1) * n_act];
             let mut a = [0.0; MAX_ACTION];
-            for (dst, v) in a.iter_mut().zip(row) {
-                *dst = v.clamp(-1.0, 1.0);
+            for (k, v) in row.iter().enumerate() {
+                a[k] = v.clamp(-1.0, 1.0);
+                self.action[k][l] = a[k];
+            }
+            if direct && !hot.has_named_experts {
+                direct_lanes[l] = true;
+                stepping[l] = true;
+                continue;
             }
             match self.command(shared, l, &a) {
                 Ok(c) => {
                     commands[l] = c;
                     stepping[l] = true;
-                    for k in 0..n_act {
-                        self.action[k][l] = a[k];
-                    }
                 }
                 Err(e) => {
                     self.out.error.get_or_insert((l, e));
+                }
+            }
+        }
+        if direct {
+            // The thrust-accel map over the lanes that have no expert to advance.
+            let s = &shared.config.action_scaling;
+            let (mg, [lo, hi]) = (shared.nominal_hover_thrust_n, shared.thrust_limits_n);
+            for l in 0..L {
+                if direct_lanes[l] {
+                    let u = PlantInput {
+                        thrust_n: (mg * (1.0 + self.action[0][l])).clamp(lo, hi),
+                        angular_accel_radps2: std::array::from_fn(|i| {
+                            self.action[i + 1][l] * s.max_angular_accel_radps2
+                        }),
+                    };
+                    commands[l] = Command::Virtual(u);
+                    self.hot[l].last_input = u;
                 }
             }
         }
@@ -1006,17 +1015,23 @@ fn physics_reduced<const L: usize>(
         for l in 0..L {
             restore[l] = !active[l];
         }
+        let mut non_finite = [false; L];
+        for component in &block.y {
+            for l in 0..L {
+                non_finite[l] |= !component[l].is_finite();
+            }
+        }
         for l in 0..block.lanes.len() {
             if !active[l] {
                 continue;
             }
-            if finite_lane(&block.y, l) {
-                block.hot[l].physics_step += 1;
-                block.hot[l].wind_force_in_world_n = forces[l];
-            } else {
+            if non_finite[l] {
                 active[l] = false;
                 diverged[l] = true;
                 restore[l] = true;
+            } else {
+                block.hot[l].physics_step += 1;
+                block.hot[l].wind_force_in_world_n = forces[l];
             }
         }
         if !all_active || restore.iter().any(|r| *r) {

@@ -14,6 +14,7 @@ __all__ = [
     "__version__",
     "_bench_raw_batch",
     "_raise_panic_for_tests",
+    "_simd_level",
     "benchmark_metrics",
     "env_spaces",
     "episode_metrics",
@@ -112,6 +113,7 @@ def plot_lines(
 ) -> None: ...
 def _raise_panic_for_tests() -> None: ...
 def _bench_raw_batch(num_envs: int, steps: int, threads: int) -> float: ...
+def _simd_level() -> str: ...
 
 # (observations, rewards, terminated, truncated, reward terms, (env, termination reason), (env, final observation))
 _BatchResult: TypeAlias = tuple[

@@ -61,17 +61,15 @@ def batch_config(
 
 
 def validated_actions(actions: Any, shape: tuple[int, ...]) -> NDArray[np.float64]:
-    """``actions`` as a contiguous float64 array of ``shape`` (num_envs, action_size), or an ActionError."""
+    """``actions`` as a contiguous float64 array of ``shape`` (num_envs, action_size), or an ActionError for a
+    wrong dtype or shape."""
     arr = np.asarray(actions)
     if arr.dtype.kind not in "fiu":
         raise ActionError(f"actions must be a real numeric array of shape {shape}, got dtype {arr.dtype}")
     if arr.shape != shape:
         raise ActionError(f"actions must have shape {shape}, got {arr.shape}")
-    arr = np.ascontiguousarray(arr, dtype=np.float64)
-    if not np.all(np.isfinite(arr)):
-        env, comp = np.argwhere(~np.isfinite(arr))[0]
-        raise ActionError(f"action of env {env}, component {comp} is {arr[env, comp]}; actions must be finite")
-    return arr
+    # Finiteness is checked once, in Rust, which names the env and the component.
+    return np.ascontiguousarray(arr, dtype=np.float64)
 
 
 class QuadgymVectorEnv(gym.vector.VectorEnv[NDArray[np.float32], NDArray[np.float32], NDArray[np.float32]]):
