@@ -100,9 +100,8 @@ def bench_numpy(num_envs: int | None, steps: int) -> float:
 
 def bench_sb3(steps: int, threads: int) -> dict[str, float]:
     """PPO on 8 Track-v0 envs; the env's share is the time inside reset and step_wait."""
-    from stable_baselines3 import PPO
-
     from quadgym.sb3 import QuadgymVecEnv
+    from stable_baselines3 import PPO
 
     class Timed(QuadgymVecEnv):
         env_secs = 0.0
