@@ -1,6 +1,7 @@
 //! Env-steps per second of the batched env without Python: `cargo run --release --example env_throughput --
-//! [NUM_ENVS] [THREADS] [DECIMATION] [STEPS]` (defaults 1024, 2, 1, 2000), `quadgym/Hover-v0`'s options
-//! with the reduced model and random actions in [−0.05, 0.05].
+//! [NUM_ENVS] [THREADS] [DECIMATION] [STEPS] [PRESET]` (defaults 1024, 2, 1, 2000, `hover`): a registered id's
+//! options (`hover`, `track`, `paper-arc`) with the reduced model, physics dt 1 ms and random actions in
+//! [−0.05, 0.05].
 
 use std::sync::Arc;
 use std::time::Instant;
@@ -11,8 +12,11 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let args: Vec<usize> = std::env::args()
-        .skip(1)
+    let raw: Vec<String> = std::env::args().skip(1).collect();
+    let preset = raw.get(4).cloned().unwrap_or_else(|| "hover".into());
+    let args: Vec<usize> = raw
+        .iter()
+        .take(4)
         .map(|a| a.parse())
         .collect::<Result<_, _>>()?;
     let arg = |i: usize, default: usize| args.get(i).copied().unwrap_or(default);
@@ -23,7 +27,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "episode_secs": 10.0,
     });
     let given = given.as_object().cloned().unwrap_or_default();
-    let (_, config) = options::resolve("hover", &given)?;
+    let (_, config) = options::resolve(&preset, &given)?;
     let batch = BatchConfig {
         threads: Some(threads),
         max_simd: None,
@@ -54,7 +58,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     #[allow(clippy::cast_precision_loss)]
     let rate = (num_envs * steps) as f64 / secs;
     println!(
-        "{num_envs} envs, {} threads, decimation {decimation}, {:?}: {rate:.0} env-steps/s",
+        "{preset}: {num_envs} envs, {} threads, decimation {decimation}, {:?}: {rate:.0} env-steps/s",
         env.threads(),
         env.simd_level()
     );

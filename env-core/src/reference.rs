@@ -57,7 +57,7 @@ pub struct Waypoint {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RandomSmoothConfig {
-    /// Sinusoids per axis. Default 3.
+    /// Sinusoids per axis, 1 to [`MAX_HARMONICS`] (16). Default 3.
     pub harmonics: usize,
     /// Largest total amplitude per axis (x, y, z), m; each harmonic gets a random share. Default (1.5, 1.5, 0.5).
     pub max_amplitude_m: [f64; 3],
@@ -260,10 +260,10 @@ impl ReferenceConfig {
                 Ok(())
             }
             Self::RandomSmooth(c) => {
-                if c.harmonics == 0 {
+                if c.harmonics == 0 || c.harmonics > MAX_HARMONICS {
                     return Err(Error::InvalidConfig {
                         field: "reference.harmonics".into(),
-                        reason: "must be >= 1".into(),
+                        reason: format!("{} must be in 1..={MAX_HARMONICS}", c.harmonics),
                     });
                 }
                 finite("max_amplitude_m", &c.max_amplitude_m)?;
@@ -296,6 +296,113 @@ struct Harmonic {
     phase_rad: f64,
 }
 
+/// The harmonics of the four channels (x, y, z, yaw) one after another, structure of arrays in SIMD chunks
+/// (padding has zero amplitude), with `sin φ` precomputed: one [`crate::math::sin_cos_lanes`] call per chunk
+/// samples them all.
+#[derive(Clone, Debug, PartialEq)]
+struct Harmonics {
+    chunks: Vec<HarmonicChunk>,
+    /// Harmonics of channel c are the flat indices `starts[c]..starts[c + 1]`.
+    starts: [usize; 5],
+}
+
+const CHUNK: usize = 8;
+
+/// Most chunks: three axes of at most [`MAX_HARMONICS`] and one yaw harmonic.
+const MAX_CHUNKS: usize = (3 * MAX_HARMONICS + 1).div_ceil(CHUNK);
+
+/// Most harmonics per axis of the random reference.
+pub const MAX_HARMONICS: usize = 16;
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct HarmonicChunk {
+    amplitude: [f64; CHUNK],
+    angular_rate_radps: [f64; CHUNK],
+    phase_rad: [f64; CHUNK],
+    sin_phase: [f64; CHUNK],
+}
+
+impl Harmonics {
+    fn new(channels: [&[Harmonic]; 4]) -> Self {
+        let flat: Vec<Harmonic> = channels.iter().flat_map(|c| c.iter().copied()).collect();
+        let mut starts = [0; 5];
+        for (c, ch) in channels.iter().enumerate() {
+            starts[c + 1] = starts[c] + ch.len();
+        }
+        let chunks = flat
+            .chunks(CHUNK)
+            .map(|c| {
+                let get = |f: &dyn Fn(&Harmonic) -> f64| -> [f64; CHUNK] {
+                    std::array::from_fn(|k| c.get(k).map_or(0.0, f))
+                };
+                HarmonicChunk {
+                    amplitude: get(&|h| h.amplitude),
+                    angular_rate_radps: get(&|h| h.angular_rate_radps),
+                    phase_rad: get(&|h| h.phase_rad),
+                    // The same kernel as the samples, so that the reference starts exactly at its centre.
+                    sin_phase: get(&|h| crate::math::sin_cos(h.phase_rad).0),
+                }
+            })
+            .collect();
+        Self { chunks, starts }
+    }
+
+    /// [`Self::sample_impl`] compiled for the widest vector extension of this CPU (the same bits at every
+    /// level: the same IEEE operations in the same order).
+    #[allow(unsafe_code)]
+    fn sample(&self, t: f64) -> [(f64, f64, f64); 4] {
+        match crate::batch::SimdLevel::detect() {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: `detect` returned Avx512 only after `is_x86_feature_detected!("avx512f")`.
+            crate::batch::SimdLevel::Avx512 => unsafe { self.sample_avx512(t) },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: as above, for AVX2.
+            crate::batch::SimdLevel::Avx2 => unsafe { self.sample_avx2(t) },
+            crate::batch::SimdLevel::Baseline => self.sample_impl(t),
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    fn sample_avx512(&self, t: f64) -> [(f64, f64, f64); 4] {
+        self.sample_impl(t)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn sample_avx2(&self, t: f64) -> [(f64, f64, f64); 4] {
+        self.sample_impl(t)
+    }
+
+    /// (position, velocity, acceleration) of each channel at `t`: `Σ a (sin(ωt + φ) − sin φ)` and its
+    /// derivatives, so that the trajectory passes through its start at t = 0.
+    #[inline(always)]
+    #[allow(clippy::inline_always)] // inlined into each target-feature copy
+    fn sample_impl(&self, t: f64) -> [(f64, f64, f64); 4] {
+        let mut sin = [[0.0; CHUNK]; MAX_CHUNKS];
+        let mut cos = [[0.0; CHUNK]; MAX_CHUNKS];
+        for (c, h) in self.chunks.iter().enumerate().take(MAX_CHUNKS) {
+            let mut arg = [0.0; CHUNK];
+            for k in 0..CHUNK {
+                arg[k] = h.angular_rate_radps[k] * t + h.phase_rad[k];
+            }
+            (sin[c], cos[c]) = crate::math::sin_cos_lanes(&arg);
+        }
+        let mut out = [(0.0, 0.0, 0.0); 4];
+        for (channel, (p, v, a)) in out.iter_mut().enumerate() {
+            for i in self.starts[channel]..self.starts[channel + 1] {
+                let (c, k) = (i / CHUNK, i % CHUNK);
+                let h = &self.chunks[c];
+                let (amp, w) = (h.amplitude[k], h.angular_rate_radps[k]);
+                *p += amp * (sin[c][k] - h.sin_phase[k]);
+                *v += amp * w * cos[c][k];
+                *a -= amp * w * w * sin[c][k];
+            }
+        }
+        out
+    }
+}
+
 /// A ready-to-sample reference.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Reference {
@@ -307,8 +414,7 @@ enum RefKind {
     Config(ReferenceConfig),
     SumOfSines {
         centre_in_world_m: [f64; 3],
-        axes: [Vec<Harmonic>; 3],
-        yaw: Harmonic,
+        harmonics: Harmonics,
     },
 }
 
@@ -340,11 +446,10 @@ impl Reference {
                     draw(c.max_amplitude_m[1], c.harmonics),
                     draw(c.max_amplitude_m[2], c.harmonics),
                 ];
-                let yaw = draw(c.max_yaw_amplitude_rad, 1)[0];
+                let yaw = draw(c.max_yaw_amplitude_rad, 1);
                 RefKind::SumOfSines {
                     centre_in_world_m: c.centre_in_world_m,
-                    axes,
-                    yaw,
+                    harmonics: Harmonics::new([&axes[0], &axes[1], &axes[2], &yaw]),
                 }
             }
             other => RefKind::Config(other.clone()),
@@ -353,40 +458,27 @@ impl Reference {
     }
 
     /// The reference at `t_secs`.
+    #[inline]
     pub fn sample(&self, t: f64) -> RefSample {
         match &self.kind {
             RefKind::SumOfSines {
                 centre_in_world_m,
-                axes,
-                yaw,
+                harmonics,
             } => {
                 let mut r = RefSample::default();
+                let channels = harmonics.sample(t);
                 for a in 0..3 {
-                    let (p, v, acc) = sum_of_sines(&axes[a], t);
+                    let (p, v, acc) = channels[a];
                     r.position_in_world_m[a] = centre_in_world_m[a] + p;
                     r.velocity_in_world_mps[a] = v;
                     r.acceleration_in_world_mps2[a] = acc;
                 }
-                (r.yaw_rad, r.yaw_rate_radps, r.yaw_accel_radps2) =
-                    sum_of_sines(std::slice::from_ref(yaw), t);
+                (r.yaw_rad, r.yaw_rate_radps, r.yaw_accel_radps2) = channels[3];
                 r
             }
             RefKind::Config(c) => sample_config(c, t),
         }
     }
-}
-
-/// Offset so that the trajectory passes through its start at t = 0: `Σ a (sin(ωt + φ) − sin φ)`.
-fn sum_of_sines(hs: &[Harmonic], t: f64) -> (f64, f64, f64) {
-    let (mut p, mut v, mut a) = (0.0, 0.0, 0.0);
-    for h in hs {
-        let w = h.angular_rate_radps;
-        let (s, c) = (w * t + h.phase_rad).sin_cos();
-        p += h.amplitude * (s - h.phase_rad.sin());
-        v += h.amplitude * w * c;
-        a -= h.amplitude * w * w * s;
-    }
-    (p, v, a)
 }
 
 /// Quintic rest-to-rest blend: (s, ds/dτ, d²s/dτ²) at τ ∈ [0, 1].

@@ -215,6 +215,8 @@ impl<const L: usize> LaneReferences<L> {
     }
 
     /// Writes lane `l`: `current` is the sample at `t_secs`; the look-ahead points are sampled here.
+    #[inline(always)]
+    #[allow(clippy::inline_always)] // inlined into the env step's target-feature copies
     pub fn set_lane(
         &mut self,
         l: usize,

@@ -489,6 +489,8 @@ impl<const L: usize> Block<L> {
     }
 
     /// Samples the references of the lanes in `lanes` at their time (the current sample and the look-ahead).
+    #[inline(always)]
+    #[allow(clippy::inline_always)] // inlined into the step's target-feature copies
     fn sample_references(&mut self, shared: &Shared, lanes: &[bool; L]) {
         let task = &shared.config.task;
         if let Some(r) = &shared.constant_reference {
