@@ -1,11 +1,12 @@
 //! # quadgym-env-core
 //!
-//! The quadrotor plant and everything around it, in plain Rust with no Python.
+//! The environment core, in plain Rust with no Python: the quadrotor plant and everything around it, the RL
+//! task, and the environment itself, scalar and batched, which hosts an expert through [`expert::Expert`].
 //!
 //! **Data flow of one physics step** (1 ms by default):
 //!
 //! ```text
-//! Scenario (TOML) ──► Simulator / BatchSimulator
+//! Scenario (TOML) ──► Simulator / BatchSimulator / the env's lanes
 //!                        │  t = step · dt
 //!                        ├─ Wind::sample(t, dt)       ─► world-frame force F, held over the step
 //!                        ├─ Command (u3..u6 or Ω1..Ω4) ─► held over the step
@@ -15,11 +16,22 @@
 //! Reference::sample(t) ──► desired position/velocity/acceleration/yaw for controllers and tasks
 //! ```
 //!
-//! Around the step: [`task`] turns state and reference into the RL observation, reward and termination;
-//! [`expert`] is the record of one expert control call that the envs and the logs share (the experts themselves
-//! live in `quadgym-baselines`); [`batch`] steps many envs on SIMD lanes ([`SimdLevel`]) on threads resolved by
-//! the one convention of every batch, [`resolve_threads`]. `quadgym-logs` records these types, and
-//! `quadgym-baselines` builds the experts, the benchmark and (for now) the RL env on top.
+//! **Data flow of one env step** ([`env`](mod@env); the scalar [`QuadEnv`] is a block of one lane, [`VecQuadEnv`]
+//! steps blocks of [`batch::LANES`] on the threads of [`resolve_threads`]):
+//!
+//! ```text
+//! options (kwargs, JSON, TOML) ──► options::resolve ──► EnvConfig (validated) ──► QuadEnv / VecQuadEnv
+//! actions ──► action mode ─┬─ thrust-accel / rotor-speeds: direct map
+//!                          └─ residual / gains: Box<dyn Expert> from the ExpertSource (quadgym-baselines)
+//!         ──► decimation × physics step over the SIMD lanes ──► task: termination, reward, observation
+//!         ──► autoreset (NEXT_STEP / SAME_STEP) ──► VecOutput / StepResult; EnvProbe for the recorder
+//! ```
+//!
+//! Rooms: [`task`] (observation, reward, termination over lanes), [`env`](mod@env) (action modes, randomisation, the
+//! engine, autoreset), [`options`] (every option, default and preset of the registered ids, resolved and
+//! validated once for Python and TOML alike), [`expert`] (the interface the env hosts and the internals the
+//! logs record), [`batch`] (the physics-only batch and [`SimdLevel`]). `quadgym-logs` records these types;
+//! `quadgym-baselines` implements the experts and the benchmark on top.
 //!
 //! The state order is defined once, in [`state`]. Angles follow NOTES §1: θ is pitch (drives x), φ is roll
 //! (drives y). All quantities are SI with units in the names.

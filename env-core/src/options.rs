@@ -641,12 +641,73 @@ pub fn resolve(preset: &str, given: &Map<String, Value>) -> Result<(EnvOptions, 
     Ok((options, config))
 }
 
+/// [`resolve`] for options written as a TOML table (`preset = "track"` picks the preset, default `custom`;
+/// every other key is an option, as in Python).
+///
+/// # Errors
+/// [`Error::Toml`] with the line and column for text that is not TOML; otherwise [`resolve`]'s errors, which
+/// name the same key for the same mistake as from Python.
+pub fn resolve_toml(text: &str) -> Result<(EnvOptions, EnvConfig)> {
+    let table: toml::Table = toml::from_str(text).map_err(|e| {
+        let (line, column) = e.span().map_or((0, 0), |span| {
+            let before = &text[..span.start.min(text.len())];
+            (
+                before.lines().count().max(1),
+                before.rsplit('\n').next().map_or(0, str::len) + 1,
+            )
+        });
+        Error::Toml {
+            line,
+            column,
+            key: ".".into(),
+            message: e.message().to_string(),
+        }
+    })?;
+    let mut given = match serde_json::to_value(table) {
+        Ok(Value::Object(m)) => m,
+        _ => Map::new(),
+    };
+    let preset = match given.remove("preset") {
+        None => "custom".to_string(),
+        Some(Value::String(p)) => p,
+        Some(other) => return Err(choice_error("preset", &other, &PRESETS, "")),
+    };
+    resolve(&preset, &given)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     fn given(json: &str) -> Map<String, Value> {
         serde_json::from_str(json).unwrap()
+    }
+
+    #[test]
+    fn toml_and_json_options_resolve_alike_and_fail_alike() {
+        let (_, from_toml) =
+            resolve_toml("preset = \"track\"\nmax_tilt = 0.8\nmass_range = [1.0, 2.0]\n").unwrap();
+        let (_, from_json) = resolve(
+            "track",
+            &given(r#"{"max_tilt": 0.8, "mass_range": [1.0, 2.0]}"#),
+        )
+        .unwrap();
+        assert_eq!(from_toml, from_json);
+        for (toml_text, json) in [
+            ("max_tilt = -1.0", r#"{"max_tilt": -1.0}"#),
+            ("bogus = 1", r#"{"bogus": 1}"#),
+            ("mass_range = [2.0, 1.0]", r#"{"mass_range": [2.0, 1.0]}"#),
+            ("action_mode = \"fly\"", r#"{"action_mode": "fly"}"#),
+        ] {
+            let a = resolve_toml(toml_text).unwrap_err();
+            let b = resolve("custom", &given(json)).unwrap_err();
+            assert_eq!(a, b, "{toml_text}");
+            assert!(matches!(a, Error::InvalidOption { .. }), "{a:?}");
+        }
+        let e = resolve_toml("max_tilt = \n").unwrap_err();
+        assert!(matches!(e, Error::Toml { line: 1, .. }), "{e:?}");
+        let e = resolve_toml("preset = \"fast\"").unwrap_err();
+        assert!(e.to_string().contains("hover"), "{e}");
     }
 
     #[test]

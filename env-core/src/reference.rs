@@ -704,6 +704,34 @@ mod tests {
     }
 
     #[test]
+    #[allow(unsafe_code)]
+    fn the_random_family_gives_the_same_bits_at_every_simd_level() {
+        let c = ReferenceConfig::RandomSmooth(RandomSmoothConfig {
+            harmonics: MAX_HARMONICS,
+            ..RandomSmoothConfig::default()
+        });
+        let RefKind::SumOfSines { harmonics, .. } = Reference::new(&c, 3).unwrap().kind else {
+            panic!("the random family is a sum of sines");
+        };
+        for level in crate::batch::SimdLevel::available() {
+            for k in 0..2000 {
+                let t = f64::from(k) * 0.0137;
+                let baseline = harmonics.sample_impl(t);
+                let at_level = match level {
+                    #[cfg(target_arch = "x86_64")]
+                    // SAFETY: `available` lists only the levels this CPU has.
+                    crate::batch::SimdLevel::Avx512 => unsafe { harmonics.sample_avx512(t) },
+                    #[cfg(target_arch = "x86_64")]
+                    // SAFETY: as above.
+                    crate::batch::SimdLevel::Avx2 => unsafe { harmonics.sample_avx2(t) },
+                    crate::batch::SimdLevel::Baseline => harmonics.sample_impl(t),
+                };
+                assert_eq!(baseline, at_level, "{level:?} at t = {t}");
+            }
+        }
+    }
+
+    #[test]
     fn random_family_is_seeded() {
         let c = ReferenceConfig::RandomSmooth(RandomSmoothConfig::default());
         let a = Reference::new(&c, 1).unwrap().sample(3.0);

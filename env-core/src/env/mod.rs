@@ -22,6 +22,27 @@
 //! finished env on the step after, `SameStep` (stable-baselines3) within the same step, keeping its final
 //! observation; the scalar env never autoresets.
 
+//!
+//! ```
+//! use std::sync::Arc;
+//! use quadgym_env_core::{AutoresetMode, BatchConfig, NoExperts, QuadEnv, VecQuadEnv, options};
+//!
+//! // The options of `quadgym/Hover-v0`, as Python's keyword arguments would give them.
+//! let given = serde_json::json!({"episode_secs": 2.0}).as_object().cloned().unwrap();
+//! let (_, config) = options::resolve("hover", &given).unwrap();
+//! let mut env = QuadEnv::new(config.clone(), Arc::new(NoExperts)).unwrap();
+//! let first = env.reset(Some(7)).unwrap();
+//! let r = env.step(&[0.0; 4]).unwrap();
+//! assert_eq!(r.reward, r.terms.total());
+//!
+//! // 64 envs in one call; env i is the scalar env seeded 0 + i.
+//! let mut batch = VecQuadEnv::new(&config, Arc::new(NoExperts), 64, BatchConfig::default(),
+//!                                 AutoresetMode::NextStep).unwrap();
+//! let out = batch.reset(Some(0), None).unwrap();
+//! assert_eq!(&out.observations[7 * first.len()..8 * first.len()], &first[..]);
+//! batch.step(&vec![0.0; 64 * 4]).unwrap();
+//! ```
+
 mod config;
 pub mod lanes;
 mod scalar;

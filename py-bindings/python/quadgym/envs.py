@@ -1,7 +1,7 @@
 """Gymnasium environments over the Rust core (``quadgym._core.QuadEnv``).
 
 Every option is a keyword argument. The options, their defaults, the presets of the registered ids and their
-validation all live in Rust (``quadgym_baselines::options``): this module hands the keyword arguments over as
+validation all live in Rust (``quadgym_env_core::options``): this module hands the keyword arguments over as
 JSON, and builds only the spaces and the arrays. The physics, the task (observation, reward, termination) and the
 experts run in Rust too.
 """
@@ -139,7 +139,7 @@ class QuadgymEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": [], "render_fps": 100}
-    #: The Rust preset (``quadgym_baselines::options::PRESETS``) under the keyword arguments.
+    #: The Rust preset (``quadgym_env_core::options::PRESETS``) under the keyword arguments.
     _preset: ClassVar[str] = "custom"
 
     def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
