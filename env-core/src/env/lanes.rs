@@ -543,7 +543,9 @@ impl<const L: usize> Block<L> {
         let lane = &mut self.lanes[l];
         let needs_reference = lane.base.is_some() || !lane.named.is_empty();
         let reference = if needs_reference {
-            lane.reference.sample(t)
+            shared
+                .constant_reference
+                .unwrap_or_else(|| lane.reference.sample(t))
         } else {
             RefSample::default()
         };
@@ -989,6 +991,9 @@ fn physics_reduced<const L: usize>(
     let mut active = *stepping;
     let all_active = block.lanes.len() == L && active.iter().all(|a| *a);
     let mut forces = [[0.0; 3]; L];
+    // Sub-steps taken per lane and the force of the last one, written back once after the loop.
+    let mut taken = [0_u64; L];
+    let mut last_forces = [[0.0; 3]; L];
     for _ in 0..decimation {
         if calm {
             for l in 0..L {
@@ -999,7 +1004,7 @@ fn physics_reduced<const L: usize>(
         } else {
             for (l, lane) in block.lanes.iter_mut().enumerate() {
                 if active[l] {
-                    let t = block.hot[l].physics_step as f64 * dt;
+                    let t = (block.hot[l].physics_step + taken[l]) as f64 * dt;
                     forces[l] = lane.wind.sample(t, dt);
                     block.drive.set_input(l, &inputs[l], forces[l]);
                 }
@@ -1013,15 +1018,23 @@ fn physics_reduced<const L: usize>(
             dt,
             &mut block.scratch,
         );
-        let mut restore = [false; L];
-        for l in 0..L {
-            restore[l] = !active[l];
-        }
         let mut non_finite = [false; L];
         for component in &block.y {
             for l in 0..L {
                 non_finite[l] |= !component[l].is_finite();
             }
+        }
+        if all_active && !non_finite.iter().any(|b| *b) {
+            // The common case: every lane stepped and stayed finite.
+            for t in &mut taken {
+                *t += 1;
+            }
+            last_forces = forces;
+            continue;
+        }
+        let mut restore = [false; L];
+        for l in 0..L {
+            restore[l] = !active[l];
         }
         for l in 0..block.lanes.len() {
             if !active[l] {
@@ -1032,11 +1045,11 @@ fn physics_reduced<const L: usize>(
                 diverged[l] = true;
                 restore[l] = true;
             } else {
-                block.hot[l].physics_step += 1;
-                block.hot[l].wind_force_in_world_n = forces[l];
+                taken[l] += 1;
+                last_forces[l] = forces[l];
             }
         }
-        if !all_active || restore.iter().any(|r| *r) {
+        if restore.iter().any(|r| *r) {
             for k in 0..STATE_DIM {
                 for l in 0..L {
                     if restore[l] {
@@ -1044,6 +1057,12 @@ fn physics_reduced<const L: usize>(
                     }
                 }
             }
+        }
+    }
+    for l in 0..block.lanes.len() {
+        if taken[l] > 0 {
+            block.hot[l].physics_step += taken[l];
+            block.hot[l].wind_force_in_world_n = last_forces[l];
         }
     }
 }
