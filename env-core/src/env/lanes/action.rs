@@ -1,0 +1,181 @@
+//! The action modes of a lane: the forward map from an action to the plant command (the expert modes ask the
+//! lane's expert) and the inverse map that expresses an expert's command as an action of the env's mode.
+
+use std::collections::btree_map::Entry;
+
+use super::{Block, MAX_ACTION, Shared};
+use crate::env::config::ActionMode;
+use crate::error::{Error, Result};
+use crate::model::FullModel;
+use crate::reference::RefSample;
+use crate::state::{Command, PlantInput};
+
+impl<const L: usize> Block<L> {
+    /// The command of lane `l` for the clipped action `a`; advances the registered experts.
+    pub(super) fn command(
+        &mut self,
+        shared: &Shared,
+        l: usize,
+        a: &[f64; MAX_ACTION],
+    ) -> Result<Command> {
+        let s = &shared.config.action_scaling;
+        let mg = shared.nominal_hover_thrust_n;
+        let [lo, hi] = shared.thrust_limits_n;
+
+        let state = self.state(l).ok_or(Error::NotReset)?;
+        let t = self.lane_time_secs(shared, l);
+        let lane = &mut self.lanes[l];
+        let needs_reference = lane.base.is_some() || !lane.named.is_empty();
+        let reference = if needs_reference {
+            shared
+                .constant_reference
+                .unwrap_or_else(|| lane.reference.sample(t))
+        } else {
+            RefSample::default()
+        };
+        let command = match shared.config.action_mode {
+            ActionMode::ThrustAccel => Command::Virtual(PlantInput {
+                thrust_n: (mg * (1.0 + a[0])).clamp(lo, hi),
+                angular_accel_radps2: [a[1], a[2], a[3]].map(|v| v * s.max_angular_accel_radps2),
+            }),
+            ActionMode::RotorSpeeds => {
+                // Around the hover speed of the *nominal* mass: the agent does not know the drawn one.
+                let nominal_hover = (mg / (4.0 * lane.params.thrust_factor_n_s2)).sqrt();
+                Command::RotorSpeeds {
+                    rotor_speeds_radps: [a[0], a[1], a[2], a[3]]
+                        .map(|v| nominal_hover * (1.0 + s.rotor_speed_range * v)),
+                }
+            }
+            ActionMode::Residual => {
+                let base = lane
+                    .base
+                    .as_mut()
+                    .ok_or(Error::NotReset)?
+                    .control(t, &state, &reference)?;
+                Command::Virtual(PlantInput {
+                    thrust_n: (base.thrust_n + a[0] * s.residual_thrust_fraction * mg)
+                        .clamp(lo, hi),
+                    angular_accel_radps2: std::array::from_fn(|i| {
+                        base.angular_accel_radps2[i] + a[i + 1] * s.residual_angular_accel_radps2
+                    }),
+                })
+            }
+            ActionMode::Gains => {
+                let law = lane.base.as_mut().ok_or(Error::NotReset)?;
+                let (kp_m, kd_m) = law.middle_gains().ok_or_else(|| Error::Expert {
+                    expert: law.name().to_string(),
+                    message: "the gains mode needs an expert with PD-SMC gains".into(),
+                    bad_input: true,
+                })?;
+                let kp = std::array::from_fn(|c| kp_m[c] * (1.0 + s.gain_range * a[c]));
+                let kd = std::array::from_fn(|c| kd_m[c] * (1.0 + s.gain_range * a[6 + c]));
+                law.set_gains(kp, kd)?;
+                Command::Virtual(law.control(t, &state, &reference)?)
+            }
+        };
+        // Registered experts follow the trajectory, so their filters match what they would have seen.
+        for e in lane.named.values_mut() {
+            // A failure here cannot happen for a finite state; the expert then simply keeps its memory.
+            let _ = e.control(t, &state, &reference);
+        }
+        self.hot[l].last_input = PlantInput::from_array(match &lane.full {
+            None => command.to_array(),
+            Some(m) => {
+                let rotor_cmd = match &command {
+                    Command::Virtual(u) => m.rotor_command_from_virtual(&state, u),
+                    Command::RotorSpeeds { rotor_speeds_radps } => *rotor_speeds_radps,
+                };
+                m.virtual_from_rotor_speeds(&state, &m.effective_rotor_speeds(&state, rotor_cmd))
+            }
+        });
+        Ok(command)
+    }
+
+    /// The action expert `name` would give lane `l` now, in the env's action mode, clipped to [−1, 1].
+    ///
+    /// An expert is created on first use and from then on follows the episode (it sees every step's state),
+    /// so its filters and integrators match the trajectory; asking does not advance it.
+    ///
+    /// # Errors
+    /// [`Error::NotReset`], [`Error::UnknownExpert`], or [`Error::InvalidMode`] for `gains` with an expert
+    /// that has no PD-SMC gains.
+    pub fn expert_action(&mut self, shared: &Shared, l: usize, name: &str) -> Result<Vec<f64>> {
+        if !self.is_reset(l) {
+            return Err(Error::NotReset);
+        }
+        let state = self.state(l).ok_or(Error::NotReset)?;
+        let t = self.lane_time_secs(shared, l);
+        let lane = self.lanes.get_mut(l).ok_or(Error::NotReset)?;
+        let reference = lane.reference.sample(t);
+        // Evaluate a copy: asking must not advance the expert (it is advanced once per `step`).
+        let mut expert = match lane.named.entry(name.to_string()) {
+            Entry::Occupied(known) => known.get().clone(),
+            Entry::Vacant(slot) => {
+                let expert = slot.insert(shared.named_expert(name)?).clone();
+                self.hot[l].has_named_experts = true;
+                expert
+            }
+        };
+        let u = expert.control(t, &state, &reference)?;
+        let s = shared.config.action_scaling;
+        let mg = shared.nominal_hover_thrust_n;
+        let clip = |v: f64| v.clamp(-1.0, 1.0);
+        Ok(match shared.config.action_mode {
+            ActionMode::ThrustAccel => {
+                let mut a = vec![clip(u.thrust_n / mg - 1.0)];
+                a.extend(
+                    u.angular_accel_radps2
+                        .iter()
+                        .map(|v| clip(v / s.max_angular_accel_radps2)),
+                );
+                a
+            }
+            ActionMode::RotorSpeeds => {
+                let full = FullModel::new(lane.params.clone(), 0.0);
+                let omega = full.rotor_command_from_virtual(&state, &u);
+                let nominal_hover = (mg / (4.0 * lane.params.thrust_factor_n_s2)).sqrt();
+                omega
+                    .iter()
+                    .map(|w| clip((w / nominal_hover - 1.0) / s.rotor_speed_range))
+                    .collect()
+            }
+            ActionMode::Residual => {
+                // The residual that turns AF-PD-SMC's command into this expert's (zero for af-pd-smc itself).
+                let mut base_law = lane.base.clone().ok_or(Error::NotReset)?;
+                let base = base_law.control(t, &state, &reference)?;
+                let mut a = vec![clip(
+                    (u.thrust_n - base.thrust_n) / (s.residual_thrust_fraction * mg),
+                )];
+                a.extend((0..3).map(|i| {
+                    clip(
+                        (u.angular_accel_radps2[i] - base.angular_accel_radps2[i])
+                            / s.residual_angular_accel_radps2,
+                    )
+                }));
+                a
+            }
+            ActionMode::Gains => {
+                let (kp_m, kd_m) = lane
+                    .base
+                    .as_ref()
+                    .and_then(|b| b.middle_gains())
+                    .ok_or(Error::NotReset)?;
+                if expert.middle_gains().is_none() {
+                    return Err(Error::InvalidMode {
+                        field: "expert_action name".into(),
+                        value: name.into(),
+                        allowed: "a-pd-smc, af-pd-smc (the gains mode needs PD-SMC gains)".into(),
+                    });
+                }
+                let internals = expert.internals();
+                let mut a: Vec<f64> = (0..6)
+                    .map(|c| clip((internals.channels[c].kp / kp_m[c] - 1.0) / s.gain_range))
+                    .collect();
+                a.extend(
+                    (0..6).map(|c| clip((internals.channels[c].kd / kd_m[c] - 1.0) / s.gain_range)),
+                );
+                a
+            }
+        })
+    }
+}

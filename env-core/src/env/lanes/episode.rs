@@ -1,0 +1,151 @@
+//! The start of an episode in a lane: the per-episode draws (plant mass and drag, reference and wind seeds,
+//! start-state spread) from the episode seed, and the lane's reset.
+
+use rand::{Rng, RngCore, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use super::{Block, LaneHot, Phase, Shared};
+use crate::error::{Error, Result};
+use crate::model::FullModel;
+use crate::reference::Reference;
+use crate::state::STATE_DIM;
+use crate::task::RewardTerms;
+use crate::wind::Wind;
+
+impl<const L: usize> Block<L> {
+    /// Starts a new episode in lane `l` (reseeding its generator with `Some(seed)` first) and writes its
+    /// observation. Returns the episode seed.
+    ///
+    /// # Errors
+    /// A validation error of the randomised plant or start state, or of the expert source.
+    pub fn reset_lane(&mut self, shared: &Shared, l: usize, seed: Option<u64>) -> Result<u64> {
+        let lane = &mut self.lanes[l];
+        if let Some(s) = seed {
+            lane.rng_seed = s;
+            lane.rng = ChaCha8Rng::seed_from_u64(s);
+        }
+        let episode_seed = lane.rng.next_u64();
+        self.start_episode(shared, l, episode_seed)?;
+        Ok(episode_seed)
+    }
+
+    /// Starts the episode of seed `episode_seed` in lane `l`: the plant mass and drag, the reference, the wind
+    /// and the start state are drawn from it.
+    ///
+    /// # Errors
+    /// As [`Self::reset_lane`].
+    pub fn start_episode(&mut self, shared: &Shared, l: usize, episode_seed: u64) -> Result<()> {
+        let c = &shared.config;
+        let r = &c.randomisation;
+        let mut rng = ChaCha8Rng::seed_from_u64(episode_seed);
+        let mut params = c.scenario.params.clone();
+        if let Some([lo, hi]) = r.mass_range_kg {
+            params.mass_kg = lo + (hi - lo) * rng.random::<f64>();
+        }
+        if let Some([lo, hi]) = r.drag_scale_range {
+            let f = lo + (hi - lo) * rng.random::<f64>();
+            params.translational_drag_n_s_per_m =
+                params.translational_drag_n_s_per_m.map(|k| k * f);
+        }
+        params.validate()?;
+        let sim_seed = if r.resample_seeds {
+            rng.next_u64()
+        } else {
+            c.scenario.seed
+        };
+        let wind = Wind::new(&c.scenario.wind, sim_seed)?;
+        let reference = Reference::new(&c.scenario.reference, sim_seed)?;
+        let mut state = c.scenario.initial_state;
+        if c.start_at_reference {
+            let r0 = reference.sample(0.0);
+            state.position_in_world_m = r0.position_in_world_m;
+            state.velocity_in_world_mps = r0.velocity_in_world_mps;
+            state.attitude_rad[2] = r0.yaw_rad;
+        }
+        let mut spread = |scale: f64| {
+            if scale > 0.0 {
+                scale * (2.0 * rng.random::<f64>() - 1.0)
+            } else {
+                0.0
+            }
+        };
+        for a in 0..3 {
+            state.position_in_world_m[a] += spread(r.start_position_spread_m);
+            state.velocity_in_world_mps[a] += spread(r.start_velocity_spread_mps);
+            state.attitude_rad[a] += spread(r.start_attitude_spread_rad);
+        }
+        let full = shared
+            .full_motor_time_constant_secs
+            .map(|tau| FullModel::new(params.clone(), tau));
+        if full.is_some() {
+            // The rotors spin at the speed that holds the episode's own (drawn) mass, so a vehicle that starts
+            // hovering keeps hovering instead of dropping while a motor lag spins them up from rest.
+            state.rotor_speeds_radps = [params.hover_rotor_speed_radps(); 4];
+        }
+        if let Some(component) = state.to_full_array().iter().position(|v| !v.is_finite()) {
+            return Err(Error::NonFinite {
+                what: "start state",
+                step: 0,
+                component,
+                value: state.to_full_array()[component],
+            });
+        }
+        let lane = &mut self.lanes[l];
+        if lane.base.is_none() {
+            lane.base = shared.base_expert()?;
+        }
+        if let Some(b) = &mut lane.base {
+            b.reset();
+        }
+        for e in lane.named.values_mut() {
+            e.reset();
+        }
+        self.drive.set_params(l, &params);
+        let y = state.to_array();
+        for k in 0..STATE_DIM {
+            self.y[k][l] = y[k];
+        }
+        for a in &mut self.previous_action {
+            a[l] = 0.0;
+        }
+        lane.params = params;
+        lane.full = full;
+        lane.wind = wind;
+        lane.reference = reference;
+        lane.episode_seed = Some(episode_seed);
+        self.hot[l] = LaneHot {
+            phase: Phase::Running,
+            has_named_experts: !lane.named.is_empty(),
+            rotor_speeds_radps: state.rotor_speeds_radps,
+            ..LaneHot::default()
+        };
+        Ok(())
+    }
+
+    /// Resets the lanes where `mask[l]` (lane `l` reseeded with `seeds(l)`), writing their observations and
+    /// clearing their step results.
+    pub fn reset(&mut self, shared: &Shared, mask: &[bool], seeds: impl Fn(usize) -> Option<u64>) {
+        self.out.error = None;
+        self.out.final_observations.clear();
+        let mut write = [false; L];
+        for l in 0..self.lanes.len() {
+            if !mask.get(l).copied().unwrap_or(false) {
+                continue;
+            }
+            if let Err(e) = self.reset_lane(shared, l, seeds(l)) {
+                self.out.error.get_or_insert((l, e));
+                continue;
+            }
+            self.clear_result(l);
+            write[l] = true;
+        }
+        self.observe(shared, &write);
+    }
+
+    pub(super) fn clear_result(&mut self, l: usize) {
+        self.out.terms[l] = RewardTerms::default();
+        self.out.terminated[l] = false;
+        self.out.truncated[l] = false;
+        self.out.reasons[l] = None;
+    }
+}
