@@ -49,10 +49,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         })
         .collect();
     let mut out = VecOutput::default();
+    // QUADGYM_BENCH_NO_COLLECT=1 leaves the results in the blocks, to time the step without its outputs.
+    let collect = std::env::var_os("QUADGYM_BENCH_NO_COLLECT").is_none();
     let start = Instant::now();
     for k in 0..steps {
-        env.step_only(&actions[k % 8])?;
-        env.collect_into(&mut out)?;
+        if collect {
+            env.step_into(&actions[k % 8], &mut out)?;
+        } else {
+            env.step_only(&actions[k % 8])?;
+        }
     }
     let secs = start.elapsed().as_secs_f64();
     #[allow(clippy::cast_precision_loss)]

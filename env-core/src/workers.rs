@@ -151,21 +151,35 @@ impl<T: Send + 'static, J: Send + Sync + 'static> Workers<T, J> {
         self.shared.run_partition(0);
         let workers = self.handles.len();
         let mut spins = 0_u32;
-        while self.shared.done.load(Ordering::Acquire) < workers {
+        let mut dead = 0;
+        while self.shared.done.load(Ordering::Acquire) + dead < workers {
             spins = spins.wrapping_add(1);
             if spins.is_multiple_of(1024) {
-                if self.handles.iter().any(JoinHandle::is_finished) {
-                    return Err(Error::ThreadPool {
-                        threads: self.threads(),
-                        message: "a worker thread panicked".into(),
-                    });
-                }
+                // A worker that died (by panicking) never reports; the call still waits for the live ones, so
+                // that no worker is still stepping when it returns.
+                dead = self.handles.iter().filter(|h| h.is_finished()).count();
                 std::thread::yield_now();
             } else {
                 std::hint::spin_loop();
             }
         }
+        if dead > 0 {
+            return Err(Error::ThreadPool {
+                threads: self.threads(),
+                message: "a worker thread panicked".into(),
+            });
+        }
         Ok(())
+    }
+
+    /// Updates the shared job data without stepping.
+    pub fn update(&self, update: impl FnOnce(&mut J)) {
+        let mut job = self
+            .shared
+            .job
+            .write()
+            .unwrap_or_else(PoisonError::into_inner);
+        update(&mut job);
     }
 
     /// Calls `f` with the global index and a reference of every item, in order.

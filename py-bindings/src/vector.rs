@@ -90,13 +90,14 @@ type StepTuple<'py> = (
 );
 
 fn to_python(py: Python<'_>, out: VecOutput, n: usize, obs_size: usize) -> PyResult<StepTuple<'_>> {
+    // Every buffer is handed over to numpy as it is (no copy).
     let obs = PyArray1::from_vec(py, out.observations).reshape([n, obs_size])?;
     let terms = PyDict::new(py);
-    for (k, name) in ["tracking", "effort", "smoothness", "alive", "crash"]
+    for (name, column) in ["tracking", "effort", "smoothness", "alive", "crash"]
         .iter()
-        .enumerate()
+        .zip(out.terms)
     {
-        terms.set_item(*name, PyArray1::from_slice(py, &out.terms[k]))?;
+        terms.set_item(*name, PyArray1::from_vec(py, column))?;
     }
     // Only the terminated envs: (index, reason).
     let reasons = PyList::empty(py);

@@ -29,11 +29,87 @@ struct Job {
     actions: Vec<f64>,
     seed: Option<u64>,
     mask: Vec<bool>,
+    /// Where the blocks write their results during a call, if the caller gave buffers.
+    out: Option<OutputTarget>,
+}
+
+/// Raw views of the caller's [`VecOutput`] buffers, each `num_envs` rows long, valid during one
+/// [`Workers::run`] only (see [`VecQuadEnv::step_into`]).
+#[derive(Debug, Clone, Copy)]
+struct OutputTarget {
+    observations: *mut f32,
+    rewards: *mut f64,
+    terminated: *mut bool,
+    truncated: *mut bool,
+    terms: [*mut f64; 5],
+    reasons: *mut Option<TerminationReason>,
+}
+
+// SAFETY: the pointers are only dereferenced by `OutputTarget::write`, during the `Workers::run` of the call that
+// set them, for the rows of one block; `run` does not return before every worker has finished, and blocks own
+// disjoint row ranges, so no two threads write the same element and nothing outlives the buffers.
+#[allow(unsafe_code)]
+unsafe impl Send for OutputTarget {}
+// SAFETY: as above: shared only to give each block its own disjoint rows.
+#[allow(unsafe_code)]
+unsafe impl Sync for OutputTarget {}
+
+impl OutputTarget {
+    fn of(out: &mut VecOutput) -> Self {
+        Self {
+            observations: out.observations.as_mut_ptr(),
+            rewards: out.rewards.as_mut_ptr(),
+            terminated: out.terminated.as_mut_ptr(),
+            truncated: out.truncated.as_mut_ptr(),
+            terms: std::array::from_fn(|k| out.terms[k].as_mut_ptr()),
+            reasons: out.reasons.as_mut_ptr(),
+        }
+    }
+
+    /// Writes the rows `first..first + block.len()` from the block's last results.
+    #[allow(unsafe_code)]
+    fn write(self, block: &Block<LANES>, first: usize, observation_size: usize) {
+        let n = block.len();
+        let r = &block.out;
+        // SAFETY: `VecQuadEnv::step_into` sized every buffer to `num_envs` rows before the call and keeps them
+        // borrowed until `run` returns; rows `first..first + n` belong to this block alone.
+        unsafe {
+            std::slice::from_raw_parts_mut(
+                self.observations.add(first * observation_size),
+                n * observation_size,
+            )
+            .copy_from_slice(&r.observations[..n * observation_size]);
+            let rows = |p: *mut f64| std::slice::from_raw_parts_mut(p.add(first), n);
+            let rewards = rows(self.rewards);
+            for l in 0..n {
+                rewards[l] = r.terms[l].total();
+            }
+            for (k, &p) in self.terms.iter().enumerate() {
+                let column = rows(p);
+                for l in 0..n {
+                    column[l] = r.terms[l].named()[k].1;
+                }
+            }
+            std::slice::from_raw_parts_mut(self.terminated.add(first), n)
+                .copy_from_slice(&r.terminated[..n]);
+            std::slice::from_raw_parts_mut(self.truncated.add(first), n)
+                .copy_from_slice(&r.truncated[..n]);
+            std::slice::from_raw_parts_mut(self.reasons.add(first), n)
+                .copy_from_slice(&r.reasons[..n]);
+        }
+    }
 }
 
 fn run_block(job: &Job, b: usize, block: &mut Block<LANES>) {
     let first = b * LANES;
     let n = block.len();
+    run_op(job, first, n, block);
+    if let Some(target) = job.out {
+        target.write(block, first, job.shared.observation_size());
+    }
+}
+
+fn run_op(job: &Job, first: usize, n: usize, block: &mut Block<LANES>) {
     match job.op {
         Op::Reset => block.reset(&job.shared, &job.mask[first..first + n], |l| {
             job.seed.map(|s| s.wrapping_add((first + l) as u64))
@@ -110,6 +186,7 @@ impl VecQuadEnv {
             actions: vec![0.0; num_envs * shared.action_size()],
             seed: None,
             mask: vec![true; num_envs],
+            out: None,
         };
         Ok(Self {
             workers: Workers::new(blocks, threads, job, run_block)?,
@@ -149,14 +226,23 @@ impl VecQuadEnv {
         self.shared.observation_size()
     }
 
-    /// Writes the results of the last call into `out` (its buffers are reused).
+    /// Writes the results of the last call into `out` (its buffers are reused), on the calling thread. The
+    /// `*_into` calls write them in parallel instead, while stepping.
     ///
     /// # Errors
     /// [`Error::Batch`] naming the first env that failed in the last call.
     pub fn collect_into(&self, out: &mut VecOutput) -> Result<()> {
-        let n = self.num_envs;
+        self.size(out);
         let o = self.observation_size();
-        out.observations.resize(n * o, 0.0);
+        self.workers.for_each(|b, block| {
+            OutputTarget::of(out).write(block, b * LANES, o);
+        });
+        self.finish(out)
+    }
+
+    fn size(&self, out: &mut VecOutput) {
+        let n = self.num_envs;
+        out.observations.resize(n * self.observation_size(), 0.0);
         out.rewards.resize(n, 0.0);
         out.terminated.resize(n, false);
         out.truncated.resize(n, false);
@@ -165,23 +251,14 @@ impl VecQuadEnv {
         }
         out.reasons.resize(n, None);
         out.final_observations.clear();
+    }
+
+    /// The rare, variable-length results (final observations, errors), gathered on the calling thread.
+    fn finish(&self, out: &mut VecOutput) -> Result<()> {
         let mut first_error = None;
         self.workers.for_each(|b, block| {
             let first = b * LANES;
-            let count = block.len();
             let r = &block.out;
-            out.observations[first * o..(first + count) * o]
-                .copy_from_slice(&r.observations[..count * o]);
-            for l in 0..count {
-                let i = first + l;
-                out.rewards[i] = r.terms[l].total();
-                out.terminated[i] = r.terminated[l];
-                out.truncated[i] = r.truncated[l];
-                for (k, (_, v)) in r.terms[l].named().iter().enumerate() {
-                    out.terms[k][i] = *v;
-                }
-                out.reasons[i] = r.reasons[l];
-            }
             for (l, f) in &r.final_observations {
                 out.final_observations.push((first + l, f.clone()));
             }
@@ -200,26 +277,26 @@ impl VecQuadEnv {
         Ok(())
     }
 
-    fn collect(&self) -> Result<VecOutput> {
-        let mut out = VecOutput::default();
-        self.collect_into(&mut out)?;
-        Ok(out)
-    }
-
     /// Resets the envs in `mask` (all if `None`); with `Some(seed)` env i is reseeded `seed + i`.
     ///
     /// # Errors
     /// [`Error::InvalidConfig`] for a mask of the wrong length; an env's reset error.
     pub fn reset(&mut self, seed: Option<u64>, mask: Option<&[bool]>) -> Result<VecOutput> {
-        self.reset_only(seed, mask)?;
-        self.collect()
+        let mut out = VecOutput::default();
+        self.reset_into(seed, mask, &mut out)?;
+        Ok(out)
     }
 
-    /// [`Self::reset`] without collecting the results (read them with [`Self::collect_into`]).
+    /// [`Self::reset`] writing the results into `out` (its buffers reused), in parallel.
     ///
     /// # Errors
     /// As [`Self::reset`].
-    pub fn reset_only(&mut self, seed: Option<u64>, mask: Option<&[bool]>) -> Result<()> {
+    pub fn reset_into(
+        &mut self,
+        seed: Option<u64>,
+        mask: Option<&[bool]>,
+        out: &mut VecOutput,
+    ) -> Result<()> {
         if let Some(m) = mask
             && m.len() != self.num_envs
         {
@@ -235,7 +312,9 @@ impl VecQuadEnv {
         if mask.is_some() && !self.is_reset {
             return Err(Error::NotReset);
         }
-        self.workers.run(|job| {
+        self.size(out);
+        let target = OutputTarget::of(out);
+        let ran = self.workers.run(|job| {
             job.op = Op::Reset;
             job.seed = seed;
             job.mask.clear();
@@ -243,9 +322,12 @@ impl VecQuadEnv {
                 Some(m) => job.mask.extend_from_slice(m),
                 None => job.mask.resize(self.num_envs, true),
             }
-        })?;
+            job.out = Some(target);
+        });
+        self.forget_target();
+        ran?;
         self.is_reset = true;
-        Ok(())
+        self.finish(out)
     }
 
     /// Steps every env with its row of `actions` (`num_envs × action_size`, env-major).
@@ -254,15 +336,50 @@ impl VecQuadEnv {
     /// [`Error::NotReset`], [`Error::BatchShape`], or [`Error::Batch`] around [`Error::NonFiniteAction`] naming the
     /// env and its component (nothing moves).
     pub fn step(&mut self, actions: &[f64]) -> Result<VecOutput> {
-        self.step_only(actions)?;
-        self.collect()
+        let mut out = VecOutput::default();
+        self.step_into(actions, &mut out)?;
+        Ok(out)
     }
 
-    /// [`Self::step`] without collecting the results (read them with [`Self::collect_into`]).
+    /// [`Self::step`] writing the results into `out` (its buffers reused): every block writes its own rows
+    /// from the worker thread that stepped it, so nothing is gathered afterwards but the final observations of
+    /// a `SameStep` reset and errors.
+    ///
+    /// # Errors
+    /// As [`Self::step`].
+    pub fn step_into(&mut self, actions: &[f64], out: &mut VecOutput) -> Result<()> {
+        self.check_actions(actions)?;
+        self.size(out);
+        let target = OutputTarget::of(out);
+        let ran = self.workers.run(|job| {
+            job.op = Op::Step;
+            job.actions.copy_from_slice(actions);
+            job.out = Some(target);
+        });
+        self.forget_target();
+        ran?;
+        self.finish(out)
+    }
+
+    /// [`Self::step`] leaving the results in the blocks (read them with [`Self::collect_into`]).
     ///
     /// # Errors
     /// As [`Self::step`].
     pub fn step_only(&mut self, actions: &[f64]) -> Result<()> {
+        self.check_actions(actions)?;
+        self.workers.run(|job| {
+            job.op = Op::Step;
+            job.actions.copy_from_slice(actions);
+            job.out = None;
+        })
+    }
+
+    /// Drops the output pointers of the last call, so that no later call can reach them.
+    fn forget_target(&self) {
+        self.workers.update(|job| job.out = None);
+    }
+
+    fn check_actions(&self, actions: &[f64]) -> Result<()> {
         if !self.is_reset {
             return Err(Error::NotReset);
         }
@@ -282,10 +399,6 @@ impl VecQuadEnv {
                 }),
             });
         }
-        self.workers.run(|job| {
-            job.op = Op::Step;
-            job.actions.copy_from_slice(actions);
-        })?;
         Ok(())
     }
 

@@ -99,6 +99,7 @@ class QuadgymVectorEnv(gym.vector.VectorEnv[NDArray[np.float32], NDArray[np.floa
         self.render_mode = None
         self._internal = _core.QuadVecEnv(config_json, num_envs, _thread_count(threads), _same_step)
         self._action_shape = (num_envs, *self.single_action_space.shape)
+        self._no_reasons = np.full(num_envs, "", dtype=object)
         if record is not None:
             self._attach(record)
 
@@ -137,7 +138,8 @@ class QuadgymVectorEnv(gym.vector.VectorEnv[NDArray[np.float32], NDArray[np.floa
     ) -> dict[str, Any]:
         info: dict[str, Any] = {"reward_terms": terms, "_reward_terms": np.ones(self.num_envs, dtype=bool)}
         if reasons:
-            names = np.full(self.num_envs, "", dtype=object)
+            # A copy of a template: np.full of an object array costs four times as much.
+            names = self._no_reasons.copy()
             for i, name in reasons:
                 names[i] = name
             info["termination_reason"] = names
