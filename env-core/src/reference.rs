@@ -347,6 +347,73 @@ impl Harmonics {
         Self { chunks, starts }
     }
 
+    /// The x, y, z offsets at the times `times(k)` for k in 0..out.len(), into `out`: every (time, harmonic)
+    /// pair of the three axes is one SIMD lane, so the look-ahead points of an observation take a few chunks.
+    /// The sum for each point is [`Self::sample_impl`]'s, term by term, so the bits are the same.
+    #[allow(unsafe_code)]
+    fn positions(&self, times: &dyn Fn(usize) -> f64, out: &mut [[f64; 3]]) {
+        match crate::batch::SimdLevel::detect() {
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: `detect` returned Avx512 only after `is_x86_feature_detected!("avx512f")`.
+            crate::batch::SimdLevel::Avx512 => unsafe { self.positions_avx512(times, out) },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: as above, for AVX2.
+            crate::batch::SimdLevel::Avx2 => unsafe { self.positions_avx2(times, out) },
+            crate::batch::SimdLevel::Baseline => self.positions_impl(times, out),
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    fn positions_avx512(&self, times: &dyn Fn(usize) -> f64, out: &mut [[f64; 3]]) {
+        self.positions_impl(times, out);
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn positions_avx2(&self, times: &dyn Fn(usize) -> f64, out: &mut [[f64; 3]]) {
+        self.positions_impl(times, out);
+    }
+
+    #[inline(always)]
+    #[allow(clippy::inline_always)] // inlined into each target-feature copy
+    fn positions_impl(&self, times: &dyn Fn(usize) -> f64, out: &mut [[f64; 3]]) {
+        let per_point = self.starts[3];
+        for p in out.iter_mut() {
+            *p = [0.0; 3];
+        }
+        // (point, harmonic) of the next lane, advanced without divisions.
+        let (mut k, mut i) = (0, 0);
+        let mut t_k = times(0);
+        while k < out.len() {
+            let mut arg = [0.0; CHUNK];
+            let mut amp = [0.0; CHUNK];
+            let mut sin_phase = [0.0; CHUNK];
+            let mut slot = [(0, 0); CHUNK];
+            let mut n = 0;
+            while n < CHUNK && k < out.len() {
+                let h = &self.chunks[i / CHUNK];
+                let m = i % CHUNK;
+                arg[n] = h.angular_rate_radps[m] * t_k + h.phase_rad[m];
+                amp[n] = h.amplitude[m];
+                sin_phase[n] = h.sin_phase[m];
+                let axis = usize::from(i >= self.starts[1]) + usize::from(i >= self.starts[2]);
+                slot[n] = (k, axis);
+                n += 1;
+                i += 1;
+                if i == per_point {
+                    (k, i) = (k + 1, 0);
+                    t_k = times(k);
+                }
+            }
+            let (sin, _) = crate::math::sin_cos_lanes(&arg);
+            for lane in 0..n {
+                let (point, axis) = slot[lane];
+                out[point][axis] += amp[lane] * (sin[lane] - sin_phase[lane]);
+            }
+        }
+    }
+
     /// [`Self::sample_impl`] compiled for the widest vector extension of this CPU (the same bits at every
     /// level: the same IEEE operations in the same order).
     #[allow(unsafe_code)]
@@ -455,6 +522,30 @@ impl Reference {
             other => RefKind::Config(other.clone()),
         };
         Ok(Self { kind })
+    }
+
+    /// The positions at `t0_secs + k · dt_secs` for k = 1..=out.len(), into `out`, world frame, m: the same
+    /// values as [`Self::sample`] at those times, computed together.
+    pub fn positions_ahead(&self, t0_secs: f64, dt_secs: f64, out: &mut [[f64; 3]]) {
+        let time = |k: usize| t0_secs + (k + 1) as f64 * dt_secs;
+        match &self.kind {
+            RefKind::SumOfSines {
+                centre_in_world_m,
+                harmonics,
+            } => {
+                harmonics.positions(&time, out);
+                for p in out.iter_mut() {
+                    for a in 0..3 {
+                        p[a] += centre_in_world_m[a];
+                    }
+                }
+            }
+            RefKind::Config(c) => {
+                for (k, p) in out.iter_mut().enumerate() {
+                    *p = sample_config(c, time(k)).position_in_world_m;
+                }
+            }
+        }
     }
 
     /// The reference at `t_secs`.
@@ -727,6 +818,45 @@ mod tests {
                     crate::batch::SimdLevel::Baseline => harmonics.sample_impl(t),
                 };
                 assert_eq!(baseline, at_level, "{level:?} at t = {t}");
+                let times = |k: usize| t + (k + 1) as f64 * 0.1;
+                let (mut base_points, mut level_points) = ([[0.0; 3]; 3], [[0.0; 3]; 3]);
+                harmonics.positions_impl(&times, &mut base_points);
+                match level {
+                    #[cfg(target_arch = "x86_64")]
+                    // SAFETY: `available` lists only the levels this CPU has.
+                    crate::batch::SimdLevel::Avx512 => unsafe {
+                        harmonics.positions_avx512(&times, &mut level_points);
+                    },
+                    #[cfg(target_arch = "x86_64")]
+                    // SAFETY: as above.
+                    crate::batch::SimdLevel::Avx2 => unsafe {
+                        harmonics.positions_avx2(&times, &mut level_points);
+                    },
+                    crate::batch::SimdLevel::Baseline => {
+                        harmonics.positions_impl(&times, &mut level_points);
+                    }
+                }
+                assert_eq!(base_points, level_points, "{level:?} look-ahead at t = {t}");
+            }
+        }
+    }
+
+    #[test]
+    fn positions_ahead_are_the_samples_bit_for_bit() {
+        let mut c = RandomSmoothConfig::default();
+        for harmonics in [1, 3, 16] {
+            c.harmonics = harmonics;
+            for config in [
+                ReferenceConfig::RandomSmooth(c),
+                ReferenceConfig::paper_arc(),
+            ] {
+                let r = Reference::new(&config, 9).unwrap();
+                let mut out = vec![[0.0; 3]; 7];
+                r.positions_ahead(3.7, 0.1, &mut out);
+                for (k, p) in out.iter().enumerate() {
+                    let t = 3.7 + (k + 1) as f64 * 0.1;
+                    assert_eq!(*p, r.sample(t).position_in_world_m, "{config:?}, point {k}");
+                }
             }
         }
     }

@@ -191,6 +191,8 @@ pub struct LaneReferences<const L: usize> {
     pub velocity_in_world_mps: [[f64; L]; 3],
     /// r(t + k Δ) for k = 1..H, world frame, m.
     pub ahead_in_world_m: Vec<[[f64; L]; 3]>,
+    /// The look-ahead points of one lane, as [`Reference::positions_ahead`] writes them.
+    scratch: Vec<[f64; 3]>,
 }
 
 impl<const L: usize> LaneReferences<L> {
@@ -200,6 +202,7 @@ impl<const L: usize> LaneReferences<L> {
             position_in_world_m: [[0.0; L]; 3],
             velocity_in_world_mps: [[0.0; L]; 3],
             ahead_in_world_m: vec![[[0.0; L]; 3]; lookahead_steps],
+            scratch: vec![[0.0; 3]; lookahead_steps],
         }
     }
 
@@ -229,10 +232,10 @@ impl<const L: usize> LaneReferences<L> {
             self.position_in_world_m[a][l] = current.position_in_world_m[a];
             self.velocity_in_world_mps[a][l] = current.velocity_in_world_mps[a];
         }
-        for (k, ahead) in self.ahead_in_world_m.iter_mut().enumerate() {
-            let r = reference.sample(t_secs + (k + 1) as f64 * config.lookahead_dt_secs);
+        reference.positions_ahead(t_secs, config.lookahead_dt_secs, &mut self.scratch);
+        for (ahead, p) in self.ahead_in_world_m.iter_mut().zip(&self.scratch) {
             for a in 0..3 {
-                ahead[a][l] = r.position_in_world_m[a];
+                ahead[a][l] = p[a];
             }
         }
     }
@@ -378,6 +381,7 @@ pub fn termination(
         position_in_world_m: reference.position_in_world_m.map(|v| [v]),
         velocity_in_world_mps: reference.velocity_in_world_mps.map(|v| [v]),
         ahead_in_world_m: Vec::new(),
+        scratch: Vec::new(),
     };
     termination_lanes(config, &lanes_of(state), &refs, &[true])[0]
 }
@@ -445,6 +449,7 @@ pub fn reward(
         position_in_world_m: reference.position_in_world_m.map(|v| [v]),
         velocity_in_world_mps: reference.velocity_in_world_mps.map(|v| [v]),
         ahead_in_world_m: Vec::new(),
+        scratch: Vec::new(),
     };
     let a: Vec<[f64; 1]> = action.iter().map(|v| [*v]).collect();
     let p: Vec<[f64; 1]> = previous_action.iter().map(|v| [*v]).collect();
