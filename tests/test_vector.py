@@ -39,11 +39,16 @@ def test_make_vec_returns_the_native_vector_env_with_batched_spaces() -> None:
 def test_env_i_equals_a_scalar_env_seeded_seed_plus_i(env_id: str, threads: int) -> None:
     n, seed = 37, 100
     v = gym.make_vec(env_id, num_envs=n, threads=threads, **KW)
-    obs, _ = v.reset(seed=seed)
+    obs, info = v.reset(seed=seed)
     scalars = [gym.make(env_id, **KW) for _ in (0, 17, 36)]
-    scalar_obs = [s.reset(seed=seed + i)[0] for s, i in zip(scalars, (0, 17, 36), strict=True)]
-    for s, i in zip(scalar_obs, (0, 17, 36), strict=True):
+    scalar_resets = [s.reset(seed=seed + i) for s, i in zip(scalars, (0, 17, 36), strict=True)]
+    for (s, s_info), i in zip(scalar_resets, (0, 17, 36), strict=True):
         np.testing.assert_array_equal(obs[i], s)
+        # The batched reset info is the scalar env's, with gymnasium's `_key` masks.
+        assert info["episode_seed"][i] == s_info["episode_seed"]
+        assert info["episode_seed"].dtype == np.uint64
+        assert info["plant_mass_kg"][i] == s_info["plant_mass_kg"]
+    assert info["_episode_seed"].all() and info["_plant_mass_kg"].all()
     for k in range(25):
         a = actions_for(k, n)
         obs, rewards, terminated, truncated, _ = v.step(a)
@@ -80,11 +85,14 @@ def test_next_step_autoreset_and_reset_mask() -> None:
     assert (rewards == 0).all() and not terminated.any() and not truncated.any(), "the step after the end resets"
     # reset_mask resets only the masked envs.
     before = v.step(np.zeros((3, 4), dtype=np.float32))[0]
-    after, _ = v.reset(seed=5, options={"reset_mask": np.array([False, True, False])})
+    after, info = v.reset(seed=5, options={"reset_mask": np.array([False, True, False])})
     np.testing.assert_array_equal(after[0], before[0])
     np.testing.assert_array_equal(after[2], before[2])
     single = gym.make("quadgym/Hover-v0", **KW)
-    np.testing.assert_array_equal(after[1], single.reset(seed=6)[0])
+    obs1, info1 = single.reset(seed=6)
+    np.testing.assert_array_equal(after[1], obs1)
+    assert info["_episode_seed"].tolist() == [False, True, False]
+    assert info["episode_seed"][1] == info1["episode_seed"]
 
 
 def test_bad_action_batches_raise_the_scalar_errors() -> None:

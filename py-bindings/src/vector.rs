@@ -289,6 +289,28 @@ impl PyQuadVecEnv {
         crate::env::finish(py, old.map(|v| v.feed))
     }
 
+    /// Every env's episode seed (uint64) and plant mass (kg), the scalar env's reset info; 0 and NaN for an
+    /// env never reset.
+    fn episode_infos<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> (Bound<'py, PyArray1<u64>>, Bound<'py, PyArray1<f64>>) {
+        let n = self.0.num_envs();
+        let probes: Vec<_> = (0..n).map(|i| self.0.probe(i)).collect();
+        let seeds = probes
+            .iter()
+            .map(|p| p.as_ref().map_or(0, |p| p.episode_seed))
+            .collect();
+        let masses = probes
+            .iter()
+            .map(|p| p.as_ref().map_or(f64::NAN, |p| p.plant_mass_kg))
+            .collect();
+        (
+            PyArray1::from_vec(py, seeds),
+            PyArray1::from_vec(py, masses),
+        )
+    }
+
     /// States of every env, (num_envs, 12).
     fn states<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let n = self.0.num_envs();

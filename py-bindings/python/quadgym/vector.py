@@ -162,7 +162,11 @@ class QuadgymVectorEnv(gym.vector.VectorEnv[NDArray[np.float32], NDArray[np.floa
                     f"reset_mask must be a bool array of shape ({self.num_envs},), got {mask.dtype} {mask.shape}"
                 )
         obs, *_ = self._internal.reset(None if seed is None else int(seed), mask)
-        return obs, {}
+        # The scalar env's reset info, batched, for the envs that were reset.
+        seeds, masses = self._internal.episode_infos()
+        reset = np.ones(self.num_envs, dtype=bool) if mask is None else mask.copy()
+        info = {"episode_seed": seeds, "_episode_seed": reset, "plant_mass_kg": masses, "_plant_mass_kg": reset.copy()}
+        return obs, info
 
     def step(
         self, actions: Any
