@@ -20,9 +20,9 @@ CARGO ?= cargo
 PAPER_OUT ?= runs/paper
 PYTHON ?= python3
 PY := $(VENV)/bin/python
-# torch (for SB3) is only on PyPI; installing it once into the (cached) venv is part of the set-up.
+# torch (for SB3 and skrl) is only on PyPI; installing it once into the (cached) venv is part of the set-up.
 PY_DEPS := "gymnasium==1.4.*" "numpy>=1.26" "pytest>=8" "ruff>=0.6" "mypy>=1.10" "maturin>=1.9.4,<2" \
-	"cloudpickle>=3" "stable-baselines3==2.9.*" "mcap>=1.2" "rerun-sdk==0.36.3"
+	"cloudpickle>=3" "stable-baselines3==2.9.*" "skrl==2.1.*" "mcap>=1.2" "rerun-sdk==0.36.3"
 
 .PHONY: help paper test check rust-check py-check py-develop venv bench clean
 

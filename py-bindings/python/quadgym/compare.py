@@ -1,7 +1,8 @@
 """``quadgym-compare``: train stable-baselines3 agents on ``quadgym/Track-v0`` and compare them with the experts.
 
-Trains PPO and/or SAC through :class:`quadgym.sb3.QuadgymVecEnv`, then evaluates every trained policy and the
-four experts on the same episodes:
+Trains PPO and/or SAC through :class:`quadgym.sb3.QuadgymVecEnv` (``--backend sb3``, the default), or PPO with
+the fast backend on a large native batch (``--backend fast``: skrl, :mod:`quadgym.fast`), then evaluates every
+trained policy and the four experts on the same episodes:
 
 - ``heldout``: seeded references of ``quadgym/Track-v0`` (random smooth paths, Dryden wind, plant mass and drag
   drawn per episode) with seeds ``10_000 + i``, never used in training (training seeds start at ``--seed``);
@@ -18,10 +19,12 @@ control rate (100 Hz) and seeds, with a zero correction; on the paper sets they 
 
 Outputs under ``--out``: ``results.csv`` / ``results.json`` (one row per method and set, means over episodes),
 ``episodes.csv`` (one row per episode), ``table.txt`` (printed too), ``curves/<method>.csv`` (timesteps, episode
-return, length, wall seconds), ``models/<method>.zip``, TensorBoard logs in ``tb/`` when ``tensorboard`` is
-installed, and PNGs in ``plots/`` (learning curves; tracking error over time per method, per set).
+return, length, wall seconds), ``models/<method>.zip`` (fast backend: ``.pt``), TensorBoard logs in ``tb/``
+when ``tensorboard`` is installed, and PNGs in ``plots/`` (learning curves; tracking error over time per method,
+per set).
 
     python -m quadgym.compare --algos ppo sac --steps 50000 --n-envs 8 --seed 0 --out runs/compare
+    python -m quadgym.compare --backend fast --steps 2000000 --out runs/compare-fast
 """
 
 from __future__ import annotations
@@ -48,6 +51,11 @@ __all__ = ["EXPERTS", "METRICS", "Comparison", "main", "run"]
 
 EXPERTS = ("smc", "a-pd-smc", "af-pd-smc", "pid")
 ALGOS = ("ppo", "sac")
+#: Training backends: stable-baselines3 (the default, ``quadgym[sb3]``) or the fast one (skrl, ``quadgym[fast]``).
+BACKENDS = ("sb3", "fast")
+FAST_ALGOS = ("ppo",)
+#: Default batch sizes per backend.
+DEFAULT_N_ENVS = {"sb3": 8, "fast": 256}
 HELDOUT_SEED = 10_000
 #: A successful episode ran to its end without a termination and stayed within this distance of the reference.
 SUCCESS_MAX_ERROR_M = 0.5
@@ -170,9 +178,16 @@ def benchmark_row(scenario: str, expert: str, gain_spread: float, seed: int = 0)
 
 
 class _Progress:
-    """A one-line progress bar on stderr, plus the learning curve (from VecMonitor's episode infos)."""
+    """A one-line progress bar on stderr, plus the learning curve (SB3: from VecMonitor's episode infos)."""
 
     def __init__(self, name: str, total: int) -> None:
+        self.name, self.total = name, total
+        self.curve: list[tuple[int, float, int, float]] = []
+        self.start = time.perf_counter()
+        self.last_shown = -1
+
+    def sb3_callback(self) -> Any:
+        """The stable-baselines3 callback that feeds this bar."""
         from stable_baselines3.common.callbacks import BaseCallback
 
         progress = self
@@ -188,11 +203,7 @@ class _Progress:
                 progress.show(self.num_timesteps)
                 return True
 
-        self.name, self.total = name, total
-        self.curve: list[tuple[int, float, int, float]] = []
-        self.start = time.perf_counter()
-        self.last_shown = -1
-        self.callback = Callback()
+        return Callback()
 
     def show(self, done: int, final: bool = False) -> None:
         """Redraws the bar in place on a terminal; elsewhere (logs, CI) prints a line every 10 %."""
@@ -299,13 +310,36 @@ def train(
         demos = collect_demonstrations("quadgym/Track-v0", bc_steps, expert="af-pd-smc", seed=seed, **env_kwargs)
         bc_loss = _bc_pretrain(model, demos, epochs=5, seed=seed)
     progress = _Progress(name, steps)
-    model.learn(total_timesteps=steps, callback=progress.callback, tb_log_name=name)
+    model.learn(total_timesteps=steps, callback=progress.sb3_callback(), tb_log_name=name)
     progress.show(steps, final=True)
     wall = time.perf_counter() - start
     (out / "models").mkdir(parents=True, exist_ok=True)
     model.save(out / "models" / f"{name}.zip")
     venv.close()
     return Trained(name, algo, env_kwargs, model, progress.curve, wall, bc_loss)
+
+
+def train_fast(steps: int, n_envs: int, seed: int, env_kwargs: dict[str, Any], out: Path, name: str) -> Trained:
+    """Trains PPO with the fast backend (:mod:`quadgym.fast`, skrl) on ``quadgym/Track-v0``; saves a checkpoint."""
+    from quadgym.fast import train_ppo
+
+    progress = _Progress(name, steps)
+
+    def show(done: int, curve: list[tuple[int, float, int, float]]) -> None:
+        progress.curve = curve
+        progress.show(done)
+
+    fast = train_ppo(
+        "quadgym/Track-v0",
+        steps,
+        n_envs,
+        seed,
+        env_kwargs,
+        checkpoint=out / "models" / f"{name}.pt",
+        on_progress=show,
+    )
+    progress.show(steps, final=True)
+    return Trained(name, "ppo", env_kwargs, fast, fast.curve, fast.wall_secs)
 
 
 def evaluate(
@@ -504,11 +538,19 @@ def run(
     mcap: str | None = None,
     plots: bool = True,
     paper: bool = True,
+    backend: str = "sb3",
 ) -> Comparison:
     """Trains, evaluates and writes everything (see the module docstring)."""
+    if backend not in BACKENDS:
+        raise ConfigError(f"invalid backend={backend!r}; allowed values: {', '.join(map(repr, BACKENDS))}")
     for a in algos:
-        if a not in ALGOS:
-            raise ConfigError(f"unknown algorithm {a!r}; allowed: {', '.join(map(repr, ALGOS))}")
+        allowed = ALGOS if backend == "sb3" else FAST_ALGOS
+        if a not in allowed:
+            raise ConfigError(
+                f"unknown algorithm {a!r} for backend {backend!r}; allowed: {', '.join(map(repr, allowed))}"
+            )
+    if backend == "fast" and warm_start != "none":
+        raise ConfigError("--warm-start bc is a stable-baselines3 option; the fast backend starts cold")
     if mode not in ("direct", "residual"):
         raise ConfigError(f"invalid mode={mode!r}; allowed values: 'direct', 'residual'")
     if warm_start not in ("none", "bc"):
@@ -522,6 +564,9 @@ def run(
     started = time.perf_counter()
     trained: list[Trained] = []
     for algo in algos:
+        if backend == "fast":
+            trained.append(train_fast(steps, n_envs, seed, env_kwargs, out, name=f"{algo}-fast-{mode}"))
+            continue
         trained.append(train(algo, steps, n_envs, seed, env_kwargs, out, name=f"{algo}-{mode}"))
         if warm_start == "bc":
             trained.append(
@@ -542,6 +587,7 @@ def run(
     rows = summarise(episodes)
     meta = {
         "command": " ".join(sys.argv) if sys.argv else "",
+        "backend": backend,
         "algos": list(algos),
         "steps": steps,
         "n_envs": n_envs,
@@ -568,9 +614,17 @@ def run(
 def main(argv: Sequence[str] | None = None) -> int:
     """The ``quadgym-compare`` console script."""
     p = argparse.ArgumentParser(prog="quadgym-compare", description=__doc__.split("\n\n")[0] if __doc__ else None)
-    p.add_argument("--algos", nargs="+", default=list(ALGOS), choices=ALGOS, help="algorithms to train")
+    p.add_argument(
+        "--backend",
+        choices=BACKENDS,
+        default="sb3",
+        help="sb3: stable-baselines3 (PPO, SAC); fast: skrl's PPO on a large native batch (quadgym[fast])",
+    )
+    p.add_argument("--algos", nargs="+", default=None, choices=ALGOS, help="algorithms to train (fast: ppo)")
     p.add_argument("--steps", type=int, default=50_000, help="env steps per algorithm")
-    p.add_argument("--n-envs", type=int, default=8, help="environments stepped together")
+    p.add_argument(
+        "--n-envs", type=int, default=None, help="environments stepped together (default 8 for sb3, 256 for fast)"
+    )
     p.add_argument("--seed", type=int, default=0, help="training seed (env i gets seed + i)")
     p.add_argument(
         "--mode",
@@ -592,11 +646,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--mcap", help="record the evaluation episodes (eval.mcap -> eval-<method>-<set>.mcap)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     a = p.parse_args(argv)
+    algos = a.algos if a.algos is not None else (list(ALGOS) if a.backend == "sb3" else list(FAST_ALGOS))
     try:
         run(
-            a.algos,
+            algos,
             a.steps,
-            a.n_envs,
+            a.n_envs if a.n_envs is not None else DEFAULT_N_ENVS[a.backend],
             a.seed,
             a.mode,
             a.warm_start,
@@ -607,6 +662,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             a.mcap,
             plots=not a.no_plots,
             paper=not a.no_paper,
+            backend=a.backend,
         )
     except ConfigError as e:
         print(f"quadgym-compare: error: {e}", file=sys.stderr)

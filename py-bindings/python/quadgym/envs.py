@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 from quadgym import _core
 from quadgym.errors import ActionError, ConfigError, ResetNeededError
 
-__all__ = ["HoverEnv", "PaperArcEnv", "QuadgymEnv", "TrackEnv", "options_json", "resolve", "spaces"]
+__all__ = ["ENV_CLASSES", "HoverEnv", "PaperArcEnv", "QuadgymEnv", "TrackEnv", "options_json", "resolve", "spaces"]
 
 
 def _plain(key: str, value: Any) -> Any:
@@ -248,3 +248,10 @@ class PaperArcEnv(QuadgymEnv):
 
 
 QuadgymEnv.__doc__ = (QuadgymEnv.__doc__ or "") + "\n" + _arguments_doc()
+
+#: The registered ids and their env classes.
+ENV_CLASSES: dict[str, type[QuadgymEnv]] = {
+    "quadgym/Hover-v0": HoverEnv,
+    "quadgym/Track-v0": TrackEnv,
+    "quadgym/PaperArc-v0": PaperArcEnv,
+}

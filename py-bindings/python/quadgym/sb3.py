@@ -26,17 +26,13 @@ import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvObs, VecEnvStepReturn
 
 from quadgym import _core
-from quadgym.envs import HoverEnv, PaperArcEnv, QuadgymEnv, TrackEnv
+from quadgym.envs import ENV_CLASSES
 from quadgym.errors import ConfigError
 from quadgym.vector import _thread_count, batch_config, validated_actions
 
 __all__ = ["QuadgymVecEnv"]
 
-_ENV_CLASSES: dict[str, type[QuadgymEnv]] = {
-    "quadgym/Hover-v0": HoverEnv,
-    "quadgym/Track-v0": TrackEnv,
-    "quadgym/PaperArc-v0": PaperArcEnv,
-}
+_ENV_CLASSES = ENV_CLASSES
 
 #: Attributes that every env of the batch shares (they come from the one configuration).
 SHARED_ATTRIBUTES = ("observation_space", "action_space", "metadata", "render_mode", "spec")

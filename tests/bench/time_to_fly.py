@@ -1,0 +1,107 @@
+"""Time to fly with the fast PPO backend: ``OPENBLAS_NUM_THREADS=1 python tests/bench/time_to_fly.py``.
+
+Trains skrl's PPO (``quadgym.fast.train_ppo``, its default settings, 256 envs, seed 0, CPU only) on growing budgets
+and reports, per milestone, the first budget whose policy meets it and that training's wall time (training
+only, from its start; evaluation is not counted):
+
+- ``Hover-v0``: the policy holds within 5 cm of the target for the last 5 s of every one of 10 evaluation
+  episodes (seeds 10000-10009);
+- ``Track-v0``: at least 9 of the 10 held-out references (seeds 10000-10009) succeed, with the comparison's
+  success definition (``quadgym.compare``: the episode runs to its end without a termination and stays within
+  0.5 m of the reference).
+
+Each budget is a separate training from scratch, so a milestone's time is that of the smallest budget tried that
+meets it (an upper bound on the time to the milestone within one longer run). Also printed: the training
+throughput and the env's share of the training wall time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import quadgym  # noqa: F401  (registers the ids)
+from quadgym import compare
+from quadgym.fast import train_ppo
+
+HOVER_TOLERANCE_M = 0.05
+HOVER_WINDOW_SECS = 5.0
+EVAL_SEEDS = [10_000 + i for i in range(10)]
+
+
+def hover_passes(policy: Any) -> int:
+    """Episodes (of 10) that run to their end and hold within 5 cm over their last 5 s."""
+    passed = 0
+    with gym.make("quadgym/Hover-v0") as env:
+        # Hover-v0 controls at 100 Hz (the options' default control rate).
+        window = round(HOVER_WINDOW_SECS / 0.01)
+        for seed in EVAL_SEEDS:
+            obs, _ = env.reset(seed=seed)
+            errors, done, terminated = [], False, False
+            while not done:
+                obs, _, terminated, truncated, _ = env.step(policy.predict(obs)[0])
+                errors.append(float(np.linalg.norm(obs[:3])))
+                done = terminated or truncated
+            passed += int(not terminated and max(errors[-window:]) <= HOVER_TOLERANCE_M)
+    return passed
+
+
+def track_successes(policy: Any) -> int:
+    """Held-out references (of 10) that succeed by the comparison's definition."""
+    ok = 0
+    with gym.make("quadgym/Track-v0", action_mode="thrust_accel") as env:
+        for seed in EVAL_SEEDS:
+            result = compare.rollout(env, lambda o: policy.predict(o)[0], seed)
+            episode = compare._episode("fast", "heldout", seed, result)
+            ok += int(episode.metrics["success"] == 1.0)
+    return ok
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--n-envs", type=int, default=256)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--hover-budgets", type=int, nargs="+", default=[250_000, 500_000, 1_000_000, 2_000_000])
+    p.add_argument("--track-budgets", type=int, nargs="+", default=[500_000, 1_000_000, 2_000_000])
+    p.add_argument("--json", help="also write the results to this file")
+    args = p.parse_args()
+    results: dict[str, Any] = {}
+    for name, env_id, budgets, score, needed in (
+        ("hover", "quadgym/Hover-v0", args.hover_budgets, hover_passes, 10),
+        ("track", "quadgym/Track-v0", args.track_budgets, track_successes, 9),
+    ):
+        kwargs = {"action_mode": "thrust_accel"} if name == "track" else {}
+        tried = []
+        for budget in budgets:
+            t = train_ppo(env_id, budget, args.n_envs, args.seed, kwargs)
+            s = score(t)
+            row = {
+                "budget_steps": budget,
+                "train_secs": t.wall_secs,
+                "steps_per_s": budget / t.wall_secs,
+                "env_share": t.env_secs / t.wall_secs,
+                "passed": s,
+            }
+            tried.append(row)
+            print(
+                f"{name}: {budget:>9,} steps in {t.wall_secs:6.1f} s ({row['steps_per_s']:>9,.0f} steps/s, env "
+                f"{100 * row['env_share']:4.1f} %): {s}/10 {'passed' if name == 'hover' else 'succeeded'}"
+            )
+            if s >= needed:
+                break
+        met = [r for r in tried if r["passed"] >= needed]
+        results[name] = {"tried": tried, "milestone": met[0] if met else None}
+        print(
+            f"{name} milestone: "
+            + (f"{met[0]['train_secs']:.1f} s of training ({met[0]['budget_steps']:,} steps)" if met else "not met")
+        )
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(results, fh, indent=2)
+
+
+if __name__ == "__main__":
+    main()

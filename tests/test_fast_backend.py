@@ -1,0 +1,62 @@
+"""The fast PPO backend (skrl on the native batch): a tiny end-to-end comparison run on 64 envs, its outputs
+beside the experts', determinism of the learning curve, and clear errors for bad input."""
+
+from __future__ import annotations
+
+import csv
+import sys
+
+import pytest
+from quadgym import compare
+from quadgym.errors import ConfigError
+
+pytest.importorskip("skrl")
+
+
+@pytest.fixture(scope="module")
+def fast_run(tmp_path_factory):  # type: ignore[no-untyped-def]
+    out = tmp_path_factory.mktemp("fast")
+    result = compare.run(
+        algos=("ppo",), steps=64 * 32 * 3, n_envs=64, seed=3, eval_refs=1, out=out, backend="fast", paper=False
+    )
+    return out, result
+
+
+def test_a_tiny_run_writes_its_curve_checkpoint_and_rows_beside_the_experts(fast_run) -> None:  # type: ignore[no-untyped-def]
+    out, result = fast_run
+    assert (out / "models" / "ppo-fast-direct.pt").stat().st_size > 0
+    with (out / "curves" / "ppo-fast-direct.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    assert rows, "the learning curve has the episodes that ended in training"
+    assert {"timesteps", "episode_return", "episode_length", "wall_secs"} <= set(rows[0])
+    with (out / "results.csv").open() as fh:
+        methods = {r["method"] for r in csv.DictReader(fh)}
+    assert methods == {"ppo-fast-direct", *compare.EXPERTS}
+    assert {r["method"] for r in result.rows} == methods
+
+
+def test_the_same_seed_gives_the_same_first_curve_points(fast_run, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    from quadgym.fast import train_ppo
+
+    _, result = fast_run
+    first = [c[:3] for c in result.trained[0].curve[:20]]
+    again = train_ppo("quadgym/Track-v0", 64 * 32 * 3, 64, 3, {"action_mode": "thrust_accel"})
+    assert [c[:3] for c in again.curve[:20]] == first
+
+
+def test_bad_input_is_a_clear_error(tmp_path, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    out = str(tmp_path)
+    assert compare.main(["--backend", "fast", "--algos", "sac", "--out", out]) == 2
+    assert compare.main(["--backend", "fast", "--n-envs", "0", "--out", out]) == 2
+    with pytest.raises(ConfigError, match="backend"):
+        compare.run(backend="jax", out=out)
+    with pytest.raises(ConfigError, match="warm-start"):
+        compare.run(algos=("ppo",), backend="fast", warm_start="bc", out=out)
+    # Without the extra: a ConfigError that says what to install, not an ImportError from deep inside.
+    for name in [m for m in sys.modules if m == "skrl" or m.startswith("skrl.")]:
+        monkeypatch.setitem(sys.modules, name, None)
+    monkeypatch.setitem(sys.modules, "skrl", None)
+    from quadgym.fast import train_ppo
+
+    with pytest.raises(ConfigError, match=r"quadgym\[fast\]"):
+        train_ppo("quadgym/Hover-v0", 1000, 4)
