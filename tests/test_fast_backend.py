@@ -6,6 +6,7 @@ from __future__ import annotations
 import csv
 import sys
 
+import numpy as np
 import pytest
 from quadgym import compare
 from quadgym.errors import ConfigError
@@ -60,3 +61,34 @@ def test_bad_input_is_a_clear_error(tmp_path, monkeypatch) -> None:  # type: ign
 
     with pytest.raises(ConfigError, match=r"quadgym\[fast\]"):
         train_ppo("quadgym/Hover-v0", 1000, 4)
+
+
+def test_a_checkpoint_resumes_training_reproducibly(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    from quadgym.fast import FastPPO, load_policy, train_ppo
+
+    budget = 16 * 32 * 2
+    short = {"episode_secs": 0.2}  # 20 control steps, so that episodes end within the tiny budget
+    first = train_ppo("quadgym/Hover-v0", budget, 16, 5, short, checkpoint=tmp_path / "a.pt")
+    assert first.checkpoint is not None
+    again = [train_ppo("quadgym/Hover-v0", budget, 16, 5, short, resume=first.checkpoint) for _ in range(2)]
+    # The curve goes on from the checkpoint's steps, and the same checkpoint gives the same continuation.
+    assert again[0].curve, "episodes ended in the resumed training"
+    assert min(c[0] for c in again[0].curve) > budget
+    assert [c[:3] for c in again[0].curve] == [c[:3] for c in again[1].curve]
+    # The checkpoint holds the trained policy, and resuming starts from it: the observation scaler's count
+    # goes on from the checkpoint's.
+    obs = np.random.default_rng(0).normal(size=(8, 28)).astype(np.float32)
+    np.testing.assert_array_equal(load_policy(first.checkpoint).predict(obs)[0], first.predict(obs)[0])
+    count = lambda t: float(t.policy.agent._observation_preprocessor.current_count)  # noqa: E731
+    assert count(again[0]) == pytest.approx(count(first) + count(first) - 1)
+    with pytest.raises(ConfigError, match="Track-v0"):
+        train_ppo("quadgym/Track-v0", budget, 16, 5, short, resume=first.checkpoint)
+    with pytest.raises(ConfigError, match="episode_secs"):
+        train_ppo("quadgym/Hover-v0", budget, 16, 5, resume=first.checkpoint)
+    with pytest.raises(ConfigError, match="settings"):
+        train_ppo("quadgym/Hover-v0", budget, 16, 5, short, settings=FastPPO(epochs=2), resume=first.checkpoint)
+    (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
+    with pytest.raises(ConfigError, match=r"junk\.pt"):
+        train_ppo("quadgym/Hover-v0", budget, 16, 5, resume=tmp_path / "junk.pt")
+    with pytest.raises(ConfigError, match=r"missing\.pt"):
+        load_policy(tmp_path / "missing.pt")

@@ -1,8 +1,10 @@
-"""Time to fly with the fast PPO backend: ``OPENBLAS_NUM_THREADS=1 python tests/bench/time_to_fly.py``.
+"""Time to fly: ``OPENBLAS_NUM_THREADS=1 python tests/bench/time_to_fly.py [--backend fast|sb3]``.
 
-Trains skrl's PPO (``quadgym.fast.train_ppo``, its default settings, 256 envs, seed 0, CPU only) on growing budgets
-and reports, per milestone, the first budget whose policy meets it and that training's wall time (training
-only, from its start; evaluation is not counted):
+Trains PPO on growing budgets and reports, per milestone, the first budget whose policy meets it and that
+training's wall time (training only, from its start; evaluation is not counted). ``--backend fast`` (the default)
+is skrl's PPO (``quadgym.fast.train_ppo``, its default settings, 256 envs); ``--backend sb3`` is
+stable-baselines3's PPO as ``quadgym-compare`` trains it (``quadgym.compare.train``, 8 envs). Seed 0, CPU only.
+The milestones:
 
 - ``Hover-v0``: the policy holds within 5 cm of the target for the last 5 s of every one of 10 evaluation
   episodes (seeds 10000-10009);
@@ -12,13 +14,18 @@ only, from its start; evaluation is not counted):
 
 Each budget is a separate training from scratch, so a milestone's time is that of the smallest budget tried that
 meets it (an upper bound on the time to the milestone within one longer run). Also printed: the training
-throughput and the env's share of the training wall time.
+throughput and the env's share of the training wall time (the fast backend times its env calls; SB3's share is
+measured by ``tests/bench/bench_env.py --sb3``). ``--curves DIR`` writes each training's learning curve as CSV
+(``timesteps, episode_return, episode_length, wall_secs``) for ``tests/bench/curves_vs_wall.py``.
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
 import json
+import tempfile
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -60,35 +67,64 @@ def track_successes(policy: Any) -> int:
     return ok
 
 
+def train(backend: str, env_id: str, budget: int, n_envs: int, seed: int, kwargs: dict[str, Any]) -> Any:
+    """(policy with ``predict``, curve, training wall secs, env secs or NaN)."""
+    if backend == "fast":
+        t = train_ppo(env_id, budget, n_envs, seed, kwargs)
+        return t, t.curve, t.wall_secs, t.env_secs
+    with tempfile.TemporaryDirectory() as out:
+        t = compare.train("ppo", budget, n_envs, seed, kwargs, Path(out), env_id=env_id)
+    model = t.model
+
+    class Deterministic:  # the comparison evaluates SB3's policies with their deterministic action
+        def predict(self, observation: Any) -> Any:
+            return model.predict(observation, deterministic=True)
+
+    return Deterministic(), t.curve, t.wall_secs, float("nan")
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--n-envs", type=int, default=256)
+    p.add_argument("--backend", choices=("fast", "sb3"), default="fast")
+    p.add_argument("--n-envs", type=int, help="default: 256 (fast), 8 (sb3)")
+    p.add_argument("--curves", type=Path, help="write each training's learning curve here")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--hover-budgets", type=int, nargs="+", default=[250_000, 500_000, 1_000_000, 2_000_000])
     p.add_argument("--track-budgets", type=int, nargs="+", default=[500_000, 1_000_000, 2_000_000])
+    p.add_argument("--only", choices=("hover", "track"), help="run one milestone")
     p.add_argument("--json", help="also write the results to this file")
     args = p.parse_args()
-    results: dict[str, Any] = {}
+    n_envs = args.n_envs or compare.DEFAULT_N_ENVS[args.backend]
+    results: dict[str, Any] = {"backend": args.backend, "n_envs": n_envs}
     for name, env_id, budgets, score, needed in (
         ("hover", "quadgym/Hover-v0", args.hover_budgets, hover_passes, 10),
         ("track", "quadgym/Track-v0", args.track_budgets, track_successes, 9),
     ):
+        if args.only not in (None, name):
+            continue
         kwargs = {"action_mode": "thrust_accel"} if name == "track" else {}
         tried = []
         for budget in budgets:
-            t = train_ppo(env_id, budget, args.n_envs, args.seed, kwargs)
-            s = score(t)
+            policy, curve, wall, env_secs = train(args.backend, env_id, budget, n_envs, args.seed, kwargs)
+            s = score(policy)
             row = {
                 "budget_steps": budget,
-                "train_secs": t.wall_secs,
-                "steps_per_s": budget / t.wall_secs,
-                "env_share": t.env_secs / t.wall_secs,
+                "train_secs": wall,
+                "steps_per_s": budget / wall,
+                "env_share": env_secs / wall,
                 "passed": s,
             }
+            if args.curves is not None:
+                args.curves.mkdir(parents=True, exist_ok=True)
+                with (args.curves / f"{args.backend}-{name}-{budget}.csv").open("w", newline="") as fh:
+                    w = csv.writer(fh)
+                    w.writerow(["timesteps", "episode_return", "episode_length", "wall_secs"])
+                    w.writerows(curve)
             tried.append(row)
+            share = "n/a" if np.isnan(row["env_share"]) else f"{100 * row['env_share']:4.1f} %"
             print(
-                f"{name}: {budget:>9,} steps in {t.wall_secs:6.1f} s ({row['steps_per_s']:>9,.0f} steps/s, env "
-                f"{100 * row['env_share']:4.1f} %): {s}/10 {'passed' if name == 'hover' else 'succeeded'}"
+                f"{name}: {budget:>9,} steps in {wall:6.1f} s ({row['steps_per_s']:>9,.0f} steps/s, env {share}):"
+                f" {s}/10 {'passed' if name == 'hover' else 'succeeded'}"
             )
             if s >= needed:
                 break

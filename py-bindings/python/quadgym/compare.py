@@ -277,8 +277,9 @@ def train(
     warm_start: bool = False,
     bc_steps: int = 20_000,
     name: str | None = None,
+    env_id: str = "quadgym/Track-v0",
 ) -> Trained:
-    """Trains ``algo`` ("ppo" or "sac") on ``quadgym/Track-v0`` for ``steps`` env steps; saves the model."""
+    """Trains ``algo`` ("ppo" or "sac") on ``env_id`` for ``steps`` env steps; saves the model."""
     try:
         from stable_baselines3 import PPO, SAC
         from stable_baselines3.common.vec_env import VecMonitor
@@ -287,7 +288,7 @@ def train(
     from quadgym.sb3 import QuadgymVecEnv
 
     name = name or (algo + ("+bc" if warm_start else ""))
-    venv = VecMonitor(QuadgymVecEnv("quadgym/Track-v0", num_envs=n_envs, seed=seed, **env_kwargs))
+    venv = VecMonitor(QuadgymVecEnv(env_id, num_envs=n_envs, seed=seed, **env_kwargs))
     tb: str | None = None
     try:
         import tensorboard  # noqa: F401
@@ -307,7 +308,7 @@ def train(
     if warm_start:
         from quadgym import collect_demonstrations
 
-        demos = collect_demonstrations("quadgym/Track-v0", bc_steps, expert="af-pd-smc", seed=seed, **env_kwargs)
+        demos = collect_demonstrations(env_id, bc_steps, expert="af-pd-smc", seed=seed, **env_kwargs)
         bc_loss = _bc_pretrain(model, demos, epochs=5, seed=seed)
     progress = _Progress(name, steps)
     model.learn(total_timesteps=steps, callback=progress.sb3_callback(), tb_log_name=name)

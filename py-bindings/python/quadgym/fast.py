@@ -14,6 +14,7 @@ and its numpy outputs reach torch through ``torch.from_numpy`` without copies.
 
 from __future__ import annotations
 
+import pickle
 import time
 import types
 from collections.abc import Callable
@@ -29,12 +30,16 @@ from quadgym.envs import ENV_CLASSES
 from quadgym.errors import ConfigError
 from quadgym.vector import _thread_count, batch_config
 
-__all__ = ["FastPPO", "FastPolicy", "train_ppo"]
+__all__ = ["FastPPO", "FastPolicy", "FastTrained", "load_policy", "train_ppo"]
 
 
 @dataclass(frozen=True)
 class FastPPO:
-    """PPO settings for large batches. The defaults are the ones measured in the README; not yet swept."""
+    """PPO settings for large batches.
+
+    The defaults are the fastest settings of the README's sweep (``tests/bench/fast_sweep.py``) that fly all
+    held-out references after 10⁶ env steps on 256 envs; fewer envs or more epochs track better per step.
+    """
 
     #: Steps per env between updates (the rollout is ``n_envs × rollout_steps`` transitions).
     rollout_steps: int = 32
@@ -146,12 +151,19 @@ def train_ppo(
     threads: int = 1,
     torch_threads: int = 1,
     on_progress: Callable[[int, list[tuple[int, float, int, float]]], None] | None = None,
+    resume: str | Path | None = None,
 ) -> FastTrained:
     """Trains skrl's PPO on ``n_envs`` envs of ``env_id`` for about ``steps`` env steps (whole updates).
 
     The curve holds ``(timesteps, episode return, episode length, wall secs)`` per finished episode; the
-    checkpoint (``torch.save``) holds the agent's modules (policy, value, observation scaler, optimizer) and the
-    settings. ``on_progress(done_steps, curve)`` is called after every step of the batch.
+    checkpoint (``torch.save``) holds the agent's modules (policy, value, observation scaler, optimizer with its
+    adapted learning rate), torch's random state, the settings and the env steps done. ``on_progress(done_steps,
+    curve)`` is called after every step of the batch.
+
+    ``resume`` continues from such a checkpoint for ``steps`` more env steps; the curve's timesteps go on from
+    the checkpoint's. The batch starts fresh episodes, reset with ``seed + steps done``: the episodes in flight
+    and skrl's rollout memory are not in the checkpoint, so a resumed run is reproducible (the same checkpoint
+    and seed give the same curve) but not bit-identical to an uninterrupted one.
 
     ``threads`` (the env's) and ``torch_threads`` default to 1: on this project's 2-core reference machine torch's
     intra-op threads made PPO's small matrix products about ten times slower, and a second env thread spins
@@ -171,76 +183,18 @@ def train_ppo(
     torch = s.torch
     if not isinstance(torch_threads, int) or torch_threads < 1:
         raise ConfigError(f"invalid torch_threads={torch_threads!r}; expected a positive integer")
+    state = _load_checkpoint(torch, resume, env_id, dict(env_kwargs or {}), settings) if resume is not None else None
     previous_threads = torch.get_num_threads()
     torch.set_num_threads(torch_threads)
     try:
-        return _train(s, env_id, steps, n_envs, seed, env_kwargs, settings, checkpoint, threads, on_progress)
+        return _train(s, env_id, steps, n_envs, seed, env_kwargs, settings, checkpoint, threads, on_progress, state)
     finally:
         torch.set_num_threads(previous_threads)
 
 
-def _train(
-    s: types.SimpleNamespace,
-    env_id: str,
-    steps: int,
-    n_envs: int,
-    seed: int,
-    env_kwargs: dict[str, Any] | None,
-    settings: FastPPO,
-    checkpoint: str | Path | None,
-    threads: int,
-    on_progress: Callable[[int, list[tuple[int, float, int, float]]], None] | None,
-) -> FastTrained:
+def _agent(s: types.SimpleNamespace, obs_space: Any, act_space: Any, settings: FastPPO, n_envs: int) -> Any:
+    """skrl's PPO agent with quadgym's networks and ``settings``, its rollout memory sized for ``n_envs``."""
     torch = s.torch
-    torch.manual_seed(seed)
-    config_json, obs_space, act_space = batch_config(ENV_CLASSES[env_id], None, dict(env_kwargs or {}))
-    core = _core.QuadVecEnv(config_json, n_envs, _thread_count(threads), True)
-    curve: list[tuple[int, float, int, float]] = []
-    returns = np.zeros(n_envs)
-    lengths = np.zeros(n_envs, dtype=np.int64)
-    clock = {"start": time.perf_counter(), "env": 0.0, "done": 0}
-
-    class Batch(s.Wrapper):  # type: ignore[misc, name-defined]
-        def __init__(self) -> None:
-            self._env = core
-            self._unwrapped = types.SimpleNamespace(
-                num_envs=n_envs, observation_space=obs_space, action_space=act_space
-            )
-            self._device = torch.device("cpu")
-
-        def reset(self) -> tuple[Any, dict[str, Any]]:
-            obs, *_ = core.reset(seed, None)
-            return torch.from_numpy(obs), {}
-
-        def step(self, actions: Any) -> tuple[Any, ...]:
-            t0 = time.perf_counter()
-            obs, rew, term, trunc, *_ = core.step(actions.detach().double().clamp(-1.0, 1.0).numpy())
-            clock["env"] += time.perf_counter() - t0
-            returns[:] += rew
-            lengths[:] += 1
-            clock["done"] += n_envs
-            for i in np.flatnonzero(term | trunc):
-                curve.append((clock["done"], float(returns[i]), int(lengths[i]), time.perf_counter() - clock["start"]))
-                returns[i], lengths[i] = 0.0, 0
-            if on_progress is not None:
-                on_progress(clock["done"], curve)
-            return (
-                torch.from_numpy(obs),
-                torch.from_numpy(rew).float().view(-1, 1),
-                torch.from_numpy(term).view(-1, 1),
-                torch.from_numpy(trunc).view(-1, 1),
-                {},
-            )
-
-        def state(self) -> None:
-            return None
-
-        def render(self, *args: Any, **kwargs: Any) -> None:
-            return None
-
-        def close(self) -> None:
-            return None
-
     n_obs, n_act = obs_space.shape[0], act_space.shape[0]
 
     def mlp(out: int) -> Any:
@@ -297,6 +251,121 @@ def _train(
         device="cpu",
         cfg=cfg,
     )
+    return agent
+
+
+def _read_checkpoint(torch: Any, path: str | Path) -> dict[str, Any]:
+    path = Path(path)
+    try:
+        state = torch.load(path, weights_only=False)
+    except (OSError, RuntimeError, EOFError, ValueError, pickle.UnpicklingError) as e:
+        raise ConfigError(f"cannot read the checkpoint {str(path)!r}: {e}") from e
+    keys = {"modules", "settings", "env_id", "env_kwargs", "steps_done", "torch_rng"}
+    if not isinstance(state, dict) or not keys <= set(state):
+        raise ConfigError(f"cannot read the checkpoint {str(path)!r}: not a quadgym.fast checkpoint")
+    return state
+
+
+def load_policy(path: str | Path) -> FastPolicy:
+    """The policy of a checkpoint written by :func:`train_ppo` (``models/<method>.pt`` of the comparison)."""
+    s = _skrl()
+    state = _read_checkpoint(s.torch, path)
+    _, obs_space, act_space = batch_config(ENV_CLASSES[state["env_id"]], None, dict(state["env_kwargs"]))
+    settings = FastPPO(**{**state["settings"], "hidden": tuple(state["settings"]["hidden"])})
+    agent = _agent(s, obs_space, act_space, settings, 1)
+    _load_modules(agent, state)
+    return FastPolicy(agent, s.torch)
+
+
+def _load_modules(agent: Any, state: dict[str, Any]) -> None:
+    for key, module in agent.checkpoint_modules.items():
+        if key in state["modules"] and hasattr(module, "load_state_dict"):
+            module.load_state_dict(state["modules"][key])
+
+
+def _load_checkpoint(
+    torch: Any, path: str | Path, env_id: str, env_kwargs: dict[str, Any], settings: FastPPO
+) -> dict[str, Any]:
+    """A checkpoint written by :func:`train_ppo`, checked against the run that resumes it."""
+    state = _read_checkpoint(torch, path)
+    if state["env_id"] != env_id:
+        raise ConfigError(f"cannot resume from {str(path)!r}: it trained {state['env_id']!r}, not {env_id!r}")
+    if state["env_kwargs"] != env_kwargs:
+        raise ConfigError(f"cannot resume from {str(path)!r}: it trained with {state['env_kwargs']}, not {env_kwargs}")
+    if state["settings"] != asdict(settings):
+        raise ConfigError(f"cannot resume from {str(path)!r}: its settings {state['settings']} differ from {settings}")
+    return state
+
+
+def _train(
+    s: types.SimpleNamespace,
+    env_id: str,
+    steps: int,
+    n_envs: int,
+    seed: int,
+    env_kwargs: dict[str, Any] | None,
+    settings: FastPPO,
+    checkpoint: str | Path | None,
+    threads: int,
+    on_progress: Callable[[int, list[tuple[int, float, int, float]]], None] | None,
+    resumed: dict[str, Any] | None,
+) -> FastTrained:
+    torch = s.torch
+    torch.manual_seed(seed)
+    steps_before = int(resumed["steps_done"]) if resumed is not None else 0
+    reset_seed = seed + steps_before
+    config_json, obs_space, act_space = batch_config(ENV_CLASSES[env_id], None, dict(env_kwargs or {}))
+    core = _core.QuadVecEnv(config_json, n_envs, _thread_count(threads), True)
+    curve: list[tuple[int, float, int, float]] = []
+    returns = np.zeros(n_envs)
+    lengths = np.zeros(n_envs, dtype=np.int64)
+    clock = {"start": time.perf_counter(), "env": 0.0, "done": steps_before}
+
+    class Batch(s.Wrapper):  # type: ignore[misc, name-defined]
+        def __init__(self) -> None:
+            self._env = core
+            self._unwrapped = types.SimpleNamespace(
+                num_envs=n_envs, observation_space=obs_space, action_space=act_space
+            )
+            self._device = torch.device("cpu")
+
+        def reset(self) -> tuple[Any, dict[str, Any]]:
+            obs, *_ = core.reset(reset_seed, None)
+            return torch.from_numpy(obs), {}
+
+        def step(self, actions: Any) -> tuple[Any, ...]:
+            t0 = time.perf_counter()
+            obs, rew, term, trunc, *_ = core.step(actions.detach().double().clamp(-1.0, 1.0).numpy())
+            clock["env"] += time.perf_counter() - t0
+            returns[:] += rew
+            lengths[:] += 1
+            clock["done"] += n_envs
+            for i in np.flatnonzero(term | trunc):
+                curve.append((clock["done"], float(returns[i]), int(lengths[i]), time.perf_counter() - clock["start"]))
+                returns[i], lengths[i] = 0.0, 0
+            if on_progress is not None:
+                on_progress(clock["done"], curve)
+            return (
+                torch.from_numpy(obs),
+                torch.from_numpy(rew).float().view(-1, 1),
+                torch.from_numpy(term).view(-1, 1),
+                torch.from_numpy(trunc).view(-1, 1),
+                {},
+            )
+
+        def state(self) -> None:
+            return None
+
+        def render(self, *args: Any, **kwargs: Any) -> None:
+            return None
+
+        def close(self) -> None:
+            return None
+
+    agent = _agent(s, obs_space, act_space, settings, n_envs)
+    if resumed is not None:
+        _load_modules(agent, resumed)
+        torch.set_rng_state(resumed["torch_rng"])
     updates = max(1, steps // (n_envs * settings.rollout_steps))
     trainer = s.SequentialTrainer(
         env=Batch(),
@@ -316,5 +385,16 @@ def _train(
         path = Path(checkpoint)
         path.parent.mkdir(parents=True, exist_ok=True)
         modules = {k: m.state_dict() for k, m in agent.checkpoint_modules.items() if hasattr(m, "state_dict")}
-        torch.save({"modules": modules, "settings": asdict(settings), "env_id": env_id, "seed": seed}, path)
+        torch.save(
+            {
+                "modules": modules,
+                "settings": asdict(settings),
+                "env_id": env_id,
+                "env_kwargs": dict(env_kwargs or {}),
+                "seed": seed,
+                "steps_done": clock["done"],
+                "torch_rng": torch.get_rng_state(),
+            },
+            path,
+        )
     return FastTrained(FastPolicy(agent, torch), curve, wall, clock["env"], path, settings)
