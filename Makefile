@@ -12,17 +12,25 @@ ifeq ($(CI),true)
 QUADGYM_CACHE ?= $(HOME)/.cache/quadgym
 export CARGO_TARGET_DIR ?= $(QUADGYM_CACHE)/target
 VENV ?= $(QUADGYM_CACHE)/venv
+VENV_GYM14 ?= $(QUADGYM_CACHE)/venv-gym14
 else
 VENV ?= $(CURDIR)/.venv
+VENV_GYM14 ?= $(CURDIR)/.venv-gym14
 endif
 
 CARGO ?= cargo
 PAPER_OUT ?= runs/paper
 PYTHON ?= python3
 PY := $(VENV)/bin/python
-# torch (for SB3 and skrl) is only on PyPI; installing it once into the (cached) venv is part of the set-up.
-PY_DEPS := "gymnasium==1.4.*" "numpy>=1.26" "pytest>=8" "ruff>=0.6" "mypy>=1.10" "maturin>=1.9.4,<2" \
-	"cloudpickle>=3" "stable-baselines3==2.9.*" "skrl==2.1.*" "mcap>=1.2" "rerun-sdk==0.36.3"
+# torch (for SB3, skrl and RLlib) is only on PyPI; installing it once into the (cached) venv is part of the set-up.
+# The full venv holds gymnasium 1.2.2, the pin of ray[rllib] 2.60; a second, light venv (no torch) runs the env
+# suites on gymnasium 1.4, so that both ends of the supported range are tested.
+PY_DEPS := "gymnasium==1.2.2" "numpy>=1.26" "pytest>=8" "ruff>=0.6" "mypy>=1.10" "maturin>=1.9.4,<2" \
+	"cloudpickle>=3" "stable-baselines3==2.9.*" "skrl==2.1.*" "ray[rllib,tune]==2.60.*" "mcap>=1.2" \
+	"rerun-sdk==0.36.3"
+PY_GYM14_DEPS := "gymnasium==1.4.*" "numpy>=1.26" "pytest>=8" "mcap>=1.2" "cloudpickle>=3"
+# The env suites that the light venv runs.
+GYM14_SUITES := tests/test_envs.py tests/test_vector.py tests/test_validation.py tests/test_gym_vectorisers.py
 
 .PHONY: help paper test check rust-check py-check py-develop venv bench clean
 
@@ -52,15 +60,26 @@ $(VENV)/.deps-installed: Makefile
 
 venv: $(VENV)/.deps-installed ## Create the Python virtualenv with the test dependencies
 
+$(VENV_GYM14)/.deps-installed: Makefile
+	test -x $(VENV_GYM14)/bin/python || $(PYTHON) -m venv $(VENV_GYM14)
+	$(VENV_GYM14)/bin/python -m pip install --quiet --upgrade pip
+	$(VENV_GYM14)/bin/python -m pip install --quiet $(PY_GYM14_DEPS)
+	touch $@
+
 py-develop: venv ## Build the quadgym package (release) into the virtualenv
 	VIRTUAL_ENV=$(VENV) PATH="$(VENV)/bin:$$PATH" $(VENV)/bin/maturin develop --quiet --release --locked \
 		-m py-bindings/Cargo.toml
 
-py-check: py-develop ## Python gates: ruff, stubtest, pytest (warnings are errors)
+py-check: py-develop $(VENV_GYM14)/.deps-installed ## Python gates: ruff, stubtest, pytest (warnings are errors)
 	$(VENV)/bin/ruff check --config py-bindings/pyproject.toml py-bindings/python tests
 	$(VENV)/bin/ruff format --check --config py-bindings/pyproject.toml py-bindings/python tests
 	cd py-bindings && $(PY) -m mypy.stubtest quadgym._core
 	$(PY) -m pytest -c py-bindings/pyproject.toml --rootdir . tests
+	# The env suites again on gymnasium 1.4, with the package just built (abi3) on the light venv's path.
+	$(VENV_GYM14)/bin/python -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])' \
+		| xargs -I{} sh -c 'echo "$(CURDIR)/py-bindings/python" > {}/quadgym-checkout.pth'
+	$(VENV_GYM14)/bin/python -c 'import gymnasium, quadgym; assert gymnasium.__version__.startswith("1.4"), gymnasium.__version__'
+	$(VENV_GYM14)/bin/python -m pytest -c py-bindings/pyproject.toml --rootdir . $(GYM14_SUITES)
 
 rust-check: ## Rust gates: fmt, clippy (pedantic, -D warnings), docs, tests
 	$(CARGO) fmt --all --check

@@ -12,6 +12,10 @@ import subprocess
 import time
 from collections.abc import Callable, Iterator
 
+# Ray on loopback only: on Linux Ray replaces 127.0.0.1 by the machine's routable address unless its "cluster
+# mode" is off (read when ray is first imported, so it is set before any test imports it).
+os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
+
 import gymnasium as gym
 import pytest
 import quadgym

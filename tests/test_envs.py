@@ -30,7 +30,7 @@ def test_gymnasium_check_env_rotor_speeds_on_the_full_model(env_id: str) -> None
 @pytest.mark.parametrize("env_id", ALL_IDS)
 def test_sb3_check_env(env_id: str) -> None:
     env_checker = pytest.importorskip(
-        "stable_baselines3.common.env_checker", reason="stable-baselines3 (and torch) could not be installed"
+        "stable_baselines3.common.env_checker", reason="stable-baselines3 (and torch) is not installed in this venv"
     )
     env_checker.check_env(gym.make(env_id).unwrapped, warn=True)
 

@@ -9,7 +9,7 @@ import pytest
 
 from tests.test_vector import KW, actions_for
 
-pytest.importorskip("stable_baselines3", reason="stable-baselines3 (and torch) could not be installed")
+pytest.importorskip("stable_baselines3", reason="stable-baselines3 (and torch) is not installed in this venv")
 
 
 def test_sb3_vec_env_conformance_and_terminal_observation() -> None:

@@ -128,11 +128,12 @@ def test_thread_count_from_keyword_and_environment(monkeypatch: pytest.MonkeyPat
         quadgym.vector.resolve_threads(None)
 
 
-def test_import_quadgym_does_not_import_torch() -> None:
+def test_import_quadgym_does_not_import_torch_skrl_or_ray() -> None:
     import subprocess
 
     code = (
-        "import sys, quadgym, gymnasium as g; g.make_vec('quadgym/Hover-v0', num_envs=2); print('torch' in sys.modules)"
+        "import sys, quadgym, gymnasium as g; g.make_vec('quadgym/Hover-v0', num_envs=2); "
+        "print(sorted(m for m in ('torch', 'skrl', 'ray', 'stable_baselines3') if m in sys.modules))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert out.stdout.strip() == "False"
+    assert out.stdout.strip() == "[]"

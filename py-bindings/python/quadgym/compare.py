@@ -1,8 +1,9 @@
-"""``quadgym-compare``: train stable-baselines3 agents on ``quadgym/Track-v0`` and compare them with the experts.
+"""``quadgym-compare``: train RL agents on ``quadgym/Track-v0`` and compare them with the experts.
 
-Trains PPO and/or SAC through :class:`quadgym.sb3.QuadgymVecEnv` (``--backend sb3``, the default), or PPO with
-the fast backend on a large native batch (``--backend fast``: skrl, :mod:`quadgym.fast`), then evaluates every
-trained policy and the four experts on the same episodes:
+Trains PPO and/or SAC through :class:`quadgym.sb3.QuadgymVecEnv` (``--backend sb3``, the default), PPO with the
+fast backend on a large native batch (``--backend fast``: skrl, :mod:`quadgym.fast`), or PPO and/or SAC with Ray
+RLlib on native batches in ``--env-runners`` EnvRunners (``--backend rllib``: :mod:`quadgym.rllib`, locally or on
+the cluster at ``--address``), then evaluates every trained policy and the four experts on the same episodes:
 
 - ``heldout``: seeded references of ``quadgym/Track-v0`` (random smooth paths, Dryden wind, plant mass and drag
   drawn per episode) with seeds ``10_000 + i``, never used in training (training seeds start at ``--seed``);
@@ -19,12 +20,14 @@ control rate (100 Hz) and seeds, with a zero correction; on the paper sets they 
 
 Outputs under ``--out``: ``results.csv`` / ``results.json`` (one row per method and set, means over episodes),
 ``episodes.csv`` (one row per episode), ``table.txt`` (printed too), ``curves/<method>.csv`` (timesteps, episode
-return, length, wall seconds), ``models/<method>.zip`` (fast backend: ``.pt``), TensorBoard logs in ``tb/``
+return, length, wall seconds; rllib: one row per training iteration), ``models/<method>.zip`` (fast backend:
+``.pt``; rllib: an RLlib checkpoint folder), TensorBoard logs in ``tb/``
 when ``tensorboard`` is installed, and PNGs in ``plots/`` (learning curves; tracking error over time per method,
 per set).
 
     python -m quadgym.compare --algos ppo sac --steps 50000 --n-envs 8 --seed 0 --out runs/compare
     python -m quadgym.compare --backend fast --steps 2000000 --out runs/compare-fast
+    python -m quadgym.compare --backend rllib --algos ppo --env-runners 2 --envs-per-runner 64 --out runs/compare-rllib
 """
 
 from __future__ import annotations
@@ -51,11 +54,14 @@ __all__ = ["EXPERTS", "METRICS", "Comparison", "main", "run"]
 
 EXPERTS = ("smc", "a-pd-smc", "af-pd-smc", "pid")
 ALGOS = ("ppo", "sac")
-#: Training backends: stable-baselines3 (the default, ``quadgym[sb3]``) or the fast one (skrl, ``quadgym[fast]``).
-BACKENDS = ("sb3", "fast")
-FAST_ALGOS = ("ppo",)
-#: Default batch sizes per backend.
-DEFAULT_N_ENVS = {"sb3": 8, "fast": 256}
+#: Training backends: stable-baselines3 (the default, ``quadgym[sb3]``), the fast one (skrl, ``quadgym[fast]``) or
+#: Ray RLlib (``quadgym[rllib]``, on a local or remote Ray cluster).
+BACKENDS = ("sb3", "fast", "rllib")
+#: The algorithms each backend trains.
+BACKEND_ALGOS = {"sb3": ALGOS, "fast": ("ppo",), "rllib": ALGOS}
+FAST_ALGOS = BACKEND_ALGOS["fast"]
+#: Default batch sizes per backend (rllib: envs per EnvRunner).
+DEFAULT_N_ENVS = {"sb3": 8, "fast": 256, "rllib": 64}
 HELDOUT_SEED = 10_000
 #: A successful episode ran to its end without a termination and stayed within this distance of the reference.
 SUCCESS_MAX_ERROR_M = 0.5
@@ -343,6 +349,66 @@ def train_fast(steps: int, n_envs: int, seed: int, env_kwargs: dict[str, Any], o
     return Trained(name, "ppo", env_kwargs, fast, fast.curve, fast.wall_secs)
 
 
+def train_rllib(
+    algo: str,
+    steps: int,
+    env_runners: int,
+    envs_per_runner: int,
+    seed: int,
+    env_kwargs: dict[str, Any],
+    out: Path,
+    name: str,
+    address: str | None = None,
+) -> Trained:
+    """Trains ``algo`` with Ray RLlib (:mod:`quadgym.rllib`) on ``quadgym/Track-v0``; saves a checkpoint folder.
+
+    Joins the Ray cluster at ``address`` (``auto``, ``ray://host:port`` or ``host:port``) or, without one, starts
+    a local Ray instance for the run (and shuts it down afterwards). The learning curve holds one row per
+    training iteration: the runners' mean episode return and length over their recent episodes.
+    """
+    from quadgym import rllib
+
+    r = rllib._ray()
+    rllib.check_address(address)
+    config = rllib.algorithm_config(
+        algo,
+        "quadgym/Track-v0",
+        env_runners=env_runners,
+        envs_per_runner=envs_per_runner,
+        seed=seed,
+        env_kwargs=env_kwargs,
+    )
+    own_ray = not r.ray.is_initialized()
+    if own_ray:
+        r.ray.init(address=address, include_dashboard=False, log_to_driver=False)
+    try:
+        cpus = r.ray.cluster_resources().get("CPU", 0.0)
+        if env_runners > cpus:
+            raise ConfigError(f"--env-runners {env_runners} needs {env_runners} CPUs; the Ray cluster has {cpus:g}")
+        algorithm = config.build_algo()
+        progress = _Progress(name, steps)
+        done = 0
+        while done < steps:
+            result = algorithm.train()
+            runners = result.get("env_runners", {})
+            done = int(runners.get("num_env_steps_sampled_lifetime", done))
+            mean = runners.get("episode_return_mean")
+            if mean is not None and np.isfinite(mean):
+                length = int(runners.get("episode_len_mean", 0))
+                progress.curve.append((done, float(mean), length, time.perf_counter() - progress.start))
+            progress.show(min(done, steps))
+        progress.show(steps, final=True)
+        wall = time.perf_counter() - progress.start
+        (out / "models").mkdir(parents=True, exist_ok=True)
+        algorithm.save_to_path(str((out / "models" / name).resolve()))
+        policy = rllib.RllibPolicy(algorithm.get_module())
+        algorithm.stop()
+    finally:
+        if own_ray:
+            r.ray.shutdown()
+    return Trained(name, algo, env_kwargs, policy, progress.curve, wall)
+
+
 def evaluate(
     trained: Sequence[Trained],
     eval_refs: int,
@@ -540,18 +606,30 @@ def run(
     plots: bool = True,
     paper: bool = True,
     backend: str = "sb3",
+    env_runners: int = 1,
+    address: str | None = None,
 ) -> Comparison:
-    """Trains, evaluates and writes everything (see the module docstring)."""
+    """Trains, evaluates and writes everything (see the module docstring).
+
+    For ``backend="rllib"``, ``n_envs`` is the number of envs per EnvRunner, ``env_runners`` the number of
+    EnvRunners and ``address`` the Ray cluster to join (None: a local one for the run).
+    """
     if backend not in BACKENDS:
         raise ConfigError(f"invalid backend={backend!r}; allowed values: {', '.join(map(repr, BACKENDS))}")
     for a in algos:
-        allowed = ALGOS if backend == "sb3" else FAST_ALGOS
+        allowed = BACKEND_ALGOS[backend]
         if a not in allowed:
             raise ConfigError(
                 f"unknown algorithm {a!r} for backend {backend!r}; allowed: {', '.join(map(repr, allowed))}"
             )
-    if backend == "fast" and warm_start != "none":
-        raise ConfigError("--warm-start bc is a stable-baselines3 option; the fast backend starts cold")
+    if backend != "sb3" and warm_start != "none":
+        raise ConfigError(f"--warm-start bc is a stable-baselines3 option; the {backend} backend starts cold")
+    if not isinstance(env_runners, int) or env_runners < 1:
+        raise ConfigError(f"invalid env_runners={env_runners!r} (--env-runners); expected a positive integer")
+    if backend == "rllib":
+        from quadgym.rllib import check_address
+
+        check_address(address)
     if mode not in ("direct", "residual"):
         raise ConfigError(f"invalid mode={mode!r}; allowed values: 'direct', 'residual'")
     if warm_start not in ("none", "bc"):
@@ -567,6 +645,10 @@ def run(
     for algo in algos:
         if backend == "fast":
             trained.append(train_fast(steps, n_envs, seed, env_kwargs, out, name=f"{algo}-fast-{mode}"))
+            continue
+        if backend == "rllib":
+            name = f"{algo}-rllib-{mode}"
+            trained.append(train_rllib(algo, steps, env_runners, n_envs, seed, env_kwargs, out, name, address))
             continue
         trained.append(train(algo, steps, n_envs, seed, env_kwargs, out, name=f"{algo}-{mode}"))
         if warm_start == "bc":
@@ -592,6 +674,7 @@ def run(
         "algos": list(algos),
         "steps": steps,
         "n_envs": n_envs,
+        **({"env_runners": env_runners, "address": address} if backend == "rllib" else {}),
         "seed": seed,
         "mode": mode,
         "warm_start": warm_start,
@@ -619,12 +702,22 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--backend",
         choices=BACKENDS,
         default="sb3",
-        help="sb3: stable-baselines3 (PPO, SAC); fast: skrl's PPO on a large native batch (quadgym[fast])",
+        help="sb3: stable-baselines3 (PPO, SAC); fast: skrl's PPO on a large native batch (quadgym[fast]); "
+        "rllib: Ray RLlib's PPO and SAC on native batches in Ray EnvRunners (quadgym[rllib])",
     )
     p.add_argument("--algos", nargs="+", default=None, choices=ALGOS, help="algorithms to train (fast: ppo)")
+    p.add_argument("--env-runners", type=int, default=1, help="rllib: EnvRunner actors (one CPU each)")
+    p.add_argument(
+        "--address", default=None, help="rllib: the Ray cluster to join (auto, ray://host:port or host:port)"
+    )
     p.add_argument("--steps", type=int, default=50_000, help="env steps per algorithm")
     p.add_argument(
-        "--n-envs", type=int, default=None, help="environments stepped together (default 8 for sb3, 256 for fast)"
+        "--n-envs",
+        "--envs-per-runner",
+        dest="n_envs",
+        type=int,
+        default=None,
+        help="environments stepped together (default 8 for sb3, 256 for fast; rllib: per EnvRunner, default 64)",
     )
     p.add_argument("--seed", type=int, default=0, help="training seed (env i gets seed + i)")
     p.add_argument(
@@ -647,7 +740,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--mcap", help="record the evaluation episodes (eval.mcap -> eval-<method>-<set>.mcap)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     a = p.parse_args(argv)
-    algos = a.algos if a.algos is not None else (list(ALGOS) if a.backend == "sb3" else list(FAST_ALGOS))
+    algos = a.algos if a.algos is not None else list(BACKEND_ALGOS[a.backend] if a.backend != "rllib" else ("ppo",))
     try:
         run(
             algos,
@@ -664,6 +757,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             plots=not a.no_plots,
             paper=not a.no_paper,
             backend=a.backend,
+            env_runners=a.env_runners,
+            address=a.address,
         )
     except ConfigError as e:
         print(f"quadgym-compare: error: {e}", file=sys.stderr)

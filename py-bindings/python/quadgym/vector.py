@@ -126,7 +126,10 @@ class QuadgymVectorEnv(gym.vector.VectorEnv[NDArray[np.float32], NDArray[np.floa
 
     def close_extras(self, **kwargs: Any) -> None:
         """Writes the recorded envs' open episodes and completes the files."""
-        self._internal.detach_recorder()
+        # gymnasium 1.2's VectorEnv.__del__ closes an env whose constructor raised, before `_internal` exists.
+        internal = getattr(self, "_internal", None)
+        if internal is not None:
+            internal.detach_recorder()
 
     @property
     def threads(self) -> int:

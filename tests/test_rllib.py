@@ -1,0 +1,132 @@
+"""Ray RLlib on quadgym's native batch: runner seeding, PPO on a real two-node local cluster (a runner killed, a
+checkpoint restored, the policy evaluated with the comparison's code), and clear errors for bad input."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from quadgym import compare
+from quadgym.errors import ConfigError
+
+pytest.importorskip("ray.rllib")
+
+
+def test_each_runner_gets_its_own_episode_seeds_and_the_same_config_the_same_episodes() -> None:
+    from quadgym.rllib import make_env
+
+    def first(seed: int):  # type: ignore[no-untyped-def]
+        env = make_env("quadgym/Track-v0", {"num_envs": 4, "threads": 1})
+        obs, info = env.reset(seed=seed)
+        env.close()
+        return obs, set(info["episode_seed"].tolist())
+
+    # RLlib seeds runner w's first reset with seed + w: runners 1 and 2 of seed 7.
+    (obs1, seeds1), (_, seeds2) = first(8), first(9)
+    assert len(seeds1) == len(seeds2) == 4
+    assert not seeds1 & seeds2, "two runners share an episode seed"
+    again, seeds_again = first(8)
+    np.testing.assert_array_equal(obs1, again)
+    assert seeds1 == seeds_again
+    # Without num_envs (RLlib's SYNC mode) the creator gives one scalar env.
+    scalar = make_env("quadgym/Hover-v0", {})
+    assert scalar.observation_space.shape == (28,)
+    scalar.close()
+
+
+@pytest.fixture
+def two_node_cluster():  # type: ignore[no-untyped-def]
+    """A real Ray cluster of two nodes (one CPU each) on loopback; nothing of it is left running afterwards."""
+    import ray
+    from ray.cluster_utils import Cluster
+
+    cluster = Cluster(
+        initialize_head=True,
+        head_node_args={"num_cpus": 1, "node_ip_address": "127.0.0.1", "include_dashboard": False},
+    )
+    try:
+        cluster.add_node(num_cpus=1, node_ip_address="127.0.0.1")
+        assert cluster.address.startswith("127.0.0.1:")
+        ray.init(address=cluster.address, log_to_driver=False)
+        yield cluster
+    finally:
+        ray.shutdown()
+        cluster.shutdown()
+
+
+def test_ppo_trains_on_two_nodes_survives_a_killed_runner_and_restores(two_node_cluster, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    import ray
+    from quadgym.rllib import RllibPolicy, algorithm_config
+    from ray.rllib.algorithms.algorithm import Algorithm
+
+    assert len([n for n in ray.nodes() if n["Alive"]]) == 2
+    config = algorithm_config(
+        "ppo",
+        "quadgym/Track-v0",
+        env_runners=2,
+        envs_per_runner=16,
+        rollout_steps=16,
+        seed=3,
+        env_kwargs={"action_mode": "thrust_accel"},
+    )
+    algo = config.build_algo()
+    try:
+        # One runner per node, each on its own native batch with its own episode seeds.
+        where = algo.env_runner_group.foreach_env_runner(
+            lambda r: (ray.get_runtime_context().get_node_id(), r.env.unwrapped.num_envs, r.env.unwrapped.threads),
+            local_env_runner=False,
+        )
+        assert len({w[0] for w in where}) == 2
+        assert all(w[1:] == (16, 1) for w in where)
+        first = algo.train()
+        assert first["env_runners"]["num_env_steps_sampled_lifetime"] >= 2 * 16 * 16
+        seeds = algo.env_runner_group.foreach_env_runner(
+            lambda r: r.env.unwrapped._internal.episode_infos()[0].tolist(), local_env_runner=False
+        )
+        assert not set(seeds[0]) & set(seeds[1])
+        # A runner dies; RLlib restarts it and training goes on.
+        victim = algo.env_runner_group._worker_manager.actors()[algo.env_runner_group.healthy_env_runner_ids()[0]]
+        ray.kill(victim)
+        for _ in range(3):
+            result = algo.train()
+        assert (
+            result["env_runners"]["num_env_steps_sampled_lifetime"]
+            > first["env_runners"]["num_env_steps_sampled_lifetime"]
+        )
+        path = algo.save_to_path(str(tmp_path / "checkpoint"))
+        obs = np.random.default_rng(0).normal(size=(4, 28)).astype(np.float32)
+        before = RllibPolicy(algo.get_module()).predict(obs)[0]
+    finally:
+        algo.stop()
+    restored = Algorithm.from_checkpoint(path)
+    try:
+        policy = RllibPolicy(restored.get_module())
+        np.testing.assert_array_equal(policy.predict(obs)[0], before)
+        import gymnasium as gym
+
+        with gym.make("quadgym/Track-v0", action_mode="thrust_accel") as env:
+            episode = compare._episode(
+                "rllib", "heldout", 10_000, compare.rollout(env, lambda o: policy.predict(o)[0], 10_000)
+            )
+        assert episode.metrics["flown_secs"] > 0
+        assert np.isfinite(episode.metrics["return"])
+    finally:
+        restored.stop()
+
+
+def test_bad_input_is_a_clear_error(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    from quadgym.rllib import algorithm_config
+
+    out = str(tmp_path)
+    assert compare.main(["--backend", "rllib", "--env-runners", "0", "--out", out]) == 2
+    assert compare.main(["--backend", "rllib", "--address", "127.0.0.1:1", "--out", out]) == 2
+    assert compare.main(["--backend", "rllib", "--address", "no-port", "--out", out]) == 2
+    with pytest.raises(SystemExit):
+        compare.main(["--backend", "ray", "--out", out])
+    with pytest.raises(ConfigError, match="cannot reach"):
+        compare.run(algos=("ppo",), backend="rllib", address="127.0.0.1:1", out=out)
+    with pytest.raises(ConfigError, match="envs_per_runner"):
+        algorithm_config("ppo", envs_per_runner=0)
+    with pytest.raises(ConfigError, match="'dqn'"):
+        algorithm_config("dqn")
+    with pytest.raises(ConfigError, match="mass"):
+        algorithm_config("ppo", env_kwargs={"mass": -1.0})
