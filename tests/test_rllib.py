@@ -113,6 +113,32 @@ def test_ppo_trains_on_two_nodes_survives_a_killed_runner_and_restores(two_node_
         restored.stop()
 
 
+def test_a_two_trial_tune_sweep_writes_both_trials(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    import csv
+
+    import ray
+    from quadgym.rllib import sweep
+
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    try:
+        # 16-step episodes: every iteration ends one in every env, so each report carries the metric.
+        rows = sweep(
+            2,
+            16 * 16 * 4,
+            tmp_path,
+            envs_per_runner=16,
+            env_kwargs={"action_mode": "thrust_accel", "episode_secs": 0.16},
+        )
+    finally:
+        ray.shutdown()
+    assert len(rows) == 2
+    assert len({r["lr"] for r in rows}) == 2, "the trials sample different learning rates"
+    with (tmp_path / "tune.csv").open() as fh:
+        written = list(csv.DictReader(fh))
+    assert [w["trial"] for w in written] == [r["trial"] for r in rows]
+    assert all(np.isfinite(float(w["episode_return_mean"])) and float(w["env_steps"]) >= 256 for w in written)
+
+
 def test_bad_input_is_a_clear_error(tmp_path) -> None:  # type: ignore[no-untyped-def]
     from quadgym.rllib import algorithm_config
 
@@ -120,6 +146,7 @@ def test_bad_input_is_a_clear_error(tmp_path) -> None:  # type: ignore[no-untype
     assert compare.main(["--backend", "rllib", "--env-runners", "0", "--out", out]) == 2
     assert compare.main(["--backend", "rllib", "--address", "127.0.0.1:1", "--out", out]) == 2
     assert compare.main(["--backend", "rllib", "--address", "no-port", "--out", out]) == 2
+    assert compare.main(["--backend", "sb3", "--tune", "2", "--out", out]) == 2
     with pytest.raises(SystemExit):
         compare.main(["--backend", "ray", "--out", out])
     with pytest.raises(ConfigError, match="cannot reach"):

@@ -409,6 +409,51 @@ def train_rllib(
     return Trained(name, algo, env_kwargs, policy, progress.curve, wall)
 
 
+def tune_sweep(
+    trials: int,
+    steps: int,
+    env_runners: int,
+    envs_per_runner: int,
+    seed: int,
+    mode: str,
+    out: str | Path,
+    address: str | None = None,
+) -> list[dict[str, Any]]:
+    """``quadgym-compare --backend rllib --tune K``: :func:`quadgym.rllib.sweep` on ``Track-v0`` on the cluster at
+    ``address`` (None: a local Ray instance for the run); prints the trials, best first, and writes ``tune.csv``."""
+    from quadgym import rllib
+
+    r = rllib._ray()
+    if mode not in ("direct", "residual"):
+        raise ConfigError(f"invalid mode={mode!r}; allowed values: 'direct', 'residual'")
+    rllib.check_address(address)
+    own_ray = not r.ray.is_initialized()
+    if own_ray:
+        r.ray.init(address=address, include_dashboard=False, log_to_driver=False)
+    try:
+        env_kwargs = {"action_mode": "residual" if mode == "residual" else "thrust_accel"}
+        rows = rllib.sweep(
+            trials,
+            steps,
+            out,
+            env_runners=env_runners,
+            envs_per_runner=envs_per_runner,
+            seed=seed,
+            env_kwargs=env_kwargs,
+        )
+    finally:
+        if own_ray:
+            r.ray.shutdown()
+    print(f"{'lr':>10} {'epochs':>6} {'iterations':>10} {'env steps':>10} {'return':>10}")
+    for row in rows:
+        print(
+            f"{row['lr']:10.2e} {row['num_epochs']:6d} {row['iterations']:10d} {row['env_steps']:10.0f}"
+            f" {row['episode_return_mean']:10.2f}"
+        )
+    print(f"wrote {Path(out) / 'tune.csv'}", file=sys.stderr)
+    return rows
+
+
 def evaluate(
     trained: Sequence[Trained],
     eval_refs: int,
@@ -708,6 +753,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--algos", nargs="+", default=None, choices=ALGOS, help="algorithms to train (fast: ppo)")
     p.add_argument("--env-runners", type=int, default=1, help="rllib: EnvRunner actors (one CPU each)")
     p.add_argument(
+        "--tune",
+        type=int,
+        default=0,
+        metavar="K",
+        help="rllib: instead of training once, a Tune sweep of K PPO trials (learning rate, epochs; ASHA)",
+    )
+    p.add_argument(
         "--address", default=None, help="rllib: the Ray cluster to join (auto, ray://host:port or host:port)"
     )
     p.add_argument("--steps", type=int, default=50_000, help="env steps per algorithm")
@@ -742,6 +794,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     a = p.parse_args(argv)
     algos = a.algos if a.algos is not None else list(BACKEND_ALGOS[a.backend] if a.backend != "rllib" else ("ppo",))
     try:
+        if a.tune:
+            if a.backend != "rllib" or a.tune < 0:
+                raise ConfigError(f"--tune {a.tune} needs --backend rllib and a positive number of trials")
+            if not isinstance(a.env_runners, int) or a.env_runners < 1:
+                raise ConfigError(f"invalid --env-runners {a.env_runners}; expected a positive integer")
+            envs = a.n_envs if a.n_envs is not None else DEFAULT_N_ENVS["rllib"]
+            tune_sweep(a.tune, a.steps, a.env_runners, envs, a.seed, a.mode, a.out, a.address)
+            return 0
         run(
             algos,
             a.steps,

@@ -24,9 +24,14 @@ How the env reaches RLlib (ray 2.60, new API stack):
 
 from __future__ import annotations
 
+import csv
 import functools
+import json
+import math
+import os
 import socket
 import types
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -36,7 +41,7 @@ from numpy.typing import NDArray
 from quadgym.envs import ENV_CLASSES
 from quadgym.errors import ConfigError
 
-__all__ = ["RllibPolicy", "SeededBatch", "algorithm_config", "check_address", "register_envs"]
+__all__ = ["RllibPolicy", "SeededBatch", "algorithm_config", "check_address", "register_envs", "sweep"]
 
 ALGOS = ("ppo", "sac")
 
@@ -202,3 +207,107 @@ class RllibPolicy:
             action = (dist.to_deterministic() if deterministic else dist).sample()
         act = action.clamp(-1.0, 1.0).numpy().astype(np.float32)
         return (act[0] if single else act), None
+
+
+#: The Tune search space of :func:`sweep` (PPO): Adam's learning rate and the number of epochs per batch.
+SEARCH_SPACE = {"lr": ("loguniform", 1e-4, 3e-3), "num_epochs": ("choice", [5, 10])}
+#: The metric :func:`sweep` ranks and stops trials by (higher is better).
+SWEEP_METRIC = "env_runners/episode_return_mean"
+
+
+def sweep(
+    trials: int,
+    steps: int,
+    out: str | Path,
+    *,
+    env_id: str = "quadgym/Track-v0",
+    env_runners: int = 1,
+    envs_per_runner: int = 64,
+    seed: int = 0,
+    env_kwargs: dict[str, Any] | None = None,
+    rollout_steps: int | None = None,
+) -> list[dict[str, Any]]:
+    """Runs ``trials`` PPO trials of about ``steps`` env steps each with Tune on the connected Ray cluster.
+
+    The trials sample :data:`SEARCH_SPACE` (seeded by ``seed``), and ASHA stops the weak ones early on
+    :data:`SWEEP_METRIC` (a grace period of a quarter of the iterations, reduction factor 2). RLlib 2.60 reports
+    that metric per training iteration, over the episodes that ended in it (none: no value, which ASHA skips), so
+    ``rollout_steps`` defaults to one episode length: every iteration then ends an episode in every env (on
+    ``Track-v0``, 2,000 steps × ``env_runners · envs_per_runner`` transitions per iteration). Writes
+    ``out/tune.csv`` (one row per trial: its settings, iterations, env steps and last metric) and returns the rows,
+    best first. Call ``ray.init(...)`` first; the trials run wherever Ray is connected.
+    """
+    r = _ray()
+    from ray.tune.schedulers import ASHAScheduler
+    from ray.tune.search import BasicVariantGenerator
+
+    _positive("trials", trials)
+    _positive("steps", steps)
+    # RLlib reports no episode return before the first episode ends; ASHA skips such results, Tune's strict
+    # check would fail the trial on them.
+    os.environ.setdefault("TUNE_DISABLE_STRICT_METRIC_CHECKING", "1")
+    if rollout_steps is None:
+        with ENV_CLASSES[env_id](**dict(env_kwargs or {})) as env:
+            scenario = json.loads(env._internal.config_json())["scenario"]
+        rollout_steps = max(
+            1, round(scenario["duration_secs"] / (scenario["physics_dt_secs"] * scenario["control_decimation"]))
+        )
+    config = algorithm_config(
+        "ppo",
+        env_id,
+        env_runners=env_runners,
+        envs_per_runner=envs_per_runner,
+        seed=seed,
+        env_kwargs=env_kwargs,
+        rollout_steps=rollout_steps,
+    )
+    space = {
+        "lr": r.tune.loguniform(*SEARCH_SPACE["lr"][1:]),
+        "num_epochs": r.tune.choice(SEARCH_SPACE["num_epochs"][1]),
+    }
+    config = config.training(**space)
+    iterations = max(1, math.ceil(steps / config.train_batch_size_per_learner))
+    out = Path(out).resolve()
+    out.mkdir(parents=True, exist_ok=True)
+    tuner = r.tune.Tuner(
+        # The class, not the name "PPO": looking a name up imports every RLlib algorithm (DreamerV3's import
+        # makes a gymnasium env and warns).
+        config.algo_class,
+        param_space=config,
+        tune_config=r.tune.TuneConfig(
+            num_samples=trials,
+            metric=SWEEP_METRIC,
+            mode="max",
+            scheduler=ASHAScheduler(max_t=iterations, grace_period=max(1, iterations // 4), reduction_factor=2),
+            search_alg=BasicVariantGenerator(random_state=seed),
+        ),
+        run_config=r.tune.RunConfig(
+            name="quadgym-sweep",
+            storage_path=str(out / "tune"),
+            stop={"training_iteration": iterations},
+            verbose=0,
+        ),
+    )
+    grid = tuner.fit()
+    rows = []
+    for result in grid:
+        if result.error is not None:
+            raise ConfigError(f"a Tune trial failed: {result.error}")
+        metrics = result.metrics or {}
+        runners = metrics.get("env_runners", {})
+        rows.append(
+            {
+                "trial": Path(result.path).name,
+                "lr": result.config["lr"],
+                "num_epochs": result.config["num_epochs"],
+                "iterations": metrics.get("training_iteration", 0),
+                "env_steps": runners.get("num_env_steps_sampled_lifetime", 0),
+                "episode_return_mean": runners.get("episode_return_mean", float("nan")),
+            }
+        )
+    rows.sort(key=lambda row: -row["episode_return_mean"] if math.isfinite(row["episode_return_mean"]) else math.inf)
+    with (out / "tune.csv").open("w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=list(rows[0]) if rows else ["trial"])
+        writer.writeheader()
+        writer.writerows(rows)
+    return rows
