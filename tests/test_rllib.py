@@ -113,6 +113,28 @@ def test_ppo_trains_on_two_nodes_survives_a_killed_runner_and_restores(two_node_
         restored.stop()
 
 
+def test_sac_trains_on_the_native_batch() -> None:
+    import ray
+    from quadgym.rllib import RllibPolicy, algorithm_config
+
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    try:
+        kwargs = {"action_mode": "thrust_accel", "episode_secs": 0.16}
+        algo = algorithm_config("sac", "quadgym/Track-v0", envs_per_runner=16, env_kwargs=kwargs).build_algo()
+        try:
+            first = algo.train()
+            second = algo.train()
+            runs = (first["env_runners"], second["env_runners"])
+            assert runs[1]["num_env_steps_sampled_lifetime"] > runs[0]["num_env_steps_sampled_lifetime"]
+            assert np.isfinite(runs[1]["episode_return_mean"])
+            action = RllibPolicy(algo.get_module()).predict(np.zeros(28, dtype=np.float32))[0]
+            assert action.shape == (4,) and np.all(np.abs(action) <= 1.0)
+        finally:
+            algo.stop()
+    finally:
+        ray.shutdown()
+
+
 def test_a_two_trial_tune_sweep_writes_both_trials(tmp_path) -> None:  # type: ignore[no-untyped-def]
     import csv
 

@@ -6,6 +6,8 @@ imports torch; ``quadgym.compare`` (the ``quadgym-compare`` command) imports sta
 
 from __future__ import annotations
 
+import dataclasses
+import re
 from pathlib import Path
 from typing import Any
 
@@ -62,16 +64,30 @@ def collect_demonstrations(
     expert: str = "af-pd-smc",
     seed: int = 0,
     path: str | Path | None = None,
+    dataset_id: str | None = None,
+    num_envs: int = 16,
+    dataset_metadata: dict[str, Any] | None = None,
     **env_kwargs: Any,
-) -> dict[str, np.ndarray]:
+) -> Any:
     """Roll out ``expert`` in ``env_id`` for ``n_steps`` steps, for imitation learning.
 
     Returns ``observations`` (n, obs), ``actions`` (n, act, the expert's command in the env's action mode),
     ``rewards`` (n,), ``dones`` (n, terminated or truncated) and ``next_observations``; episodes restart
     automatically. With ``path`` the arrays are also saved as an ``.npz`` file.
+
+    With ``dataset_id`` (``namespace/name-vN``, Minari's syntax) it writes a Minari dataset instead and returns
+    the ``minari.MinariDataset``: ``num_envs`` envs of the native vector env step together (one Rust call per step
+    for all of them, the expert's actions from ``expert_actions``) for ``ceil(n_steps / num_envs)`` steps, and
+    every episode that ended in that time is written (the ones still running are dropped). The dataset records
+    the env's spec with ``env_kwargs``, so ``dataset.recover_environment()`` rebuilds the same env. Minari (an
+    optional dependency) stores it in its data folder (``MINARI_DATASETS_PATH``), in its Arrow format.
+    ``dataset_metadata`` passes Minari's ``author``, ``author_email``, ``code_permalink``, ``description`` and
+    ``algorithm_name`` (Minari warns about the first three when they are missing).
     """
     if not isinstance(n_steps, int) or n_steps < 1:
         raise ConfigError(f"invalid n_steps={n_steps!r}; expected a positive integer")
+    if dataset_id is not None:
+        return _minari_dataset(env_id, n_steps, expert, seed, dataset_id, num_envs, dataset_metadata, env_kwargs)
     env = gym.make(env_id, **env_kwargs)
     base = env.unwrapped
     if not isinstance(base, QuadgymEnv):
@@ -99,3 +115,86 @@ def collect_demonstrations(
     if path is not None:
         np.savez(Path(path), **out)
     return out
+
+
+_DATASET_ID = re.compile(r"^[A-Za-z0-9_.-]+/[A-Za-z0-9_.-]+-v[0-9]+$")
+
+
+_DATASET_METADATA = ("author", "author_email", "code_permalink", "description", "algorithm_name")
+
+
+def _minari_dataset(
+    env_id: str,
+    n_steps: int,
+    expert: str,
+    seed: int,
+    dataset_id: str,
+    num_envs: int,
+    metadata: dict[str, Any] | None,
+    env_kwargs: dict[str, Any],
+) -> Any:
+    metadata = dict(metadata or {})
+    unknown = sorted(set(metadata) - set(_DATASET_METADATA))
+    if unknown:
+        raise ConfigError(f"unknown dataset_metadata key(s) {unknown}; allowed: {', '.join(_DATASET_METADATA)}")
+    if not isinstance(dataset_id, str) or not _DATASET_ID.match(dataset_id):
+        raise ConfigError(f"invalid dataset_id={dataset_id!r}; expected 'namespace/name-vN', e.g. 'quadgym/track-v0'")
+    if not isinstance(num_envs, int) or num_envs < 1:
+        raise ConfigError(f"invalid num_envs={num_envs!r}; expected a positive integer")
+    if env_id not in gym.registry or not env_id.startswith("quadgym/"):
+        raise ConfigError(f"{env_id!r} is not a quadgym environment; allowed: {', '.join(map(repr, ENV_IDS))}")
+    try:
+        import minari
+        from minari.data_collector import EpisodeBuffer
+    except ImportError as e:
+        raise ConfigError("Minari datasets need minari: pip install 'quadgym[minari]'") from e
+    venv = gym.make_vec(env_id, num_envs=num_envs, vectorization_mode="vector_entry_point", **env_kwargs)
+    try:
+        obs, _ = venv.reset(seed=seed)
+        running: list[dict[str, list[Any]]] = [{"obs": [o], "act": [], "rew": [], "term": [], "trunc": []} for o in obs]
+        finished: list[Any] = []
+        restarting = np.zeros(num_envs, dtype=bool)
+        for _ in range(-(-n_steps // num_envs)):
+            actions = venv.unwrapped.expert_actions(expert)
+            obs, rewards, terminated, truncated, _ = venv.step(actions)
+            for i in range(num_envs):
+                ep = running[i]
+                if restarting[i]:  # NEXT_STEP autoreset: this step only reset env i
+                    running[i] = {"obs": [obs[i]], "act": [], "rew": [], "term": [], "trunc": []}
+                    continue
+                ep["obs"].append(obs[i])
+                ep["act"].append(actions[i])
+                ep["rew"].append(float(rewards[i]))
+                ep["term"].append(bool(terminated[i]))
+                ep["trunc"].append(bool(truncated[i]))
+                if terminated[i] or truncated[i]:
+                    finished.append(
+                        EpisodeBuffer(
+                            id=len(finished),
+                            observations=np.asarray(ep["obs"], dtype=np.float32),
+                            actions=np.asarray(ep["act"], dtype=np.float32),
+                            rewards=ep["rew"],
+                            terminations=ep["term"],
+                            truncations=ep["trunc"],
+                        )
+                    )
+            restarting = terminated | truncated
+    finally:
+        venv.close()
+    if not finished:
+        raise ConfigError(
+            f"no episode of {env_id!r} ended within {n_steps} steps of {num_envs} envs; collect more steps"
+        )
+    spec = dataclasses.replace(gym.spec(env_id), kwargs=dict(env_kwargs))
+    return minari.create_dataset_from_buffers(
+        dataset_id,
+        finished,
+        env=spec,
+        eval_env=spec,
+        data_format="arrow",
+        **{
+            "algorithm_name": f"quadgym expert {expert}",
+            "description": f"{expert} flying {env_id} with {env_kwargs or 'its defaults'}; collect seed {seed}",
+            **metadata,
+        },
+    )
