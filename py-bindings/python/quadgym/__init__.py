@@ -26,6 +26,7 @@ from quadgym.errors import (
     RecordingWarning,
     ResetNeededError,
     SimulationError,
+    positive_int,
 )
 
 __all__ = [
@@ -84,8 +85,7 @@ def collect_demonstrations(
     ``dataset_metadata`` passes Minari's ``author``, ``author_email``, ``code_permalink``, ``description`` and
     ``algorithm_name`` (Minari warns about the first three when they are missing).
     """
-    if not isinstance(n_steps, int) or n_steps < 1:
-        raise ConfigError(f"invalid n_steps={n_steps!r}; expected a positive integer")
+    positive_int("n_steps", n_steps)
     if dataset_id is not None:
         return _minari_dataset(env_id, n_steps, expert, seed, dataset_id, num_envs, dataset_metadata, env_kwargs)
     env = gym.make(env_id, **env_kwargs)
@@ -139,8 +139,7 @@ def _minari_dataset(
         raise ConfigError(f"unknown dataset_metadata key(s) {unknown}; allowed: {', '.join(_DATASET_METADATA)}")
     if not isinstance(dataset_id, str) or not _DATASET_ID.match(dataset_id):
         raise ConfigError(f"invalid dataset_id={dataset_id!r}; expected 'namespace/name-vN', e.g. 'quadgym/track-v0'")
-    if not isinstance(num_envs, int) or num_envs < 1:
-        raise ConfigError(f"invalid num_envs={num_envs!r}; expected a positive integer")
+    positive_int("num_envs", num_envs)
     if env_id not in gym.registry or not env_id.startswith("quadgym/"):
         raise ConfigError(f"{env_id!r} is not a quadgym environment; allowed: {', '.join(map(repr, ENV_IDS))}")
     try:

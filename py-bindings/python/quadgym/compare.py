@@ -48,7 +48,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from quadgym import _core
-from quadgym.errors import ConfigError
+from quadgym.errors import ConfigError, positive_int
 
 __all__ = ["EXPERTS", "METRICS", "Comparison", "main", "run"]
 
@@ -669,19 +669,13 @@ def run(
             )
     if backend != "sb3" and warm_start != "none":
         raise ConfigError(f"--warm-start bc is a stable-baselines3 option; the {backend} backend starts cold")
-    if not isinstance(env_runners, int) or env_runners < 1:
-        raise ConfigError(f"invalid env_runners={env_runners!r} (--env-runners); expected a positive integer")
-    if backend == "rllib":
-        from quadgym.rllib import check_address
-
-        check_address(address)
+    positive_int("env_runners", env_runners)
     if mode not in ("direct", "residual"):
         raise ConfigError(f"invalid mode={mode!r}; allowed values: 'direct', 'residual'")
     if warm_start not in ("none", "bc"):
         raise ConfigError(f"invalid warm_start={warm_start!r}; allowed values: 'none', 'bc'")
     for key, value in (("steps", steps), ("n_envs", n_envs), ("eval_refs", eval_refs), ("bc_steps", bc_steps)):
-        if not isinstance(value, int) or value < 1:
-            raise ConfigError(f"invalid {key}={value!r}; expected a positive integer")
+        positive_int(key, value)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     env_kwargs = {"action_mode": "residual" if mode == "residual" else "thrust_accel"}
@@ -797,8 +791,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         if a.tune:
             if a.backend != "rllib" or a.tune < 0:
                 raise ConfigError(f"--tune {a.tune} needs --backend rllib and a positive number of trials")
-            if not isinstance(a.env_runners, int) or a.env_runners < 1:
-                raise ConfigError(f"invalid --env-runners {a.env_runners}; expected a positive integer")
             envs = a.n_envs if a.n_envs is not None else DEFAULT_N_ENVS["rllib"]
             tune_sweep(a.tune, a.steps, a.env_runners, envs, a.seed, a.mode, a.out, a.address)
             return 0

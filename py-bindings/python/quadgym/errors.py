@@ -49,3 +49,10 @@ class RecordingError(QuadgymError, OSError):
 
 class RecordingWarning(UserWarning):
     """Recording stopped while the simulation went on (full disk, lost viewer); episodes flushed before are kept."""
+
+
+def positive_int(name: str, value: object) -> int:
+    """``value`` if it is a positive integer (not a bool), else a ConfigError naming ``name``."""
+    if not isinstance(value, int) or isinstance(value, bool) or value < 1:
+        raise ConfigError(f"invalid {name}={value!r}; expected a positive integer")
+    return value

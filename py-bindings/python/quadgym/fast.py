@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 
 from quadgym import _core
 from quadgym.envs import ENV_CLASSES
-from quadgym.errors import ConfigError
+from quadgym.errors import ConfigError, positive_int
 from quadgym.vector import _thread_count, batch_config
 
 __all__ = ["FastPPO", "FastPolicy", "FastTrained", "load_policy", "train_ppo"]
@@ -63,9 +63,7 @@ class FastPPO:
     def check(self) -> None:
         """A ConfigError naming the first bad setting."""
         for name in ("rollout_steps", "epochs", "minibatches"):
-            v = getattr(self, name)
-            if not isinstance(v, int) or v < 1:
-                raise ConfigError(f"invalid FastPPO.{name}={v!r}; expected a positive integer")
+            positive_int(f"FastPPO.{name}", getattr(self, name))
         for name in ("learning_rate", "target_kl", "clip"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and v > 0 and np.isfinite(v)):
@@ -174,15 +172,13 @@ def train_ppo(
     settings.check()
     if env_id not in ENV_CLASSES:
         raise ConfigError(f"unknown env id {env_id!r}; allowed: {', '.join(map(repr, ENV_CLASSES))}")
-    for key, value in (("steps", steps), ("n_envs", n_envs)):
-        if not isinstance(value, int) or value < 1:
-            raise ConfigError(f"invalid {key}={value!r}; expected a positive integer")
+    positive_int("steps", steps)
+    positive_int("n_envs", n_envs)
     if not isinstance(seed, int) or seed < 0:
         raise ConfigError(f"invalid seed={seed!r}; expected a non-negative integer")
     s = _skrl()
     torch = s.torch
-    if not isinstance(torch_threads, int) or torch_threads < 1:
-        raise ConfigError(f"invalid torch_threads={torch_threads!r}; expected a positive integer")
+    positive_int("torch_threads", torch_threads)
     state = _load_checkpoint(torch, resume, env_id, dict(env_kwargs or {}), settings) if resume is not None else None
     previous_threads = torch.get_num_threads()
     torch.set_num_threads(torch_threads)

@@ -39,7 +39,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from quadgym.envs import ENV_CLASSES
-from quadgym.errors import ConfigError
+from quadgym.errors import ConfigError, positive_int
 
 __all__ = ["RllibPolicy", "SeededBatch", "algorithm_config", "check_address", "register_envs", "sweep"]
 
@@ -94,12 +94,6 @@ def register_envs() -> tuple[str, ...]:
     return tuple(ENV_CLASSES)
 
 
-def _positive(name: str, value: Any) -> int:
-    if not isinstance(value, int) or isinstance(value, bool) or value < 1:
-        raise ConfigError(f"invalid {name}={value!r}; expected a positive integer")
-    return value
-
-
 def algorithm_config(
     algo: str = "ppo",
     env_id: str = "quadgym/Track-v0",
@@ -131,7 +125,7 @@ def algorithm_config(
         ("cpus_per_runner", cpus_per_runner),
         ("rollout_steps", rollout_steps),
     ):
-        _positive(name, value)
+        positive_int(name, value)
     if not isinstance(seed, int) or seed < 0:
         raise ConfigError(f"invalid seed={seed!r}; expected a non-negative integer")
     # Fail here, with the env's own error, rather than in a remote actor.
@@ -241,8 +235,8 @@ def sweep(
     from ray.tune.schedulers import ASHAScheduler
     from ray.tune.search import BasicVariantGenerator
 
-    _positive("trials", trials)
-    _positive("steps", steps)
+    positive_int("trials", trials)
+    positive_int("steps", steps)
     # RLlib reports no episode return before the first episode ends; ASHA skips such results, Tune's strict
     # check would fail the trial on them.
     os.environ.setdefault("TUNE_DISABLE_STRICT_METRIC_CHECKING", "1")
