@@ -31,7 +31,8 @@ def test_benchmark_mcap_has_every_episode_and_foxglove_schemas(paper_run) -> Non
     assert (out / "results.csv").is_file()
 
 
-def test_episodes_flushed_before_a_sigkill_read_back_whole(binaries, tmp_path) -> None:  # type: ignore[no-untyped-def]
+@pytest.mark.parametrize("kill_after", [1, 3, 5])
+def test_episodes_flushed_before_a_sigkill_read_back_whole(binaries, tmp_path, kill_after) -> None:  # type: ignore[no-untyped-def]
     path = tmp_path / "killed.mcap"
     proc = subprocess.Popen([binaries["record"], str(path)], stdout=subprocess.PIPE, text=True)
     assert proc.stdout is not None
@@ -39,18 +40,19 @@ def test_episodes_flushed_before_a_sigkill_read_back_whole(binaries, tmp_path) -
     for line in proc.stdout:
         if line.startswith("flushed"):
             flushed += 1
-            if flushed == 3:
+            if flushed == kill_after:
                 break
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     proc.stdout.close()
     data = read_mcap(path)["/quadgym/state"]
     episodes, counts = np.unique(data["episode"].astype(int), return_counts=True)
-    # Every episode flushed before the kill is whole: 2 s at 100 Hz = 200 records.
-    assert len(episodes) >= 3
-    for e, c in zip(episodes, counts, strict=True):
-        if e < 3:
-            assert c == 200, f"episode {e} has {c} records"
+    # `flushed i` is printed after episode i's end returned: each of them is in the file, whole (2 s at 100 Hz =
+    # 200 records); the one being written at the kill may be cut.
+    whole = [int(e) for e, c in zip(episodes, counts, strict=True) if c == 200]
+    assert whole[:flushed] == list(range(flushed)), f"{flushed} flushed, whole in the file: {whole}"
+    assert all(c <= 200 for c in counts)
+    assert len(read_mcap_metadata(path)) >= flushed
 
 
 def test_an_unwritable_path_is_a_clear_error_and_keeps_the_results(binaries, tmp_path) -> None:  # type: ignore[no-untyped-def]

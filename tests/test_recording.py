@@ -159,7 +159,7 @@ def test_record_rejects_bad_input_with_clear_errors(tmp_path) -> None:  # type: 
         RecordEpisode(gym.make("quadgym/Hover-v0"), mcap="/proc/quadgym-no-dir/x.mcap")
     with pytest.raises(quadgym.errors.RecordingError, match="quadgym-no-dir"):
         RecordEpisode(gym.make("quadgym/Hover-v0"), rrd="/proc/quadgym-no-dir/x.rrd")
-    with pytest.raises(quadgym.errors.RecordingError, match="cannot reach the rerun viewer `not-a-url`"):
+    with pytest.raises(quadgym.errors.RecordingError, match="cannot reach the viewer `not-a-url`"):
         RecordEpisode(gym.make("quadgym/Hover-v0"), connect="not-a-url")
     with pytest.raises(quadgym.ConfigError, match="at least one target"):
         RecordEpisode(gym.make("quadgym/Hover-v0"))

@@ -45,18 +45,11 @@ pub struct Trace {
 }
 
 impl Trace {
-    /// Records the trace as one episode: every `recorder.every()`-th control step, with the expert's internals
-    /// and no reward terms (see `quadgym_logs::Recorder::record_episode`).
-    ///
-    /// # Errors
-    /// The recorder's first sink error.
-    pub fn record(&self, recorder: &mut Recorder, meta: &EpisodeMeta) -> quadgym_logs::Result<()> {
-        let records: Vec<StepRecord> = (0..self.len())
-            .step_by(
-                usize::try_from(recorder.every())
-                    .unwrap_or(usize::MAX)
-                    .max(1),
-            )
+    /// The logged steps of the trace (every `every`-th control step), with the expert's internals and no reward
+    /// terms.
+    pub fn step_records(&self, every: u64) -> Vec<StepRecord> {
+        (0..self.len())
+            .step_by(usize::try_from(every).unwrap_or(usize::MAX).max(1))
             .map(|k| StepRecord {
                 step: k as u64,
                 sim_time_secs: self.time_secs[k],
@@ -67,7 +60,16 @@ impl Trace {
                 wind_force_in_world_n: self.wind_force_n[k],
                 reward_terms: None,
             })
-            .collect();
+            .collect()
+    }
+
+    /// Records the trace as one episode: every `recorder.every()`-th control step (see [`Trace::step_records`]
+    /// and `quadgym_logs::Recorder::record_episode`).
+    ///
+    /// # Errors
+    /// The recorder's first sink error.
+    pub fn record(&self, recorder: &mut Recorder, meta: &EpisodeMeta) -> quadgym_logs::Result<()> {
+        let records = self.step_records(recorder.every());
         recorder.record_episode(meta, self.plant_hover_thrust_n, &records)
     }
 

@@ -1,8 +1,9 @@
 //! MCAP round trip: a recorded episode read back with the `mcap` crate has one message per logged step on each
 //! channel (two on `/tf`), log times that never decrease per channel (and strictly increase on all but `/tf`),
-//! Foxglove's exact schema names with `jsonschema` / `json` encodings, and the simulation's own values. An
-//! unwritable path is a typed error.
-#![cfg(feature = "mcap")]
+//! Foxglove's exact schema names with `protobuf` encodings, messages that decode with the descriptors the file
+//! carries, the `world` → `body` frame chain the 3D panel needs, and the simulation's own values. An unwritable
+//! path is a typed error.
+#![cfg(feature = "foxglove")]
 #![allow(
     clippy::unwrap_used,
     clippy::float_cmp,
@@ -11,6 +12,8 @@
 )]
 
 use std::collections::BTreeMap;
+
+use prost_reflect::{DescriptorPool, DynamicMessage, MessageDescriptor, Value};
 
 use quadgym_baselines::{ControllerConfig, run::run_episode};
 use quadgym_env_core::Scenario;
@@ -50,13 +53,15 @@ fn recorded_episodes_read_back_exactly() {
     let bytes = std::fs::read(&path).unwrap();
     let mut counts: BTreeMap<String, usize> = BTreeMap::new();
     let mut last_time: BTreeMap<String, u64> = BTreeMap::new();
+    let mut descriptors: BTreeMap<String, MessageDescriptor> = BTreeMap::new();
     let mut xs = Vec::new();
+    let mut children = BTreeMap::new();
     for m in mcap::MessageStream::new(&bytes).unwrap() {
         let m = m.unwrap();
         let topic = m.channel.topic.clone();
         let schema = m.channel.schema.as_ref().unwrap();
-        assert_eq!(schema.encoding, "jsonschema");
-        assert_eq!(m.channel.message_encoding, "json");
+        assert_eq!(schema.encoding, "protobuf");
+        assert_eq!(m.channel.message_encoding, "protobuf");
         let expected_schema = match topic.as_str() {
             "/tf" => "foxglove.FrameTransform",
             "/scene" => "foxglove.SceneUpdate",
@@ -64,6 +69,13 @@ fn recorded_episodes_read_back_exactly() {
             other => panic!("unexpected topic {other}"),
         };
         assert_eq!(schema.name, expected_schema);
+        let descriptor = descriptors.entry(topic.clone()).or_insert_with(|| {
+            DescriptorPool::decode(schema.data.as_ref())
+                .unwrap()
+                .get_message_by_name(&schema.name)
+                .unwrap_or_else(|| panic!("{} is not in its own descriptor set", schema.name))
+        });
+        let decoded = DynamicMessage::decode(descriptor.clone(), m.data.as_ref()).unwrap();
         let prev = last_time.insert(topic.clone(), m.log_time);
         if let Some(p) = prev {
             // /tf carries two transforms per step with the same stamp; everything else strictly increases.
@@ -74,21 +86,42 @@ fn recorded_episodes_read_back_exactly() {
             );
         }
         *counts.entry(topic.clone()).or_default() += 1;
-        if topic == "/quadgym/state" {
-            let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
-            xs.push((
-                v["episode"].as_f64().unwrap(),
-                v["step"].as_f64().unwrap(),
-                v["x"].as_f64().unwrap(),
-            ));
+        let field = |name: &str| decoded.get_field_by_name(name).unwrap().into_owned();
+        match topic.as_str() {
+            "/quadgym/state" => {
+                let (Value::U64(episode), Value::U64(step), Value::F64(x)) =
+                    (field("episode"), field("step"), field("x"))
+                else {
+                    panic!("quadgym.State fields have the wrong types: {decoded:?}");
+                };
+                xs.push((episode, step, x));
+            }
+            "/tf" => {
+                let (Value::String(parent), Value::String(child)) =
+                    (field("parent_frame_id"), field("child_frame_id"))
+                else {
+                    panic!("frame ids are not strings: {decoded:?}");
+                };
+                *children.entry((parent, child)).or_insert(0) += 1;
+            }
+            _ => {}
         }
     }
+    // The 3D panel follows `body`: it must hang off `world`, once per logged step.
     let per_episode = trace.len().div_ceil(10);
+    assert_eq!(
+        children.get(&("world".to_string(), "body".to_string())),
+        Some(&(2 * per_episode))
+    );
+    assert_eq!(
+        children.get(&("world".to_string(), "reference".to_string())),
+        Some(&(2 * per_episode))
+    );
     assert_eq!(counts["/quadgym/state"], 2 * per_episode);
     assert_eq!(counts["/scene"], 2 * per_episode);
     assert_eq!(counts["/tf"], 4 * per_episode);
     for (episode, step, x) in xs {
-        assert!(episode == 0.0 || episode == 1.0);
+        assert!(episode == 0 || episode == 1);
         assert_eq!(
             x, trace.state[step as usize].position_in_world_m[0],
             "values are the simulation's own"

@@ -21,8 +21,9 @@ pub enum Error {
         /// The file.
         path: String,
     },
-    /// A rerun viewer could not be spawned, or its gRPC URL is invalid.
-    #[error("cannot reach the rerun viewer `{target}`: {message}")]
+    /// A rerun viewer could not be spawned or its gRPC URL is invalid, or the live Foxglove server has a bad
+    /// address or cannot listen on it.
+    #[error("cannot reach the viewer `{target}`: {message}")]
     Viewer {
         /// `spawn` or the URL.
         target: String,
@@ -37,6 +38,16 @@ pub enum Error {
         /// The target that needed it.
         path: String,
     },
+}
+
+impl Error {
+    /// The file, viewer or address the error is about.
+    pub fn target(&self) -> &str {
+        match self {
+            Self::Io { path, .. } | Self::Closed { path } | Self::FeatureOff { path, .. } => path,
+            Self::Viewer { target, .. } => target,
+        }
+    }
 }
 
 /// Shorthand for `Result<T, logs::Error>`.

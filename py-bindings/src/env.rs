@@ -155,7 +155,7 @@ impl PyQuadEnv {
 
     /// Records every episode from the next reset on (`quadgym.wrappers.RecordEpisode`); replaces (and
     /// finishes) a recorder attached before. `label` names the policy in the episode metadata.
-    #[pyo3(signature = (*, mcap=None, rrd=None, spawn=false, connect=None, rate_hz=100.0, run_id="quadgym", label="policy"))]
+    #[pyo3(signature = (*, mcap=None, rrd=None, spawn=false, connect=None, foxglove_ws=None, rate_hz=100.0, run_id="quadgym", label="policy"))]
     #[allow(clippy::too_many_arguments)]
     fn attach_recorder(
         &self,
@@ -164,6 +164,7 @@ impl PyQuadEnv {
         rrd: Option<String>,
         spawn: bool,
         connect: Option<String>,
+        foxglove_ws: Option<String>,
         rate_hz: f64,
         run_id: &str,
         label: &str,
@@ -173,11 +174,12 @@ impl PyQuadEnv {
             rrd,
             spawn,
             connect,
+            foxglove_ws,
             rate_hz,
             run_id: run_id.to_string(),
         };
         let dt = self.0.config().scenario.control_dt_secs();
-        let feed = Feed::open(py, targets, dt, label)?;
+        let feed = Feed::open(py, targets, dt, label, true)?;
         let old = self.feed().replace(feed);
         finish(py, old)
     }

@@ -1,6 +1,8 @@
-//! Recording environments from Python: a [`Feed`] owns a `quadgym_logs::Recorder`, buffers each recorded env's
-//! current episode (at the logging rate) and writes it whole when the episode ends, so several envs of a batch
-//! can share one file with their episodes one after another.
+//! Recording environments from Python: a [`Feed`] owns a `quadgym_logs::Recorder`. With one recorded env (the
+//! scalar env, or one env of a batch) it streams the steps to the recorder as they come, so a live viewer sees
+//! them at once and the sinks encode them on their threads while the env steps. With several envs sharing one
+//! file it buffers each env's current episode (at the logging rate) and writes it whole when the episode ends,
+//! so that the file holds the episodes one after another.
 //!
 //! A write error (full disk, lost viewer) never stops the simulation: the failing sink closes itself, keeps what
 //! it wrote, and the error is handed back once, as a `quadgym.errors.RecordingWarning`.
@@ -25,6 +27,8 @@ pub struct Targets {
     pub spawn: bool,
     /// rerun viewer gRPC URL.
     pub connect: Option<String>,
+    /// Live Foxglove server address.
+    pub foxglove_ws: Option<String>,
     /// Logging rate, Hz.
     pub rate_hz: f64,
     /// rerun recording-id prefix.
@@ -37,6 +41,8 @@ struct OpenEpisode {
     records: Vec<StepRecord>,
     /// Steps taken; an episode reset and closed without a step is not written.
     steps: u64,
+    /// Streaming: the recorder has begun this episode (at its first step).
+    begun: bool,
 }
 
 /// The recorder of one env or of chosen envs of a batch.
@@ -45,6 +51,8 @@ pub struct Feed {
     label: String,
     open: BTreeMap<usize, OpenEpisode>,
     error: Option<String>,
+    /// One env is recorded: its steps go to the recorder as they come.
+    streaming: bool,
 }
 
 impl std::fmt::Debug for Feed {
@@ -80,6 +88,7 @@ impl Feed {
         targets: Targets,
         control_dt_secs: f64,
         label: &str,
+        streaming: bool,
     ) -> PyResult<Self> {
         if !(targets.rate_hz.is_finite() && targets.rate_hz > 0.0) {
             return Err(py_error(
@@ -91,9 +100,15 @@ impl Feed {
                 ),
             ));
         }
+        if let Some(address) = &targets.foxglove_ws {
+            quadgym_logs::parse_ws_address(address)
+                .map_err(|e| py_error(py, Kind::Config, e.to_string()))?;
+        }
         let config = RecorderConfig {
             rate_hz: targets.rate_hz,
             mcap: targets.mcap.map(PathBuf::from),
+            foxglove_ws: targets.foxglove_ws,
+            foxglove_wait_secs: 0.0,
             rrd: targets.rrd.map(PathBuf::from),
             spawn: targets.spawn,
             connect_grpc: targets.connect,
@@ -103,7 +118,7 @@ impl Feed {
             return Err(py_error(
                 py,
                 Kind::Config,
-                "recording needs at least one target: mcap=, rrd=, spawn=True or connect=".into(),
+                "recording needs at least one target: mcap=, foxglove_ws=, rrd=, spawn=True or connect=".into(),
             ));
         }
         let recorder = Recorder::new(&config, control_dt_secs)
@@ -113,6 +128,7 @@ impl Feed {
             label: label.to_string(),
             open: BTreeMap::new(),
             error: None,
+            streaming,
         })
     }
 
@@ -157,6 +173,7 @@ impl Feed {
                 hover_thrust_n,
                 records,
                 steps: 0,
+                begun: false,
             },
         );
     }
@@ -164,6 +181,7 @@ impl Feed {
     /// Records env `index`'s last step; `done` ends its episode.
     pub fn step(&mut self, index: usize, env: Option<&EnvProbe>, terms: RewardTerms, done: bool) {
         let every = self.recorder.every();
+        let mut result = Ok(());
         if let Some(open) = self.open.get_mut(&index) {
             open.steps += 1;
             if let Some(e) = env
@@ -172,7 +190,17 @@ impl Feed {
                 open.records
                     .push(record_of(e, e.control_steps, Some(terms)));
             }
+            if self.streaming {
+                if !open.begun {
+                    open.begun = true;
+                    result = self.recorder.begin_episode(&open.meta, open.hover_thrust_n);
+                }
+                for r in open.records.drain(..) {
+                    result = result.and_then(|()| self.recorder.record(&r));
+                }
+            }
         }
+        self.keep_error(result);
         if done {
             self.end(index);
         }
@@ -181,9 +209,12 @@ impl Feed {
     /// Writes env `index`'s open episode, if any.
     pub fn end(&mut self, index: usize) {
         if let Some(open) = self.open.remove(&index).filter(|o| o.steps > 0) {
-            let result =
+            let result = if open.begun {
+                self.recorder.end_episode()
+            } else {
                 self.recorder
-                    .record_episode(&open.meta, open.hover_thrust_n, &open.records);
+                    .record_episode(&open.meta, open.hover_thrust_n, &open.records)
+            };
             self.keep_error(result);
         }
     }

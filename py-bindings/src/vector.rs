@@ -230,7 +230,7 @@ impl PyQuadVecEnv {
 
     /// Records the episodes of envs `envs` into one set of files, from the next reset of each on; replaces
     /// (and finishes) a recorder attached before. NEXT_STEP autoreset only.
-    #[pyo3(signature = (envs, *, mcap=None, rrd=None, spawn=false, connect=None, rate_hz=100.0, run_id="quadgym", label="policy"))]
+    #[pyo3(signature = (envs, *, mcap=None, rrd=None, spawn=false, connect=None, foxglove_ws=None, rate_hz=100.0, run_id="quadgym", label="policy"))]
     #[allow(clippy::too_many_arguments)]
     fn attach_recorder(
         &self,
@@ -240,6 +240,7 @@ impl PyQuadVecEnv {
         rrd: Option<String>,
         spawn: bool,
         connect: Option<String>,
+        foxglove_ws: Option<String>,
         rate_hz: f64,
         run_id: &str,
         label: &str,
@@ -270,10 +271,11 @@ impl PyQuadVecEnv {
             rrd,
             spawn,
             connect,
+            foxglove_ws,
             rate_hz,
             run_id: run_id.to_string(),
         };
-        let feed = Feed::open(py, targets, dt, label)?;
+        let feed = Feed::open(py, targets, dt, label, envs.len() == 1)?;
         let resets_next = vec![false; envs.len()];
         let old = self.feed().replace(VecFeed {
             feed,

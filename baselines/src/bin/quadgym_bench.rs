@@ -13,7 +13,7 @@ use quadgym_baselines::report::{self, ResultRow};
 use quadgym_baselines::run::{Trace, run_episode};
 use quadgym_baselines::{ControllerConfig, Error, metrics, plots};
 use quadgym_env_core::Scenario;
-use quadgym_logs::{EpisodeMeta, Recorder, RecorderConfig};
+use quadgym_logs::{EpisodeMeta, Recorder, RecorderConfig, StepRecord};
 use rayon::prelude::*;
 
 /// Reproduces the paper's experiment: every scenario × controller × gain spread × plant mass × seed.
@@ -57,7 +57,15 @@ struct Args {
     /// Stream the runs to a rerun viewer already listening at this gRPC URL.
     #[arg(long, value_name = "URL")]
     connect: Option<String>,
-    /// Logging rate for --mcap, --rrd, --spawn and --connect, Hz.
+    /// Serve the recorded runs live to the Foxglove app (Open connection > Foxglove WebSocket) on this address
+    /// (default 127.0.0.1:8765), beside or instead of --mcap. The runs are sent as fast as they are written.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = quadgym_logs::DEFAULT_FOXGLOVE_WS)]
+    foxglove_ws: Option<String>,
+    /// With --foxglove-ws: wait up to this long for the Foxglove app to connect and subscribe before the
+    /// simulation starts, s.
+    #[arg(long, default_value_t = 0.0, value_name = "SECS")]
+    foxglove_wait_secs: f64,
+    /// Logging rate for --mcap, --foxglove-ws, --rrd, --spawn and --connect, Hz.
     #[arg(long, default_value_t = 100.0)]
     log_rate_hz: f64,
 }
@@ -131,6 +139,53 @@ fn build_jobs(args: &Args) -> Result<Vec<Job>, Error> {
     Ok(jobs)
 }
 
+/// Writes the nominal-mass runs in job order as they arrive (the simulation finishes them in any order) and
+/// returns how many were written. On the first sink error it prints one line and goes on with the other sinks;
+/// with none left it stops.
+fn record_in_order(
+    recorder: &mut Recorder,
+    jobs: &[Job],
+    runs: &std::sync::mpsc::Receiver<(usize, Vec<StepRecord>, f64, String)>,
+) -> (usize, Vec<String>) {
+    let mut failed = Vec::new();
+    let mut order = jobs
+        .iter()
+        .enumerate()
+        .filter(|(_, j)| j.nominal_mass)
+        .map(|(i, _)| i);
+    let mut next = order.next();
+    let mut waiting = BTreeMap::new();
+    let mut recorded = 0;
+    for (i, records, hover, controller) in runs {
+        waiting.insert(i, (records, hover, controller));
+        while let Some(k) = next
+            && let Some((records, hover, controller)) = waiting.remove(&k)
+        {
+            let job = &jobs[k];
+            let meta = EpisodeMeta {
+                scenario_toml: job.scenario.to_toml_string().unwrap_or_default(),
+                scenario: job.scenario.name.clone(),
+                seed: job.seed,
+                controller,
+            };
+            match recorder.record_episode(&meta, hover, &records) {
+                Ok(()) => recorded += 1,
+                Err(e) => {
+                    eprintln!("quadgym-bench: error: recording: {e}; the other targets go on");
+                    failed.push(e.target().to_owned());
+                    if !recorder.is_active() {
+                        return (recorded, failed);
+                    }
+                    // The episode went to the sinks that are left.
+                    recorded += 1;
+                }
+            }
+            next = order.next();
+        }
+    }
+    (recorded, failed)
+}
+
 fn run(args: &Args) -> Result<(), Error> {
     if let Some(n) = args.threads {
         // Only fails if a global pool already exists, which cannot happen before this point.
@@ -139,6 +194,50 @@ fn run(args: &Args) -> Result<(), Error> {
             .build_global();
     }
     let jobs = build_jobs(args)?;
+    let config = RecorderConfig {
+        rate_hz: args.log_rate_hz,
+        mcap: args.mcap.clone(),
+        foxglove_ws: args.foxglove_ws.clone(),
+        foxglove_wait_secs: args.foxglove_wait_secs,
+        rrd: args.rrd.clone(),
+        spawn: args.spawn,
+        connect_grpc: args.connect.clone(),
+        run_id: "quadgym-bench".into(),
+    };
+    let targets = || {
+        [config.mcap.as_ref(), config.rrd.as_ref()]
+            .into_iter()
+            .flatten()
+            .map(|p| p.display().to_string())
+            .chain(config.foxglove_ws.clone())
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    // Opened before the simulation, so that the runs are recorded while the others are still simulated. An
+    // unwritable path is reported after the results are saved.
+    let control_dt = jobs.first().map_or(0.001, |j| j.scenario.control_dt_secs());
+    if config.foxglove_ws.is_some() && config.foxglove_wait_secs > 0.0 {
+        eprintln!(
+            "waiting up to {} s for a Foxglove client on ws://{} ...",
+            config.foxglove_wait_secs,
+            config.foxglove_ws.as_deref().unwrap_or_default()
+        );
+    }
+    let (mut recorder, recorder_error) = if config.has_target() {
+        match Recorder::new(&config, control_dt) {
+            Ok(r) => (Some(r), None),
+            Err(e) => (None, Some(e)),
+        }
+    } else {
+        (None, None)
+    };
+    let recorder_ws = recorder.as_ref().and_then(Recorder::foxglove_ws_addr);
+    if let Some(addr) = recorder_ws {
+        eprintln!(
+            "serving Foxglove live on ws://{addr} (Foxglove: Open connection > Foxglove WebSocket)"
+        );
+    }
+    let every = recorder.as_ref().map_or(1, Recorder::every);
     let started = Instant::now();
     let bar = ProgressBar::new(jobs.len() as u64);
     bar.set_style(
@@ -147,14 +246,39 @@ fn run(args: &Args) -> Result<(), Error> {
         )
         .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    let traces: Vec<Trace> = jobs
-        .par_iter()
-        .map(|job| {
-            let trace = run_episode(&job.scenario, &job.controller, job.seed);
-            bar.inc(1);
-            trace
-        })
-        .collect::<Result<_, _>>()?;
+    // The recording thread writes the nominal-mass runs in job order as the simulation delivers them.
+    let (to_recorder, recorded_runs) =
+        std::sync::mpsc::channel::<(usize, Vec<StepRecord>, f64, String)>();
+    let (traces, recorded, failed) = std::thread::scope(|scope| {
+        let recording = recorder.as_mut().map(|rec| {
+            let jobs = &jobs;
+            scope.spawn(move || record_in_order(rec, jobs, &recorded_runs))
+        });
+        let traces: Result<Vec<Trace>, Error> = jobs
+            .par_iter()
+            .enumerate()
+            .map(|(i, job)| {
+                let trace = run_episode(&job.scenario, &job.controller, job.seed)?;
+                if recording.is_some() && job.nominal_mass {
+                    // The recorder thread is gone only after a sink error it has reported.
+                    let _ = to_recorder.send((
+                        i,
+                        trace.step_records(every),
+                        trace.plant_hover_thrust_n,
+                        format!("{} (gain spread {})", trace.controller, trace.gain_spread),
+                    ));
+                }
+                bar.inc(1);
+                Ok(trace)
+            })
+            .collect();
+        drop(to_recorder);
+        let (recorded, failed) = recording.map_or((0, Vec::new()), |h| {
+            h.join().unwrap_or_else(|_| (0, vec![targets()]))
+        });
+        (traces, recorded, failed)
+    });
+    let traces = traces?;
     bar.finish_and_clear();
     let sim_secs = started.elapsed().as_secs_f64();
 
@@ -194,48 +318,17 @@ fn run(args: &Args) -> Result<(), Error> {
             &scenario.to_toml_string()?,
         )?;
     }
-
-    let mut recorded = 0;
-    let config = RecorderConfig {
-        rate_hz: args.log_rate_hz,
-        mcap: args.mcap.clone(),
-        rrd: args.rrd.clone(),
-        spawn: args.spawn,
-        connect_grpc: args.connect.clone(),
-        run_id: "quadgym-bench".into(),
-    };
-    if config.has_target() {
-        let control_dt = jobs.first().map_or(0.001, |j| j.scenario.control_dt_secs());
-        let targets = || {
-            [config.mcap.as_ref(), config.rrd.as_ref()]
-                .into_iter()
-                .flatten()
-                .map(|p| p.display().to_string())
-                .collect::<Vec<_>>()
-                .join(", ")
-        };
-        // An unwritable path fails here, before anything else is written; the results above are already saved.
-        let mut recorder = Recorder::new(&config, control_dt).map_err(|e| Error::Io {
+    if let Some(e) = recorder_error {
+        return Err(Error::Io {
             path: targets(),
             message: e.to_string(),
-        })?;
-        for (job, trace) in jobs.iter().zip(&traces).filter(|(j, _)| j.nominal_mass) {
-            let meta = EpisodeMeta {
-                scenario_toml: job.scenario.to_toml_string()?,
-                scenario: job.scenario.name.clone(),
-                seed: job.seed,
-                controller: format!("{} (gain spread {})", trace.controller, trace.gain_spread),
-            };
-            if let Err(e) = trace.record(&mut recorder, &meta) {
-                eprintln!("quadgym-bench: warning: recording stopped: {e}");
-                break;
-            }
-            recorded += 1;
+        });
+    }
+    if let Some(mut rec) = recorder {
+        // A sink that failed was reported by the recording thread; only the others' completion errors remain.
+        if let Err(e) = rec.finish() {
+            eprintln!("quadgym-bench: error: finishing the recording failed: {e}");
         }
-        recorder.finish().map_err(|e| Error::Io {
-            path: targets(),
-            message: e.to_string(),
-        })?;
     }
 
     let mut plot_count = 0;
@@ -279,22 +372,42 @@ fn run(args: &Args) -> Result<(), Error> {
         traces.len(),
         out.display()
     );
+    // A target that failed was reported when it failed; its summary line says so instead of a count.
+    let report = |target: &str, done: &str| {
+        if failed.iter().any(|f| f.contains(target)) {
+            eprintln!("recording to {target} stopped at the error above");
+        } else {
+            eprintln!("{done}");
+        }
+    };
+    if let Some(addr) = recorder_ws {
+        report(
+            &format!("ws://{addr}"),
+            &format!("served {recorded} episodes live on ws://{addr}"),
+        );
+    }
     if let Some(path) = &args.mcap {
-        eprintln!(
-            "recorded {recorded} episodes into {} — open it in Foxglove (File > Open local file); read it in Python \
-             with quadgym.logs.read_mcap(path)",
-            path.display()
+        report(
+            &path.display().to_string(),
+            &format!(
+                "recorded {recorded} episodes into {} — open it in Foxglove (File > Open local file); read it in \
+                 Python with quadgym.logs.read_mcap(path)",
+                path.display()
+            ),
         );
     }
     if args.spawn || args.connect.is_some() {
         eprintln!("streamed {recorded} episodes to the rerun viewer");
     }
     if let Some(path) = &args.rrd {
-        eprintln!(
-            "recorded {recorded} episodes into {} — open it with `rerun {}` (the rerun-sdk in the venv: \
-             .venv/bin/rerun)",
-            path.display(),
-            path.display()
+        report(
+            &path.display().to_string(),
+            &format!(
+                "recorded {recorded} episodes into {} — open it with `rerun {}` (the rerun-sdk in the venv: \
+                 .venv/bin/rerun)",
+                path.display(),
+                path.display()
+            ),
         );
     }
     Ok(())

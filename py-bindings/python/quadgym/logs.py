@@ -6,7 +6,9 @@
 >>> rrd["quadgym-bench/episode-0"]["/errors"]["Scalars:scalars"]   # (rows, 3)          # doctest: +SKIP
 
 The MCAP reader is sequential (``mcap.reader.NonSeekingReader``), so it also reads files whose writer was
-killed: every complete chunk is returned, and an incomplete tail is ignored.
+killed: every complete chunk is returned, and an incomplete tail is ignored. Messages are decoded with the
+official decoders: ``mcap-protobuf-support`` for the protobuf channels quadgym writes (with the descriptors the
+file carries), and JSON for files from quadgym before its Foxglove SDK sink.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from mcap.decoder import DecoderFactory
 from mcap.exceptions import McapError
 from mcap.reader import NonSeekingReader
 from mcap.records import Schema
+from mcap_protobuf.decoder import DecoderFactory as ProtobufDecoderFactory
 
 from quadgym import _core
 from quadgym.errors import ConfigError
@@ -41,13 +44,31 @@ class JsonDecoderFactory(DecoderFactory):
 
 
 def _flatten(prefix: str, value: Any, out: dict[str, Any]) -> None:
-    if isinstance(value, dict):
+    descriptor = getattr(value, "DESCRIPTOR", None)
+    if descriptor is not None and hasattr(descriptor, "fields"):
+        # A protobuf message: every field, set or at its default (proto3 leaves zeros off the wire).
+        for field in descriptor.fields:
+            name = f"{prefix}.{field.name}" if prefix else field.name
+            v = getattr(value, field.name)
+            if _is_repeated(field):
+                out[f"{name}.len"] = len(v)
+            else:
+                _flatten(name, v, out)
+    elif isinstance(value, dict):
         for k, v in value.items():
             _flatten(f"{prefix}.{k}" if prefix else k, v, out)
     elif isinstance(value, list):
         out[f"{prefix}.len" if prefix else "len"] = len(value)
     else:
         out[prefix] = value
+
+
+def _is_repeated(field: Any) -> bool:
+    # protobuf >= 5 has `is_repeated`; older releases only the label.
+    flag = getattr(field, "is_repeated", None)
+    if flag is not None:
+        return bool(flag)
+    return bool(field.label == field.LABEL_REPEATED)
 
 
 def _open(path: str | Path) -> Any:
@@ -61,10 +82,11 @@ def read_mcap(path: str | Path) -> dict[str, dict[str, np.ndarray]]:
     """Every topic of the file as a dict of numpy arrays: ``log_time`` (ns), ``schema`` and one array per field.
 
     Nested fields are flattened with dots (``translation.x``); lists become their length (``entities.len``).
+    Integer fields (``episode``, ``step``, ``timestamp.sec``) come back as integer arrays, floats as float64.
     """
     rows: dict[str, list[dict[str, Any]]] = {}
     with _open(path) as fh:
-        reader = NonSeekingReader(fh, decoder_factories=[JsonDecoderFactory()])
+        reader = NonSeekingReader(fh, decoder_factories=[ProtobufDecoderFactory(), JsonDecoderFactory()])
         try:
             for schema, channel, message, decoded in reader.iter_decoded_messages(log_time_order=False):
                 row: dict[str, Any] = {"log_time": message.log_time, "schema": schema.name if schema else ""}

@@ -25,7 +25,7 @@ from numpy.typing import NDArray
 from quadgym import _core
 from quadgym.envs import HoverEnv, PaperArcEnv, QuadgymEnv, TrackEnv, resolve, spaces
 from quadgym.errors import ActionError, ConfigError
-from quadgym.wrappers import rate
+from quadgym.wrappers import rate, ws_address
 
 __all__ = ["QuadgymVectorEnv", "batch_config", "resolve_threads", "validated_actions"]
 
@@ -106,7 +106,7 @@ class QuadgymVectorEnv(gym.vector.VectorEnv[NDArray[np.float32], NDArray[np.floa
     def _attach(self, record: dict[str, Any]) -> None:
         if not isinstance(record, dict):
             raise ConfigError(f"record must be a dict like {{'mcap': path, 'envs': [0]}}, got {record!r}")
-        allowed = {"mcap", "rrd", "spawn", "connect", "envs", "rate_hz", "label"}
+        allowed = {"mcap", "foxglove_ws", "rrd", "spawn", "connect", "envs", "rate_hz", "label"}
         unknown = sorted(set(record) - allowed)
         if unknown:
             raise ConfigError(f"unknown record key(s) {unknown}; allowed: {sorted(allowed)}")
@@ -119,6 +119,7 @@ class QuadgymVectorEnv(gym.vector.VectorEnv[NDArray[np.float32], NDArray[np.floa
             rrd=None if record.get("rrd") is None else os.fspath(record["rrd"]),
             spawn=bool(record.get("spawn", False)),
             connect=record.get("connect"),
+            foxglove_ws=ws_address(record.get("foxglove_ws")),
             rate_hz=rate(record.get("rate_hz", 100.0)),
             run_id="quadgym-vector",
             label=str(record.get("label", "policy")),

@@ -18,7 +18,7 @@ import gymnasium as gym
 from quadgym.envs import QuadgymEnv
 from quadgym.errors import ConfigError
 
-__all__ = ["RecordEpisode", "rate"]
+__all__ = ["RecordEpisode", "rate", "ws_address"]
 
 
 def rate(value: Any) -> float:
@@ -26,6 +26,13 @@ def rate(value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0 or value == float("inf"):
         raise ConfigError(f"invalid rate_hz={value!r}; expected a positive number of Hz")
     return float(value)
+
+
+def ws_address(value: Any) -> str | None:
+    """``value`` as the live Foxglove server's ``"host:port"`` (Rust parses it), or a :class:`ConfigError`."""
+    if value is None or isinstance(value, str):
+        return value
+    raise ConfigError(f"invalid foxglove_ws={value!r}; expected a 'host:port' string such as '127.0.0.1:8765'")
 
 
 class RecordEpisode(gym.Wrapper[Any, Any, Any, Any]):
@@ -37,6 +44,9 @@ class RecordEpisode(gym.Wrapper[Any, Any, Any, Any]):
         mcap: MCAP file to write (open it in Foxglove, read it with ``quadgym.logs.read_mcap``).
         spawn: also spawn a rerun viewer and stream to it.
         connect: also stream to a rerun viewer at this gRPC URL.
+        foxglove_ws: also serve the MCAP channels live to the Foxglove app on this ``"host:port"``
+            (``"127.0.0.1:8765"`` is Foxglove's default; port 0 picks a free one). The steps go out as they are
+            taken.
         rate_hz: logging rate (every ``round(1 / (rate · control dt))``-th control step).
         label: the policy's name in the episode metadata.
 
@@ -56,6 +66,7 @@ class RecordEpisode(gym.Wrapper[Any, Any, Any, Any]):
         mcap: str | os.PathLike[str] | None = None,
         spawn: bool = False,
         connect: str | None = None,
+        foxglove_ws: str | None = None,
         rate_hz: float = 100.0,
         label: str = "policy",
     ) -> None:
@@ -70,6 +81,7 @@ class RecordEpisode(gym.Wrapper[Any, Any, Any, Any]):
             rrd=None if rrd is None else os.fspath(rrd),
             spawn=spawn,
             connect=connect,
+            foxglove_ws=ws_address(foxglove_ws),
             rate_hz=rate(rate_hz),
             run_id="quadgym-env",
             label=label,
