@@ -77,8 +77,8 @@ pub use batch::{
     THREADS_ENV_VAR, resolve_threads,
 };
 pub use env::{
-    ActionMode, ActionScaling, AutoresetMode, EnvConfig, EnvProbe, EnvSnapshot, QuadEnv,
-    Randomisation, StepResult, VecOutput, VecQuadEnv,
+    ActionMode, ActionScaling, AutoresetMode, DelaySteps, Delays, EnvConfig, EnvProbe, EnvSnapshot,
+    QuadEnv, Randomisation, StepResult, VecOutput, VecQuadEnv,
 };
 pub use error::{Error, Result};
 pub use expert::{Expert, ExpertRole, ExpertSettings, ExpertSource, NoExperts};

@@ -21,7 +21,7 @@
 use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
 
-use crate::env::{ActionMode, ActionScaling, EnvConfig, Randomisation};
+use crate::env::{ActionMode, ActionScaling, DelaySteps, Delays, EnvConfig, Randomisation};
 use crate::error::{Error, Result};
 use crate::expert::ExpertSettings;
 use crate::reference::RandomSmoothConfig;
@@ -131,6 +131,10 @@ pub struct EnvOptions {
     pub gain_spread: f64,
     /// Seed of the wind and reference when they are not drawn per episode. Default 0.
     pub scenario_seed: u64,
+    /// Action delay, control steps: `k`, or `[low, high]` drawn per episode. Default 0.
+    pub action_delay: DelaySteps,
+    /// Observation delay, control steps: `k`, or `[low, high]` drawn per episode. Default 0.
+    pub observation_delay: DelaySteps,
 }
 
 impl Default for EnvOptions {
@@ -159,13 +163,15 @@ impl Default for EnvOptions {
             max_position_error: 5.0,
             gain_spread: 0.02,
             scenario_seed: 0,
+            action_delay: DelaySteps::default(),
+            observation_delay: DelaySteps::default(),
         }
     }
 }
 
 /// One line of documentation per option, in the order of [`EnvOptions`] (a test checks that every field has
 /// one); `help(quadgym.QuadgymEnv)` shows them with the defaults.
-pub const OPTION_DOCS: [(&str, &str); 23] = [
+pub const OPTION_DOCS: [(&str, &str); 25] = [
     (
         "model",
         "\"reduced\" (the paper's model) or \"full\" (rigid body with rotors)",
@@ -222,6 +228,14 @@ pub const OPTION_DOCS: [(&str, &str); 23] = [
         "reference look-ahead points in the observation (at most 1000)",
     ),
     ("lookahead_dt", "spacing of the look-ahead points, s"),
+    (
+        "action_delay",
+        "control steps from the policy's action to the plant: k, or (low, high) drawn per episode",
+    ),
+    (
+        "observation_delay",
+        "control steps by which the observation (and the hosted expert's view) lags: k, or (low, high)",
+    ),
     (
         "action_mode",
         "\"thrust_accel\", \"rotor_speeds\" (full model), \"residual\" or \"gains\"",
@@ -357,6 +371,10 @@ impl EnvOptions {
             },
             start_at_reference: self.start_at_reference,
             expert,
+            delays: Delays {
+                action_steps: self.action_delay,
+                observation_steps: self.observation_delay,
+            },
         };
         config.validate().map_err(|e| relabel(&e))?;
         Ok(config)
@@ -366,7 +384,9 @@ impl EnvOptions {
 /// The option key behind a config field path, for errors.
 fn option_key(field: &str) -> String {
     // Fields whose option has another name; any other field is its own option name.
-    const RENAMED_FIELDS: [(&str, &str); 13] = [
+    const RENAMED_FIELDS: [(&str, &str); 15] = [
+        ("delays.action_steps", "action_delay"),
+        ("delays.observation_steps", "observation_delay"),
         ("expert.gain_spread", "gain_spread"),
         ("physics_dt_secs", "physics_dt"),
         ("duration_secs", "episode_secs"),
@@ -742,7 +762,7 @@ mod tests {
     #[test]
     fn errors_name_the_option_the_user_wrote() {
         let cases = [
-            (r#"{"bogus": 1}"#, "allowed: action_mode"),
+            (r#"{"bogus": 1}"#, "allowed: action_delay, action_mode"),
             (
                 r#"{"position_noise": 0.1}"#,
                 "renamed start_position_spread",

@@ -236,6 +236,17 @@ impl PyQuadEnv {
         self.0.plant_mass_kg()
     }
 
+    /// This episode's (action, observation) delays in control steps; `None` without delays or before a reset.
+    #[getter]
+    fn delays(&self) -> Option<(usize, usize)> {
+        if !self.0.config().delays.any() {
+            return None;
+        }
+        self.0
+            .probe()
+            .map(|p| (p.action_delay_steps, p.observation_delay_steps))
+    }
+
     #[getter]
     fn wind_force<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         PyArray1::from_vec(py, self.0.wind_force_in_world_n().to_vec())

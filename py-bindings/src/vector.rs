@@ -313,6 +313,31 @@ impl PyQuadVecEnv {
         )
     }
 
+    /// Every env's (action, observation) delays in control steps (0 for an env never reset); `None` without
+    /// delays.
+    #[allow(clippy::type_complexity)]
+    fn episode_delays<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> Option<(Bound<'py, PyArray1<u64>>, Bound<'py, PyArray1<u64>>)> {
+        if !self.0.config().delays.any() {
+            return None;
+        }
+        let n = self.0.num_envs();
+        let probes: Vec<_> = (0..n).map(|i| self.0.probe(i)).collect();
+        let column = |f: fn(&quadgym_env_core::EnvProbe) -> usize| {
+            let v: Vec<u64> = probes
+                .iter()
+                .map(|p| p.as_ref().map_or(0, |p| f(p) as u64))
+                .collect();
+            PyArray1::from_vec(py, v)
+        };
+        Some((
+            column(|p| p.action_delay_steps),
+            column(|p| p.observation_delay_steps),
+        ))
+    }
+
     /// States of every env, (num_envs, 12).
     fn states<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let n = self.0.num_envs();

@@ -86,6 +86,111 @@ pub struct Randomisation {
     pub resample_seeds: bool,
 }
 
+/// A delay in control steps: fixed (`2`), or drawn uniformly per episode from `[low, high]` (`[0, 3]`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(untagged)]
+pub enum DelaySteps {
+    /// The same delay every episode.
+    Fixed(u32),
+    /// Drawn per episode, uniformly over the integers low..=high.
+    Range([u32; 2]),
+}
+
+/// The message of every malformed delay.
+const DELAY_EXPECTED: &str = "a number of control steps (an integer >= 0) or [low, high] of them";
+
+impl<'de> Deserialize<'de> for DelaySteps {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        struct Visitor;
+        impl<'de> serde::de::Visitor<'de> for Visitor {
+            type Value = DelaySteps;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str(DELAY_EXPECTED)
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> std::result::Result<DelaySteps, E> {
+                u32::try_from(v)
+                    .map(DelaySteps::Fixed)
+                    .map_err(|_| E::custom(format!("{v} is too large; expected {DELAY_EXPECTED}")))
+            }
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> std::result::Result<DelaySteps, E> {
+                u64::try_from(v)
+                    .map_err(|_| E::custom(format!("{v} is negative; expected {DELAY_EXPECTED}")))
+                    .and_then(|v| self.visit_u64(v))
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(
+                self,
+                mut seq: A,
+            ) -> std::result::Result<DelaySteps, A::Error> {
+                let mut bound = |which: &str| -> std::result::Result<u32, A::Error> {
+                    let v: Option<i64> = seq.next_element()?;
+                    let v = v.ok_or_else(|| {
+                        serde::de::Error::custom(format!(
+                            "no {which} bound; expected {DELAY_EXPECTED}"
+                        ))
+                    })?;
+                    u32::try_from(v).map_err(|_| {
+                        serde::de::Error::custom(format!(
+                            "{which} bound {v} is negative or too large"
+                        ))
+                    })
+                };
+                let lo = bound("low")?;
+                let hi = bound("high")?;
+                if seq.next_element::<serde::de::IgnoredAny>()?.is_some() {
+                    return Err(serde::de::Error::custom(format!(
+                        "more than two bounds; expected {DELAY_EXPECTED}"
+                    )));
+                }
+                Ok(DelaySteps::Range([lo, hi]))
+            }
+        }
+        d.deserialize_any(Visitor)
+    }
+}
+
+impl Default for DelaySteps {
+    fn default() -> Self {
+        Self::Fixed(0)
+    }
+}
+
+impl DelaySteps {
+    /// `[low, high]` (equal when fixed).
+    pub fn bounds(self) -> [u32; 2] {
+        match self {
+            Self::Fixed(k) => [k, k],
+            Self::Range(r) => r,
+        }
+    }
+
+    /// The largest delay it can draw.
+    pub fn max(self) -> u32 {
+        self.bounds()[1]
+    }
+}
+
+/// Action and observation delays, seeded per env like every other draw. A delayed action reaches the plant
+/// `action_steps` control steps after the policy gave it (until then the plant gets the neutral action, all
+/// zeros); a delayed observation is the one of `observation_steps` control steps before (the first ones repeat
+/// the reset observation). In `residual` and `gains` mode the env's expert sees the observed state too (the
+/// state, reference and time of `observation_steps` control steps before), as do the experts of
+/// `expert_action`. Rewards and terminations use the true state. Default: no delay.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Delays {
+    /// Action delay, control steps. Default 0.
+    pub action_steps: DelaySteps,
+    /// Observation delay, control steps. Default 0.
+    pub observation_steps: DelaySteps,
+}
+
+impl Delays {
+    /// Whether any delay can be drawn above 0.
+    pub fn any(&self) -> bool {
+        self.action_steps.max() > 0 || self.observation_steps.max() > 0
+    }
+}
+
 /// Everything that defines an environment.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -111,6 +216,9 @@ pub struct EnvConfig {
     /// What the expert source is told (the PD-SMC gain spread).
     #[serde(default)]
     pub expert: ExpertSettings,
+    /// Action and observation delays. Default none.
+    #[serde(default)]
+    pub delays: Delays,
 }
 
 fn check(field: &str, value: f64, ok: bool, reason: &str) -> Result<()> {
@@ -135,6 +243,7 @@ impl EnvConfig {
             randomisation: Randomisation::default(),
             start_at_reference: false,
             expert: ExpertSettings::default(),
+            delays: Delays::default(),
         }
     }
 
@@ -258,6 +367,27 @@ impl EnvConfig {
             ("task.reward.crash", w.crash),
         ] {
             check(name, v, true, "must be finite")?;
+        }
+        let episode_steps = self.scenario.control_steps().max(1);
+        for (name, delay) in [
+            ("delays.action_steps", self.delays.action_steps),
+            ("delays.observation_steps", self.delays.observation_steps),
+        ] {
+            let [lo, hi] = delay.bounds();
+            if lo > hi {
+                return Err(Error::InvalidConfig {
+                    field: name.into(),
+                    reason: format!("[{lo}, {hi}] needs low <= high"),
+                });
+            }
+            if u64::from(hi) >= episode_steps {
+                return Err(Error::InvalidConfig {
+                    field: name.into(),
+                    reason: format!(
+                        "{hi} control steps is not shorter than the episode ({episode_steps} control steps)"
+                    ),
+                });
+            }
         }
         self.expert.validate()
     }

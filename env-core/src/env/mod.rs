@@ -48,7 +48,7 @@ pub mod lanes;
 mod scalar;
 mod vector;
 
-pub use config::{ActionMode, ActionScaling, EnvConfig, Randomisation};
+pub use config::{ActionMode, ActionScaling, DelaySteps, Delays, EnvConfig, Randomisation};
 pub use lanes::{AutoresetMode, EnvProbe};
 pub use scalar::{EnvSnapshot, QuadEnv, StepResult};
 pub use vector::{VecOutput, VecQuadEnv};

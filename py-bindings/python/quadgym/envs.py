@@ -164,7 +164,11 @@ class QuadgymEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         # A numpy uint64, not a Python int: the seed spans [0, 2**64), and gymnasium's vectorisers store an int
         # info in an int64 array, which overflows above 2**63. A numpy scalar keeps its own dtype there.
         seed_now = np.uint64(self._internal.episode_seed)
-        return obs, {"episode_seed": seed_now, "plant_mass_kg": self._internal.plant_mass_kg}
+        info: dict[str, Any] = {"episode_seed": seed_now, "plant_mass_kg": self._internal.plant_mass_kg}
+        delays = self._internal.delays
+        if delays is not None:
+            info["action_delay_steps"], info["observation_delay_steps"] = delays
+        return obs, info
 
     def step(self, action: Any) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
         # Fast path: 1-D float32/float64 arrays go straight to Rust, which checks length and finiteness.

@@ -170,6 +170,10 @@ class QuadgymVectorEnv(gym.vector.VectorEnv[NDArray[np.float32], NDArray[np.floa
         seeds, masses = self._internal.episode_infos()
         reset = np.ones(self.num_envs, dtype=bool) if mask is None else mask.copy()
         info = {"episode_seed": seeds, "_episode_seed": reset, "plant_mass_kg": masses, "_plant_mass_kg": reset.copy()}
+        delays = self._internal.episode_delays()
+        if delays is not None:
+            info["action_delay_steps"], info["_action_delay_steps"] = delays[0], reset.copy()
+            info["observation_delay_steps"], info["_observation_delay_steps"] = delays[1], reset.copy()
         return obs, info
 
     def step(

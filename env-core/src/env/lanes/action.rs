@@ -22,8 +22,9 @@ impl<const L: usize> Block<L> {
         let mg = shared.nominal_hover_thrust_n;
         let [lo, hi] = shared.thrust_limits_n;
 
+        // The plant's own state (the rotor mixer acts on it); the experts see what the policy sees.
         let state = self.state(l).ok_or(Error::NotReset)?;
-        let t = self.lane_time_secs(shared, l);
+        let (t, seen) = self.observed_state(shared, l).ok_or(Error::NotReset)?;
         let lane = &mut self.lanes[l];
         let needs_reference = lane.base.is_some() || !lane.named.is_empty();
         let reference = if needs_reference {
@@ -51,7 +52,7 @@ impl<const L: usize> Block<L> {
                     .base
                     .as_mut()
                     .ok_or(Error::NotReset)?
-                    .control(t, &state, &reference)?;
+                    .control(t, &seen, &reference)?;
                 Command::Virtual(PlantInput {
                     thrust_n: (base.thrust_n + a[0] * s.residual_thrust_fraction * mg)
                         .clamp(lo, hi),
@@ -70,13 +71,13 @@ impl<const L: usize> Block<L> {
                 let kp = std::array::from_fn(|c| kp_m[c] * (1.0 + s.gain_range * a[c]));
                 let kd = std::array::from_fn(|c| kd_m[c] * (1.0 + s.gain_range * a[6 + c]));
                 law.set_gains(kp, kd)?;
-                Command::Virtual(law.control(t, &state, &reference)?)
+                Command::Virtual(law.control(t, &seen, &reference)?)
             }
         };
         // Registered experts follow the trajectory, so their filters match what they would have seen.
         for e in lane.named.values_mut() {
             // A failure here cannot happen for a finite state; the expert then simply keeps its memory.
-            let _ = e.control(t, &state, &reference);
+            let _ = e.control(t, &seen, &reference);
         }
         self.hot[l].last_input = PlantInput::from_array(match &lane.full {
             None => command.to_array(),
@@ -103,8 +104,7 @@ impl<const L: usize> Block<L> {
         if !self.is_reset(l) {
             return Err(Error::NotReset);
         }
-        let state = self.state(l).ok_or(Error::NotReset)?;
-        let t = self.lane_time_secs(shared, l);
+        let (t, state) = self.observed_state(shared, l).ok_or(Error::NotReset)?;
         let lane = self.lanes.get_mut(l).ok_or(Error::NotReset)?;
         let reference = lane.reference.sample(t);
         // Evaluate a copy: asking must not advance the expert (it is advanced once per `step`).

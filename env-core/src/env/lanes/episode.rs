@@ -74,6 +74,18 @@ impl<const L: usize> Block<L> {
             state.velocity_in_world_mps[a] += spread(r.start_velocity_spread_mps);
             state.attitude_rad[a] += spread(r.start_attitude_spread_rad);
         }
+        // Drawn only from a range, so that envs without random delays keep their streams.
+        let mut draw = |delay: crate::env::config::DelaySteps| {
+            let [lo, hi] = delay.bounds();
+            let k = if lo < hi {
+                rng.random_range(lo..=hi)
+            } else {
+                lo
+            };
+            usize::try_from(k).unwrap_or(usize::MAX)
+        };
+        let action_delay = draw(c.delays.action_steps);
+        let observation_delay = draw(c.delays.observation_steps);
         let full = shared
             .full_motor_time_constant_secs
             .map(|tau| FullModel::new(params.clone(), tau));
@@ -113,6 +125,13 @@ impl<const L: usize> Block<L> {
         lane.wind = wind;
         lane.reference = reference;
         lane.episode_seed = Some(episode_seed);
+        lane.delay.action_steps = action_delay;
+        lane.delay.observation_steps = observation_delay;
+        lane.delay.actions.clear();
+        lane.delay
+            .actions
+            .resize(action_delay, [0.0; super::MAX_ACTION]);
+        lane.delay.fresh = true;
         self.hot[l] = LaneHot {
             phase: Phase::Running,
             has_named_experts: !lane.named.is_empty(),

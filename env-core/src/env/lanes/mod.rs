@@ -23,7 +23,7 @@ mod action;
 mod episode;
 mod physics;
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, VecDeque};
 use std::sync::Arc;
 
 use rand::SeedableRng;
@@ -152,6 +152,26 @@ pub struct LaneEnv {
     reference: Reference,
     base: Option<Box<dyn Expert>>,
     named: BTreeMap<String, Box<dyn Expert>>,
+    delay: LaneDelay,
+}
+
+/// The delay lines of one env (empty without delays).
+#[derive(Debug, Clone, Default)]
+struct LaneDelay {
+    /// This episode's action delay, control steps.
+    action_steps: usize,
+    /// This episode's observation delay, control steps.
+    observation_steps: usize,
+    /// The policy's last `action_steps` actions, oldest first.
+    actions: VecDeque<[f64; MAX_ACTION]>,
+    /// The last `observation_steps` observations, oldest first.
+    observations: VecDeque<Vec<f32>>,
+    /// The times and states of the rows in `observations`.
+    seen: VecDeque<(f64, State)>,
+    /// The time and state of the observation shown now: what the experts see.
+    shown: (f64, State),
+    /// The lane was reset since its observation was last written: the delay lines start over.
+    fresh: bool,
 }
 
 /// Where an env is in its episode.
@@ -205,6 +225,10 @@ pub struct EnvProbe {
     pub plant_hover_thrust_n: f64,
     /// Control steps taken in the episode.
     pub control_steps: u64,
+    /// The episode's action delay, control steps.
+    pub action_delay_steps: usize,
+    /// The episode's observation delay, control steps.
+    pub observation_delay_steps: usize,
 }
 
 /// The results of one call for the envs of a block.
@@ -235,6 +259,8 @@ pub struct Block<const L: usize> {
     drive: LaneDrive<L>,
     scratch: LaneScratch<L>,
     action: [[f64; L]; MAX_ACTION],
+    /// The action that reaches the plant this step: `action`, or the delayed one.
+    applied: [[f64; L]; MAX_ACTION],
     previous_action: [[f64; L]; MAX_ACTION],
     references: LaneReferences<L>,
     /// The output of the last call.
@@ -260,6 +286,7 @@ impl<const L: usize> Block<L> {
                 reference: Reference::new(&scenario.reference, scenario.seed)?,
                 base: None,
                 named: BTreeMap::new(),
+                delay: LaneDelay::default(),
             });
         }
         let mut drive = LaneDrive::<L>::default();
@@ -274,6 +301,7 @@ impl<const L: usize> Block<L> {
             drive,
             scratch: LaneScratch::default(),
             action: [[0.0; L]; MAX_ACTION],
+            applied: [[0.0; L]; MAX_ACTION],
             previous_action: [[0.0; L]; MAX_ACTION],
             references: LaneReferences::new(shared.config.task.lookahead_steps),
             out: BlockOutput {
@@ -312,6 +340,22 @@ impl<const L: usize> Block<L> {
         self.hot[l].physics_step as f64 * shared.config.scenario.physics_dt_secs
     }
 
+    /// The time and state lane `l`'s observation shows: now, or `observation_steps` control steps before.
+    fn observed_state(&self, shared: &Shared, l: usize) -> Option<(f64, State)> {
+        let lane = self.lanes.get(l)?;
+        if lane.delay.observation_steps > 0 {
+            return Some(lane.delay.shown);
+        }
+        Some((self.lane_time_secs(shared, l), self.state(l)?))
+    }
+
+    /// This episode's (action, observation) delays of lane `l`, control steps.
+    pub fn delays(&self, l: usize) -> Option<(usize, usize)> {
+        self.lanes
+            .get(l)
+            .map(|e| (e.delay.action_steps, e.delay.observation_steps))
+    }
+
     /// Whether lane `l` has been reset.
     pub fn is_reset(&self, l: usize) -> bool {
         l < self.lanes.len() && self.hot[l].phase != Phase::NotReset
@@ -333,6 +377,8 @@ impl<const L: usize> Block<L> {
             plant_mass_kg: lane.params.mass_kg,
             plant_hover_thrust_n: lane.params.hover_thrust_n(),
             control_steps: self.hot[l].control_steps,
+            action_delay_steps: lane.delay.action_steps,
+            observation_delay_steps: lane.delay.observation_steps,
         })
     }
 
@@ -400,6 +446,48 @@ impl<const L: usize> Block<L> {
             write,
             &mut self.out.observations,
         );
+        if shared.config.delays.observation_steps.max() > 0 {
+            self.delay_observations(shared, write);
+        }
+    }
+
+    /// Runs the observation delay lines of the lanes in `write`: the row just written goes in, the row of
+    /// `observation_steps` control steps before comes out (a fresh lane fills its line with its reset row).
+    fn delay_observations(&mut self, shared: &Shared, write: &[bool; L]) {
+        let n = shared.observation_size();
+        for l in 0..self.lanes.len() {
+            if !write[l] {
+                continue;
+            }
+            let now = (
+                self.lane_time_secs(shared, l),
+                self.state(l).unwrap_or_default(),
+            );
+            let row = &mut self.out.observations[l * n..(l + 1) * n];
+            let d = &mut self.lanes[l].delay;
+            let k = d.observation_steps;
+            if d.fresh {
+                d.fresh = false;
+                d.observations.clear();
+                d.seen.clear();
+                for _ in 0..k {
+                    d.observations.push_back(row.to_vec());
+                    d.seen.push_back(now);
+                }
+            }
+            if k == 0 {
+                continue;
+            }
+            if let (Some(mut delayed), Some(then)) =
+                (d.observations.pop_front(), d.seen.pop_front())
+            {
+                // The row that leaves the line is shown; its buffer takes the new row (no allocation).
+                row.swap_with_slice(&mut delayed);
+                d.observations.push_back(delayed);
+                d.seen.push_back(now);
+                d.shown = then;
+            }
+        }
     }
 
     /// One control step of every lane with its row of `actions` (`len × action_size`, row-major, finite),
@@ -459,6 +547,15 @@ impl<const L: usize> Block<L> {
                 a[k] = v.clamp(-1.0, 1.0);
                 self.action[k][l] = a[k];
             }
+            let delay = &mut self.lanes[l].delay;
+            if delay.action_steps > 0 {
+                // The line holds `action_steps` actions: the oldest reaches the plant now.
+                delay.actions.push_back(a);
+                a = delay.actions.pop_front().unwrap_or([0.0; MAX_ACTION]);
+            }
+            for k in 0..n_act {
+                self.applied[k][l] = a[k];
+            }
             if direct && !hot.has_named_experts {
                 direct_lanes[l] = true;
                 stepping[l] = true;
@@ -481,9 +578,9 @@ impl<const L: usize> Block<L> {
             for l in 0..L {
                 if direct_lanes[l] {
                     let u = PlantInput {
-                        thrust_n: (mg * (1.0 + self.action[0][l])).clamp(lo, hi),
+                        thrust_n: (mg * (1.0 + self.applied[0][l])).clamp(lo, hi),
                         angular_accel_radps2: std::array::from_fn(|i| {
-                            self.action[i + 1][l] * s.max_angular_accel_radps2
+                            self.applied[i + 1][l] * s.max_angular_accel_radps2
                         }),
                     };
                     commands[l] = Command::Virtual(u);
