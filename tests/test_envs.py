@@ -151,7 +151,7 @@ def test_step_before_reset_raises() -> None:
 @pytest.mark.parametrize(
     "kwargs,needle",
     [
-        ({"bogus": 1}, "allowed: action_delay, action_mode"),
+        ({"bogus": 1}, "allowed: action_delay, action_history, action_mode"),
         ({"action_mode": "torques"}, "action_mode: unknown variant `torques`, expected one of `thrust_accel`"),
         ({"model": "quantum"}, "model: unknown variant `quantum`, expected `reduced` or `full`"),
         ({"position_noise": 0.1}, "renamed start_position_spread"),

@@ -21,7 +21,9 @@
 use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
 
-use crate::env::{ActionMode, ActionScaling, DelaySteps, Delays, EnvConfig, Randomisation};
+use crate::env::{
+    ActionMode, ActionScaling, DelaySteps, Delays, EnvConfig, Randomisation, SensorModel,
+};
 use crate::error::{Error, Result};
 use crate::expert::ExpertSettings;
 use crate::reference::RandomSmoothConfig;
@@ -135,6 +137,10 @@ pub struct EnvOptions {
     pub action_delay: DelaySteps,
     /// Observation delay, control steps: `k`, or `[low, high]` drawn per episode. Default 0.
     pub observation_delay: DelaySteps,
+    /// The policy's last k actions in the observation, newest first. Default 1 (the previous action).
+    pub action_history: usize,
+    /// `SensorModel` fields (noise, biases, the rate bias walk). Default none (a perfect sensor).
+    pub sensor: SensorModel,
 }
 
 impl Default for EnvOptions {
@@ -165,13 +171,15 @@ impl Default for EnvOptions {
             scenario_seed: 0,
             action_delay: DelaySteps::default(),
             observation_delay: DelaySteps::default(),
+            action_history: 1,
+            sensor: SensorModel::default(),
         }
     }
 }
 
 /// One line of documentation per option, in the order of [`EnvOptions`] (a test checks that every field has
 /// one); `help(quadgym.QuadgymEnv)` shows them with the defaults.
-pub const OPTION_DOCS: [(&str, &str); 25] = [
+pub const OPTION_DOCS: [(&str, &str); 27] = [
     (
         "model",
         "\"reduced\" (the paper's model) or \"full\" (rigid body with rotors)",
@@ -231,6 +239,14 @@ pub const OPTION_DOCS: [(&str, &str); 25] = [
     (
         "action_delay",
         "control steps from the policy's action to the plant: k, or (low, high) drawn per episode",
+    ),
+    (
+        "sensor",
+        "dict of SensorModel fields: *_noise_std, *_bias_std and rate_bias_walk_radps_per_sqrt_s; all 0 (off)",
+    ),
+    (
+        "action_history",
+        "the policy's last k actions at the end of the observation, newest first (1..=64)",
     ),
     (
         "observation_delay",
@@ -357,6 +373,7 @@ impl EnvOptions {
                 reward: self.reward_weights.unwrap_or_default(),
                 max_tilt_rad: self.max_tilt,
                 max_position_error_m: self.max_position_error,
+                action_history: self.action_history,
                 ..TaskConfig::default()
             },
             action_mode: self.action_mode.into(),
@@ -375,6 +392,7 @@ impl EnvOptions {
                 action_steps: self.action_delay,
                 observation_steps: self.observation_delay,
             },
+            sensor: self.sensor,
         };
         config.validate().map_err(|e| relabel(&e))?;
         Ok(config)
@@ -384,7 +402,8 @@ impl EnvOptions {
 /// The option key behind a config field path, for errors.
 fn option_key(field: &str) -> String {
     // Fields whose option has another name; any other field is its own option name.
-    const RENAMED_FIELDS: [(&str, &str); 15] = [
+    const RENAMED_FIELDS: [(&str, &str); 16] = [
+        ("task.action_history", "action_history"),
         ("delays.action_steps", "action_delay"),
         ("delays.observation_steps", "observation_delay"),
         ("expert.gain_spread", "gain_spread"),
@@ -762,7 +781,7 @@ mod tests {
     #[test]
     fn errors_name_the_option_the_user_wrote() {
         let cases = [
-            (r#"{"bogus": 1}"#, "allowed: action_delay, action_mode"),
+            (r#"{"bogus": 1}"#, "allowed: action_delay, action_history, action_mode"),
             (
                 r#"{"position_noise": 0.1}"#,
                 "renamed start_position_spread",

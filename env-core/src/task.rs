@@ -78,7 +78,13 @@ pub struct TaskConfig {
     pub max_tilt_rad: f64,
     /// Terminate when |r − p| exceeds this, m. Default 5.
     pub max_position_error_m: f64,
+    /// The policy's last k actions at the end of the observation, newest first (zeros before the episode's
+    /// first actions), in 1..=[`MAX_ACTION_HISTORY`]. Default 1: the previous action only.
+    pub action_history: usize,
 }
+
+/// Most actions an observation can hold.
+pub const MAX_ACTION_HISTORY: usize = 64;
 
 impl Default for TaskConfig {
     fn default() -> Self {
@@ -89,6 +95,7 @@ impl Default for TaskConfig {
             ground_z_m: -0.05,
             max_tilt_rad: 1.2,
             max_position_error_m: 5.0,
+            action_history: 1,
         }
     }
 }
@@ -96,7 +103,7 @@ impl Default for TaskConfig {
 impl TaskConfig {
     /// Observation length for an action of size `action_size`.
     pub fn observation_size(&self, action_size: usize) -> usize {
-        15 + 3 * self.lookahead_steps + action_size
+        15 + 3 * self.lookahead_steps + self.action_history.max(1) * action_size
     }
 
     /// Lower and upper observation bounds.
@@ -106,7 +113,7 @@ impl TaskConfig {
         for v in &mut high[6..12] {
             *v = 1.0;
         }
-        for v in &mut high[n - action_size..] {
+        for v in &mut high[n - self.action_history.max(1) * action_size..] {
             *v = 1.0;
         }
         (high.iter().map(|v| -v).collect(), high)

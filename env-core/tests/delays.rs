@@ -270,3 +270,39 @@ fn the_hosted_expert_sees_the_delayed_observation() {
         }
     }
 }
+
+#[test]
+fn the_hosted_expert_sees_the_measured_state() {
+    let mut c = config(DelaySteps::Fixed(0), DelaySteps::Fixed(0));
+    c.action_mode = quadgym_env_core::ActionMode::Residual;
+    c.sensor.position_bias_std_m = 0.05;
+    let seen = Arc::new(std::sync::Mutex::new(Vec::new()));
+    let hover = c.scenario.params.hover_thrust_n();
+    let mut e = QuadEnv::new(
+        c,
+        Arc::new(WitnessSource(Witness(Arc::clone(&seen), hover))),
+    )
+    .unwrap();
+    e.reset(Some(6)).unwrap();
+    let mut truth = vec![e.state().unwrap()];
+    for s in 0..10 {
+        e.step(&impulse(s)).unwrap();
+        truth.push(e.state().unwrap());
+    }
+    let shown = seen.lock().unwrap().clone();
+    let offset = |s: usize| shown[s].position_in_world_m[0] - truth[s].position_in_world_m[0];
+    assert!(
+        offset(0).abs() > 1e-6,
+        "the expert is shown the biased position"
+    );
+    for s in 0..10 {
+        assert!(
+            (offset(s) - offset(0)).abs() < 1e-12,
+            "the same bias at step {s}"
+        );
+        assert_eq!(
+            shown[s].velocity_in_world_mps,
+            truth[s].velocity_in_world_mps
+        );
+    }
+}

@@ -28,7 +28,12 @@ fn trajectories() -> String {
             digest(&first, 0.0);
             for step in 0..300_u32 {
                 let x = f64::from(step);
-                let action = [0.05 * (0.1 * x).sin(), 0.02 * (0.07 * x).cos(), -0.01, 0.015];
+                let action = [
+                    0.05 * (0.1 * x).sin(),
+                    0.02 * (0.07 * x).cos(),
+                    -0.01,
+                    0.015,
+                ];
                 let r = env.step(&action).unwrap();
                 if step % 10 == 0 {
                     digest(&r.observation, r.reward);
@@ -46,7 +51,8 @@ fn trajectories() -> String {
 
 #[test]
 fn the_presets_trajectories_are_unchanged() {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden/trajectories.txt");
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden/trajectories.txt");
     let now = trajectories();
     if std::env::var_os("QUADGYM_BLESS").is_some() {
         std::fs::write(&path, &now).unwrap();

@@ -191,6 +191,56 @@ impl Delays {
     }
 }
 
+/// A sensor model of what the policy observes: the observation is computed from a measured state = true state +
+/// per-episode bias + white noise (Gaussian, independent per component and step), with a rate bias that also
+/// walks randomly (an IMU-like gyro: b(t + dt) = b(t) + σ_walk √dt ξ per control step). Drawn from each env's
+/// own noise stream, seeded by its episode seed and separate from its other draws. The hosted expert sees the
+/// same measured state; rewards and terminations use the true one. Every field defaults to 0 (off).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SensorModel {
+    /// White noise on the position, m (standard deviation per axis). Default 0.
+    pub position_noise_std_m: f64,
+    /// White noise on the velocity, m/s. Default 0.
+    pub velocity_noise_std_mps: f64,
+    /// White noise on θ, φ, ψ, rad. Default 0.
+    pub attitude_noise_std_rad: f64,
+    /// White noise on the attitude rates, rad/s. Default 0.
+    pub rate_noise_std_radps: f64,
+    /// Per-episode bias of the position, m (standard deviation of its draw). Default 0.
+    pub position_bias_std_m: f64,
+    /// Per-episode bias of θ, φ, ψ, rad. Default 0.
+    pub attitude_bias_std_rad: f64,
+    /// Per-episode bias of the rates at the episode's start, rad/s. Default 0.
+    pub rate_bias_std_radps: f64,
+    /// Random walk of the rate bias, rad/s per √s. Default 0.
+    pub rate_bias_walk_radps_per_sqrt_s: f64,
+}
+
+impl SensorModel {
+    /// The fields with their config paths.
+    pub fn fields(&self) -> [(&'static str, f64); 8] {
+        [
+            ("sensor.position_noise_std_m", self.position_noise_std_m),
+            ("sensor.velocity_noise_std_mps", self.velocity_noise_std_mps),
+            ("sensor.attitude_noise_std_rad", self.attitude_noise_std_rad),
+            ("sensor.rate_noise_std_radps", self.rate_noise_std_radps),
+            ("sensor.position_bias_std_m", self.position_bias_std_m),
+            ("sensor.attitude_bias_std_rad", self.attitude_bias_std_rad),
+            ("sensor.rate_bias_std_radps", self.rate_bias_std_radps),
+            (
+                "sensor.rate_bias_walk_radps_per_sqrt_s",
+                self.rate_bias_walk_radps_per_sqrt_s,
+            ),
+        ]
+    }
+
+    /// Whether any part is on.
+    pub fn any(&self) -> bool {
+        self.fields().iter().any(|(_, v)| *v != 0.0)
+    }
+}
+
 /// Everything that defines an environment.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -219,6 +269,9 @@ pub struct EnvConfig {
     /// Action and observation delays. Default none.
     #[serde(default)]
     pub delays: Delays,
+    /// The sensor model of the observation. Default off.
+    #[serde(default)]
+    pub sensor: SensorModel,
 }
 
 fn check(field: &str, value: f64, ok: bool, reason: &str) -> Result<()> {
@@ -244,6 +297,7 @@ impl EnvConfig {
             start_at_reference: false,
             expert: ExpertSettings::default(),
             delays: Delays::default(),
+            sensor: SensorModel::default(),
         }
     }
 
@@ -348,6 +402,16 @@ impl EnvConfig {
             "must be finite and > 0 m",
         )?;
         check("task.ground_z_m", t.ground_z_m, true, "must be finite")?;
+        if !(1..=task::MAX_ACTION_HISTORY).contains(&t.action_history) {
+            return Err(Error::InvalidConfig {
+                field: "task.action_history".into(),
+                reason: format!(
+                    "{} must be in 1..={} (the observation's last actions, newest first)",
+                    t.action_history,
+                    task::MAX_ACTION_HISTORY
+                ),
+            });
+        }
         if t.lookahead_steps > task::MAX_LOOKAHEAD_STEPS {
             return Err(Error::InvalidConfig {
                 field: "task.lookahead_steps".into(),
@@ -367,6 +431,9 @@ impl EnvConfig {
             ("task.reward.crash", w.crash),
         ] {
             check(name, v, true, "must be finite")?;
+        }
+        for (name, v) in self.sensor.fields() {
+            check(name, v, v >= 0.0, "must be finite and >= 0")?;
         }
         let episode_steps = self.scenario.control_steps().max(1);
         for (name, delay) in [

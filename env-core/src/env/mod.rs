@@ -48,7 +48,9 @@ pub mod lanes;
 mod scalar;
 mod vector;
 
-pub use config::{ActionMode, ActionScaling, DelaySteps, Delays, EnvConfig, Randomisation};
+pub use config::{
+    ActionMode, ActionScaling, DelaySteps, Delays, EnvConfig, Randomisation, SensorModel,
+};
 pub use lanes::{AutoresetMode, EnvProbe};
 pub use scalar::{EnvSnapshot, QuadEnv, StepResult};
 pub use vector::{VecOutput, VecQuadEnv};

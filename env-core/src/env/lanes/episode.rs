@@ -132,6 +132,31 @@ impl<const L: usize> Block<L> {
             .actions
             .resize(action_delay, [0.0; super::MAX_ACTION]);
         lane.delay.fresh = true;
+        let sensor = &c.sensor;
+        if sensor.any() {
+            use rand_distr::{Distribution, StandardNormal};
+            // Its own stream: the noise never shifts the env's other draws.
+            let mut noise = ChaCha8Rng::seed_from_u64(episode_seed ^ 0x5e45_0e5e_0b1a_5ed5);
+            let mut bias = [0.0; STATE_DIM];
+            for (range, std) in [
+                (0..3, sensor.position_bias_std_m),
+                (3..6, sensor.attitude_bias_std_rad),
+                (9..12, sensor.rate_bias_std_radps),
+            ] {
+                for k in range {
+                    let xi: f64 = StandardNormal.sample(&mut noise);
+                    bias[k] = std * xi;
+                }
+            }
+            lane.delay.noise = Some(noise);
+            lane.delay.bias = bias;
+            lane.delay.sensor_fresh = true;
+        }
+        lane.history.clear();
+        lane.history.resize(
+            c.task.action_history.saturating_sub(1),
+            [0.0; super::MAX_ACTION],
+        );
         self.hot[l] = LaneHot {
             phase: Phase::Running,
             has_named_experts: !lane.named.is_empty(),

@@ -153,6 +153,8 @@ pub struct LaneEnv {
     base: Option<Box<dyn Expert>>,
     named: BTreeMap<String, Box<dyn Expert>>,
     delay: LaneDelay,
+    /// The policy's actions before the previous one, newest first (`action_history − 1` of them).
+    history: VecDeque<[f64; MAX_ACTION]>,
 }
 
 /// The delay lines of one env (empty without delays).
@@ -172,6 +174,14 @@ struct LaneDelay {
     shown: (f64, State),
     /// The lane was reset since its observation was last written: the delay lines start over.
     fresh: bool,
+    /// The sensor model's noise stream (with a sensor model only).
+    noise: Option<ChaCha8Rng>,
+    /// The sensor biases per state component (position, attitude and rates; the rates' walks).
+    bias: [f64; STATE_DIM],
+    /// The lane was reset since its last measurement: the rate bias does not walk yet.
+    sensor_fresh: bool,
+    /// The state the last observation was computed from (with a sensor model).
+    measured: State,
 }
 
 /// Where an env is in its episode.
@@ -287,6 +297,7 @@ impl<const L: usize> Block<L> {
                 base: None,
                 named: BTreeMap::new(),
                 delay: LaneDelay::default(),
+                history: VecDeque::new(),
             });
         }
         let mut drive = LaneDrive::<L>::default();
@@ -340,13 +351,57 @@ impl<const L: usize> Block<L> {
         self.hot[l].physics_step as f64 * shared.config.scenario.physics_dt_secs
     }
 
-    /// The time and state lane `l`'s observation shows: now, or `observation_steps` control steps before.
+    /// The time and state lane `l`'s observation shows: now, or `observation_steps` control steps before; with
+    /// a sensor model, as measured.
     fn observed_state(&self, shared: &Shared, l: usize) -> Option<(f64, State)> {
         let lane = self.lanes.get(l)?;
         if lane.delay.observation_steps > 0 {
             return Some(lane.delay.shown);
         }
+        if lane.delay.noise.is_some() {
+            return Some((self.lane_time_secs(shared, l), lane.delay.measured));
+        }
         Some((self.lane_time_secs(shared, l), self.state(l)?))
+    }
+
+    /// The measured states of the lanes in `write` (the sensor model over the true ones).
+    fn measure(&mut self, shared: &Shared, write: &[bool; L]) -> [[f64; L]; STATE_DIM] {
+        use rand_distr::{Distribution, StandardNormal};
+        let m = &shared.config.sensor;
+        let dt = shared.config.scenario.control_dt_secs();
+        let white = [
+            m.position_noise_std_m,
+            m.attitude_noise_std_rad,
+            m.velocity_noise_std_mps,
+            m.rate_noise_std_radps,
+        ];
+        let mut y = self.y;
+        for l in 0..self.lanes.len() {
+            if !write[l] {
+                continue;
+            }
+            let d = &mut self.lanes[l].delay;
+            let Some(rng) = d.noise.as_mut() else {
+                continue;
+            };
+            let mut normal = || -> f64 { StandardNormal.sample(rng) };
+            if d.sensor_fresh {
+                d.sensor_fresh = false;
+            } else if m.rate_bias_walk_radps_per_sqrt_s > 0.0 {
+                for k in 9..12 {
+                    d.bias[k] += m.rate_bias_walk_radps_per_sqrt_s * dt.sqrt() * normal();
+                }
+            }
+            for k in 0..STATE_DIM {
+                let std = white[k / 3];
+                let noise = if std > 0.0 { std * normal() } else { 0.0 };
+                y[k][l] += d.bias[k] + noise;
+            }
+            let mut s = State::from_array(&std::array::from_fn(|k| y[k][l]));
+            s.rotor_speeds_radps = self.hot[l].rotor_speeds_radps;
+            d.measured = s;
+        }
+        y
     }
 
     /// This episode's (action, observation) delays of lane `l`, control steps.
@@ -438,14 +493,42 @@ impl<const L: usize> Block<L> {
     #[allow(clippy::inline_always)] // vectorised inside the step's target-feature copies
     fn write_observations(&mut self, shared: &Shared, write: &[bool; L]) {
         let a = shared.action_size();
+        let measured;
+        let y = if shared.config.sensor.any() {
+            measured = self.measure(shared, write);
+            &measured
+        } else {
+            &self.y
+        };
         task::observation_lanes(
             &shared.config.task,
-            &self.y,
+            y,
             &self.references,
             &self.previous_action[..a],
             write,
             &mut self.out.observations,
         );
+        let k = shared.config.task.action_history;
+        if k > 1 {
+            // The older actions, after the previous one.
+            let (n, h) = (
+                shared.observation_size(),
+                shared.config.task.lookahead_steps,
+            );
+            for l in 0..self.lanes.len() {
+                if !write[l] {
+                    continue;
+                }
+                for (j, old) in self.lanes[l].history.iter().enumerate() {
+                    let at = l * n + 15 + 3 * h + (j + 1) * a;
+                    for c in 0..a {
+                        #[allow(clippy::cast_possible_truncation)]
+                        let v = old[c].clamp(-1.0, 1.0) as f32;
+                        self.out.observations[at + c] = v;
+                    }
+                }
+            }
+        }
         if shared.config.delays.observation_steps.max() > 0 {
             self.delay_observations(shared, write);
         }
@@ -461,7 +544,11 @@ impl<const L: usize> Block<L> {
             }
             let now = (
                 self.lane_time_secs(shared, l),
-                self.state(l).unwrap_or_default(),
+                if self.lanes[l].delay.noise.is_some() {
+                    self.lanes[l].delay.measured
+                } else {
+                    self.state(l).unwrap_or_default()
+                },
             );
             let row = &mut self.out.observations[l * n..(l + 1) * n];
             let d = &mut self.lanes[l].delay;
@@ -617,6 +704,17 @@ impl<const L: usize> Block<L> {
         for l in 0..self.lanes.len() {
             if !stepping[l] {
                 continue;
+            }
+            if shared.config.task.action_history > 1 {
+                let history = &mut self.lanes[l].history;
+                history.pop_back();
+                history.push_front(std::array::from_fn(|k| {
+                    if k < n_act {
+                        self.previous_action[k][l]
+                    } else {
+                        0.0
+                    }
+                }));
             }
             for k in 0..n_act {
                 self.previous_action[k][l] = self.action[k][l];

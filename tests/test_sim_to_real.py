@@ -1,10 +1,11 @@
-"""Action and observation delays from Python: the drawn delays in the reset info (scalar and batch), gymnasium's
-checker on a delayed env, and named errors for bad delays. Exactness is tested in Rust
-(`env-core/tests/delays.rs`)."""
+"""The sim-to-real options from Python: the drawn delays in the reset info (scalar and batch), the sensor model
+and the action history in the observation space, gymnasium's checker, and named errors. Exactness and statistics
+are tested in Rust (`env-core/tests/delays.rs`, `env-core/tests/sensor.rs`)."""
 
 from __future__ import annotations
 
 import gymnasium as gym
+import numpy as np
 import pytest
 import quadgym
 from gymnasium.utils.env_checker import check_env
@@ -55,4 +56,51 @@ def test_the_batch_reports_every_envs_delays() -> None:
 )
 def test_bad_delays_are_config_errors_naming_the_key(kwargs: dict[str, object], key: str) -> None:
     with pytest.raises(quadgym.ConfigError, match=key):
+        gym.make("quadgym/Hover-v0", **kwargs)
+
+
+SENSOR = {
+    "position_noise_std_m": 0.01,
+    "velocity_noise_std_mps": 0.02,
+    "attitude_noise_std_rad": 0.005,
+    "rate_noise_std_radps": 0.01,
+    "position_bias_std_m": 0.02,
+    "attitude_bias_std_rad": 0.01,
+    "rate_bias_std_radps": 0.005,
+    "rate_bias_walk_radps_per_sqrt_s": 0.01,
+}
+
+
+def test_a_noisy_delayed_env_with_an_action_history_passes_the_checkers() -> None:
+    env = gym.make("quadgym/Track-v0", sensor=SENSOR, action_history=4, action_delay=[0, 2], observation_delay=1)
+    plain = gym.make("quadgym/Track-v0")
+    assert env.observation_space.shape[0] == plain.observation_space.shape[0] + 3 * 4
+    check_env(env.unwrapped)
+    obs, _ = env.reset(seed=0)
+    assert obs.dtype == np.float32 and env.observation_space.contains(obs)
+
+
+def test_the_sensor_noise_changes_the_observation_not_the_flight() -> None:
+    noisy = gym.make("quadgym/Hover-v0", sensor={"position_noise_std_m": 0.05})
+    clean = gym.make("quadgym/Hover-v0")
+    a, _ = noisy.reset(seed=3)
+    b, _ = clean.reset(seed=3)
+    assert not np.array_equal(a[:3], b[:3]) and np.array_equal(a[3:15], b[3:15])
+    for _ in range(20):
+        noisy.step(np.zeros(4, dtype=np.float32))
+        clean.step(np.zeros(4, dtype=np.float32))
+    np.testing.assert_array_equal(noisy.unwrapped.state, clean.unwrapped.state)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "key"),
+    [
+        ({"sensor": {"position_noise_std_m": -1.0}}, "sensor.position_noise_std_m"),
+        ({"sensor": {"gyro": 0.1}}, "gyro"),
+        ({"sensor": {"rate_noise_std_radps": float("nan")}}, "sensor.rate_noise_std_radps"),
+        ({"action_history": 0}, "action_history"),
+    ],
+)
+def test_bad_sensor_options_are_config_errors_naming_the_key(kwargs: dict[str, object], key: str) -> None:
+    with pytest.raises(quadgym.ConfigError, match=key.replace(".", r"\.")):
         gym.make("quadgym/Hover-v0", **kwargs)
