@@ -104,3 +104,35 @@ def test_the_sensor_noise_changes_the_observation_not_the_flight() -> None:
 def test_bad_sensor_options_are_config_errors_naming_the_key(kwargs: dict[str, object], key: str) -> None:
     with pytest.raises(quadgym.ConfigError, match=key.replace(".", r"\.")):
         gym.make("quadgym/Hover-v0", **kwargs)
+
+
+ACTUATORS = {
+    "model": "full",
+    "action_mode": "rotor_speeds",
+    "motor_time_constant_range": [0.01, 0.04],
+    "inertia_scale_range": [0.8, 1.2],
+    "arm_length_scale_range": [0.9, 1.1],
+    "thrust_factor_scale_range": [0.9, 1.1],
+    "torque_factor_scale_range": [0.8, 1.2],
+    "max_rotor_speed_scale_range": [0.9, 1.0],
+}
+
+
+def test_actuator_randomisation_runs_in_the_scalar_env_and_the_batch() -> None:
+    env = gym.make("quadgym/Hover-v0", **ACTUATORS)
+    check_env(env.unwrapped)
+    envs = gym.make_vec("quadgym/Hover-v0", num_envs=8, **ACTUATORS)
+    obs, _ = envs.reset(seed=2)
+    single, _ = gym.make("quadgym/Hover-v0", **ACTUATORS).reset(seed=2 + 5)
+    np.testing.assert_array_equal(obs[5], single)
+    for _ in range(30):
+        obs, *_ = envs.step(np.zeros((8, 4), dtype=np.float32))
+    assert np.isfinite(obs).all()
+    envs.close()
+
+
+def test_actuator_ranges_on_the_reduced_model_are_config_errors() -> None:
+    with pytest.raises(quadgym.ConfigError, match=r"inertia_scale_range.*reduced model"):
+        gym.make("quadgym/Hover-v0", inertia_scale_range=[0.8, 1.2])
+    with pytest.raises(quadgym.ConfigError, match="thrust_factor_scale_range"):
+        gym.make("quadgym/Hover-v0", model="full", thrust_factor_scale_range=[1.2, 0.8])

@@ -141,6 +141,18 @@ pub struct EnvOptions {
     pub action_history: usize,
     /// `SensorModel` fields (noise, biases, the rate bias walk). Default none (a perfect sensor).
     pub sensor: SensorModel,
+    /// Full model: factor on each principal inertia, drawn per axis per episode from (low, high). Default none.
+    pub inertia_scale_range: Option<[f64; 2]>,
+    /// Full model: factor on the arm length drawn per episode. Default none.
+    pub arm_length_scale_range: Option<[f64; 2]>,
+    /// Full model: factor on the rotor thrust factor drawn per episode. Default none.
+    pub thrust_factor_scale_range: Option<[f64; 2]>,
+    /// Full model: factor on the rotor drag-torque factor drawn per episode. Default none.
+    pub torque_factor_scale_range: Option<[f64; 2]>,
+    /// Full model: factor on the highest rotor speed drawn per episode. Default none.
+    pub max_rotor_speed_scale_range: Option<[f64; 2]>,
+    /// Full model: (low, high) s, the motor time constant drawn per episode. Default none.
+    pub motor_time_constant_range: Option<[f64; 2]>,
 }
 
 impl Default for EnvOptions {
@@ -173,13 +185,19 @@ impl Default for EnvOptions {
             observation_delay: DelaySteps::default(),
             action_history: 1,
             sensor: SensorModel::default(),
+            inertia_scale_range: None,
+            arm_length_scale_range: None,
+            thrust_factor_scale_range: None,
+            torque_factor_scale_range: None,
+            max_rotor_speed_scale_range: None,
+            motor_time_constant_range: None,
         }
     }
 }
 
 /// One line of documentation per option, in the order of [`EnvOptions`] (a test checks that every field has
 /// one); `help(quadgym.QuadgymEnv)` shows them with the defaults.
-pub const OPTION_DOCS: [(&str, &str); 27] = [
+pub const OPTION_DOCS: [(&str, &str); 33] = [
     (
         "model",
         "\"reduced\" (the paper's model) or \"full\" (rigid body with rotors)",
@@ -239,6 +257,30 @@ pub const OPTION_DOCS: [(&str, &str); 27] = [
     (
         "action_delay",
         "control steps from the policy's action to the plant: k, or (low, high) drawn per episode",
+    ),
+    (
+        "inertia_scale_range",
+        "full model: factor on each principal inertia, drawn per axis per episode from (low, high)",
+    ),
+    (
+        "arm_length_scale_range",
+        "full model: factor on the arm length drawn per episode",
+    ),
+    (
+        "thrust_factor_scale_range",
+        "full model: factor on the rotor thrust factor drawn per episode",
+    ),
+    (
+        "torque_factor_scale_range",
+        "full model: factor on the rotor drag-torque factor drawn per episode",
+    ),
+    (
+        "max_rotor_speed_scale_range",
+        "full model: factor on the highest rotor speed drawn per episode",
+    ),
+    (
+        "motor_time_constant_range",
+        "full model: (low, high) s, the motor time constant drawn per episode",
     ),
     (
         "sensor",
@@ -385,6 +427,12 @@ impl EnvOptions {
                 start_velocity_spread_mps: self.start_velocity_spread,
                 start_attitude_spread_rad: self.start_attitude_spread,
                 resample_seeds,
+                inertia_scale_range: self.inertia_scale_range,
+                arm_length_scale_range: self.arm_length_scale_range,
+                thrust_factor_scale_range: self.thrust_factor_scale_range,
+                torque_factor_scale_range: self.torque_factor_scale_range,
+                max_rotor_speed_scale_range: self.max_rotor_speed_scale_range,
+                motor_time_constant_range_secs: self.motor_time_constant_range,
             },
             start_at_reference: self.start_at_reference,
             expert,
@@ -402,7 +450,28 @@ impl EnvOptions {
 /// The option key behind a config field path, for errors.
 fn option_key(field: &str) -> String {
     // Fields whose option has another name; any other field is its own option name.
-    const RENAMED_FIELDS: [(&str, &str); 16] = [
+    const RENAMED_FIELDS: [(&str, &str); 22] = [
+        ("randomisation.inertia_scale_range", "inertia_scale_range"),
+        (
+            "randomisation.arm_length_scale_range",
+            "arm_length_scale_range",
+        ),
+        (
+            "randomisation.thrust_factor_scale_range",
+            "thrust_factor_scale_range",
+        ),
+        (
+            "randomisation.torque_factor_scale_range",
+            "torque_factor_scale_range",
+        ),
+        (
+            "randomisation.max_rotor_speed_scale_range",
+            "max_rotor_speed_scale_range",
+        ),
+        (
+            "randomisation.motor_time_constant_range_secs",
+            "motor_time_constant_range",
+        ),
         ("task.action_history", "action_history"),
         ("delays.action_steps", "action_delay"),
         ("delays.observation_steps", "observation_delay"),
@@ -781,7 +850,10 @@ mod tests {
     #[test]
     fn errors_name_the_option_the_user_wrote() {
         let cases = [
-            (r#"{"bogus": 1}"#, "allowed: action_delay, action_history, action_mode"),
+            (
+                r#"{"bogus": 1}"#,
+                "allowed: action_delay, action_history, action_mode",
+            ),
             (
                 r#"{"position_noise": 0.1}"#,
                 "renamed start_position_spread",

@@ -84,6 +84,55 @@ pub struct Randomisation {
     pub start_attitude_spread_rad: f64,
     /// Draw a new reference (random family) and wind seed every episode. Default false.
     pub resample_seeds: bool,
+    /// Full model: factor on each principal inertia, drawn per axis from [lo, hi], the three redrawn (up to 64
+    /// times, then the episode's reset fails naming the inertia) until they satisfy the rigid-body triangle
+    /// inequality. Default none.
+    pub inertia_scale_range: Option<[f64; 2]>,
+    /// Full model: factor on the arm length, from [lo, hi]. Default none.
+    pub arm_length_scale_range: Option<[f64; 2]>,
+    /// Full model: factor on the rotor thrust factor b, from [lo, hi]. Default none.
+    pub thrust_factor_scale_range: Option<[f64; 2]>,
+    /// Full model: factor on the rotor drag-torque factor d, from [lo, hi]. Default none.
+    pub torque_factor_scale_range: Option<[f64; 2]>,
+    /// Full model: factor on the highest rotor speed, from [lo, hi]. Default none.
+    pub max_rotor_speed_scale_range: Option<[f64; 2]>,
+    /// Full model: the motor time constant drawn from [lo, hi] s (0 <= lo <= hi) instead of the scenario's.
+    /// Default none.
+    pub motor_time_constant_range_secs: Option<[f64; 2]>,
+}
+
+impl Randomisation {
+    /// The actuator and inertia ranges with their config paths (the factors; the time constant is separate).
+    pub fn actuator_factors(&self) -> [(&'static str, Option<[f64; 2]>); 5] {
+        [
+            (
+                "randomisation.inertia_scale_range",
+                self.inertia_scale_range,
+            ),
+            (
+                "randomisation.arm_length_scale_range",
+                self.arm_length_scale_range,
+            ),
+            (
+                "randomisation.thrust_factor_scale_range",
+                self.thrust_factor_scale_range,
+            ),
+            (
+                "randomisation.torque_factor_scale_range",
+                self.torque_factor_scale_range,
+            ),
+            (
+                "randomisation.max_rotor_speed_scale_range",
+                self.max_rotor_speed_scale_range,
+            ),
+        ]
+    }
+
+    /// Whether any actuator or inertia parameter is drawn.
+    pub fn any_actuator(&self) -> bool {
+        self.actuator_factors().iter().any(|(_, r)| r.is_some())
+            || self.motor_time_constant_range_secs.is_some()
+    }
 }
 
 /// A delay in control steps: fixed (`2`), or drawn uniformly per episode from `[low, high]` (`[0, 3]`).
@@ -353,10 +402,12 @@ impl EnvConfig {
             "must be < 1 so gains stay positive",
         )?;
         let r = &self.randomisation;
-        for (name, range) in [
+        let mut ranges = vec![
             ("randomisation.mass_range_kg", r.mass_range_kg),
             ("randomisation.drag_scale_range", r.drag_scale_range),
-        ] {
+        ];
+        ranges.extend(r.actuator_factors());
+        for (name, range) in ranges {
             if let Some([lo, hi]) = range {
                 check(
                     name,
@@ -365,6 +416,31 @@ impl EnvConfig {
                     &format!("(low, with high {hi}) needs 0 < low <= high"),
                 )?;
             }
+        }
+        if let Some([lo, hi]) = r.motor_time_constant_range_secs {
+            check(
+                "randomisation.motor_time_constant_range_secs",
+                lo,
+                hi.is_finite() && lo >= 0.0 && hi >= lo,
+                &format!("(low, with high {hi}) needs 0 <= low <= high, s"),
+            )?;
+        }
+        if self.scenario.model == ModelConfig::Reduced
+            && let Some((name, _)) = r
+                .actuator_factors()
+                .into_iter()
+                .chain([(
+                    "randomisation.motor_time_constant_range_secs",
+                    r.motor_time_constant_range_secs,
+                )])
+                .find(|(_, range)| range.is_some())
+        {
+            return Err(Error::InvalidConfig {
+                field: name.into(),
+                reason: "has no effect on the reduced model, which takes thrust and angular accelerations; \
+                         use model = \"full\""
+                    .into(),
+            });
         }
         for (name, v) in [
             (

@@ -98,6 +98,12 @@ impl QuadEnv {
         self.block.probe(&self.shared, 0)
     }
 
+    /// The episode's plant: its drawn parameters and, for the full model, its motor time constant (s); `None`
+    /// before the first reset.
+    pub fn plant(&self) -> Option<(crate::QuadrotorParams, Option<f64>)> {
+        self.block.plant(0)
+    }
+
     /// The current state, or `None` before the first reset.
     pub fn state(&self) -> Option<State> {
         self.probe().map(|p| p.state)

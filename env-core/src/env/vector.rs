@@ -424,6 +424,17 @@ impl VecQuadEnv {
         Ok(out)
     }
 
+    /// Env `i`'s plant (see [`QuadEnv::plant`](crate::QuadEnv::plant)), `None` before its first reset or out of
+    /// range.
+    pub fn plant(&self, i: usize) -> Option<(crate::QuadrotorParams, Option<f64>)> {
+        if i >= self.num_envs {
+            return None;
+        }
+        self.workers
+            .with_item(i / LANES, |b| b.plant(i % LANES))
+            .flatten()
+    }
+
     /// The view of env `i`, `None` before its first reset or out of range.
     pub fn probe(&self, i: usize) -> Option<EnvProbe> {
         if i >= self.num_envs {

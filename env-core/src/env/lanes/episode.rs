@@ -47,6 +47,35 @@ impl<const L: usize> Block<L> {
             params.translational_drag_n_s_per_m =
                 params.translational_drag_n_s_per_m.map(|k| k * f);
         }
+        let mut motor_time_constant = shared.full_motor_time_constant_secs;
+        if r.any_actuator() {
+            // A stream of its own, so that the draws above and below stay what they were.
+            let mut rng = ChaCha8Rng::seed_from_u64(episode_seed ^ 0xac70_a70e_5ca1_e5ed);
+            let mut factor = |range: Option<[f64; 2]>| match range {
+                Some([lo, hi]) => lo + (hi - lo) * rng.random::<f64>(),
+                None => 1.0,
+            };
+            if r.inertia_scale_range.is_some() {
+                // Per axis, redrawn until the three form a rigid body (each at most the sum of the other
+                // two): a flat vehicle's yaw inertia is close to that bound.
+                let nominal = params.inertia_kg_m2;
+                for _ in 0..64 {
+                    params.inertia_kg_m2 =
+                        std::array::from_fn(|axis| nominal[axis] * factor(r.inertia_scale_range));
+                    let [x, y, z] = params.inertia_kg_m2;
+                    if x <= y + z && y <= x + z && z <= x + y {
+                        break;
+                    }
+                }
+            }
+            params.arm_length_m *= factor(r.arm_length_scale_range);
+            params.thrust_factor_n_s2 *= factor(r.thrust_factor_scale_range);
+            params.drag_torque_factor_n_m_s2 *= factor(r.torque_factor_scale_range);
+            params.max_rotor_speed_radps *= factor(r.max_rotor_speed_scale_range);
+            if let Some([lo, hi]) = r.motor_time_constant_range_secs {
+                motor_time_constant = Some(lo + (hi - lo) * rng.random::<f64>());
+            }
+        }
         params.validate()?;
         let sim_seed = if r.resample_seeds {
             rng.next_u64()
@@ -86,9 +115,7 @@ impl<const L: usize> Block<L> {
         };
         let action_delay = draw(c.delays.action_steps);
         let observation_delay = draw(c.delays.observation_steps);
-        let full = shared
-            .full_motor_time_constant_secs
-            .map(|tau| FullModel::new(params.clone(), tau));
+        let full = motor_time_constant.map(|tau| FullModel::new(params.clone(), tau));
         if full.is_some() {
             // The rotors spin at the speed that holds the episode's own (drawn) mass, so a vehicle that starts
             // hovering keeps hovering instead of dropping while a motor lag spins them up from rest.

@@ -404,6 +404,16 @@ impl<const L: usize> Block<L> {
         y
     }
 
+    /// The plant of lane `l`'s episode: its (drawn) parameters and, for the full model, its motor time constant, s.
+    pub fn plant(&self, l: usize) -> Option<(QuadrotorParams, Option<f64>)> {
+        let lane = self.lanes.get(l)?;
+        lane.episode_seed?;
+        Some((
+            lane.params.clone(),
+            lane.full.as_ref().map(|m| m.motor_time_constant_secs),
+        ))
+    }
+
     /// This episode's (action, observation) delays of lane `l`, control steps.
     pub fn delays(&self, l: usize) -> Option<(usize, usize)> {
         self.lanes
