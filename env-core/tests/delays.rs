@@ -5,12 +5,11 @@
 // Test code: panics are the failure signal; exact float equality is the point.
 #![allow(clippy::unwrap_used, clippy::float_cmp)]
 
+mod common;
+
 use std::sync::Arc;
 
-use quadgym_env_core::{
-    AutoresetMode, BatchConfig, DelaySteps, EnvConfig, Error, NoExperts, QuadEnv, Scenario,
-    VecQuadEnv, options,
-};
+use quadgym_env_core::{DelaySteps, EnvConfig, Error, NoExperts, QuadEnv, Scenario, options};
 
 fn config(action: DelaySteps, observation: DelaySteps) -> EnvConfig {
     let mut c = EnvConfig::new(Scenario {
@@ -107,25 +106,9 @@ fn an_observation_is_exactly_k_steps_old() {
 fn the_batch_delays_like_the_scalar_env_and_draws_per_env() {
     let c = config(DelaySteps::Range([0, 3]), DelaySteps::Range([0, 4]));
     let n = 24;
-    let mut v = VecQuadEnv::new(
-        &c,
-        Arc::new(NoExperts),
-        n,
-        BatchConfig::default(),
-        AutoresetMode::NextStep,
-    )
-    .unwrap();
+    let (mut v, mut scalars) = common::batch_and_scalars(&c, n, 11);
+    // Reseeding with the same seed starts the same episodes (the scalar envs stay in step).
     let first = v.reset(Some(11), None).unwrap();
-    let o = first.observations.len() / n;
-    let mut scalars: Vec<QuadEnv> = (0..n).map(|_| env(c.clone())).collect();
-    for (i, s) in scalars.iter_mut().enumerate() {
-        let obs = s.reset(Some(11 + i as u64)).unwrap();
-        assert_eq!(
-            &first.observations[i * o..(i + 1) * o],
-            &obs[..],
-            "env {i} at reset"
-        );
-    }
     let drawn: Vec<(usize, usize)> = (0..n)
         .map(|i| {
             let p = v.probe(i).unwrap();
@@ -153,18 +136,9 @@ fn the_batch_delays_like_the_scalar_env_and_draws_per_env() {
         })
         .collect();
     assert_eq!(redrawn, drawn);
-    for step in 0..40 {
-        let actions: Vec<f64> = (0..n).flat_map(|i| impulse((step + i) % 20)).collect();
-        let out = v.step(&actions).unwrap();
-        for (i, s) in scalars.iter_mut().enumerate() {
-            let r = s.step(&actions[i * 4..(i + 1) * 4]).unwrap();
-            assert_eq!(
-                &out.observations[i * o..(i + 1) * o],
-                &r.observation[..],
-                "env {i}, step {step}"
-            );
-        }
-    }
+    common::step_in_lockstep(&mut v, &mut scalars, 40, |step| {
+        (0..n).flat_map(|i| impulse((step + i) % 20)).collect()
+    });
 }
 
 #[test]

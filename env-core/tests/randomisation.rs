@@ -4,11 +4,13 @@
 // Test code: panics are the failure signal; exact float equality is the point.
 #![allow(clippy::unwrap_used, clippy::float_cmp)]
 
+mod common;
+
 use std::sync::Arc;
 
 use quadgym_env_core::{
-    ActionMode, AutoresetMode, BatchConfig, EnvConfig, Error, ModelConfig, NoExperts, QuadEnv,
-    QuadrotorParams, Scenario, VecQuadEnv, options,
+    ActionMode, EnvConfig, Error, ModelConfig, NoExperts, QuadEnv, QuadrotorParams, Scenario,
+    options,
 };
 
 fn config() -> EnvConfig {
@@ -97,23 +99,9 @@ fn every_drawn_parameter_stays_in_its_range_and_repeats_per_seed() {
 fn the_batch_draws_per_env_and_equals_the_scalar_envs() {
     let c = config();
     let n = 21;
-    let mut v = VecQuadEnv::new(
-        &c,
-        Arc::new(NoExperts),
-        n,
-        BatchConfig::default(),
-        AutoresetMode::NextStep,
-    )
-    .unwrap();
-    let first = v.reset(Some(100), None).unwrap();
-    let o = v.observation_size();
-    let mut scalars: Vec<QuadEnv> = (0..n)
-        .map(|_| QuadEnv::new(c.clone(), Arc::new(NoExperts)).unwrap())
-        .collect();
+    let (mut v, mut scalars) = common::batch_and_scalars(&c, n, 100);
     let mut thrust_factors = Vec::new();
-    for (i, s) in scalars.iter_mut().enumerate() {
-        let obs = s.reset(Some(100 + i as u64)).unwrap();
-        assert_eq!(&first.observations[i * o..(i + 1) * o], &obs[..]);
+    for (i, s) in scalars.iter().enumerate() {
         assert_eq!(
             v.plant(i),
             s.plant(),
@@ -124,20 +112,11 @@ fn the_batch_draws_per_env_and_equals_the_scalar_envs() {
     thrust_factors.sort_by(f64::total_cmp);
     thrust_factors.dedup();
     assert_eq!(thrust_factors.len(), n, "the envs of a batch differ");
-    for step in 0..80 {
-        let actions: Vec<f64> = (0..n * 4)
+    common::step_in_lockstep(&mut v, &mut scalars, 80, |step| {
+        (0..n * 4)
             .map(|k| 0.05 * ((3 * k + step) as f64).sin())
-            .collect();
-        let out = v.step(&actions).unwrap();
-        for (i, s) in scalars.iter_mut().enumerate() {
-            let r = s.step(&actions[i * 4..(i + 1) * 4]).unwrap();
-            assert_eq!(
-                &out.observations[i * o..(i + 1) * o],
-                &r.observation[..],
-                "env {i} step {step}"
-            );
-        }
-    }
+            .collect()
+    });
 }
 
 #[test]

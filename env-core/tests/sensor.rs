@@ -10,6 +10,8 @@
     clippy::cast_possible_truncation
 )]
 
+mod common;
+
 use std::sync::Arc;
 
 use quadgym_env_core::{
@@ -179,37 +181,12 @@ fn the_batch_with_every_option_on_equals_the_scalar_envs() {
     c.delays.observation_steps = quadgym_env_core::DelaySteps::Range([0, 2]);
     c.randomisation.mass_range_kg = Some([1.2, 1.8]);
     let n = 19;
-    let mut v = VecQuadEnv::new(
-        &c,
-        Arc::new(NoExperts),
-        n,
-        BatchConfig::default(),
-        AutoresetMode::NextStep,
-    )
-    .unwrap();
-    let first = v.reset(Some(40), None).unwrap();
-    let o = v.observation_size();
-    let mut scalars: Vec<QuadEnv> = (0..n).map(|_| env(c.clone())).collect();
-    for (i, s) in scalars.iter_mut().enumerate() {
-        assert_eq!(
-            &first.observations[i * o..(i + 1) * o],
-            &s.reset(Some(40 + i as u64)).unwrap()[..]
-        );
-    }
-    for step in 0..60 {
-        let actions: Vec<f64> = (0..n * 4)
+    let (mut v, mut scalars) = common::batch_and_scalars(&c, n, 40);
+    common::step_in_lockstep(&mut v, &mut scalars, 60, |step| {
+        (0..n * 4)
             .map(|k| 0.02 * ((k + step) as f64).sin())
-            .collect();
-        let out = v.step(&actions).unwrap();
-        for (i, s) in scalars.iter_mut().enumerate() {
-            let r = s.step(&actions[i * 4..(i + 1) * 4]).unwrap();
-            assert_eq!(
-                &out.observations[i * o..(i + 1) * o],
-                &r.observation[..],
-                "env {i} step {step}"
-            );
-        }
-    }
+            .collect()
+    });
 }
 
 #[test]
