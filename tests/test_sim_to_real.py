@@ -136,3 +136,16 @@ def test_actuator_ranges_on_the_reduced_model_are_config_errors() -> None:
         gym.make("quadgym/Hover-v0", inertia_scale_range=[0.8, 1.2])
     with pytest.raises(quadgym.ConfigError, match="thrust_factor_scale_range"):
         gym.make("quadgym/Hover-v0", model="full", thrust_factor_scale_range=[1.2, 0.8])
+
+
+def test_the_rigid_body_model_is_an_option_of_every_env() -> None:
+    env = gym.make("quadgym/Hover-v0", model="rigid_body", action_mode="rotor_speeds")
+    check_env(env.unwrapped)
+    obs, _ = env.reset(seed=0)
+    for _ in range(50):
+        obs, _, terminated, _, _ = env.step(np.zeros(4, dtype=np.float32))
+        assert not terminated
+    assert np.isfinite(obs).all()
+    expert = gym.make("quadgym/Track-v0", model="rigid_body", action_mode="residual")
+    expert.reset(seed=1)
+    expert.step(expert.unwrapped.expert_action("af-pd-smc"))

@@ -16,7 +16,7 @@
 use crate::error::{Error, Result, check_finite};
 use crate::integrator::Integrator;
 use crate::model::reduced::{LaneDrive, LaneScratch, rk_step_lanes};
-use crate::model::{FullModel, ModelConfig};
+use crate::model::{ModelConfig, RotorPlant};
 use crate::params::QuadrotorParams;
 use crate::scenario::Scenario;
 use crate::state::{PlantInput, STATE_DIM, State};
@@ -99,7 +99,7 @@ struct ReducedBlock {
 
 #[derive(Clone, Debug)]
 struct FullEnv {
-    model: FullModel,
+    model: RotorPlant,
     state: State,
     wind: Wind,
     force: [f64; 3],
@@ -136,6 +136,7 @@ fn full_env_step(job: &BatchJob, i: usize, env: &mut FullEnv) {
     let force = env.wind.sample(job.t_secs, job.dt_secs);
     let cmd = env
         .model
+        .rotors()
         .rotor_command_from_virtual(&env.state, &job.inputs[i]);
     env.state = env
         .model
@@ -235,17 +236,18 @@ impl BatchSimulator {
                 }
                 Storage::Reduced(Workers::new(blocks, threads, job, reduced_block_step)?)
             }
-            ModelConfig::Full {
-                motor_time_constant_secs,
-            } => {
+            rotors @ (ModelConfig::Full { .. } | ModelConfig::RigidBody { .. }) => {
+                let tau = rotors.motor_time_constant_secs().unwrap_or(0.0);
                 let envs = params
                     .iter()
                     .zip(winds)
-                    .map(|(p, wind)| FullEnv {
-                        model: FullModel::new(p.clone(), motor_time_constant_secs),
-                        state: scenario.initial_state,
-                        wind,
-                        force: [0.0; 3],
+                    .filter_map(|(p, wind)| {
+                        Some(FullEnv {
+                            model: RotorPlant::of(&rotors, p.clone(), tau)?,
+                            state: scenario.initial_state,
+                            wind,
+                            force: [0.0; 3],
+                        })
                     })
                     .collect();
                 Storage::Full(Workers::new(envs, threads, job, full_env_step)?)

@@ -52,8 +52,10 @@ pub const EXTRA_KEYS: [&str; 2] = ["max_episode_steps", "scenario"];
 pub enum ModelName {
     /// The paper's model (Eq. 2-3): u3..u6 act directly.
     Reduced,
-    /// The rigid-body model with rotors (Eq. 1).
+    /// The paper's full model with rotors (Eq. 1; Euler angles with η̇ ≈ ω).
     Full,
+    /// The true rigid-body model (quaternion attitude, body rates) on the same rotors.
+    RigidBody,
 }
 
 /// The action modes by their option names.
@@ -86,7 +88,7 @@ impl From<ActionModeName> for ActionMode {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct EnvOptions {
-    /// `"reduced"` (default) or `"full"`.
+    /// `"reduced"` (default), `"full"` or `"rigid_body"`.
     pub model: ModelName,
     /// Motor time constant of the full model, s. Default 0 (no lag).
     pub motor_time_constant: f64,
@@ -200,7 +202,7 @@ impl Default for EnvOptions {
 pub const OPTION_DOCS: [(&str, &str); 33] = [
     (
         "model",
-        "\"reduced\" (the paper's model) or \"full\" (rigid body with rotors)",
+        "\"reduced\" (the paper's model), \"full\" (the paper's Eq. 1 with rotors) or \"rigid_body\" (quaternion rigid body with rotors)",
     ),
     (
         "motor_time_constant",
@@ -371,6 +373,9 @@ impl EnvOptions {
         };
         let model = match self.model {
             ModelName::Full => ModelConfig::Full {
+                motor_time_constant_secs: self.motor_time_constant,
+            },
+            ModelName::RigidBody => ModelConfig::RigidBody {
                 motor_time_constant_secs: self.motor_time_constant,
             },
             ModelName::Reduced => {

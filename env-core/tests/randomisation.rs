@@ -161,3 +161,23 @@ fn bad_ranges_are_errors_naming_the_key() {
     let e = options::resolve("hover", &map).unwrap_err();
     assert!(e.to_string().contains("reduced model"), "{e}");
 }
+
+#[test]
+fn the_rigid_body_model_runs_in_the_batch_as_in_the_scalar_env() {
+    let mut c = config();
+    c.scenario.model = ModelConfig::RigidBody {
+        motor_time_constant_secs: 0.02,
+    };
+    let n = 11;
+    let (mut v, mut scalars) = common::batch_and_scalars(&c, n, 7);
+    common::step_in_lockstep(&mut v, &mut scalars, 80, |step| {
+        (0..n * 4)
+            .map(|k| 0.05 * ((5 * k + step) as f64).cos())
+            .collect()
+    });
+    let (_, tau) = scalars[0].plant().unwrap();
+    assert!(
+        (0.01..=0.05).contains(&tau.unwrap()),
+        "the drawn time constant reaches the rigid body"
+    );
+}

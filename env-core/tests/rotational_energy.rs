@@ -11,6 +11,7 @@
     clippy::cast_sign_loss
 )]
 
+use quadgym_env_core::model::RotorPlant;
 use quadgym_env_core::{Command, Integrator, Model, ModelConfig, QuadrotorParams, State};
 
 #[test]
@@ -22,7 +23,7 @@ fn torque_free_tumbling_conserves_energy_and_momentum() {
         QuadrotorParams::paper(),
     )
     .unwrap();
-    let Model::Full(full) = &model else {
+    let Model::Rotors(RotorPlant::Full(full)) = &model else {
         unreachable!()
     };
     let j = full.inertia_eta_kg_m2();

@@ -2,12 +2,15 @@
 //!
 //! - [`reduced`]: the paper's simulated model (Eq. 2-3 with drag and an external force), written once over
 //!   `L` lanes so that one env (`L = 1`) and a block of eight (`L = 8`) run the same arithmetic.
-//! - [`full`]: the rigid-body model of Eq. 1 with rotors, mixer, motor lag and rotor-speed limits.
+//! - [`full`]: the paper's full model of Eq. 1 with rotors, mixer, motor lag and rotor-speed limits (Euler angles
+//!   integrated with their rates as body rates).
+//! - [`rigid`]: the true rigid-body model (quaternion attitude, body rates, Euler's equations) on the same rotors.
 //!
 //! Both take the wind as a world-frame force held over the physics step.
 
 pub mod full;
 pub mod reduced;
+pub mod rigid;
 
 use serde::{Deserialize, Serialize};
 
@@ -18,6 +21,7 @@ use crate::state::{Command, State};
 
 pub use full::FullModel;
 pub use reduced::ReducedModel;
+pub use rigid::{RigidBodyModel, RigidState};
 
 /// A continuous-time plant: the derivative of its state under a held drive (input plus disturbance).
 pub trait Dynamics {
@@ -48,8 +52,14 @@ pub enum ModelConfig {
     /// The paper's reduced model (Eq. 2-3). Default.
     #[default]
     Reduced,
-    /// The rigid-body model of Eq. 1 with rotors.
+    /// The paper's full model of Eq. 1 with rotors (Euler angles, η̇ ≈ ω).
     Full {
+        /// First-order motor time constant in s; 0 means rotor speeds follow their commands at once. Default 0.
+        #[serde(default)]
+        motor_time_constant_secs: f64,
+    },
+    /// The true rigid-body model (quaternion attitude, body rates) on the full model's rotors.
+    RigidBody {
         /// First-order motor time constant in s; 0 means rotor speeds follow their commands at once. Default 0.
         #[serde(default)]
         motor_time_constant_secs: f64,
@@ -62,6 +72,20 @@ impl ModelConfig {
         match self {
             Self::Reduced => "reduced",
             Self::Full { .. } => "full",
+            Self::RigidBody { .. } => "rigid-body",
+        }
+    }
+
+    /// The motor time constant of a rotor model, s; `None` for the reduced model.
+    pub fn motor_time_constant_secs(&self) -> Option<f64> {
+        match self {
+            Self::Reduced => None,
+            Self::Full {
+                motor_time_constant_secs,
+            }
+            | Self::RigidBody {
+                motor_time_constant_secs,
+            } => Some(*motor_time_constant_secs),
         }
     }
 
@@ -70,18 +94,76 @@ impl ModelConfig {
     /// # Errors
     /// [`Error::InvalidParameter`] for a negative or non-finite motor time constant.
     pub fn validate(&self) -> Result<()> {
-        if let Self::Full {
-            motor_time_constant_secs: tau,
-        } = self
-            && !(tau.is_finite() && *tau >= 0.0)
+        if let Some(tau) = self.motor_time_constant_secs()
+            && !(tau.is_finite() && tau >= 0.0)
         {
             return Err(Error::InvalidParameter {
                 field: "model.motor_time_constant_secs".into(),
-                value: *tau,
+                value: tau,
                 reason: "must be finite and >= 0",
             });
         }
         Ok(())
+    }
+}
+
+/// A plant driven by rotor speeds: the paper's full model or the rigid-body model, on the same rotors, mixer
+/// and motors.
+#[derive(Clone, Debug, PartialEq)]
+pub enum RotorPlant {
+    /// See [`FullModel`].
+    Full(FullModel),
+    /// See [`RigidBodyModel`].
+    RigidBody(RigidBodyModel),
+}
+
+impl RotorPlant {
+    /// The rotor plant of `config` with `params` and the motor time constant `tau_secs`; `None` for the
+    /// reduced model.
+    pub fn of(config: &ModelConfig, params: QuadrotorParams, tau_secs: f64) -> Option<Self> {
+        match config {
+            ModelConfig::Reduced => None,
+            ModelConfig::Full { .. } => Some(Self::Full(FullModel::new(params, tau_secs))),
+            ModelConfig::RigidBody { .. } => {
+                Some(Self::RigidBody(RigidBodyModel::new(params, tau_secs)))
+            }
+        }
+    }
+
+    /// The rotors, mixer and motors (the full model's; the rigid body's state keeps body rates in the η slots,
+    /// on which the same maps are exact).
+    pub fn rotors(&self) -> &FullModel {
+        match self {
+            Self::Full(m) => m,
+            Self::RigidBody(m) => &m.rotors,
+        }
+    }
+
+    /// One physics step under rotor-speed commands.
+    pub fn step(
+        &self,
+        integrator: Integrator,
+        state: &State,
+        rotor_command_radps: [f64; 4],
+        force_in_world_n: [f64; 3],
+        dt_secs: f64,
+    ) -> State {
+        match self {
+            Self::Full(m) => m.step(
+                integrator,
+                state,
+                rotor_command_radps,
+                force_in_world_n,
+                dt_secs,
+            ),
+            Self::RigidBody(m) => m.step(
+                integrator,
+                state,
+                rotor_command_radps,
+                force_in_world_n,
+                dt_secs,
+            ),
+        }
     }
 }
 
@@ -90,8 +172,8 @@ impl ModelConfig {
 pub enum Model {
     /// See [`ReducedModel`].
     Reduced(ReducedModel),
-    /// See [`FullModel`].
-    Full(FullModel),
+    /// See [`FullModel`] and [`RigidBodyModel`].
+    Rotors(RotorPlant),
 }
 
 impl Model {
@@ -104,9 +186,18 @@ impl Model {
         config.validate()?;
         Ok(match config {
             ModelConfig::Reduced => Self::Reduced(ReducedModel::new(params)),
-            ModelConfig::Full {
-                motor_time_constant_secs,
-            } => Self::Full(FullModel::new(params, motor_time_constant_secs)),
+            rotors => Self::Rotors(
+                RotorPlant::of(
+                    &rotors,
+                    params,
+                    rotors.motor_time_constant_secs().unwrap_or(0.0),
+                )
+                .ok_or(Error::InvalidParameter {
+                    field: "model".into(),
+                    value: 0.0,
+                    reason: "a rotor model",
+                })?,
+            ),
         })
     }
 
@@ -114,7 +205,7 @@ impl Model {
     pub fn params(&self) -> &QuadrotorParams {
         match self {
             Self::Reduced(m) => m.params(),
-            Self::Full(m) => &m.params,
+            Self::Rotors(m) => &m.rotors().params,
         }
     }
 
@@ -122,7 +213,8 @@ impl Model {
     pub fn name(&self) -> &'static str {
         match self {
             Self::Reduced(_) => "reduced",
-            Self::Full(_) => "full",
+            Self::Rotors(RotorPlant::Full(_)) => "full",
+            Self::Rotors(RotorPlant::RigidBody(_)) => "rigid-body",
         }
     }
 
@@ -146,11 +238,11 @@ impl Model {
                 command: "rotor-speeds",
                 model: "reduced",
             }),
-            (Self::Full(m), Command::Virtual(u)) => {
-                let rotor_cmd = m.rotor_command_from_virtual(state, u);
+            (Self::Rotors(m), Command::Virtual(u)) => {
+                let rotor_cmd = m.rotors().rotor_command_from_virtual(state, u);
                 Ok(m.step(integrator, state, rotor_cmd, force_in_world_n, dt_secs))
             }
-            (Self::Full(m), Command::RotorSpeeds { rotor_speeds_radps }) => Ok(m.step(
+            (Self::Rotors(m), Command::RotorSpeeds { rotor_speeds_radps }) => Ok(m.step(
                 integrator,
                 state,
                 *rotor_speeds_radps,
@@ -166,15 +258,20 @@ impl Model {
     pub fn applied_input(&self, state: &State, command: &Command) -> [f64; 4] {
         match (self, command) {
             (Self::Reduced(_), c) => c.to_array(),
-            (Self::Full(m), Command::Virtual(u)) => m.virtual_from_rotor_speeds(
-                state,
-                &m.effective_rotor_speeds(state, m.rotor_command_from_virtual(state, u)),
-            ),
-            (Self::Full(m), Command::RotorSpeeds { rotor_speeds_radps }) => m
-                .virtual_from_rotor_speeds(
+            (Self::Rotors(m), Command::Virtual(u)) => {
+                let m = m.rotors();
+                m.virtual_from_rotor_speeds(
+                    state,
+                    &m.effective_rotor_speeds(state, m.rotor_command_from_virtual(state, u)),
+                )
+            }
+            (Self::Rotors(m), Command::RotorSpeeds { rotor_speeds_radps }) => {
+                let m = m.rotors();
+                m.virtual_from_rotor_speeds(
                     state,
                     &m.effective_rotor_speeds(state, *rotor_speeds_radps),
-                ),
+                )
+            }
         }
     }
 }

@@ -81,7 +81,8 @@ impl<const L: usize> Block<L> {
         }
         self.hot[l].last_input = PlantInput::from_array(match &lane.full {
             None => command.to_array(),
-            Some(m) => {
+            Some(plant) => {
+                let m = plant.rotors();
                 let rotor_cmd = match &command {
                     Command::Virtual(u) => m.rotor_command_from_virtual(&state, u),
                     Command::RotorSpeeds { rotor_speeds_radps } => *rotor_speeds_radps,

@@ -6,7 +6,7 @@ use rand_chacha::ChaCha8Rng;
 
 use super::{Block, LaneHot, Phase, Shared};
 use crate::error::{Error, Result};
-use crate::model::FullModel;
+use crate::model::RotorPlant;
 use crate::reference::Reference;
 use crate::state::STATE_DIM;
 use crate::task::RewardTerms;
@@ -115,7 +115,8 @@ impl<const L: usize> Block<L> {
         };
         let action_delay = draw(c.delays.action_steps);
         let observation_delay = draw(c.delays.observation_steps);
-        let full = motor_time_constant.map(|tau| FullModel::new(params.clone(), tau));
+        let full = motor_time_constant
+            .and_then(|tau| RotorPlant::of(&c.scenario.model, params.clone(), tau));
         if full.is_some() {
             // The rotors spin at the speed that holds the episode's own (drawn) mass, so a vehicle that starts
             // hovering keeps hovering instead of dropping while a motor lag spins them up from rest.

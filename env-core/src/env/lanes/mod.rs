@@ -33,8 +33,8 @@ use crate::batch::SimdLevel;
 use crate::env::config::{ActionMode, EnvConfig};
 use crate::error::{Error, Result};
 use crate::expert::{Expert, ExpertRole, ExpertSource, Internals};
+use crate::model::RotorPlant;
 use crate::model::reduced::{LaneDrive, LaneScratch};
-use crate::model::{FullModel, ModelConfig};
 use crate::params::QuadrotorParams;
 use crate::reference::{RefSample, Reference, ReferenceConfig};
 use crate::state::{Command, PlantInput, STATE_DIM, State};
@@ -90,12 +90,7 @@ impl Shared {
             nominal_hover_thrust_n: p.mass_kg * p.gravity_mps2,
             thrust_limits_n: [p.min_thrust_n, p.max_thrust_limit_n()],
             max_control_steps: config.scenario.control_steps().max(1),
-            full_motor_time_constant_secs: match config.scenario.model {
-                ModelConfig::Full {
-                    motor_time_constant_secs,
-                } => Some(motor_time_constant_secs),
-                ModelConfig::Reduced => None,
-            },
+            full_motor_time_constant_secs: config.scenario.model.motor_time_constant_secs(),
             simd,
             constant_reference: match &config.scenario.reference {
                 ReferenceConfig::Hover { .. } => {
@@ -147,7 +142,7 @@ pub struct LaneEnv {
     rng: ChaCha8Rng,
     episode_seed: Option<u64>,
     params: QuadrotorParams,
-    full: Option<FullModel>,
+    full: Option<RotorPlant>,
     wind: Wind,
     reference: Reference,
     base: Option<Box<dyn Expert>>,
@@ -410,7 +405,9 @@ impl<const L: usize> Block<L> {
         lane.episode_seed?;
         Some((
             lane.params.clone(),
-            lane.full.as_ref().map(|m| m.motor_time_constant_secs),
+            lane.full
+                .as_ref()
+                .map(|m| m.rotors().motor_time_constant_secs),
         ))
     }
 

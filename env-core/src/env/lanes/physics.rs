@@ -78,7 +78,7 @@ impl<const L: usize> Block<L> {
             let t = hot.physics_step as f64 * dt;
             let force = lane.wind.sample(t, dt);
             let rotor_cmd = match command {
-                Command::Virtual(u) => model.rotor_command_from_virtual(&state, u),
+                Command::Virtual(u) => model.rotors().rotor_command_from_virtual(&state, u),
                 Command::RotorSpeeds { rotor_speeds_radps } => *rotor_speeds_radps,
             };
             let next = model.step(integrator, &state, rotor_cmd, force, dt);
