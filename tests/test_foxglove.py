@@ -27,6 +27,7 @@ websockets_sync = pytest.importorskip("websockets.sync.client")
 SCHEMAS = {"/tf": "foxglove.FrameTransform", "/scene": "foxglove.SceneUpdate", "/quadgym/state": "quadgym.State"}
 # The env's state vector (x, y, z, θ, φ, ψ, ẋ, ẏ, ż, θ̇, φ̇, ψ̇) and the state message's fields for it.
 STATE_FIELDS = ("x", "y", "z", "theta", "phi", "psi", "vx", "vy", "vz", "theta_rate", "phi_rate", "psi_rate")
+REWARDS = ("tracking", "effort", "smoothness", "alive", "crash")
 
 
 def _free_port() -> int:
@@ -59,27 +60,61 @@ def test_every_channel_decodes_with_the_official_readers(paper_run) -> None:  # 
     assert counts == {"/tf": 2 * steps, "/scene": steps, "/quadgym/state": steps}
 
 
-def test_read_mcap_returns_every_state_field_as_the_env_had_it(tmp_path) -> None:  # type: ignore[no-untyped-def]
+def test_read_mcap_returns_every_field_as_the_env_had_it(tmp_path) -> None:  # type: ignore[no-untyped-def]
     env = RecordEpisode(gym.make("quadgym/Track-v0", action_mode="residual"), mcap=tmp_path / "e.mcap")
     env.reset(seed=3)
     base = env.unwrapped
+    inner = base._internal
     states = [base.state.copy()]
+    references = [inner.reference.copy()]
+    inputs, winds, times, terms = [np.zeros(4)], [np.zeros(3)], [0.0], [dict.fromkeys(REWARDS, 0.0)]
     for _ in range(60):
-        env.step(base.expert_action("af-pd-smc"))
+        _, _, _, _, info = env.step(base.expert_action("af-pd-smc"))
         states.append(base.state.copy())
+        references.append(inner.reference.copy())
+        inputs.append(inner.last_input.copy())
+        winds.append(inner.wind_force.copy())
+        times.append(inner.time_secs)
+        terms.append(info["reward_terms"])
     env.close()
     data = read_mcap(tmp_path / "e.mcap")
     state = data["/quadgym/state"]
     assert state["episode"].dtype.kind in "iu" and state["step"].dtype.kind in "iu", "integer fields stay integers"
     assert np.array_equal(state["step"], np.arange(61))
-    got = np.column_stack([state[f] for f in STATE_FIELDS])
-    # Doubles on the wire: the encoding's precision is the simulation's.
-    np.testing.assert_array_equal(got, np.array(states))
-    np.testing.assert_array_equal(state["e_z"], state["z_ref"] - state["z"])
+    # Doubles on the wire: the encoding's precision is the simulation's, so every comparison is exact.
+    np.testing.assert_array_equal(np.column_stack([state[f] for f in STATE_FIELDS]), np.array(states))
+    ref = np.array(references)
+    np.testing.assert_array_equal(np.column_stack([state[f] for f in ("x_ref", "y_ref", "z_ref")]), ref[:, :3])
+    np.testing.assert_array_equal(state["psi_d"], ref[:, 9])
+    for k, axis in enumerate("xyz"):
+        np.testing.assert_array_equal(state[f"e_{axis}"], ref[:, k] - np.array(states)[:, k])
+    # The reset row has no input, wind or reward yet; every stepped row has the env's own.
+    np.testing.assert_array_equal(np.column_stack([state[f"u{k}"] for k in range(3, 7)])[1:], np.array(inputs)[1:])
+    np.testing.assert_array_equal(np.column_stack([state[f"wind_{a}"] for a in "xyz"])[1:], np.array(winds)[1:])
+    np.testing.assert_array_equal(state["sim_time"], np.array(times))
+    for name in REWARDS:
+        np.testing.assert_array_equal(state[f"reward_{name}"][1:], [t[name] for t in terms[1:]])
+    # The expert's internals: the residual mode's AF-PD-SMC gains and surfaces are logged (and not constant).
+    assert np.all(state["kp_z"][1:] > 0) and np.ptp(state["s_z"][1:]) > 0
     tf = data["/tf"]
     body = tf["child_frame_id"] == "body"
     np.testing.assert_array_equal(tf["translation.x"][body], np.array(states)[:, 0])
+    np.testing.assert_array_equal(tf["translation.x"][~body], ref[:, 0])
     assert set(tf["parent_frame_id"]) == {"world"}
+
+
+def test_make_vec_serves_the_recorded_env_live_beside_the_file(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    path = tmp_path / "vec.mcap"
+    envs = gym.make_vec(
+        "quadgym/Track-v0", num_envs=3, max_episode_steps=30, record={"mcap": path, "foxglove_ws": "127.0.0.1:0"}
+    )
+    envs.reset(seed=0)
+    for _ in range(40):
+        envs.step(np.zeros((3, 4), dtype=np.float32))
+    envs.close()
+    state = read_mcap(path)["/quadgym/state"]
+    # Env 0 streamed: its reset row and 30 steps, then the reset step (NEXT_STEP) and 9 more steps.
+    assert list(np.unique(state["episode"], return_counts=True)[1]) == [31, 10]
 
 
 def _subscribe_and_collect(port: int, topics: set[str], stop: threading.Event, out: dict[str, Any]) -> None:
