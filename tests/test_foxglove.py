@@ -255,3 +255,21 @@ def test_the_metadata_and_attachments_survive_the_move_to_the_sdk(tmp_path) -> N
         reader = make_reader(fh)
         (attachment,) = list(reader.iter_attachments())
     assert attachment.name == "episode-0/scenario.toml" and b"[params]" in attachment.data
+
+
+def test_read_mcap_still_reads_the_json_files_of_earlier_versions(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    from mcap.writer import Writer
+
+    path = tmp_path / "old.mcap"
+    with path.open("wb") as fh:
+        w = Writer(fh)
+        w.start()
+        schema = w.register_schema(name="quadgym.State", encoding="jsonschema", data=b"{}")
+        channel = w.register_channel(topic="/quadgym/state", message_encoding="json", schema_id=schema)
+        for step in range(3):
+            msg = json.dumps({"episode": 0.0, "step": float(step), "x": 0.5 * step}).encode()
+            w.add_message(channel_id=channel, log_time=step, data=msg, publish_time=step)
+        w.finish()
+    state = read_mcap(path)["/quadgym/state"]
+    np.testing.assert_array_equal(state["x"], [0.0, 0.5, 1.0])
+    assert list(state["schema"]) == ["quadgym.State"] * 3
