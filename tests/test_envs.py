@@ -153,7 +153,7 @@ def test_step_before_reset_raises() -> None:
     [
         ({"bogus": 1}, "allowed: action_delay, action_history, action_mode"),
         ({"action_mode": "torques"}, "action_mode: unknown variant `torques`, expected one of `thrust_accel`"),
-        ({"model": "quantum"}, "model: unknown variant `quantum`, expected `reduced` or `full`"),
+        ({"model": "quantum"}, "model: unknown variant `quantum`, expected one of `reduced`, `full`, `rigid_body`"),
         ({"position_noise": 0.1}, "renamed start_position_spread"),
         ({"scenario_seed": -1}, "scenario_seed"),
         ({"action_mode": "rotor_speeds"}, "rotor-speeds needs model"),

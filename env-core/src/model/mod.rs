@@ -67,7 +67,7 @@ pub enum ModelConfig {
 }
 
 impl ModelConfig {
-    /// Short name: `reduced` or `full`.
+    /// Short name: `reduced`, `full` or `rigid-body`.
     pub fn name(&self) -> &'static str {
         match self {
             Self::Reduced => "reduced",
