@@ -598,13 +598,6 @@ impl FoxgloveSink {
         self.ws_addr
     }
 
-    /// The live clients connected now.
-    pub fn ws_clients(&self) -> usize {
-        self.ws
-            .as_ref()
-            .map_or(0, WebSocketServerHandle::client_count)
-    }
-
     /// Waits up to `wait_for_client_secs` for a live client to subscribe to every channel.
     fn wait_for_client(&self) {
         let started = std::time::Instant::now();

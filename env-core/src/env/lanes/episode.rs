@@ -161,7 +161,7 @@ impl<const L: usize> Block<L> {
             .resize(action_delay, [0.0; super::MAX_ACTION]);
         lane.delay.fresh = true;
         let sensor = &c.sensor;
-        if sensor.any() {
+        if shared.sensor_on {
             use rand_distr::{Distribution, StandardNormal};
             // Its own stream: the noise never shifts the env's other draws.
             let mut noise = ChaCha8Rng::seed_from_u64(episode_seed ^ 0x5e45_0e5e_0b1a_5ed5);

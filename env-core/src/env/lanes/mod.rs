@@ -75,6 +75,8 @@ pub struct Shared {
     pub simd: SimdLevel,
     /// The reference sample of a reference that depends neither on time nor on the seed (hover).
     pub constant_reference: Option<RefSample>,
+    /// The sensor model is on (decided once: the step asks every time).
+    pub sensor_on: bool,
 }
 
 impl Shared {
@@ -98,6 +100,7 @@ impl Shared {
                 }
                 _ => None,
             },
+            sensor_on: config.sensor.any(),
             source,
             config,
         };
@@ -501,7 +504,7 @@ impl<const L: usize> Block<L> {
     fn write_observations(&mut self, shared: &Shared, write: &[bool; L]) {
         let a = shared.action_size();
         let measured;
-        let y = if shared.config.sensor.any() {
+        let y = if shared.sensor_on {
             measured = self.measure(shared, write);
             &measured
         } else {
