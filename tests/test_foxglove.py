@@ -7,6 +7,7 @@ import base64
 import json
 import socket
 import struct
+import subprocess
 import threading
 import time
 import warnings
@@ -273,3 +274,26 @@ def test_read_mcap_still_reads_the_json_files_of_earlier_versions(tmp_path) -> N
     state = read_mcap(path)["/quadgym/state"]
     np.testing.assert_array_equal(state["x"], [0.0, 0.5, 1.0])
     assert list(state["schema"]) == ["quadgym.State"] * 3
+
+
+def test_the_benchmark_on_a_full_disk_prints_one_error_and_keeps_every_rrd_episode(binaries, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    # The failing file must not cost the other sink any episode, including the one being written when it failed.
+    done = subprocess.run(
+        [
+            binaries["bench"],
+            "--no-plots",
+            "--out",
+            str(tmp_path),
+            "--mcap",
+            "/dev/full",
+            "--rrd",
+            str(tmp_path / "ok.rrd"),
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert done.returncode == 0, done.stderr
+    errors = [line for line in done.stderr.splitlines() if line.startswith("quadgym-bench: error:")]
+    assert len(errors) == 1 and "/dev/full" in errors[0]
+    assert "recorded 8 episodes into" in done.stderr
+    assert len(read_rrd(tmp_path / "ok.rrd")) == 8

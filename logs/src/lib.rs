@@ -472,10 +472,12 @@ impl Recorder {
     /// # Errors
     /// The first sink error found; that sink is then closed.
     pub fn begin_episode(&mut self, meta: &EpisodeMeta, hover_thrust_n: f64) -> Result<()> {
-        self.reap()?;
-        self.dispatch()?;
+        // A failed sink is reported, but never keeps the others from their share of the episode.
+        let found = self.reap();
+        let sent = self.dispatch();
         let meta = Arc::new(meta.clone());
-        self.broadcast(|| Command::Begin(Arc::clone(&meta), hover_thrust_n))
+        let begun = self.broadcast(|| Command::Begin(Arc::clone(&meta), hover_thrust_n));
+        found.and(sent).and(begun)
     }
 
     /// Records `r` if its step falls on the logging rate. The sinks write it on their threads.
@@ -488,8 +490,8 @@ impl Recorder {
         }
         self.batch.push(*r);
         if self.batch.len() >= BATCH {
-            self.reap()?;
-            self.dispatch()?;
+            let found = self.reap();
+            return found.and(self.dispatch());
         }
         Ok(())
     }
@@ -499,8 +501,7 @@ impl Recorder {
     /// # Errors
     /// The first sink error found; that sink is then closed.
     pub fn end_episode(&mut self) -> Result<()> {
-        self.dispatch()?;
-        let mut first = Ok(());
+        let mut first = self.dispatch();
         self.workers.retain(|w| match w.round_trip(Command::End) {
             Ok(()) => true,
             Err(e) => {
@@ -544,11 +545,14 @@ impl Recorder {
         hover_thrust_n: f64,
         records: &[StepRecord],
     ) -> Result<()> {
-        self.begin_episode(meta, hover_thrust_n)?;
+        // Every step goes to the sinks still open, whatever one of them reported.
+        let mut first = self.begin_episode(meta, hover_thrust_n);
         for r in records {
-            self.record(r)?;
+            let result = self.record(r);
+            first = first.and(result);
         }
-        self.end_episode()
+        let ended = self.end_episode();
+        first.and(ended)
     }
 }
 

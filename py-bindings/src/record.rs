@@ -195,8 +195,10 @@ impl Feed {
                     open.begun = true;
                     result = self.recorder.begin_episode(&open.meta, open.hover_thrust_n);
                 }
+                // Every step goes to the sinks still open, whatever one of them reported.
                 for r in open.records.drain(..) {
-                    result = result.and_then(|()| self.recorder.record(&r));
+                    let recorded = self.recorder.record(&r);
+                    result = result.and(recorded);
                 }
             }
         }
