@@ -131,7 +131,10 @@ impl ExpertSource for PaperExperts {
         nominal: &QuadrotorParams,
         settings: &ExpertSettings,
     ) -> quadgym_env_core::Result<Box<dyn Expert>> {
-        let nominal = NominalModel::from_params(nominal);
+        let nominal = NominalModel {
+            yaw_aware_tilt: settings.yaw_aware_tilt,
+            ..NominalModel::from_params(nominal)
+        };
         let pd = PdSmcConfig {
             gain_spread: settings.gain_spread,
             nominal: nominal.clone(),

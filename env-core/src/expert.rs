@@ -129,11 +129,20 @@ pub struct ExpertSettings {
     /// Relative spread of the PD-SMC experts' a / b / c gains, in [0, 1): 0.02 reproduces the paper's
     /// 51/50/49. Default 0.02.
     pub gain_spread: f64,
+    /// The tilt law works in the yaw frame: the horizontal demand is rotated by −ψ before θ_d and φ_d are
+    /// taken from it. The paper's law (Eq. 23-24) ignores the yaw, which its model (Eq. 2-3) allows; the
+    /// rigid-body model couples yaw into translation, and at the paper's ψ = π/3 every expert diverges
+    /// without this. Default false (the paper).
+    #[serde(default)]
+    pub yaw_aware_tilt: bool,
 }
 
 impl Default for ExpertSettings {
     fn default() -> Self {
-        Self { gain_spread: 0.02 }
+        Self {
+            gain_spread: 0.02,
+            yaw_aware_tilt: false,
+        }
     }
 }
 

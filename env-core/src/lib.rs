@@ -78,7 +78,7 @@ pub use batch::{
 };
 pub use env::{
     ActionMode, ActionScaling, AutoresetMode, DelaySteps, Delays, EnvConfig, EnvProbe, EnvSnapshot,
-    QuadEnv, Randomisation, SensorModel, StepResult, VecOutput, VecQuadEnv,
+    QuadEnv, Randomisation, SensorModel, StepResult, VecOutput, VecQuadEnv, VehicleBlend,
 };
 pub use error::{Error, Result};
 pub use expert::{Expert, ExpertRole, ExpertSettings, ExpertSource, NoExperts};

@@ -17,6 +17,7 @@
 //! | `hover` | `quadgym/Hover-v0` | start spread 0.2 m, 0.2 m/s, 0.1 rad |
 //! | `track` | `quadgym/Track-v0` | random reference, Dryden wind, 20 s, mass in [1.2, 1.8] kg, drag ×[0.5, 2], start spread 0.05 m |
 //! | `paper-arc` | `quadgym/PaperArc-v0` | the paper's arc, 60 s, wind `paper-a` (`scenario = "b"`: `paper-b`), start at rest at the origin |
+//! | `robust` | `quadgym/Robust-v0` | rigid body, `rotor_speeds`, vehicles from the Crazyflie to the paper's, their inertia, thrust and torque factors, motor lag and drag perturbed, delays 0-3, sensor noise and gyro bias, light Dryden wind, random reference, 4 past actions and the hover thrust fraction observed (see [`EnvOptions::preset`]) |
 
 use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
@@ -34,7 +35,7 @@ use crate::{
 };
 
 /// The presets, by name.
-pub const PRESETS: [&str; 4] = ["custom", "hover", "track", "paper-arc"];
+pub const PRESETS: [&str; 5] = ["custom", "hover", "track", "paper-arc", "robust"];
 
 /// Options that were renamed, with their new names: an old name is an error that says what to write instead.
 pub const RENAMED: [(&str, &str); 3] = [
@@ -92,7 +93,7 @@ pub struct EnvOptions {
     pub model: ModelName,
     /// Motor time constant of the full model, s. Default 0 (no lag).
     pub motor_time_constant: f64,
-    /// `"paper"` (default), `"os4"`, or a table of `QuadrotorParams` fields over the paper preset.
+    /// `"paper"` (default), `"os4"`, `"crazyflie"`, or a table of `QuadrotorParams` fields over the paper preset.
     pub params: Value,
     /// Physics step, s, in (0, 0.1]. Default 0.001.
     pub physics_dt: f64,
@@ -155,6 +156,15 @@ pub struct EnvOptions {
     pub max_rotor_speed_scale_range: Option<[f64; 2]>,
     /// Full model: (low, high) s, the motor time constant drawn per episode. Default none.
     pub motor_time_constant_range: Option<[f64; 2]>,
+    /// Full model: `{"toward": <params>, "fraction_range": [low, high]}`, the vehicle drawn per episode between
+    /// `params` and `toward` (a preset name or a table, like `params`). Default none.
+    pub vehicle_blend: Option<Value>,
+    /// End the observation with the plant's hover thrust as a fraction of its full rotor thrust, m g / (4 b
+    /// Ω_max²). Default false.
+    pub observe_hover_thrust: bool,
+    /// The experts rotate the horizontal demand into the yaw frame before the tilt law (needed on the rigid
+    /// body away from ψ = 0); off reproduces the paper, whose law ignores the yaw. Default false.
+    pub yaw_aware_tilt: bool,
 }
 
 impl Default for EnvOptions {
@@ -193,13 +203,16 @@ impl Default for EnvOptions {
             torque_factor_scale_range: None,
             max_rotor_speed_scale_range: None,
             motor_time_constant_range: None,
+            vehicle_blend: None,
+            observe_hover_thrust: false,
+            yaw_aware_tilt: false,
         }
     }
 }
 
 /// One line of documentation per option, in the order of [`EnvOptions`] (a test checks that every field has
 /// one); `help(quadgym.QuadgymEnv)` shows them with the defaults.
-pub const OPTION_DOCS: [(&str, &str); 33] = [
+pub const OPTION_DOCS: [(&str, &str); 36] = [
     (
         "model",
         "\"reduced\" (the paper's model), \"full\" (the paper's Eq. 1 with rotors) or \"rigid_body\" (quaternion rigid body with rotors)",
@@ -210,7 +223,7 @@ pub const OPTION_DOCS: [(&str, &str); 33] = [
     ),
     (
         "params",
-        "\"paper\", \"os4\", or a dict of QuadrotorParams fields over the paper preset",
+        "\"paper\", \"os4\", \"crazyflie\" (Förster 2015), or a dict of QuadrotorParams fields over the paper preset",
     ),
     ("physics_dt", "physics step, s, in (0, 0.1]; RK4"),
     (
@@ -320,6 +333,18 @@ pub const OPTION_DOCS: [(&str, &str); 33] = [
         "scenario_seed",
         "seed of the wind and reference when they are not drawn per episode",
     ),
+    (
+        "vehicle_blend",
+        "dict(toward=<params>, fraction_range=(low, high)): the vehicle drawn per episode between params and toward (geometrically)",
+    ),
+    (
+        "observe_hover_thrust",
+        "end the observation with the plant's hover thrust over its full rotor thrust, m g / (4 b Ω_max²)",
+    ),
+    (
+        "yaw_aware_tilt",
+        "the experts' tilt law works in the yaw frame (needed on the rigid body away from ψ = 0; off = the paper)",
+    ),
 ];
 
 impl EnvOptions {
@@ -353,6 +378,7 @@ impl EnvOptions {
                 start_at_reference: false,
                 ..base
             },
+            "robust" => Self::robust(),
             other => {
                 return Err(Error::InvalidOption {
                     key: "preset".into(),
@@ -360,6 +386,61 @@ impl EnvOptions {
                 });
             }
         })
+    }
+
+    /// The `robust` preset (`quadgym/Robust-v0`), for policies meant to fly real vehicles. Over the defaults:
+    ///
+    /// - the rigid-body model in `rotor_speeds` mode (each rotor's speed around its vehicle's hover speed);
+    /// - the vehicle drawn per episode from the Crazyflie 2.0 (`params = "crazyflie"`) to the paper's 1.5 kg
+    ///   vehicle (`vehicle_blend`, fraction in [0, 1]), then perturbed without the experts being told: inertia
+    ///   ×[0.8, 1.2] per axis, thrust factor ×[0.9, 1.1], torque factor ×[0.8, 1.2], drag ×[0.5, 2], motor time
+    ///   constant in [0.01, 0.04] s \[E\];
+    /// - action and observation delays each drawn from 0..=3 control steps (0-30 ms at 100 Hz);
+    /// - sensor noise 5 mm, 0.02 m/s, 0.01 rad, 0.02 rad/s (white), biases 1 cm, 0.01 rad, 0.01 rad/s per
+    ///   episode, a rate bias walk of 0.005 rad/s/√s \[E\] (a motion-capture position and an IMU attitude);
+    /// - Dryden wind at W20 = 3 m/s with a force coefficient of 0.006 N·s²/m² (½ρ C_d A for a Crazyflie-sized
+    ///   frontal area of 0.01 m², so the heavier vehicles feel relatively less) \[E\];
+    /// - the random smooth reference, 10 s episodes, start spread 0.05 m;
+    /// - the last 4 actions and the hover thrust fraction in the observation; the experts' tilt law in the yaw
+    ///   frame (`yaw_aware_tilt`), since the rigid body couples yaw into translation.
+    pub fn robust() -> Self {
+        Self {
+            model: ModelName::RigidBody,
+            action_mode: ActionModeName::RotorSpeeds,
+            params: Value::from("crazyflie"),
+            vehicle_blend: Some(
+                serde_json::json!({"toward": "paper", "fraction_range": [0.0, 1.0]}),
+            ),
+            inertia_scale_range: Some([0.8, 1.2]),
+            thrust_factor_scale_range: Some([0.9, 1.1]),
+            torque_factor_scale_range: Some([0.8, 1.2]),
+            drag_scale_range: Some([0.5, 2.0]),
+            motor_time_constant_range: Some([0.01, 0.04]),
+            action_delay: DelaySteps::Range([0, 3]),
+            observation_delay: DelaySteps::Range([0, 3]),
+            sensor: SensorModel {
+                position_noise_std_m: 0.005,
+                velocity_noise_std_mps: 0.02,
+                attitude_noise_std_rad: 0.01,
+                rate_noise_std_radps: 0.02,
+                position_bias_std_m: 0.01,
+                attitude_bias_std_rad: 0.01,
+                rate_bias_std_radps: 0.01,
+                rate_bias_walk_radps_per_sqrt_s: 0.005,
+            },
+            wind: Value::from("dryden"),
+            dryden: Some(DrydenConfig {
+                wind_speed_at_6m_mps: 3.0,
+                force_coefficient_n_s2_per_m2: 0.006,
+                ..DrydenConfig::default()
+            }),
+            reference: Value::from("random"),
+            start_position_spread: 0.05,
+            action_history: 4,
+            observe_hover_thrust: true,
+            yaw_aware_tilt: true,
+            ..Self::default()
+        }
     }
 
     /// The config these options describe, validated; `name` is the scenario's name.
@@ -399,7 +480,14 @@ impl EnvOptions {
             || wind.iter().any(|w| matches!(w, WindConfig::Dryden(_)));
         let expert = ExpertSettings {
             gain_spread: self.gain_spread,
+            yaw_aware_tilt: self.yaw_aware_tilt,
         };
+        let vehicle_blend = self
+            .vehicle_blend
+            .as_ref()
+            .filter(|v| !v.is_null())
+            .map(resolve_vehicle_blend)
+            .transpose()?;
         let config = EnvConfig {
             scenario: Scenario {
                 name: name.into(),
@@ -421,6 +509,7 @@ impl EnvOptions {
                 max_tilt_rad: self.max_tilt,
                 max_position_error_m: self.max_position_error,
                 action_history: self.action_history,
+                observe_hover_thrust: self.observe_hover_thrust,
                 ..TaskConfig::default()
             },
             action_mode: self.action_mode.into(),
@@ -438,6 +527,7 @@ impl EnvOptions {
                 torque_factor_scale_range: self.torque_factor_scale_range,
                 max_rotor_speed_scale_range: self.max_rotor_speed_scale_range,
                 motor_time_constant_range_secs: self.motor_time_constant_range,
+                vehicle_blend,
             },
             start_at_reference: self.start_at_reference,
             expert,
@@ -455,7 +545,9 @@ impl EnvOptions {
 /// The option key behind a config field path, for errors.
 fn option_key(field: &str) -> String {
     // Fields whose option has another name; any other field is its own option name.
-    const RENAMED_FIELDS: [(&str, &str); 22] = [
+    const RENAMED_FIELDS: [(&str, &str); 24] = [
+        ("task.observe_hover_thrust", "observe_hover_thrust"),
+        ("expert.yaw_aware_tilt", "yaw_aware_tilt"),
         ("randomisation.inertia_scale_range", "inertia_scale_range"),
         (
             "randomisation.arm_length_scale_range",
@@ -511,6 +603,11 @@ fn option_key(field: &str) -> String {
     }
     if field.starts_with("params.") {
         return field.into();
+    }
+    if let Some(rest) = field.strip_prefix("randomisation.")
+        && rest.starts_with("vehicle_blend")
+    {
+        return rest.into();
     }
     if field.starts_with("wind") {
         return "wind".into();
@@ -568,17 +665,59 @@ fn choice_error(key: &str, value: &Value, allowed: &[&str], or: &str) -> Error {
 }
 
 fn resolve_params(value: &Value) -> Result<QuadrotorParams> {
+    resolve_params_at("params", value)
+}
+
+fn resolve_params_at(key: &str, value: &Value) -> Result<QuadrotorParams> {
     match value {
-        Value::String(s) if s == "paper" => Ok(QuadrotorParams::paper()),
-        Value::String(s) if s == "os4" => Ok(QuadrotorParams::os4()),
-        Value::Object(_) => typed("params", value),
+        Value::String(s) => QuadrotorParams::preset(s).ok_or_else(|| {
+            choice_error(
+                key,
+                value,
+                &QuadrotorParams::PRESETS,
+                ", or a dict of QuadrotorParams fields",
+            )
+        }),
+        Value::Object(_) => typed(key, value),
         other => Err(choice_error(
-            "params",
+            key,
             other,
-            &["paper", "os4"],
+            &QuadrotorParams::PRESETS,
             ", or a dict of QuadrotorParams fields",
         )),
     }
+}
+
+/// `{"toward": <params>, "fraction_range": [low, high]}` (both required).
+fn resolve_vehicle_blend(value: &Value) -> Result<crate::env::VehicleBlend> {
+    let bad = |message: String| Error::InvalidOption {
+        key: "vehicle_blend".into(),
+        message,
+    };
+    let Value::Object(map) = value else {
+        return Err(bad(format!(
+            "invalid vehicle_blend={value}; expected dict(toward=<params>, fraction_range=(low, high))"
+        )));
+    };
+    if let Some(k) = map
+        .keys()
+        .find(|k| *k != "toward" && *k != "fraction_range")
+    {
+        return Err(Error::InvalidOption {
+            key: format!("vehicle_blend.{k}"),
+            message: format!("unknown key vehicle_blend.{k}; allowed: toward, fraction_range"),
+        });
+    }
+    let toward = map
+        .get("toward")
+        .ok_or_else(|| bad("vehicle_blend needs toward (a params preset name or dict)".into()))?;
+    let range = map.get("fraction_range").ok_or_else(|| {
+        bad("vehicle_blend needs fraction_range = (low, high) within [0, 1]".into())
+    })?;
+    Ok(crate::env::VehicleBlend {
+        toward: resolve_params_at("vehicle_blend.toward", toward)?,
+        fraction_range: typed("vehicle_blend.fraction_range", range)?,
+    })
 }
 
 fn resolve_reference(value: &Value, episode_secs: f64) -> Result<ReferenceConfig> {

@@ -82,6 +82,116 @@ impl QuadrotorParams {
         }
     }
 
+    /// The Crazyflie 2.0 nano quadrotor (27 g), from the published system identification of J. Förster, "System
+    /// Identification of the Crazyflie 2.0 Nano Quadrocopter", BSc thesis, IDSC, ETH Zurich, 2015
+    /// (IDSC-RD-MDH-04) \[S\]:
+    /// - inertia: the principal moments of Förster's inertia tensor, (16.571 710, 16.655 602, 29.261 652)e-6
+    ///   kg·m² (the products of inertia, under 2e-6, are dropped: this model's inertia is diagonal);
+    /// - thrust and drag-torque factors: 3.16e-10 N/rpm² and 7.94e-12 N·m/rpm², converted to rad/s
+    ///   (× (30/π)²), as rounded in the `cf2x` model of gym-pybullet-drones;
+    /// - highest rotor speed: the thesis's PWM-to-rpm fit, rpm = 0.2685 PWM + 4070.3, at full PWM (65 535):
+    ///   21 666 rpm, a thrust-to-weight ratio of 2.24;
+    /// - translational drag: the thesis's rotor-speed-proportional drag (9.1785e-7 kg/rad in x and y,
+    ///   10.311e-7 in z) linearised at the hover rotor speed (sum of the four speeds 6 065 rad/s);
+    /// - mass 27 g (Bitcraze's figure with the battery), arm 46 mm (centre to motor).
+    ///
+    /// The rotor layout is this model's `+` allocation (rotor 1 on body +x): the Crazyflie flies in `×`, which
+    /// changes only the mixer, not the rigid body. The collective thrust limit is the rotors' capacity.
+    pub fn crazyflie() -> Self {
+        const PER_RPM2_TO_PER_RADPS2: f64 =
+            (30.0 / std::f64::consts::PI) * (30.0 / std::f64::consts::PI);
+        const MAX_ROTOR_SPEED_RPM: f64 = 0.2685 * 65_535.0 + 4070.3;
+        let thrust_factor_n_s2 = 3.16e-10 * PER_RPM2_TO_PER_RADPS2;
+        let max_rotor_speed_radps = MAX_ROTOR_SPEED_RPM / (30.0 / std::f64::consts::PI);
+        let mass_kg = 0.027;
+        let gravity_mps2 = 9.81;
+        let hover_rotor_sum_radps =
+            4.0 * (mass_kg * gravity_mps2 / (4.0 * thrust_factor_n_s2)).sqrt();
+        Self {
+            mass_kg,
+            gravity_mps2,
+            arm_length_m: 0.046,
+            inertia_kg_m2: [16.571_710e-6, 16.655_602e-6, 29.261_652e-6],
+            thrust_factor_n_s2,
+            drag_torque_factor_n_m_s2: 7.94e-12 * PER_RPM2_TO_PER_RADPS2,
+            rotor_inertia_kg_m2: 0.0,
+            translational_drag_n_s_per_m: [
+                9.1785e-7 * hover_rotor_sum_radps,
+                9.1785e-7 * hover_rotor_sum_radps,
+                10.311e-7 * hover_rotor_sum_radps,
+            ],
+            min_thrust_n: 0.0,
+            max_thrust_n: Some(
+                4.0 * thrust_factor_n_s2 * max_rotor_speed_radps * max_rotor_speed_radps,
+            ),
+            max_tilt_rad: 0.5,
+            min_rotor_speed_radps: 0.0,
+            max_rotor_speed_radps,
+        }
+    }
+
+    /// The preset of `name`: `"paper"`, `"os4"` or `"crazyflie"`; `None` for another name.
+    pub fn preset(name: &str) -> Option<Self> {
+        match name {
+            "paper" => Some(Self::paper()),
+            "os4" => Some(Self::os4()),
+            "crazyflie" => Some(Self::crazyflie()),
+            _ => None,
+        }
+    }
+
+    /// The names [`Self::preset`] knows.
+    pub const PRESETS: [&'static str; 3] = ["paper", "os4", "crazyflie"];
+
+    /// A vehicle `fraction` of the way from `self` (0) to `other` (1), for randomising across vehicle sizes.
+    ///
+    /// The size-like quantities (mass, arm, inertia, thrust and torque factors, highest rotor speed and thrust
+    /// limit) are interpolated geometrically, `a^(1−f) b^f`, since they span orders of magnitude between a 27 g
+    /// and a 1.5 kg vehicle (and products of them, such as the thrust-to-weight ratio, then interpolate the same
+    /// way); the rest (gravity, drag, rotor inertia, the lower limits, the tilt limit) linearly.
+    #[must_use]
+    pub fn blend(&self, other: &Self, fraction: f64) -> Self {
+        let f = fraction;
+        let geo = |a: f64, b: f64| a.powf(1.0 - f) * b.powf(f);
+        let lin = |a: f64, b: f64| a + (b - a) * f;
+        Self {
+            mass_kg: geo(self.mass_kg, other.mass_kg),
+            gravity_mps2: lin(self.gravity_mps2, other.gravity_mps2),
+            arm_length_m: geo(self.arm_length_m, other.arm_length_m),
+            inertia_kg_m2: std::array::from_fn(|i| {
+                geo(self.inertia_kg_m2[i], other.inertia_kg_m2[i])
+            }),
+            thrust_factor_n_s2: geo(self.thrust_factor_n_s2, other.thrust_factor_n_s2),
+            drag_torque_factor_n_m_s2: geo(
+                self.drag_torque_factor_n_m_s2,
+                other.drag_torque_factor_n_m_s2,
+            ),
+            rotor_inertia_kg_m2: lin(self.rotor_inertia_kg_m2, other.rotor_inertia_kg_m2),
+            translational_drag_n_s_per_m: std::array::from_fn(|i| {
+                lin(
+                    self.translational_drag_n_s_per_m[i],
+                    other.translational_drag_n_s_per_m[i],
+                )
+            }),
+            min_thrust_n: lin(self.min_thrust_n, other.min_thrust_n),
+            max_thrust_n: Some(geo(self.max_thrust_limit_n(), other.max_thrust_limit_n())),
+            max_tilt_rad: lin(self.max_tilt_rad, other.max_tilt_rad),
+            min_rotor_speed_radps: lin(self.min_rotor_speed_radps, other.min_rotor_speed_radps),
+            max_rotor_speed_radps: geo(self.max_rotor_speed_radps, other.max_rotor_speed_radps),
+        }
+    }
+
+    /// Thrust-to-weight ratio at the highest rotor speed: `4 b Ω_max² / (m g)`.
+    pub fn thrust_to_weight(&self) -> f64 {
+        4.0 * self.thrust_factor_n_s2 * self.max_rotor_speed_radps.powi(2) / self.hover_thrust_n()
+    }
+
+    /// Hover thrust as a fraction of the rotors' full thrust, `m g / (4 b Ω_max²)` (the inverse of
+    /// [`Self::thrust_to_weight`]), in (0, 1] for a vehicle that can hover.
+    pub fn hover_thrust_fraction(&self) -> f64 {
+        self.thrust_to_weight().recip()
+    }
+
     /// The paper preset with another mass (for the 1.0 / 2.0 kg robustness runs).
     #[must_use]
     pub fn with_mass(mut self, mass_kg: f64) -> Self {
@@ -233,6 +343,50 @@ mod tests {
     fn presets_are_valid() {
         QuadrotorParams::paper().validate().unwrap();
         QuadrotorParams::os4().validate().unwrap();
+    }
+
+    #[test]
+    fn the_crazyflie_preset_has_its_published_figures() {
+        let p = QuadrotorParams::crazyflie();
+        p.validate().unwrap();
+        let rpm = 30.0 / std::f64::consts::PI;
+        // Hover: sqrt(m g / (4 kf)) with kf = 3.16e-10 N/rpm²: 14 476 rpm (gym-pybullet-drones' HOVER_RPM).
+        let hover_rpm = p.hover_rotor_speed_radps() * rpm;
+        assert!((hover_rpm - 14_476.0).abs() < 1.0, "hover {hover_rpm} rpm");
+        // 4 kf (21 666 rpm)² / (m g) = 2.24 (the cf2x model's stated thrust-to-weight ratio is 2.25).
+        assert!(
+            (p.thrust_to_weight() - 2.240).abs() < 1e-3,
+            "T/W {}",
+            p.thrust_to_weight()
+        );
+        assert!((p.hover_thrust_fraction() * p.thrust_to_weight() - 1.0).abs() < 1e-12);
+        // Yaw torque of one rotor at hover: km (14 476 rpm)² = 1.664e-3 N·m, a torque-to-thrust ratio of 25 mm.
+        let yaw_torque = p.drag_torque_factor_n_m_s2 * p.hover_rotor_speed_radps().powi(2);
+        assert!(
+            (yaw_torque - 1.664e-3).abs() < 1e-6,
+            "yaw torque {yaw_torque}"
+        );
+        let ratio = p.drag_torque_factor_n_m_s2 / p.thrust_factor_n_s2;
+        assert!((ratio - 0.025_13).abs() < 1e-5, "d/b {ratio}");
+        assert!((p.max_thrust_limit_n() - p.thrust_to_weight() * p.hover_thrust_n()).abs() < 1e-12);
+        assert_eq!(QuadrotorParams::preset("crazyflie"), Some(p));
+        assert_eq!(QuadrotorParams::preset("nope"), None);
+    }
+
+    #[test]
+    fn a_blend_runs_geometrically_from_one_vehicle_to_the_other() {
+        let (a, b) = (QuadrotorParams::crazyflie(), QuadrotorParams::paper());
+        let at = |f: f64| a.blend(&b, f);
+        assert!((at(0.0).mass_kg - a.mass_kg).abs() < 1e-15);
+        assert!((at(1.0).mass_kg - b.mass_kg).abs() < 1e-12);
+        let half = at(0.5);
+        half.validate().unwrap();
+        assert!((half.mass_kg - (a.mass_kg * b.mass_kg).sqrt()).abs() < 1e-12);
+        let tw = (a.thrust_to_weight() * b.thrust_to_weight()).sqrt();
+        assert!((half.thrust_to_weight() - tw).abs() < 1e-9 * tw);
+        for f in [0.0, 0.1, 0.37, 0.5, 0.9, 1.0] {
+            at(f).validate().unwrap();
+        }
     }
 
     #[test]

@@ -81,6 +81,10 @@ pub struct TaskConfig {
     /// The policy's last k actions at the end of the observation, newest first (zeros before the episode's
     /// first actions), in 1..=[`MAX_ACTION_HISTORY`]. Default 1: the previous action only.
     pub action_history: usize,
+    /// End the observation with the plant's hover thrust as a fraction of its full rotor thrust,
+    /// m g / (4 b Ω_max²) of the episode's plant as drawn, in (0, 1] (a model with rotors only). Default false.
+    #[serde(default)]
+    pub observe_hover_thrust: bool,
 }
 
 /// Most actions an observation can hold.
@@ -96,6 +100,7 @@ impl Default for TaskConfig {
             max_tilt_rad: 1.2,
             max_position_error_m: 5.0,
             action_history: 1,
+            observe_hover_thrust: false,
         }
     }
 }
@@ -103,7 +108,9 @@ impl Default for TaskConfig {
 impl TaskConfig {
     /// Observation length for an action of size `action_size`.
     pub fn observation_size(&self, action_size: usize) -> usize {
-        15 + 3 * self.lookahead_steps + self.action_history.max(1) * action_size
+        15 + 3 * self.lookahead_steps
+            + self.action_history.max(1) * action_size
+            + usize::from(self.observe_hover_thrust)
     }
 
     /// Lower and upper observation bounds.
@@ -113,10 +120,15 @@ impl TaskConfig {
         for v in &mut high[6..12] {
             *v = 1.0;
         }
-        for v in &mut high[n - self.action_history.max(1) * action_size..] {
+        let actions_end = n - usize::from(self.observe_hover_thrust);
+        for v in &mut high[actions_end - self.action_history.max(1) * action_size..] {
             *v = 1.0;
         }
-        (high.iter().map(|v| -v).collect(), high)
+        let mut low: Vec<f32> = high.iter().map(|v| -v).collect();
+        if self.observe_hover_thrust {
+            low[n - 1] = 0.0;
+        }
+        (low, high)
     }
 }
 

@@ -44,7 +44,7 @@ fn within(v: f64, nominal: f64, [lo, hi]: [f64; 2]) -> bool {
 fn every_drawn_parameter_stays_in_its_range_and_repeats_per_seed() {
     let c = config();
     let nominal = QuadrotorParams::default();
-    let r = c.randomisation;
+    let r = c.randomisation.clone();
     let mut e = QuadEnv::new(c.clone(), Arc::new(NoExperts)).unwrap();
     let mut taus = Vec::new();
     for seed in 0..50 {

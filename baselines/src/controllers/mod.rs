@@ -5,7 +5,8 @@
 //! 1. altitude: ν_z from the channel law, then `u3 = m (ν_z + g + a3 ż) / max(cosθ cosφ, 0.5)`, clamped to the
 //!    thrust limits (a_i = K_i / m is the *known* drag; the wind stays unknown);
 //! 2. position: ν_x, ν_y from the channel law plus the drag terms a1 ẋ, a2 ẏ, then
-//!    `θ_d = −asin(clamp(m ν_x / u3, ±sin 0.5))` and `φ_d = asin(clamp(m ν_y / (u3 cos θ_d), ±sin 0.5))`;
+//!    `θ_d = −asin(clamp(m ν_x / u3, ±sin 0.5))` and `φ_d = asin(clamp(m ν_y / (u3 cos θ_d), ±sin 0.5))`
+//!    (with [`NominalModel::yaw_aware_tilt`], (ν_x, ν_y) is first rotated by −ψ into the yaw frame);
 //! 3. attitude: θ̇_d, φ̇_d by a low-passed finite difference (τ = 0.02 s, starting at 0), then
 //!    u4 = ν_θ, u5 = ν_φ, u6 = ν_ψ (the yaw error is wrapped to (−π, π]).
 //!
@@ -63,6 +64,11 @@ pub struct NominalModel {
     pub min_tilt_cosine: f64,
     /// Time constant of the θ̇_d, φ̇_d derivative filter, s. Default 0.02.
     pub derivative_filter_secs: f64,
+    /// Rotate the horizontal demand (ν_x, ν_y) by −ψ into the yaw frame before the tilt law. The paper's law
+    /// ignores the yaw, as its model does; a rigid body's thrust turns with the yaw (`R = Rz(ψ) Rx(−φ) Ry(−θ)`),
+    /// so away from ψ = 0 it needs this. Default false (the paper).
+    #[serde(default)]
+    pub yaw_aware_tilt: bool,
 }
 
 impl Default for NominalModel {
@@ -82,6 +88,7 @@ impl NominalModel {
             max_tilt_rad: p.max_tilt_rad,
             min_tilt_cosine: 0.5,
             derivative_filter_secs: 0.02,
+            yaw_aware_tilt: false,
         }
     }
 
@@ -242,10 +249,16 @@ impl<L: ChannelLaw> Cascade<L> {
             .channel(Channel::Y, p_d[1] - y, v_d[1] - vy, acc_d[1], dt);
         let max_sin = nm.max_tilt_rad.sin();
         let u3_safe = u3.max(1e-9);
-        let theta_d = -(m * (cx.command + a[0] * vx) / u3_safe)
-            .clamp(-max_sin, max_sin)
-            .asin();
-        let phi_d = (m * (cy.command + a[1] * vy) / (u3_safe * theta_d.cos()))
+        let (mut nu_x, mut nu_y) = (cx.command + a[0] * vx, cy.command + a[1] * vy);
+        if nm.yaw_aware_tilt {
+            let (sin_psi, cos_psi) = psi.sin_cos();
+            (nu_x, nu_y) = (
+                cos_psi * nu_x + sin_psi * nu_y,
+                -sin_psi * nu_x + cos_psi * nu_y,
+            );
+        }
+        let theta_d = -(m * nu_x / u3_safe).clamp(-max_sin, max_sin).asin();
+        let phi_d = (m * nu_y / (u3_safe * theta_d.cos()))
             .clamp(-max_sin, max_sin)
             .asin();
 

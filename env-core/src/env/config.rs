@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::{Error, Result};
 use crate::expert::ExpertSettings;
 use crate::model::ModelConfig;
+use crate::params::QuadrotorParams;
 use crate::scenario::Scenario;
 use crate::task::{self, TaskConfig};
 
@@ -67,8 +68,22 @@ impl Default for ActionScaling {
     }
 }
 
+/// A vehicle drawn per episode between the scenario's (fraction 0) and `toward` (fraction 1), with
+/// [`QuadrotorParams::blend`]: size-like quantities geometrically, so that a draw between a 27 g Crazyflie and a
+/// 1.5 kg vehicle is as likely to land below 200 g as above. This is the vehicle as designed: the experts and the
+/// action scales are told it (an operator knows the vehicle they fly), while the other randomisation (inertia,
+/// thrust and torque factors, motor time constant, drag) perturbs it further without telling them.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VehicleBlend {
+    /// The vehicle at fraction 1.
+    pub toward: QuadrotorParams,
+    /// The fraction drawn uniformly from [low, high], within [0, 1].
+    pub fraction_range: [f64; 2],
+}
+
 /// Domain randomisation and the start-state spread, drawn per episode.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Randomisation {
     /// Plant mass drawn uniformly from [lo, hi] kg; `None` keeps the scenario's. The experts and the action
@@ -99,6 +114,9 @@ pub struct Randomisation {
     /// Full model: the motor time constant drawn from [lo, hi] s (0 <= lo <= hi) instead of the scenario's.
     /// Default none.
     pub motor_time_constant_range_secs: Option<[f64; 2]>,
+    /// Full model: the vehicle itself drawn between the scenario's and another (see [`VehicleBlend`]); drawn
+    /// first, from a stream of its own. Excludes `mass_range_kg` (an absolute mass). Default none.
+    pub vehicle_blend: Option<VehicleBlend>,
 }
 
 impl Randomisation {
@@ -424,6 +442,54 @@ impl EnvConfig {
                 hi.is_finite() && lo >= 0.0 && hi >= lo,
                 &format!("(low, with high {hi}) needs 0 <= low <= high, s"),
             )?;
+        }
+        if let Some(blend) = &r.vehicle_blend {
+            let [lo, hi] = blend.fraction_range;
+            check(
+                "randomisation.vehicle_blend.fraction_range",
+                lo,
+                hi.is_finite() && (0.0..=1.0).contains(&lo) && (lo..=1.0).contains(&hi),
+                &format!("(low, with high {hi}) needs 0 <= low <= high <= 1"),
+            )?;
+            blend.toward.validate().map_err(|e| match e {
+                Error::InvalidParameter {
+                    field,
+                    value,
+                    reason,
+                } => Error::InvalidParameter {
+                    field: format!(
+                        "randomisation.vehicle_blend.toward.{}",
+                        field.trim_start_matches("params.")
+                    ),
+                    value,
+                    reason,
+                },
+                other => other,
+            })?;
+            if self.scenario.model == ModelConfig::Reduced {
+                return Err(Error::InvalidConfig {
+                    field: "randomisation.vehicle_blend".into(),
+                    reason: "needs a model with rotors (model = \"full\" or \"rigid_body\"): the reduced model \
+                             has no vehicle beyond its mass"
+                        .into(),
+                });
+            }
+            if r.mass_range_kg.is_some() {
+                return Err(Error::InvalidConfig {
+                    field: "randomisation.mass_range_kg".into(),
+                    reason: "is an absolute mass and cannot be combined with vehicle_blend, which draws the \
+                             vehicle (its mass included)"
+                        .into(),
+                });
+            }
+        }
+        if self.task.observe_hover_thrust && self.scenario.model == ModelConfig::Reduced {
+            return Err(Error::InvalidConfig {
+                field: "task.observe_hover_thrust".into(),
+                reason: "needs a model with rotors (model = \"full\" or \"rigid_body\"): the reduced model \
+                         has no rotor thrust to compare the hover thrust with"
+                    .into(),
+            });
         }
         if self.scenario.model == ModelConfig::Reduced
             && let Some((name, _)) = r

@@ -1,7 +1,9 @@
 //! The RL environment: the plant, the task of [`crate::task`], an action mode and an expert source, scalar
 //! ([`QuadEnv`]) and batched ([`VecQuadEnv`]), both running the one engine of [`lanes`].
 //!
-//! **Action modes** (every action is in [−1, 1]^n; values outside are clipped; m is the nominal mass):
+//! **Action modes** (every action is in [−1, 1]^n; values outside are clipped; m, Ω_hover and the thrust limits
+//! are the vehicle's as designed: the scenario's, or the episode's blended vehicle with `vehicle_blend`, never the
+//! perturbed mass or thrust factor the agent is not told):
 //!
 //! | mode | n | mapping |
 //! |---|---|---|
@@ -11,7 +13,8 @@
 //! | `gains` | 12 | the gains law (PD-SMC) with k_p = M (1 + `gain_range` · a_c), k_d = M (1 + `gain_range` · a_{6+c}) for channels x, y, z, θ, φ, ψ |
 //!
 //! The experts of `residual`, `gains` and `expert_action` come from the env's [`crate::expert::ExpertSource`]
-//! (`quadgym-baselines` provides the paper's); they see the state the policy sees.
+//! (`quadgym-baselines` provides the paper's); they see the state the policy sees, and are built for the vehicle
+//! as designed (rebuilt every episode with `vehicle_blend`).
 //!
 //! **Episodes.** `reset(seed)` reseeds the env's generator; every episode then draws its own seed, from which
 //! the plant mass and drag (domain randomisation), the reference (random family), the wind and the start-state
@@ -50,6 +53,7 @@ mod vector;
 
 pub use config::{
     ActionMode, ActionScaling, DelaySteps, Delays, EnvConfig, Randomisation, SensorModel,
+    VehicleBlend,
 };
 pub use lanes::{AutoresetMode, EnvProbe};
 pub use scalar::{EnvSnapshot, QuadEnv, StepResult};

@@ -1,7 +1,7 @@
 """quadgym: quadrotor gymnasium environments over a Rust core, with the paper's AF-PD-SMC experts.
 
-``import quadgym`` registers ``quadgym/Hover-v0``, ``quadgym/Track-v0`` and ``quadgym/PaperArc-v0``. It never
-imports torch; ``quadgym.compare`` (the ``quadgym-compare`` command) imports stable-baselines3 when it trains.
+``import quadgym`` registers ``quadgym/Hover-v0``, ``quadgym/Track-v0``, ``quadgym/PaperArc-v0`` and
+``quadgym/Robust-v0``. It never imports torch; ``quadgym.compare`` (the ``quadgym-compare`` command) imports stable-baselines3 when it trains.
 """
 
 from __future__ import annotations
@@ -50,9 +50,9 @@ __all__ = [
     "wrappers",
 ]
 
-ENV_IDS = ("quadgym/Hover-v0", "quadgym/Track-v0", "quadgym/PaperArc-v0")
+ENV_IDS = ("quadgym/Hover-v0", "quadgym/Track-v0", "quadgym/PaperArc-v0", "quadgym/Robust-v0")
 
-for _id, _cls in zip(ENV_IDS, ("Hover", "Track", "PaperArc"), strict=True):
+for _id, _cls in zip(ENV_IDS, ("Hover", "Track", "PaperArc", "Robust"), strict=True):
     if _id not in gym.registry:
         gym.register(
             id=_id, entry_point=f"quadgym.envs:{_cls}Env", vector_entry_point=f"quadgym.vector:{_cls}VectorEnv"

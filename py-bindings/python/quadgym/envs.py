@@ -19,7 +19,17 @@ from numpy.typing import NDArray
 from quadgym import _core
 from quadgym.errors import ActionError, ConfigError, ResetNeededError
 
-__all__ = ["ENV_CLASSES", "HoverEnv", "PaperArcEnv", "QuadgymEnv", "TrackEnv", "options_json", "resolve", "spaces"]
+__all__ = [
+    "ENV_CLASSES",
+    "HoverEnv",
+    "PaperArcEnv",
+    "QuadgymEnv",
+    "RobustEnv",
+    "TrackEnv",
+    "options_json",
+    "resolve",
+    "spaces",
+]
 
 
 def _plain(key: str, value: Any) -> Any:
@@ -251,6 +261,17 @@ class PaperArcEnv(QuadgymEnv):
     _preset = "paper-arc"
 
 
+class RobustEnv(QuadgymEnv):
+    """``quadgym/Robust-v0``: for policies meant to fly real vehicles. The rigid-body model in ``rotor_speeds``
+    mode; per episode a vehicle between the Crazyflie 2.0 and the paper's 1.5 kg quadrotor (geometrically), its
+    inertia, thrust and torque factors, drag and motor lag perturbed; action and observation delays of 0-3
+    control steps; sensor noise, biases and a gyro bias walk; light Dryden wind; random smooth references for
+    10 s. The observation ends with the last 4 actions and the plant's hover thrust fraction. The preset is
+    Rust's ``EnvOptions::robust``; every option can be overridden."""
+
+    _preset = "robust"
+
+
 QuadgymEnv.__doc__ = (QuadgymEnv.__doc__ or "") + "\n" + _arguments_doc()
 
 #: The registered ids and their env classes.
@@ -258,4 +279,5 @@ ENV_CLASSES: dict[str, type[QuadgymEnv]] = {
     "quadgym/Hover-v0": HoverEnv,
     "quadgym/Track-v0": TrackEnv,
     "quadgym/PaperArc-v0": PaperArcEnv,
+    "quadgym/Robust-v0": RobustEnv,
 }

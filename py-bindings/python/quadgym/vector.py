@@ -23,7 +23,7 @@ from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
 from quadgym import _core
-from quadgym.envs import HoverEnv, PaperArcEnv, QuadgymEnv, TrackEnv, resolve, spaces
+from quadgym.envs import HoverEnv, PaperArcEnv, QuadgymEnv, RobustEnv, TrackEnv, resolve, spaces
 from quadgym.errors import ActionError, ConfigError
 from quadgym.wrappers import rate, ws_address
 
@@ -210,3 +210,9 @@ class PaperArcVectorEnv(QuadgymVectorEnv):
     """Vector version of ``quadgym/PaperArc-v0``."""
 
     env_class = PaperArcEnv
+
+
+class RobustVectorEnv(QuadgymVectorEnv):
+    """Vector version of ``quadgym/Robust-v0``."""
+
+    env_class = RobustEnv

@@ -19,13 +19,12 @@ impl<const L: usize> Block<L> {
         a: &[f64; MAX_ACTION],
     ) -> Result<Command> {
         let s = &shared.config.action_scaling;
-        let mg = shared.nominal_hover_thrust_n;
-        let [lo, hi] = shared.thrust_limits_n;
 
         // The plant's own state (the rotor mixer acts on it); the experts see what the policy sees.
         let state = self.state(l).ok_or(Error::NotReset)?;
         let (t, seen) = self.observed_state(shared, l).ok_or(Error::NotReset)?;
         let lane = &mut self.lanes[l];
+        let (mg, [lo, hi]) = (lane.design_hover_thrust_n, lane.design_thrust_limits_n);
         let needs_reference = lane.base.is_some() || !lane.named.is_empty();
         let reference = if needs_reference {
             shared
@@ -40,8 +39,9 @@ impl<const L: usize> Block<L> {
                 angular_accel_radps2: [a[1], a[2], a[3]].map(|v| v * s.max_angular_accel_radps2),
             }),
             ActionMode::RotorSpeeds => {
-                // Around the hover speed of the *nominal* mass: the agent does not know the drawn one.
-                let nominal_hover = (mg / (4.0 * lane.params.thrust_factor_n_s2)).sqrt();
+                // Around the hover speed of the vehicle as designed: the agent is not told the drawn mass or
+                // thrust factor.
+                let nominal_hover = lane.design.hover_rotor_speed_radps();
                 Command::RotorSpeeds {
                     rotor_speeds_radps: [a[0], a[1], a[2], a[3]]
                         .map(|v| nominal_hover * (1.0 + s.rotor_speed_range * v)),
@@ -112,14 +112,16 @@ impl<const L: usize> Block<L> {
         let mut expert = match lane.named.entry(name.to_string()) {
             Entry::Occupied(known) => known.get().clone(),
             Entry::Vacant(slot) => {
-                let expert = slot.insert(shared.named_expert(name)?).clone();
+                let expert = slot
+                    .insert(shared.named_expert(name, &lane.design)?)
+                    .clone();
                 self.hot[l].has_named_experts = true;
                 expert
             }
         };
         let u = expert.control(t, &state, &reference)?;
         let s = shared.config.action_scaling;
-        let mg = shared.nominal_hover_thrust_n;
+        let mg = lane.design_hover_thrust_n;
         let clip = |v: f64| v.clamp(-1.0, 1.0);
         Ok(match shared.config.action_mode {
             ActionMode::ThrustAccel => {
@@ -134,7 +136,7 @@ impl<const L: usize> Block<L> {
             ActionMode::RotorSpeeds => {
                 let full = FullModel::new(lane.params.clone(), 0.0);
                 let omega = full.rotor_command_from_virtual(&state, &u);
-                let nominal_hover = (mg / (4.0 * lane.params.thrust_factor_n_s2)).sqrt();
+                let nominal_hover = lane.design.hover_rotor_speed_radps();
                 omega
                     .iter()
                     .map(|w| clip((w / nominal_hover - 1.0) / s.rotor_speed_range))

@@ -39,6 +39,13 @@ impl<const L: usize> Block<L> {
         let r = &c.randomisation;
         let mut rng = ChaCha8Rng::seed_from_u64(episode_seed);
         let mut params = c.scenario.params.clone();
+        if let Some(blend) = &r.vehicle_blend {
+            // A stream of its own, drawn first: the draws below stay what they were.
+            let mut rng = ChaCha8Rng::seed_from_u64(episode_seed ^ 0xb1e4_d0f0_7e41_c1e5);
+            let [lo, hi] = blend.fraction_range;
+            params = params.blend(&blend.toward, lo + (hi - lo) * rng.random::<f64>());
+        }
+        let design = params.clone();
         if let Some([lo, hi]) = r.mass_range_kg {
             params.mass_kg = lo + (hi - lo) * rng.random::<f64>();
         }
@@ -131,8 +138,14 @@ impl<const L: usize> Block<L> {
             });
         }
         let lane = &mut self.lanes[l];
-        if lane.base.is_none() {
-            lane.base = shared.base_expert()?;
+        if r.vehicle_blend.is_some() {
+            // Every episode flies another vehicle: the experts are built for it.
+            lane.base = shared.base_expert(&design)?;
+            for (name, e) in &mut lane.named {
+                *e = shared.named_expert(name, &design)?;
+            }
+        } else if lane.base.is_none() {
+            lane.base = shared.base_expert(&design)?;
         }
         if let Some(b) = &mut lane.base {
             b.reset();
@@ -149,6 +162,9 @@ impl<const L: usize> Block<L> {
             a[l] = 0.0;
         }
         lane.params = params;
+        lane.design_hover_thrust_n = design.hover_thrust_n();
+        lane.design_thrust_limits_n = [design.min_thrust_n, design.max_thrust_limit_n()];
+        lane.design = design;
         lane.full = full;
         lane.wind = wind;
         lane.reference = reference;

@@ -104,27 +104,26 @@ impl Shared {
             source,
             config,
         };
-        shared.base_expert()?;
+        shared.base_expert(&shared.config.scenario.params)?;
         Ok(shared)
     }
 
-    fn base_expert(&self) -> Result<Option<Box<dyn Expert>>> {
+    /// The expert of the env's mode for a vehicle with the design `params` (the scenario's, or the episode's
+    /// blended vehicle).
+    fn base_expert(&self, params: &QuadrotorParams) -> Result<Option<Box<dyn Expert>>> {
         let role = match self.config.action_mode {
             ActionMode::Residual => ExpertRole::ResidualBase,
             ActionMode::Gains => ExpertRole::GainsLaw,
             ActionMode::ThrustAccel | ActionMode::RotorSpeeds => return Ok(None),
         };
         self.source
-            .build(role, &self.config.scenario.params, &self.config.expert)
+            .build(role, params, &self.config.expert)
             .map(Some)
     }
 
-    fn named_expert(&self, name: &str) -> Result<Box<dyn Expert>> {
-        self.source.build(
-            ExpertRole::Named(name),
-            &self.config.scenario.params,
-            &self.config.expert,
-        )
+    fn named_expert(&self, name: &str, params: &QuadrotorParams) -> Result<Box<dyn Expert>> {
+        self.source
+            .build(ExpertRole::Named(name), params, &self.config.expert)
     }
 
     /// Action dimension.
@@ -145,6 +144,13 @@ pub struct LaneEnv {
     rng: ChaCha8Rng,
     episode_seed: Option<u64>,
     params: QuadrotorParams,
+    /// The vehicle as designed, which the experts and the action scales assume: the scenario's, or the
+    /// episode's blended vehicle (before the perturbations the experts are not told).
+    design: QuadrotorParams,
+    /// m g of `design`, N.
+    design_hover_thrust_n: f64,
+    /// [min, max] collective thrust of `design`, N.
+    design_thrust_limits_n: [f64; 2],
     full: Option<RotorPlant>,
     wind: Wind,
     reference: Reference,
@@ -289,6 +295,9 @@ impl<const L: usize> Block<L> {
                 rng: ChaCha8Rng::seed_from_u64(0),
                 episode_seed: None,
                 params: scenario.params.clone(),
+                design: scenario.params.clone(),
+                design_hover_thrust_n: shared.nominal_hover_thrust_n,
+                design_thrust_limits_n: shared.thrust_limits_n,
                 full: None,
                 wind: Wind::calm(),
                 reference: Reference::new(&scenario.reference, scenario.seed)?,
@@ -539,6 +548,16 @@ impl<const L: usize> Block<L> {
                 }
             }
         }
+        if shared.config.task.observe_hover_thrust {
+            let n = shared.observation_size();
+            for (l, lane) in self.lanes.iter().enumerate() {
+                if write[l] {
+                    #[allow(clippy::cast_possible_truncation)]
+                    let v = lane.params.hover_thrust_fraction() as f32;
+                    self.out.observations[l * n + n - 1] = v;
+                }
+            }
+        }
         if shared.config.delays.observation_steps.max() > 0 {
             self.delay_observations(shared, write);
         }
@@ -671,9 +690,10 @@ impl<const L: usize> Block<L> {
         if direct {
             // The thrust-accel map over the lanes that have no expert to advance.
             let s = &shared.config.action_scaling;
-            let (mg, [lo, hi]) = (shared.nominal_hover_thrust_n, shared.thrust_limits_n);
             for l in 0..L {
                 if direct_lanes[l] {
+                    let lane = &self.lanes[l];
+                    let (mg, [lo, hi]) = (lane.design_hover_thrust_n, lane.design_thrust_limits_n);
                     let u = PlantInput {
                         thrust_n: (mg * (1.0 + self.applied[0][l])).clamp(lo, hi),
                         angular_accel_radps2: std::array::from_fn(|i| {
