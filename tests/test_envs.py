@@ -74,7 +74,7 @@ def test_observations_are_fresh_arrays(hover: gym.Env) -> None:
 def test_pickle_round_trip_mid_episode(env_id: str, dumps, loads) -> None:  # type: ignore[no-untyped-def]
     env = gym.make(env_id, action_mode="residual").unwrapped
     env.reset(seed=11)
-    for _ in range(25):
+    for _ in range(10):
         env.step(np.full(4, 0.1, dtype=np.float32))
     copy = loads(dumps(env))
     assert np.array_equal(copy.state, env.state)
@@ -82,6 +82,8 @@ def test_pickle_round_trip_mid_episode(env_id: str, dumps, loads) -> None:  # ty
         a = env.step(np.full(4, -0.1, dtype=np.float32))
         b = copy.step(np.full(4, -0.1, dtype=np.float32))
         assert np.array_equal(a[0], b[0]) and a[1:4] == b[1:4]
+        if a[2] or a[3]:  # Robust-v0's delays can end the episode early: both copies end it alike
+            break
     # Later resets without a seed continue the same generator.
     assert np.array_equal(env.reset()[0], copy.reset()[0])
     # A fresh env pickles too.

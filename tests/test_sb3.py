@@ -85,3 +85,17 @@ def test_get_attr_set_attr_and_env_method_act_on_the_real_envs() -> None:
     with pytest.raises(ConfigError, match="out of range"):
         env.get_attr("state", [3])
     env.close()
+
+
+def test_ppo_trains_on_robust_v0() -> None:
+    # SB3's own checker runs on every registered id, Robust-v0 included (tests/test_envs.py::test_sb3_check_env).
+    from quadgym.sb3 import QuadgymVecEnv
+    from stable_baselines3 import PPO
+
+    env = QuadgymVecEnv("quadgym/Robust-v0", num_envs=8, seed=0)
+    model = PPO("MlpPolicy", env, n_steps=128, batch_size=256, n_epochs=1, seed=0, device="cpu", verbose=0)
+    model.learn(total_timesteps=2048)
+    assert model.num_timesteps >= 2048
+    action, _ = model.predict(env.reset(), deterministic=True)
+    assert action.shape == (8, 4) and np.isfinite(action).all()
+    env.close()

@@ -149,3 +149,78 @@ def test_the_rigid_body_model_is_an_option_of_every_env() -> None:
     expert = gym.make("quadgym/Track-v0", model="rigid_body", action_mode="residual")
     expert.reset(seed=1)
     expert.step(expert.unwrapped.expert_action("af-pd-smc"))
+
+
+def test_robust_v0_passes_gymnasiums_checker_and_observes_its_vehicle() -> None:
+    env = gym.make("quadgym/Robust-v0")
+    check_env(env.unwrapped, skip_render_check=True)
+    # 15 state + 3 look-ahead points + 4 past actions of 4 + the hover thrust fraction.
+    assert env.observation_space.shape == (41,) and env.action_space.shape == (4,)
+    assert env.observation_space.low[-1] == 0.0 and env.observation_space.high[-1] == 1.0
+    fractions, masses = set(), set()
+    for seed in range(8):
+        obs, info = env.reset(seed=seed)
+        assert 0 <= info["action_delay_steps"] <= 3 and 0 <= info["observation_delay_steps"] <= 3
+        assert 0.027 <= info["plant_mass_kg"] <= 1.5
+        assert 0.0 < obs[-1] <= 1.0
+        fractions.add(float(obs[-1]))
+        masses.add(info["plant_mass_kg"])
+    assert len(fractions) == 8 and len(masses) == 8, "each episode flies another vehicle"
+    # The option turns it off, and every preset value can be overridden.
+    plain = gym.make("quadgym/Robust-v0", observe_hover_thrust=False, action_history=1)
+    assert plain.observation_space.shape == (28,)
+
+
+def test_robust_v0_runs_as_a_native_batch() -> None:
+    venv = gym.make_vec("quadgym/Robust-v0", num_envs=6, vectorization_mode="vector_entry_point")
+    obs, info = venv.reset(seed=3)
+    assert obs.shape == (6, 41) and len(set(info["plant_mass_kg"].tolist())) == 6
+    scalar = gym.make("quadgym/Robust-v0")
+    s_obs, _ = scalar.reset(seed=5)
+    np.testing.assert_array_equal(obs[2], s_obs)
+    for _ in range(20):
+        obs, *_ = venv.step(np.zeros((6, 4), dtype=np.float32))
+    assert np.isfinite(obs).all()
+    venv.close()
+
+
+def test_the_experts_fly_robust_v0_without_delays_and_lag() -> None:
+    # What the experts need: with the delays and the motor lag off, AF-PD-SMC flies every drawn vehicle for the
+    # whole episode (Crazyflie to 1.5 kg, perturbed, with sensor noise and wind). With them on it loses most of
+    # them (the README's Robust-v0 table): the paper's gains leave no margin for 30-60 ms of delay.
+    env = gym.make("quadgym/Robust-v0", action_delay=0, observation_delay=0, motor_time_constant_range=None)
+    base = env.unwrapped
+    for seed in range(4):
+        env.reset(seed=200 + seed)
+        steps = 0
+        while True:
+            _, _, terminated, truncated, info = env.step(base.expert_action("af-pd-smc"))
+            steps += 1
+            if terminated or truncated:
+                break
+        assert truncated and not terminated, f"seed {200 + seed}: {info.get('termination_reason')} at step {steps}"
+
+
+@pytest.mark.parametrize(
+    "kwargs,key",
+    [
+        ({"vehicle_blend": {"toward": "paper", "fraction_range": [0.7, 0.1]}}, "vehicle_blend.fraction_range"),
+        ({"vehicle_blend": {"toward": "paper", "fraction_range": [0.0, float("nan")]}}, "vehicle_blend"),
+        ({"vehicle_blend": {"toward": "no-such-vehicle", "fraction_range": [0, 1]}}, "vehicle_blend.toward"),
+        ({"vehicle_blend": {"toward": {"inertia_kg_m2": [-1, 1, 1]}, "fraction_range": [0, 1]}}, "vehicle_blend"),
+        ({"mass_range": [0.1, 0.2]}, "mass_range"),
+        ({"params": "crazyfly"}, "params"),
+        ({"action_delay": [0, 2000]}, "action_delay"),
+    ],
+)
+def test_bad_robust_options_are_config_errors_naming_the_key(kwargs: dict[str, object], key: str) -> None:
+    with pytest.raises(quadgym.ConfigError, match=key.replace(".", r"\.")):
+        gym.make("quadgym/Robust-v0", **kwargs)
+
+
+def test_the_crazyflie_preset_is_an_option_of_every_env() -> None:
+    env = gym.make("quadgym/Hover-v0", model="rigid_body", params="crazyflie", action_mode="rotor_speeds")
+    _, info = env.reset(seed=0)
+    assert info["plant_mass_kg"] == pytest.approx(0.027)
+    obs, *_ = env.step(np.zeros(4, dtype=np.float32))
+    assert np.isfinite(obs).all()
