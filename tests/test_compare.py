@@ -116,3 +116,20 @@ def test_expert_rows_equal_the_benchmark_commands_rows(smoke, paper_run) -> None
             assert ours[key] == pytest.approx(theirs[key], abs=1e-9, nan_ok=True), (run["controller"], key)
         checked += 1
     assert checked == 8, "4 experts × paper A and B"
+
+
+def test_the_robust_comparison_flies_every_method_on_every_vehicle_set(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    from quadgym.errors import ConfigError
+
+    result = compare.run(algos=("ppo",), steps=512, n_envs=4, eval_refs=2, out=tmp_path, plots=False, task="robust")
+    cells = {(r["method"], r["set"]): r for r in result.rows}
+    for method in ("ppo-robust", *compare.EXPERTS):
+        for set_name in compare.ROBUST_SETS:
+            row = cells[(method, set_name)]
+            assert row["episodes"] == 2 and row["flown_secs"] > 0, (method, set_name)
+    meta = json.loads((tmp_path / "results.json").read_text())
+    assert meta["env"] == "quadgym/Robust-v0"
+    with pytest.raises(ConfigError, match="--env robust"):
+        compare.run(algos=("ppo",), backend="fast", out=tmp_path, task="robust")
+    with pytest.raises(ConfigError, match="env"):
+        compare.run(out=tmp_path, task="hover")

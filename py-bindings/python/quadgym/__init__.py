@@ -1,7 +1,8 @@
 """quadgym: quadrotor gymnasium environments over a Rust core, with the paper's AF-PD-SMC experts.
 
 ``import quadgym`` registers ``quadgym/Hover-v0``, ``quadgym/Track-v0``, ``quadgym/PaperArc-v0`` and
-``quadgym/Robust-v0``. It never imports torch; ``quadgym.compare`` (the ``quadgym-compare`` command) imports stable-baselines3 when it trains.
+``quadgym/Robust-v0``. It never imports torch; ``quadgym.compare`` (the ``quadgym-compare`` command) imports
+stable-baselines3 when it trains.
 """
 
 from __future__ import annotations

@@ -28,6 +28,17 @@ per set).
     python -m quadgym.compare --algos ppo sac --steps 50000 --n-envs 8 --seed 0 --out runs/compare
     python -m quadgym.compare --backend fast --steps 2000000 --out runs/compare-fast
     python -m quadgym.compare --backend rllib --algos ppo --env-runners 2 --envs-per-runner 64 --out runs/compare-rllib
+
+``--env robust`` (stable-baselines3 only) trains on ``quadgym/Robust-v0`` instead (rotor speeds; vehicles from the
+Crazyflie to the paper's, perturbed; delays 0-3 steps; sensor noise; Dryden wind) and evaluates every policy and
+the experts, in the same env and action mode (the experts through ``expert_action``: rotor speeds computed for the
+vehicle as designed, from the delayed, noisy observation), on three sets of seeds ``10_000 + i``:
+
+- ``heldout``: ``Robust-v0`` as trained, on seeds never used in training;
+- ``crazyflie`` and ``paper-vehicle``: the fixed Crazyflie 2.0 and paper presets (no vehicle draw and no
+  perturbation; motor time constant 0.02 s), with the same delays, sensor model and wind.
+
+    python -m quadgym.compare --env robust --algos ppo --steps 300000 --out runs/compare-robust
 """
 
 from __future__ import annotations
@@ -63,6 +74,23 @@ FAST_ALGOS = BACKEND_ALGOS["fast"]
 #: Default batch sizes per backend (rllib: envs per EnvRunner).
 DEFAULT_N_ENVS = {"sb3": 8, "fast": 256, "rllib": 64}
 HELDOUT_SEED = 10_000
+#: The training tasks of ``--env``: the registered id, and the evaluation sets (name → env keyword arguments).
+TASKS = ("track", "robust")
+#: ``--env robust``'s fixed vehicles: the preset, with no vehicle draw and no perturbation of it.
+ROBUST_FIXED: dict[str, Any] = {
+    "vehicle_blend": None,
+    "inertia_scale_range": None,
+    "thrust_factor_scale_range": None,
+    "torque_factor_scale_range": None,
+    "drag_scale_range": None,
+    "motor_time_constant_range": None,
+    "motor_time_constant": 0.02,
+}
+ROBUST_SETS: dict[str, dict[str, Any]] = {
+    "heldout": {},
+    "crazyflie": {"params": "crazyflie", **ROBUST_FIXED},
+    "paper-vehicle": {"params": "paper", **ROBUST_FIXED},
+}
 #: A successful episode ran to its end without a termination and stayed within this distance of the reference.
 SUCCESS_MAX_ERROR_M = 0.5
 #: NOTES §4 metrics are taken from 5 s on; an episode that ended earlier has none (NaN), only its length,
@@ -454,6 +482,26 @@ def tune_sweep(
     return rows
 
 
+def evaluate_robust(trained: Sequence[Trained], eval_refs: int, gain_spread: float = 0.02) -> list[Episode]:
+    """``--env robust``: the policies and the experts on :data:`ROBUST_SETS`, each in ``quadgym/Robust-v0``."""
+    seeds = [HELDOUT_SEED + i for i in range(eval_refs)]
+    episodes: list[Episode] = []
+    for set_name, kwargs in ROBUST_SETS.items():
+        for t in trained:
+            policy = t.model
+            with gym.make("quadgym/Robust-v0", **{**t.env_kwargs, **kwargs}) as env:
+                for s in seeds:
+                    act = lambda o, p=policy: p.predict(o, deterministic=True)[0]  # noqa: E731
+                    episodes.append(_episode(t.name, set_name, s, rollout(env, act, s)))
+        for expert in EXPERTS:
+            with gym.make("quadgym/Robust-v0", gain_spread=gain_spread, **kwargs) as env:
+                base = env.unwrapped
+                for s in seeds:
+                    result = rollout(env, lambda _o, e=expert, b=base: b.expert_action(e), s)
+                    episodes.append(_episode(expert, set_name, s, result))
+    return episodes
+
+
 def evaluate(
     trained: Sequence[Trained],
     eval_refs: int,
@@ -548,11 +596,12 @@ def _table(rows: Sequence[dict[str, Any]]) -> str:
         "return",
         "success",
     )
-    head = f"{'method':<28} {'set':<8} {'n':>3} " + " ".join(f"{c:>14}" for c in cols)
+    w = max([8, *(len(r["set"]) for r in rows)])
+    head = f"{'method':<28} {'set':<{w}} {'n':>3} " + " ".join(f"{c:>14}" for c in cols)
     lines = [head, "-" * len(head)]
     for r in rows:
         vals = " ".join(f"{r[c]:>14.4g}" for c in cols)
-        lines.append(f"{r['method']:<28} {r['set']:<8} {r['episodes']:>3} {vals}")
+        lines.append(f"{r['method']:<28} {r['set']:<{w}} {r['episodes']:>3} {vals}")
     return "\n".join(lines)
 
 
@@ -653,12 +702,19 @@ def run(
     backend: str = "sb3",
     env_runners: int = 1,
     address: str | None = None,
+    task: str = "track",
 ) -> Comparison:
     """Trains, evaluates and writes everything (see the module docstring).
 
     For ``backend="rllib"``, ``n_envs`` is the number of envs per EnvRunner, ``env_runners`` the number of
     EnvRunners and ``address`` the Ray cluster to join (None: a local one for the run).
     """
+    if task not in TASKS:
+        raise ConfigError(f"invalid env={task!r}; allowed values: {', '.join(map(repr, TASKS))}")
+    if task == "robust" and (backend != "sb3" or warm_start != "none" or mode != "direct"):
+        raise ConfigError(
+            "--env robust trains with stable-baselines3 in direct mode (rotor speeds), without --warm-start"
+        )
     if backend not in BACKENDS:
         raise ConfigError(f"invalid backend={backend!r}; allowed values: {', '.join(map(repr, BACKENDS))}")
     for a in algos:
@@ -678,7 +734,10 @@ def run(
         positive_int(key, value)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    env_kwargs = {"action_mode": "residual" if mode == "residual" else "thrust_accel"}
+    env_kwargs: dict[str, Any] = (
+        {} if task == "robust" else {"action_mode": "residual" if mode == "residual" else "thrust_accel"}
+    )
+    env_id = "quadgym/Robust-v0" if task == "robust" else "quadgym/Track-v0"
     started = time.perf_counter()
     trained: list[Trained] = []
     for algo in algos:
@@ -689,7 +748,8 @@ def run(
             name = f"{algo}-rllib-{mode}"
             trained.append(train_rllib(algo, steps, env_runners, n_envs, seed, env_kwargs, out, name, address))
             continue
-        trained.append(train(algo, steps, n_envs, seed, env_kwargs, out, name=f"{algo}-{mode}"))
+        name = f"{algo}-robust" if task == "robust" else f"{algo}-{mode}"
+        trained.append(train(algo, steps, n_envs, seed, env_kwargs, out, name=name, env_id=env_id))
         if warm_start == "bc":
             trained.append(
                 train(
@@ -705,11 +765,17 @@ def run(
                 )
             )
     record = {k: v for k, v in (("rrd", rrd), ("mcap", mcap)) if v is not None}
-    episodes = evaluate(trained, eval_refs, mode, paper=paper, record=record or None)
+    if task == "robust":
+        if record:
+            raise ConfigError("--rrd and --mcap record the track evaluation only")
+        episodes = evaluate_robust(trained, eval_refs)
+    else:
+        episodes = evaluate(trained, eval_refs, mode, paper=paper, record=record or None)
     rows = summarise(episodes)
     meta = {
         "command": " ".join(sys.argv) if sys.argv else "",
         "backend": backend,
+        "env": env_id,
         "algos": list(algos),
         "steps": steps,
         "n_envs": n_envs,
@@ -745,6 +811,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         "rllib: Ray RLlib's PPO and SAC on native batches in Ray EnvRunners (quadgym[rllib])",
     )
     p.add_argument("--algos", nargs="+", default=None, choices=ALGOS, help="algorithms to train (fast: ppo)")
+    p.add_argument(
+        "--env",
+        choices=TASKS,
+        default="track",
+        help="track: quadgym/Track-v0 (default); robust: quadgym/Robust-v0, evaluated on held-out, Crazyflie and "
+        "paper vehicles (sb3, direct)",
+    )
     p.add_argument("--env-runners", type=int, default=1, help="rllib: EnvRunner actors (one CPU each)")
     p.add_argument(
         "--tune",
@@ -811,6 +884,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             backend=a.backend,
             env_runners=a.env_runners,
             address=a.address,
+            task=a.env,
         )
     except ConfigError as e:
         print(f"quadgym-compare: error: {e}", file=sys.stderr)
