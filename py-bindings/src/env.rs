@@ -113,11 +113,16 @@ impl PyQuadEnv {
         let mut widened = Vec::new();
         let r = if let Ok(a) = action.cast::<PyArray1<f64>>() {
             let view = a.readonly();
-            let slice = view.as_slice()?;
-            guard(py, || self.0.step(slice))?
+            // A strided view (a[::2]) has no slice: it is copied.
+            if let Ok(slice) = view.as_slice() {
+                guard(py, || self.0.step(slice))?
+            } else {
+                widened.extend(view.as_array().iter().copied());
+                guard(py, || self.0.step(&widened))?
+            }
         } else if let Ok(a) = action.cast::<PyArray1<f32>>() {
             let view = a.readonly();
-            widened.extend(view.as_slice()?.iter().map(|v| f64::from(*v)));
+            widened.extend(view.as_array().iter().map(|v| f64::from(*v)));
             guard(py, || self.0.step(&widened))?
         } else {
             return Err(crate::errors::py_error(

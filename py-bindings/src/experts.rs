@@ -88,8 +88,9 @@ impl PyExpert {
         state: PyReadonlyArray1<'py, f64>,
         reference: PyReadonlyArray1<'py, f64>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let s = state_from_slice(py, state.as_slice()?)?;
-        let r = reference_from_slice(py, reference.as_slice()?)?;
+        // Copied, so that strided views work as well as contiguous arrays.
+        let s = state_from_slice(py, &state.as_array().to_vec())?;
+        let r = reference_from_slice(py, &reference.as_array().to_vec())?;
         let u = guard(py, || self.inner.control(t_secs, &s, &r))?;
         Ok(PyArray1::from_vec(py, u.to_array().to_vec()))
     }
@@ -170,7 +171,7 @@ pub fn episode_metrics<'py>(
     control_dt_secs: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
     let scenario = load_scenario(py, scenario)?;
-    let t = time_secs.as_slice()?.to_vec();
+    let t = time_secs.as_array().to_vec();
     let n = t.len();
     let (s, r, u) = (states.as_array(), references.as_array(), inputs.as_array());
     if s.shape() != [n, 12] || r.shape() != [n, 12] || u.shape() != [n, 4] {

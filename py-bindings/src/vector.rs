@@ -171,7 +171,7 @@ impl PyQuadVecEnv {
         mask: Option<PyReadonlyArray1<'py, bool>>,
     ) -> PyResult<StepTuple<'py>> {
         let mask: Option<Vec<bool>> = match mask {
-            Some(m) => Some(m.as_slice()?.to_vec()),
+            Some(m) => Some(m.as_array().to_vec()),
             None => None,
         };
         let (n, o) = (self.0.num_envs(), self.0.observation_size());

@@ -43,6 +43,11 @@ pub struct EnvSnapshot {
     pub episode_seed: Option<u64>,
     /// Actions taken in the current episode.
     pub actions: Vec<Vec<f64>>,
+    /// The experts registered by [`QuadEnv::expert_action`], each with the control step of the current episode
+    /// at which it joined (0 for one carried over from an earlier episode, which the reset restarted): the
+    /// replay registers each at its step, so that its filters follow exactly what they followed.
+    #[serde(default)]
+    pub experts: Vec<(String, usize)>,
 }
 
 /// One environment.
@@ -52,6 +57,8 @@ pub struct QuadEnv {
     block: Block<1>,
     actions: Vec<Vec<f64>>,
     record_actions: bool,
+    /// The registered experts and the step each joined at (see [`EnvSnapshot::experts`]).
+    experts: Vec<(String, usize)>,
 }
 
 impl QuadEnv {
@@ -67,6 +74,7 @@ impl QuadEnv {
             block,
             actions: Vec::new(),
             record_actions: true,
+            experts: Vec::new(),
         })
     }
 
@@ -165,6 +173,9 @@ impl QuadEnv {
             return Err(e);
         }
         self.actions.clear();
+        for e in &mut self.experts {
+            e.1 = 0;
+        }
         Ok(self.observation())
     }
 
@@ -236,7 +247,11 @@ impl QuadEnv {
     /// # Errors
     /// [`Error::NotReset`], [`Error::UnknownExpert`], or [`Error::InvalidMode`].
     pub fn expert_action(&mut self, name: &str) -> Result<Vec<f64>> {
-        self.block.expert_action(&self.shared, 0, name)
+        let a = self.block.expert_action(&self.shared, 0, name)?;
+        if !self.experts.iter().any(|(n, _)| n == name) {
+            self.experts.push((name.to_string(), self.actions.len()));
+        }
+        Ok(a)
     }
 
     /// The env's identity: enough to rebuild it exactly with [`Self::from_snapshot`].
@@ -248,6 +263,7 @@ impl QuadEnv {
             rng_word_pos,
             episode_seed: self.episode_seed(),
             actions: self.actions.clone(),
+            experts: self.experts.clone(),
         }
     }
 
@@ -262,10 +278,21 @@ impl QuadEnv {
         if let Some(seed) = snapshot.episode_seed {
             env.block.start_episode(&env.shared, 0, seed)?;
             env.block.observe_all(&env.shared);
-            for a in &snapshot.actions {
+            for (k, a) in snapshot.actions.iter().enumerate() {
+                env.register_experts_joining_at(snapshot, k)?;
                 env.step(a)?;
             }
+            env.register_experts_joining_at(snapshot, snapshot.actions.len())?;
         }
+        env.experts.clone_from(&snapshot.experts);
         Ok(env)
+    }
+
+    /// Registers the snapshot's experts that joined at control step `step` (asking does not advance them).
+    fn register_experts_joining_at(&mut self, snapshot: &EnvSnapshot, step: usize) -> Result<()> {
+        for (name, _) in snapshot.experts.iter().filter(|(_, at)| *at == step) {
+            self.expert_action(name)?;
+        }
+        Ok(())
     }
 }

@@ -80,7 +80,10 @@ _FAST_DTYPES = (np.dtype(np.float32), np.dtype(np.float64))
 
 
 def _as_action(action: Any, size: int) -> NDArray[np.float64]:
-    arr = np.asarray(action)
+    try:
+        arr = np.asarray(action)
+    except (ValueError, TypeError, OverflowError) as e:  # ragged lists, objects numpy cannot read
+        raise ActionError(f"action must be a real numeric array of shape ({size},); numpy cannot read it: {e}") from e
     if arr.dtype.kind not in "fiu":
         raise ActionError(f"action must be a real numeric array of shape ({size},), got dtype {arr.dtype}")
     if arr.shape != (size,):
@@ -169,6 +172,8 @@ class QuadgymEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     ) -> tuple[NDArray[np.float32], dict[str, Any]]:
         if seed is not None and (not isinstance(seed, (int, np.integer)) or seed < 0 or seed >= 2**64):
             raise ConfigError(f"invalid seed={seed!r}; expected an integer in [0, 2**64)")
+        if seed is not None:
+            seed = int(seed)  # gymnasium's own seeding takes a Python int only
         super().reset(seed=seed)
         obs = self._internal.reset(None if seed is None else int(seed))
         # A numpy uint64, not a Python int: the seed spans [0, 2**64), and gymnasium's vectorisers store an int

@@ -82,8 +82,9 @@ class QuadgymVecEnv(VecEnv):
     def step_wait(self) -> VecEnvStepReturn:
         if self._actions is None:
             raise ConfigError("step_wait() called without step_async(actions)")
-        actions = np.asarray(self._actions).reshape(self.num_envs, -1)
-        self._actions = None
+        actions, self._actions = self._actions, None
+        if isinstance(actions, np.ndarray) and actions.ndim != 2 and actions.size == np.prod(self._action_shape):
+            actions = actions.reshape(self._action_shape)  # a flat batch, as some SB3 callers pass it
         obs, rewards, terminated, truncated, _, _, finals = self._internal.step(
             validated_actions(actions, self._action_shape)
         )

@@ -63,7 +63,10 @@ def batch_config(
 def validated_actions(actions: Any, shape: tuple[int, ...]) -> NDArray[np.float64]:
     """``actions`` as a contiguous float64 array of ``shape`` (num_envs, action_size), or an ActionError for a
     wrong dtype or shape."""
-    arr = np.asarray(actions)
+    try:
+        arr = np.asarray(actions)
+    except (ValueError, TypeError, OverflowError) as e:  # ragged lists, objects numpy cannot read
+        raise ActionError(f"actions must be a real numeric array of shape {shape}; numpy cannot read them: {e}") from e
     if arr.dtype.kind not in "fiu":
         raise ActionError(f"actions must be a real numeric array of shape {shape}, got dtype {arr.dtype}")
     if arr.shape != shape:
@@ -153,14 +156,19 @@ class QuadgymVectorEnv(gym.vector.VectorEnv[NDArray[np.float32], NDArray[np.floa
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[NDArray[np.float32], dict[str, Any]]:
-        if seed is not None and (not isinstance(seed, (int, np.integer)) or seed < 0):
-            raise ConfigError(f"invalid seed={seed!r}; expected a non-negative integer (env i gets seed + i)")
+        if seed is not None and (not isinstance(seed, (int, np.integer)) or seed < 0 or seed >= 2**64):
+            raise ConfigError(f"invalid seed={seed!r}; expected an integer in [0, 2**64) (env i gets seed + i)")
         mask = None
+        if options is not None and not isinstance(options, dict):
+            raise ConfigError(f"invalid reset options={options!r}; expected None or a dict with 'reset_mask'")
         if options:
-            unknown = sorted(set(options) - {"reset_mask"})
+            unknown = sorted(map(repr, set(options) - {"reset_mask"}))
             if unknown:
-                raise ConfigError(f"unknown reset option(s) {unknown}; allowed: 'reset_mask'")
-            mask = np.asarray(options["reset_mask"])
+                raise ConfigError(f"unknown reset option(s) {', '.join(unknown)}; allowed: 'reset_mask'")
+            try:
+                mask = np.asarray(options["reset_mask"])
+            except (ValueError, TypeError) as e:
+                raise ConfigError(f"reset_mask must be a bool array of shape ({self.num_envs},): {e}") from e
             if mask.dtype != np.bool_ or mask.shape != (self.num_envs,):
                 raise ConfigError(
                     f"reset_mask must be a bool array of shape ({self.num_envs},), got {mask.dtype} {mask.shape}"
