@@ -14,6 +14,8 @@ file carries), and JSON for files from quadgym before its Foxglove SDK sink.
 from __future__ import annotations
 
 import json
+import struct
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -92,7 +94,7 @@ def read_mcap(path: str | Path) -> dict[str, dict[str, np.ndarray]]:
                 row: dict[str, Any] = {"log_time": message.log_time, "schema": schema.name if schema else ""}
                 _flatten("", decoded, row)
                 rows.setdefault(channel.topic, []).append(row)
-        except (McapError, EOFError, ValueError, OSError):
+        except (McapError, EOFError, ValueError, OSError, struct.error):
             # An unfinished file ends in an incomplete record: keep everything before it.
             pass
     out: dict[str, dict[str, np.ndarray]] = {}
@@ -111,7 +113,7 @@ def read_mcap_metadata(path: str | Path) -> list[tuple[str, dict[str, str]]]:
         try:
             for m in NonSeekingReader(fh).iter_metadata():
                 out.append((m.name, dict(m.metadata)))
-        except (McapError, EOFError, ValueError, OSError):
+        except (McapError, EOFError, ValueError, OSError, struct.error):
             pass
     return out
 
@@ -138,7 +140,14 @@ def read_rrd(path: str | Path) -> dict[str, dict[str, dict[str, np.ndarray]]]:
         from rerun.experimental import RrdReader
     except ImportError as e:  # pragma: no cover - depends on the environment
         raise ConfigError("read_rrd needs rerun-sdk: pip install 'rerun-sdk==0.36.3'") from e
-    reader = RrdReader(p)
+    with warnings.catch_warnings():
+        # A file cut short (a crash, a full disk) has no footer: rerun falls back to scanning it, which is what
+        # `stream()` does anyway; the warning says nothing the caller can act on.
+        warnings.filterwarnings("ignore", message="RRD file has no footer")
+        return _read_rrd(RrdReader(p))
+
+
+def _read_rrd(reader: Any) -> dict[str, dict[str, dict[str, np.ndarray]]]:
     out: dict[str, dict[str, dict[str, np.ndarray]]] = {}
     for entry in reader.recordings():
         parts: dict[str, list[dict[str, np.ndarray]]] = {}

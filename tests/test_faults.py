@@ -1,0 +1,109 @@
+"""Fault injection (the README's guarantee 4): log files cut at every record boundary and at random offsets read
+back every episode that was flushed before the cut, with the official readers (mcap's ``NonSeekingReader`` behind
+``read_mcap``, rerun's ``RrdReader`` behind ``read_rrd``).
+
+The oracle: a recorded episode is flushed when the next ``reset`` (or ``close``) returns, so the file's size at that
+moment bounds it; any cut at or beyond that size must hold the episode whole. (SIGKILL, a full disk and a lost
+viewer are in ``test_logs.py``, ``test_foxglove.py`` and ``test_recording.py``.)
+"""
+
+from __future__ import annotations
+
+import os
+import random
+import struct
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from quadgym.logs import read_mcap
+from quadgym.wrappers import RecordEpisode
+
+EPISODES = 4
+STEPS = 60
+CUTS = int(os.environ.get("QUADGYM_FAULT_CUTS", "150"))
+
+
+def record(tmp_path: Path, kind: str) -> tuple[Path, list[int]]:
+    """EPISODES episodes of STEPS control steps into one file; the file's size after each was flushed."""
+    path = tmp_path / f"run.{kind}"
+    env = RecordEpisode(gym.make("quadgym/Track-v0", max_episode_steps=STEPS), **{kind: str(path)})
+    sizes = []
+    env.reset(seed=0)
+    for k in range(EPISODES):
+        for _ in range(STEPS):
+            _, _, terminated, truncated, _ = env.step(np.zeros(4, dtype=np.float32))
+            if terminated or truncated:
+                break
+        if k + 1 < EPISODES:
+            env.reset()
+        else:
+            env.close()
+        sizes.append(path.stat().st_size)
+    return path, sizes
+
+
+def mcap_record_ends(data: bytes) -> list[int]:
+    """The offsets where each top-level MCAP record ends (opcode u8, length u64 LE, content)."""
+    ends, i = [], 8
+    while i + 9 <= len(data):
+        (length,) = struct.unpack_from("<Q", data, i + 1)
+        i += 9 + length
+        ends.append(i)
+    return ends
+
+
+def cuts(size: int, boundaries: list[int]) -> list[int]:
+    rng = random.Random(0)
+    near = {b + d for b in boundaries for d in (-1, 0, 1)}
+    return sorted({c for c in near | {rng.randrange(size + 1) for _ in range(CUTS)} if 0 <= c <= size})
+
+
+def test_an_mcap_file_cut_anywhere_keeps_every_episode_flushed_before_the_cut(tmp_path: Path) -> None:
+    path, sizes = record(tmp_path, "mcap")
+    data = path.read_bytes()
+    full = read_mcap(path)["/quadgym/state"]
+    per_episode = {
+        int(e): int(c) for e, c in zip(*np.unique(full["episode"].astype(int), return_counts=True), strict=True)
+    }
+    assert len(per_episode) == EPISODES
+    offsets = cuts(len(data), mcap_record_ends(data))
+    cut_path = tmp_path / "cut.mcap"
+    for c in offsets:
+        cut_path.write_bytes(data[:c])
+        state = read_mcap(cut_path).get("/quadgym/state", {"episode": np.zeros(0)})
+        got = {
+            int(e): int(n) for e, n in zip(*np.unique(state["episode"].astype(int), return_counts=True), strict=True)
+        }
+        for k, flushed_at in enumerate(sizes):
+            if c >= flushed_at:
+                assert got.get(k) == per_episode[k], (
+                    f"cut at {c}: episode {k} (flushed by {flushed_at}) has {got.get(k)}"
+                )
+        assert all(n <= per_episode[k] for k, n in got.items())
+    assert len(offsets) > CUTS // 2
+
+
+def test_an_rrd_file_cut_anywhere_keeps_every_episode_flushed_before_the_cut(tmp_path: Path) -> None:
+    pytest.importorskip("rerun")
+    from quadgym.logs import read_rrd
+
+    path, sizes = record(tmp_path, "rrd")
+    data = path.read_bytes()
+    full = read_rrd(path)
+    assert len(full) == EPISODES
+    steps = {rid: len(next(iter(ent.values()))["step"]) for rid, ent in full.items()}
+    order = sorted(full, key=lambda rid: list(full).index(rid))
+    cut_path = tmp_path / "cut.rrd"
+    for c in cuts(len(data), []):
+        cut_path.write_bytes(data[:c])
+        try:
+            got = read_rrd(cut_path)
+        except Exception as e:  # noqa: BLE001 - which exception a cut file gives is the point
+            pytest.fail(f"cut at {c}: read_rrd raised {type(e).__name__}: {e}")
+        for k, flushed_at in enumerate(sizes):
+            if c >= flushed_at:
+                rid = order[k]
+                assert rid in got, f"cut at {c}: episode {k} (flushed by {flushed_at}) missing"
+                assert len(next(iter(got[rid].values()))["step"]) == steps[rid]
