@@ -100,10 +100,58 @@ def test_an_rrd_file_cut_anywhere_keeps_every_episode_flushed_before_the_cut(tmp
         cut_path.write_bytes(data[:c])
         try:
             got = read_rrd(cut_path)
-        except Exception as e:  # noqa: BLE001 - which exception a cut file gives is the point
+        except Exception as e:
             pytest.fail(f"cut at {c}: read_rrd raised {type(e).__name__}: {e}")
         for k, flushed_at in enumerate(sizes):
             if c >= flushed_at:
                 rid = order[k]
                 assert rid in got, f"cut at {c}: episode {k} (flushed by {flushed_at}) missing"
                 assert len(next(iter(got[rid].values()))["step"]) == steps[rid]
+
+
+_RECORDED: dict[str, tuple[bytes, list[int]]] = {}
+
+
+def recorded(tmp_path_factory: pytest.TempPathFactory, kind: str) -> bytes:
+    if kind not in _RECORDED:
+        path, sizes = record(tmp_path_factory.mktemp(kind), kind)
+        _RECORDED[kind] = (path.read_bytes(), sizes)
+    return _RECORDED[kind][0]
+
+
+@pytest.mark.parametrize("kind", ["mcap", "rrd"])
+def test_a_corrupted_log_reads_back_or_raises_a_typed_error(
+    kind: str, tmp_path_factory: pytest.TempPathFactory
+) -> None:
+    """A mutation loop over the recorded file (bytes flipped, spans zeroed or repeated, the end cut): the readers
+    return what they can read or raise a typed ``QuadgymError``; never another exception, never a crash."""
+    if kind == "rrd":
+        pytest.importorskip("rerun")
+    from quadgym.errors import QuadgymError
+    from quadgym.logs import read_rrd
+
+    # Isolated: rerun-sdk's reader aborts the process on some damaged files (an upstream bug this test found).
+    reader = read_mcap if kind == "mcap" else lambda p: read_rrd(p, isolate=True)
+    data = recorded(tmp_path_factory, kind)
+    rng = random.Random(1)
+    path = tmp_path_factory.mktemp("corrupt") / f"bad.{kind}"
+    for trial in range(max(1, CUTS // 3)):
+        b = bytearray(data)
+        for _ in range(rng.randint(1, 4)):
+            op, at = rng.randrange(4), rng.randrange(len(b))
+            if op == 0:
+                b[at] ^= 1 << rng.randrange(8)
+            elif op == 1:
+                b[at : at + rng.randint(1, 64)] = bytes(min(64, len(b) - at))
+            elif op == 2:
+                span = b[at : at + rng.randint(1, 256)]
+                b[at:at] = span
+            else:
+                del b[at:]
+        path.write_bytes(bytes(b))
+        try:
+            reader(path)
+        except QuadgymError:
+            pass
+        except Exception as e:
+            pytest.fail(f"trial {trial}: {kind} reader raised {type(e).__name__}: {e}")

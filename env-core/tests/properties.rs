@@ -61,9 +61,29 @@ fn json_value() -> impl Strategy<Value = Value> {
             .prop_filter("JSON numbers are finite", |v| v.is_finite())
             .prop_map(Value::from),
         prop::sample::select(vec![
-            "paper", "os4", "crazyflie", "full", "rigid_body", "reduced", "rotor_speeds", "residual",
-            "gains", "thrust_accel", "dryden", "paper-a", "paper-b", "none", "hover", "random", "circle",
-            "helix", "lemniscate", "paper-arc", "a", "b", "",
+            "paper",
+            "os4",
+            "crazyflie",
+            "full",
+            "rigid_body",
+            "reduced",
+            "rotor_speeds",
+            "residual",
+            "gains",
+            "thrust_accel",
+            "dryden",
+            "paper-a",
+            "paper-b",
+            "none",
+            "hover",
+            "random",
+            "circle",
+            "helix",
+            "lemniscate",
+            "paper-arc",
+            "a",
+            "b",
+            "",
         ])
         .prop_map(Value::from),
         "\\PC{0,6}".prop_map(Value::from),
@@ -87,8 +107,15 @@ fn option_key() -> impl Strategy<Value = String> {
     known.extend(options::RENAMED.iter().map(|(old, _)| (*old).to_string()));
     known.extend(
         [
-            "toward", "fraction_range", "mass_kg", "inertia_kg_m2", "type", "radius_m",
-            "position_noise_std_m", "rate_bias_walk_radps_per_sqrt_s", "tracking",
+            "toward",
+            "fraction_range",
+            "mass_kg",
+            "inertia_kg_m2",
+            "type",
+            "radius_m",
+            "position_noise_std_m",
+            "rate_bias_walk_radps_per_sqrt_s",
+            "tracking",
         ]
         .map(String::from),
     );
@@ -112,7 +139,10 @@ fn fly_briefly(config: EnvConfig, seed: u64) -> Result<(), TestCaseError> {
     match env.reset(Some(seed)) {
         Ok(obs) => prop_assert!(obs.iter().all(|v| v.is_finite()), "reset obs {obs:?}"),
         Err(e) => {
-            prop_assert!(is_input_error(&e) || matches!(e, Error::NonFinite { .. }), "{e:?}");
+            prop_assert!(
+                is_input_error(&e) || matches!(e, Error::NonFinite { .. }),
+                "{e:?}"
+            );
             return Ok(());
         }
     }
@@ -304,4 +334,70 @@ fn action() -> impl Strategy<Value = Vec<f64>> {
         8 => prop::collection::vec(action_value(), 4),
         1 => prop::collection::vec(action_value(), 0..8),
     ]
+}
+
+fn fewer_cases() -> Config {
+    let c = config();
+    Config {
+        cases: (c.cases / 10).max(1),
+        ..c
+    }
+}
+
+proptest! {
+    #![proptest_config(fewer_cases())]
+
+    /// Promise 5: the same seeds give the same bits whatever the thread count, the batch size and the envs reset
+    /// by mask: batch env i always equals a scalar env seeded `seed + i` and reset alike.
+    #[test]
+    fn a_batch_equals_its_scalar_envs_at_any_size_thread_count_and_reset_mask(
+        preset in prop::sample::select(vec!["track", "robust"]),
+        n in 1_usize..70,
+        threads in 1_usize..5,
+        seed in any::<u64>(),
+        masks in prop::collection::vec(prop::collection::vec(any::<bool>(), 70), 8),
+    ) {
+        let mut given = Map::new();
+        given.insert("episode_secs".into(), Value::from(0.25));
+        let (_, config) = options::resolve(preset, &given).unwrap();
+        let batch = BatchConfig { threads: Some(threads), ..BatchConfig::default() };
+        let mut v = VecQuadEnv::new(&config, Arc::new(NoExperts), n, batch, AutoresetMode::Disabled).unwrap();
+        let o = v.observation_size();
+        let first = v.reset(Some(seed), None).unwrap();
+        let mut scalars: Vec<QuadEnv> = (0..n)
+            .map(|i| {
+                let mut s = QuadEnv::new(config.clone(), Arc::new(NoExperts)).unwrap();
+                s.reset(Some(seed.wrapping_add(i as u64))).unwrap();
+                s
+            })
+            .collect();
+        for (i, s) in scalars.iter().enumerate() {
+            prop_assert_eq!(&first.observations[i * o..(i + 1) * o], &s.observation()[..], "env {} at reset", i);
+        }
+        let mut done = vec![false; n];
+        for (round, mask) in masks.iter().enumerate() {
+            for step in 0..4 {
+                if done.iter().any(|d| *d) {
+                    break; // an ended episode waits for the masked reset below
+                }
+                let actions: Vec<f64> = (0..n * 4).map(|k| 0.2 * ((k + 3 * step + round) as f64).cos()).collect();
+                let out = v.step(&actions).unwrap();
+                for (i, s) in scalars.iter_mut().enumerate() {
+                    let r = s.step(&actions[i * 4..(i + 1) * 4]).unwrap();
+                    prop_assert_eq!(&out.observations[i * o..(i + 1) * o], &r.observation[..], "env {} round {} step {}", i, round, step);
+                    prop_assert_eq!(out.rewards[i].to_bits(), r.reward.to_bits());
+                    done[i] = r.terminated || r.truncated;
+                }
+            }
+            let mask: Vec<bool> = (0..n).map(|i| mask[i] || done[i]).collect();
+            let out = v.reset(None, Some(&mask)).unwrap();
+            for (i, s) in scalars.iter_mut().enumerate() {
+                if mask[i] {
+                    s.reset(None).unwrap();
+                    done[i] = false;
+                }
+                prop_assert_eq!(&out.observations[i * o..(i + 1) * o], &s.observation()[..], "env {} after masked reset {}", i, round);
+            }
+        }
+    }
 }

@@ -6,6 +6,7 @@ __all__ = [
     "ActionError",
     "ConfigError",
     "InternalError",
+    "LogFileError",
     "QuadgymError",
     "RecordingError",
     "RecordingWarning",
@@ -45,6 +46,12 @@ class RecordingError(QuadgymError, OSError):
     Raised when a recorder is attached (unwritable path, no viewer) and when it is closed (the file could not be
     completed). What was written before stays readable.
     """
+
+
+class LogFileError(QuadgymError, ValueError):
+    """A log file (``.mcap``, ``.rrd``) is damaged inside: a checksum, a compressed block or a message does not
+    decode. The message names the file and what failed. (A file that merely ends early, as after a crash or a full
+    disk, is not an error: the readers return every record before the end.)"""
 
 
 class RecordingWarning(UserWarning):

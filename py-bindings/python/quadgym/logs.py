@@ -28,7 +28,7 @@ from mcap.records import Schema
 from mcap_protobuf.decoder import DecoderFactory as ProtobufDecoderFactory
 
 from quadgym import _core
-from quadgym.errors import ConfigError
+from quadgym.errors import ConfigError, LogFileError
 
 __all__ = ["RRD_ENTITY_PATHS", "JsonDecoderFactory", "read_mcap", "read_mcap_metadata", "read_rrd"]
 
@@ -97,6 +97,8 @@ def read_mcap(path: str | Path) -> dict[str, dict[str, np.ndarray]]:
         except (McapError, EOFError, ValueError, OSError, struct.error):
             # An unfinished file ends in an incomplete record: keep everything before it.
             pass
+        except Exception as e:  # a damaged compressed chunk or message (zstd, lz4, protobuf): no partial answer
+            raise LogFileError(f"{str(path)!r} is damaged: {type(e).__name__}: {e}") from e
     out: dict[str, dict[str, np.ndarray]] = {}
     for topic, topic_rows in rows.items():
         keys: dict[str, None] = {}
@@ -115,6 +117,8 @@ def read_mcap_metadata(path: str | Path) -> list[tuple[str, dict[str, str]]]:
                 out.append((m.name, dict(m.metadata)))
         except (McapError, EOFError, ValueError, OSError, struct.error):
             pass
+        except Exception as e:  # as in read_mcap
+            raise LogFileError(f"{str(path)!r} is damaged: {type(e).__name__}: {e}") from e
     return out
 
 
@@ -127,15 +131,22 @@ def _column(values: Any) -> np.ndarray:
         return np.asarray(rows, dtype=object)
 
 
-def read_rrd(path: str | Path) -> dict[str, dict[str, dict[str, np.ndarray]]]:
+def read_rrd(path: str | Path, *, isolate: bool = False) -> dict[str, dict[str, dict[str, np.ndarray]]]:
     """The temporal data of every recording in an ``.rrd`` file (needs ``rerun-sdk==0.36.3``).
 
     Returns ``{recording id: {entity path: {"step": (n,), "sim_time": (n,) s, "<Archetype:component>": (n, ...)}}}``,
-    rows sorted by step. Static data (styles, the scenario text) is left out.
+    rows sorted by step. Static data (styles, the scenario text) is left out. A file that ends early (a crash, a
+    full disk) gives every recording written before the end; a damaged one raises :class:`LogFileError`.
+
+    ``isolate=True`` reads in a child process: rerun-sdk 0.36.3's reader aborts the whole process on some damaged
+    files (found by ``tests/test_faults.py``), which no ``except`` can catch; isolated, that abort becomes a
+    ``LogFileError``. Use it for files of unknown origin; it costs a process start.
     """
     p = Path(path)
     if not p.is_file():
         raise ConfigError(f"no .rrd file at {str(p)!r}")
+    if isolate:
+        return _read_rrd_isolated(p)
     try:
         from rerun.experimental import RrdReader
     except ImportError as e:  # pragma: no cover - depends on the environment
@@ -144,7 +155,24 @@ def read_rrd(path: str | Path) -> dict[str, dict[str, dict[str, np.ndarray]]]:
         # A file cut short (a crash, a full disk) has no footer: rerun falls back to scanning it, which is what
         # `stream()` does anyway; the warning says nothing the caller can act on.
         warnings.filterwarnings("ignore", message="RRD file has no footer")
-        return _read_rrd(RrdReader(p))
+        try:
+            return _read_rrd(RrdReader(p))
+        except RuntimeError as e:  # rerun's reader: a damaged block (lz4, protobuf) or not an rrd file
+            raise LogFileError(f"{str(p)!r} is damaged or not an .rrd file: {e}") from e
+
+
+def _read_rrd_isolated(p: Path) -> dict[str, dict[str, dict[str, np.ndarray]]]:
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+    from concurrent.futures.process import BrokenProcessPool
+
+    methods = multiprocessing.get_all_start_methods()
+    context = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
+    with ProcessPoolExecutor(max_workers=1, mp_context=context) as pool:
+        try:
+            return pool.submit(read_rrd, str(p)).result()
+        except BrokenProcessPool as e:
+            raise LogFileError(f"{str(p)!r} is damaged: rerun's reader crashed on it") from e
 
 
 def _read_rrd(reader: Any) -> dict[str, dict[str, dict[str, np.ndarray]]]:
