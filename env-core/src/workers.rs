@@ -10,6 +10,10 @@
 //!
 //! Partitions are fixed at construction, so which thread steps an item never depends on timing; the results do
 //! not depend on the thread count either, because items are independent.
+//!
+//! **Fork.** A `fork()` copies only the forking thread: in the child the workers are gone. A worker set knows the
+//! process it was made in, and in any other process it steps every partition on the calling thread (the same
+//! partitions, so the same bits) and never waits for, wakes or joins the missing workers.
 
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard, PoisonError, RwLock};
@@ -55,6 +59,8 @@ pub struct Workers<T: Send + 'static, J: Send + Sync + 'static> {
     shared: Arc<Shared<T, J>>,
     handles: Vec<JoinHandle<()>>,
     len: usize,
+    /// The process the workers were started in (a forked child has none of them).
+    pid: u32,
 }
 
 impl<T: Send + 'static, J: Send + Sync + 'static> std::fmt::Debug for Workers<T, J> {
@@ -112,7 +118,13 @@ impl<T: Send + 'static, J: Send + Sync + 'static> Workers<T, J> {
             shared,
             handles,
             len,
+            pid: std::process::id(),
         })
+    }
+
+    /// Whether this process is the one the workers were started in (false in a forked child).
+    fn workers_alive_here(&self) -> bool {
+        std::process::id() == self.pid
     }
 
     /// Number of threads taking part in a step, the caller's included.
@@ -142,6 +154,13 @@ impl<T: Send + 'static, J: Send + Sync + 'static> Workers<T, J> {
                 .write()
                 .unwrap_or_else(PoisonError::into_inner);
             update(&mut job);
+        }
+        if !self.workers_alive_here() {
+            // A forked child: its workers were not copied. Every partition is stepped here, in order.
+            for p in 0..self.shared.partitions.len() {
+                self.shared.run_partition(p);
+            }
+            return Ok(());
         }
         self.shared.done.store(0, Ordering::Release);
         self.shared.epoch.fetch_add(1, Ordering::AcqRel);
@@ -238,6 +257,13 @@ fn worker_loop<T, J>(shared: &Shared<T, J>, p: usize) {
 impl<T: Send + 'static, J: Send + Sync + 'static> Drop for Workers<T, J> {
     fn drop(&mut self) {
         self.shared.stop.store(true, Ordering::Release);
+        if !self.workers_alive_here() {
+            // A forked child: the handles name threads of the parent, which cannot be woken or joined here.
+            for h in self.handles.drain(..) {
+                std::mem::forget(h);
+            }
+            return;
+        }
         for h in &self.handles {
             h.thread().unpark();
         }

@@ -17,12 +17,13 @@ import numpy as np
 
 from quadgym import experts, logs, vector, wrappers
 from quadgym._core import __version__
-from quadgym.envs import HoverEnv, PaperArcEnv, QuadgymEnv, TrackEnv
+from quadgym.envs import HoverEnv, PaperArcEnv, QuadgymEnv, RobustEnv, TrackEnv
 from quadgym.errors import (
     ActionError,
     ConfigError,
     InternalError,
     LogFileError,
+    NotPicklableError,
     QuadgymError,
     RecordingError,
     RecordingWarning,
@@ -37,12 +38,14 @@ __all__ = [
     "HoverEnv",
     "InternalError",
     "LogFileError",
+    "NotPicklableError",
     "PaperArcEnv",
     "QuadgymEnv",
     "QuadgymError",
     "RecordingError",
     "RecordingWarning",
     "ResetNeededError",
+    "RobustEnv",
     "SimulationError",
     "TrackEnv",
     "__version__",

@@ -7,6 +7,7 @@ __all__ = [
     "ConfigError",
     "InternalError",
     "LogFileError",
+    "NotPicklableError",
     "QuadgymError",
     "RecordingError",
     "RecordingWarning",
@@ -46,6 +47,11 @@ class RecordingError(QuadgymError, OSError):
     Raised when a recorder is attached (unwritable path, no viewer) and when it is closed (the file could not be
     completed). What was written before stays readable.
     """
+
+
+class NotPicklableError(QuadgymError, TypeError):
+    """An object that cannot be pickled (a native vector env: its envs live in one Rust batch); the message says
+    what to pickle instead."""
 
 
 class LogFileError(QuadgymError, ValueError):

@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 
 from quadgym import _core
 from quadgym.envs import HoverEnv, PaperArcEnv, QuadgymEnv, RobustEnv, TrackEnv, resolve, spaces
-from quadgym.errors import ActionError, ConfigError
+from quadgym.errors import ActionError, ConfigError, NotPicklableError
 from quadgym.wrappers import rate, ws_address
 
 __all__ = ["QuadgymVectorEnv", "batch_config", "resolve_threads", "validated_actions"]
@@ -126,6 +126,13 @@ class QuadgymVectorEnv(gym.vector.VectorEnv[NDArray[np.float32], NDArray[np.floa
             rate_hz=rate(record.get("rate_hz", 100.0)),
             run_id="quadgym-vector",
             label=str(record.get("label", "policy")),
+        )
+
+    def __getstate__(self) -> Any:
+        raise NotPicklableError(
+            f"a {type(self).__name__} cannot be pickled: its {self.num_envs} envs live in one Rust batch. Pickle "
+            "the id and keyword arguments (env.spec) and call gymnasium.make_vec again, or pickle scalar envs, "
+            "which round-trip mid-episode"
         )
 
     def close_extras(self, **kwargs: Any) -> None:

@@ -1,0 +1,127 @@
+"""Processes and threads (the README's guarantee 6): a native batch created before a fork keeps working in the
+child and the parent; separate envs step concurrently from Python threads with the results of a sequential run;
+a vector env's pickle either round-trips or raises a typed error; and the thread count of a batch, including
+``QUADGYM_NUM_THREADS``, never changes its results (guarantee 5)."""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import pickle
+import threading
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import quadgym
+from quadgym.errors import InternalError, QuadgymError
+
+KW = {"episode_secs": 1.0}
+
+
+def actions(k: int, n: int) -> np.ndarray:
+    return (0.3 * np.sin(0.1 * k + np.arange(n * 4).reshape(n, 4))).astype(np.float32)
+
+
+def run_batch(env: gym.vector.VectorEnv, steps: int) -> np.ndarray:
+    out = []
+    for k in range(steps):
+        obs, *_ = env.step(actions(k, env.num_envs))
+        out.append(obs)
+    return np.stack(out)
+
+
+def _child(env: gym.vector.VectorEnv, queue: multiprocessing.Queue) -> None:  # type: ignore[type-arg]
+    try:
+        queue.put(run_batch(env, 30))
+    except BaseException as e:
+        queue.put(repr(e))
+
+
+@pytest.mark.skipif("fork" not in multiprocessing.get_all_start_methods(), reason="no fork on this platform")
+def test_a_batch_created_before_a_fork_works_in_the_child_and_the_parent() -> None:
+    # 40 envs on 2 threads: the batch's worker threads exist before the fork, and only the forking thread survives
+    # in the child, so the child must not wait for workers that are not there.
+    env = gym.make_vec("quadgym/Track-v0", num_envs=40, threads=2, **KW)
+    env.reset(seed=5)
+    reference = gym.make_vec("quadgym/Track-v0", num_envs=40, threads=1, **KW)
+    reference.reset(seed=5)
+    expected = run_batch(reference, 30)
+    ctx = multiprocessing.get_context("fork")
+    queue = ctx.Queue()
+    child = ctx.Process(target=_child, args=(env, queue))
+    child.start()
+    got = queue.get(timeout=60)
+    child.join(timeout=60)
+    assert child.exitcode == 0, got
+    assert not isinstance(got, str), got
+    np.testing.assert_array_equal(got, expected)
+    np.testing.assert_array_equal(run_batch(env, 30), expected)  # the parent's copy is untouched by the child
+    env.close()
+
+
+def test_separate_envs_step_concurrently_from_python_threads() -> None:
+    ids = ["quadgym/Hover-v0", "quadgym/Track-v0", "quadgym/Robust-v0", "quadgym/Track-v0"]
+
+    def fly(env_id: str, seed: int) -> np.ndarray:
+        env = gym.make(env_id, **KW)
+        obs, _ = env.reset(seed=seed)
+        rows = [obs]
+        for k in range(80):
+            obs, _, terminated, truncated, _ = env.step(actions(k, 1)[0])
+            rows.append(obs)
+            if terminated or truncated:
+                obs, _ = env.reset()
+        return np.stack(rows)
+
+    sequential = [fly(i, s) for s, i in enumerate(ids)]
+    results: list[np.ndarray | None] = [None] * len(ids)
+    errors: list[BaseException] = []
+
+    def work(j: int) -> None:
+        try:
+            for _ in range(3):
+                results[j] = fly(ids[j], j)
+        except BaseException as e:
+            errors.append(e)
+
+    threads = [threading.Thread(target=work, args=(j,)) for j in range(len(ids))]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(timeout=120)
+    assert not errors, errors
+    for j, r in enumerate(results):
+        np.testing.assert_array_equal(r, sequential[j])
+
+
+@pytest.mark.parametrize("env_id", quadgym.ENV_IDS)
+def test_a_vector_env_pickle_round_trips_or_raises_a_typed_error(env_id: str) -> None:
+    env = gym.make_vec(env_id, num_envs=3, **KW)
+    env.reset(seed=1)
+    try:
+        copy = pickle.loads(pickle.dumps(env))
+    except Exception as e:
+        assert isinstance(e, QuadgymError) and not isinstance(e, InternalError), f"{type(e).__name__}: {e}"
+        assert "pickle" in str(e).lower()
+        return
+    a = env.step(actions(0, 3))[0]
+    b = copy.step(actions(0, 3))[0]
+    np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize("threads", ["1", "2", "3"])
+def test_quadgym_num_threads_never_changes_the_results(monkeypatch: pytest.MonkeyPatch, threads: str) -> None:
+    def run() -> np.ndarray:
+        env = gym.make_vec("quadgym/Robust-v0", num_envs=48, **KW)
+        env.reset(seed=11)
+        return run_batch(env, 40)
+
+    monkeypatch.delenv("QUADGYM_NUM_THREADS", raising=False)
+    monkeypatch.setenv("QUADGYM_NUM_THREADS", "1")
+    one = run()
+    monkeypatch.setenv("QUADGYM_NUM_THREADS", threads)
+    env = gym.make_vec("quadgym/Robust-v0", num_envs=48, **KW)
+    assert env.unwrapped.threads == min(int(threads), 3)
+    np.testing.assert_array_equal(run(), one)
+    assert os.environ["QUADGYM_NUM_THREADS"] == threads
