@@ -54,6 +54,17 @@ def mcap_record_ends(data: bytes) -> list[int]:
     return ends
 
 
+def rrd_message_ends(data: bytes) -> list[int]:
+    """The offsets where each rrd message ends (rerun 0.36's framing: a 12-byte file header, then a 16-byte header
+    of kind and length, u64 LE, before each message)."""
+    ends, i = [], 12
+    while i + 16 <= len(data):
+        (length,) = struct.unpack_from("<Q", data, i + 8)
+        i += 16 + length
+        ends.append(i)
+    return ends
+
+
 def cuts(size: int, boundaries: list[int]) -> list[int]:
     rng = random.Random(0)
     near = {b + d for b in boundaries for d in (-1, 0, 1)}
@@ -96,7 +107,8 @@ def test_an_rrd_file_cut_anywhere_keeps_every_episode_flushed_before_the_cut(tmp
     steps = {rid: len(next(iter(ent.values()))["step"]) for rid, ent in full.items()}
     order = sorted(full, key=lambda rid: list(full).index(rid))
     cut_path = tmp_path / "cut.rrd"
-    for c in cuts(len(data), []):
+    offsets = cuts(len(data), rrd_message_ends(data))
+    for c in offsets:
         cut_path.write_bytes(data[:c])
         try:
             got = read_rrd(cut_path)
@@ -155,3 +167,63 @@ def test_a_corrupted_log_reads_back_or_raises_a_typed_error(
             pass
         except Exception as e:
             pytest.fail(f"trial {trial}: {kind} reader raised {type(e).__name__}: {e}")
+
+
+def test_a_viewer_that_vanishes_mid_episode_loses_no_step_of_the_file(rerun_server, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    """The rerun viewer (a headless server) is killed mid-episode: the simulation goes on without an error, and
+    the MCAP file written beside the stream keeps every step of every episode."""
+    import warnings
+
+    server = rerun_server()
+    env = RecordEpisode(
+        gym.make("quadgym/Track-v0", max_episode_steps=STEPS), connect=server.url, mcap=str(tmp_path / "side.mcap")
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # a RecordingWarning for the lost viewer is allowed, not required
+        env.reset(seed=0)
+        for k in range(3 * STEPS):
+            _, _, terminated, truncated, _ = env.step(np.zeros(4, dtype=np.float32))
+            if k == STEPS + STEPS // 2:
+                server.stop()  # mid-episode 1
+            if terminated or truncated:
+                env.reset()
+        env.close()
+    state = read_mcap(tmp_path / "side.mcap")["/quadgym/state"]
+    episodes, counts = np.unique(state["episode"].astype(int), return_counts=True)
+    assert list(episodes[:3]) == [0, 1, 2]
+    assert list(counts[:3]) == [STEPS + 1] * 3, counts  # every step plus the reset state
+
+
+KILL_TRIALS = int(os.environ.get("QUADGYM_KILL_TRIALS", "6"))
+
+
+def test_sigkill_at_random_times_keeps_every_flushed_episode(binaries, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    """KILL_TRIALS recording processes killed after a random delay (not at a flush): every episode the process
+    reported flushed before the kill reads back whole."""
+    import signal
+    import subprocess
+    import threading
+    import time
+
+    rng = random.Random(7)
+    survived = flushed_total = 0
+    for trial in range(KILL_TRIALS):
+        path = tmp_path / f"kill-{trial}.mcap"
+        proc = subprocess.Popen([binaries["record"], str(path)], stdout=subprocess.PIPE, text=True)
+        assert proc.stdout is not None
+        lines: list[str] = []
+        reader = threading.Thread(target=lines.extend, args=(proc.stdout,), daemon=True)
+        reader.start()
+        time.sleep(rng.uniform(0.005, 0.1))  # the process writes hundreds of 2 s episodes a second
+        flushed = sum(line.startswith("flushed") for line in list(lines))
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+        reader.join(timeout=10)
+        proc.stdout.close()
+        data = read_mcap(path).get("/quadgym/state", {"episode": np.zeros(0)})
+        episodes, counts = np.unique(data["episode"].astype(int), return_counts=True)
+        whole = [int(e) for e, c in zip(episodes, counts, strict=True) if c == 200]
+        assert whole[:flushed] == list(range(flushed)), f"trial {trial}: {flushed} flushed, whole: {whole}"
+        survived += len(whole)
+        flushed_total += flushed
+    assert survived >= flushed_total

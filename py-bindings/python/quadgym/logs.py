@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import struct
+import tempfile
 import warnings
 from collections.abc import Callable
 from pathlib import Path
@@ -157,8 +158,38 @@ def read_rrd(path: str | Path, *, isolate: bool = False) -> dict[str, dict[str, 
         warnings.filterwarnings("ignore", message="RRD file has no footer")
         try:
             return _read_rrd(RrdReader(p))
-        except RuntimeError as e:  # rerun's reader: a damaged block (lz4, protobuf) or not an rrd file
-            raise LogFileError(f"{str(p)!r} is damaged or not an .rrd file: {e}") from e
+        except RuntimeError as e:  # rerun's reader: a damaged block (lz4, protobuf), an early end, not an rrd
+            end = _last_whole_rrd_message(p) if "failed to fill whole buffer" in str(e) else None
+            if end is None:
+                raise LogFileError(f"{str(p)!r} is damaged or not an .rrd file: {e}") from e
+        # The file ends inside a message, and rerun's reader gave up while listing its recordings: read the
+        # messages before that end (none: nothing was flushed yet).
+        if end <= 12:
+            return {}
+        with tempfile.TemporaryDirectory() as tmp:
+            whole = Path(tmp) / p.name
+            with p.open("rb") as src:
+                whole.write_bytes(src.read(end))
+            try:
+                return _read_rrd(RrdReader(whole))
+            except RuntimeError as e:
+                raise LogFileError(f"{str(p)!r} is damaged or not an .rrd file: {e}") from e
+
+
+def _last_whole_rrd_message(p: Path) -> int | None:
+    """The offset just past the last whole message of an rrd file that ends early, or None if it does not read as
+    rerun 0.36's framing (a 12-byte file header "RRF2", then messages of a 16-byte header: kind, length as u64 LE,
+    and `length` bytes)."""
+    data = p.read_bytes()
+    if data[:4] != b"RRF2":
+        return None
+    i = 12
+    while i + 16 <= len(data):
+        _kind, length = struct.unpack_from("<QQ", data, i)
+        if i + 16 + length > len(data):
+            break
+        i += 16 + length
+    return i if i < len(data) else None
 
 
 def _read_rrd_isolated(p: Path) -> dict[str, dict[str, dict[str, np.ndarray]]]:
