@@ -33,7 +33,7 @@ PY_GYM14_DEPS := "gymnasium==1.4.*" "numpy>=1.26" "pytest>=8" "mcap>=1.2" "mcap-
 # The env suites that the light venv runs.
 GYM14_SUITES := tests/test_envs.py tests/test_vector.py tests/test_validation.py tests/test_gym_vectorisers.py
 
-.PHONY: help paper test check rust-check py-check py-develop venv bench clean
+.PHONY: help paper test check rust-check py-check py-develop venv fuzz soak bench clean
 
 help: ## List the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-12s %s\n", $$1, $$2}'
@@ -92,6 +92,18 @@ rust-check: ## Rust gates: fmt, clippy (pedantic, -D warnings), docs, tests
 	RUSTDOCFLAGS="-D warnings" $(CARGO) doc --release --locked --no-deps -p quadgym-env-core -p quadgym-baselines \
 		-p quadgym-logs -p quadgym-py
 	$(CARGO) test --locked --release
+
+fuzz: py-develop ## The deep generative run: 100x the cases of `make test` (rrd corruption and kills 20x)
+	QUADGYM_PROPTEST_CASES=20000 $(CARGO) test --locked --release -p quadgym-env-core --test properties
+	QUADGYM_HYPOTHESIS_EXAMPLES=20000 $(PY) -m pytest -c py-bindings/pyproject.toml --rootdir . \
+		tests/test_properties.py --durations=0
+	QUADGYM_FAULT_CUTS=15000 QUADGYM_CORRUPT_TRIALS_MCAP=5000 QUADGYM_CORRUPT_TRIALS_RRD=1000 \
+		QUADGYM_KILL_TRIALS=120 $(PY) -m pytest -c py-bindings/pyproject.toml --rootdir . tests/test_faults.py \
+		--durations=0
+
+soak: py-develop ## The reliability soaks (README, Guarantees): 10^9 env steps, then 10^4 recorded episodes
+	OPENBLAS_NUM_THREADS=1 $(PY) tests/bench/rss_long_run.py --env-steps 1000000000
+	$(PY) tests/bench/recording_soak.py --episodes 10000
 
 bench: ## Criterion benchmarks (figures in the README)
 	$(CARGO) bench --locked -p quadgym-env-core --bench step

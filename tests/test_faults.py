@@ -23,6 +23,8 @@ from quadgym.wrappers import RecordEpisode
 EPISODES = 4
 STEPS = 60
 CUTS = int(os.environ.get("QUADGYM_FAULT_CUTS", "150"))
+# The knobs of `make fuzz` (the deep run): QUADGYM_FAULT_CUTS, QUADGYM_CORRUPT_TRIALS_MCAP / _RRD,
+# QUADGYM_KILL_TRIALS.
 
 
 def record(tmp_path: Path, kind: str) -> tuple[Path, list[int]]:
@@ -147,7 +149,8 @@ def test_a_corrupted_log_reads_back_or_raises_a_typed_error(
     data = recorded(tmp_path_factory, kind)
     rng = random.Random(1)
     path = tmp_path_factory.mktemp("corrupt") / f"bad.{kind}"
-    for trial in range(max(1, CUTS // 3)):
+    trials = int(os.environ.get(f"QUADGYM_CORRUPT_TRIALS_{kind.upper()}", "50"))
+    for trial in range(trials):
         b = bytearray(data)
         for _ in range(rng.randint(1, 4)):
             op, at = rng.randrange(4), rng.randrange(len(b))

@@ -3,7 +3,8 @@
 Steps ``gymnasium.make_vec("quadgym/Track-v0", num_envs=1024)`` (control at 100 Hz, Dryden wind, random
 references, domain randomisation, episodes of 20 s, so every env resets about 50 times per 10^8 steps) with
 random actions, and samples the process's resident set size (VmRSS) as it goes. Prints the curve and writes it
-as CSV (``--csv``).
+as CSV (``--csv``). Every step's observations and rewards are checked: the count of non-finite values (which the
+README's guarantee 3 says is zero) is printed at the end. ``--env-steps 1000000000`` is the reliability soak.
 """
 
 from __future__ import annotations
@@ -38,8 +39,12 @@ def main() -> None:
     every = max(1, steps // args.samples)
     rows = [(0, rss_mib(), 0.0)]
     start = time.perf_counter()
+    non_finite = 0
+    episodes = 0
     for k in range(1, steps + 1):
-        env.step(actions[k % 16])
+        obs, rewards, terminated, truncated, _ = env.step(actions[k % 16])
+        non_finite += int(obs.size - np.isfinite(obs).sum()) + int(rewards.size - np.isfinite(rewards).sum())
+        episodes += int(terminated.sum() + truncated.sum())
         if k % every == 0 or k == steps:
             rows.append((k * args.num_envs, rss_mib(), time.perf_counter() - start))
     print("env_steps,rss_mib,elapsed_s")
@@ -50,6 +55,7 @@ def main() -> None:
         f"# RSS after the first sample {first:.1f} MiB, at the end {last:.1f} MiB "
         f"(growth {last - first:+.1f} MiB over {rows[-1][0]:,} env steps, {rows[-1][2]:.0f} s)"
     )
+    print(f"# {episodes:,} episodes ended; non-finite observations or rewards: {non_finite}")
     if args.csv:
         with open(args.csv, "w") as fh:
             fh.write("env_steps,rss_mib,elapsed_s\n")
