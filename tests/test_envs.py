@@ -207,3 +207,22 @@ def test_version_comes_from_the_crate() -> None:
     cargo = (pathlib.Path(__file__).parents[1] / "Cargo.toml").read_text()
     match = re.search(r'^version = "([^"]+)"', cargo, re.MULTILINE)
     assert match is not None and quadgym.__version__ == match.group(1)
+
+
+@pytest.mark.parametrize("joined_at", [0, 7])
+def test_a_restored_env_keeps_the_experts_that_expert_action_registered(joined_at: int) -> None:
+    # Found by the state machine of tests/test_properties.py: a pickled env forgot the experts that expert_action
+    # had registered (they follow every step), so after the restore expert_action gave another answer.
+    def run(round_trip: bool) -> np.ndarray:
+        env = gym.make("quadgym/Hover-v0").unwrapped
+        env.reset(seed=0)
+        for k in range(12):
+            if k == joined_at:
+                env.expert_action("af-pd-smc")
+            env.step(np.full(4, 0.05, dtype=np.float32))
+        if round_trip:
+            env = pickle.loads(pickle.dumps(env))
+        env.step(np.zeros(4, dtype=np.float32))
+        return env.expert_action("af-pd-smc")
+
+    np.testing.assert_array_equal(run(True), run(False))
