@@ -46,25 +46,26 @@ def record(tmp_path: Path, kind: str) -> tuple[Path, list[int]]:
     return path, sizes
 
 
-def mcap_record_ends(data: bytes) -> list[int]:
-    """The offsets where each top-level MCAP record ends (opcode u8, length u64 LE, content)."""
-    ends, i = [], 8
-    while i + 9 <= len(data):
-        (length,) = struct.unpack_from("<Q", data, i + 1)
-        i += 9 + length
+def record_ends(data: bytes, first: int, length_at: int, header: int) -> list[int]:
+    """The offsets where each top-level record ends, in a file whose records start at `first` and each have a
+    `header`-byte header holding the content's length as u64 LE at `length_at`."""
+    ends, i = [], first
+    while i + header <= len(data):
+        (length,) = struct.unpack_from("<Q", data, i + length_at)
+        i += header + length
         ends.append(i)
     return ends
+
+
+def mcap_record_ends(data: bytes) -> list[int]:
+    """MCAP: 8 magic bytes, then records of opcode (u8), length (u64 LE) and content."""
+    return record_ends(data, 8, 1, 9)
 
 
 def rrd_message_ends(data: bytes) -> list[int]:
-    """The offsets where each rrd message ends (rerun 0.36's framing: a 12-byte file header, then a 16-byte header
-    of kind and length, u64 LE, before each message)."""
-    ends, i = [], 12
-    while i + 16 <= len(data):
-        (length,) = struct.unpack_from("<Q", data, i + 8)
-        i += 16 + length
-        ends.append(i)
-    return ends
+    """rrd (rerun 0.36's framing): a 12-byte file header, then messages of kind and length (u64 LE each) and
+    content."""
+    return record_ends(data, 12, 8, 16)
 
 
 def cuts(size: int, boundaries: list[int]) -> list[int]:

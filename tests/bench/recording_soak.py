@@ -18,14 +18,7 @@ import numpy as np
 import quadgym  # noqa: F401  (registers the ids)
 from quadgym.logs import read_mcap, read_rrd
 from quadgym.wrappers import RecordEpisode
-
-
-def rss_mib() -> float:
-    with open("/proc/self/status") as fh:
-        for line in fh:
-            if line.startswith("VmRSS:"):
-                return int(line.split()[1]) / 1024.0
-    return float("nan")
+from rss_long_run import rss_mib  # this folder's memory probe (the script's folder is on sys.path)
 
 
 def main() -> None:

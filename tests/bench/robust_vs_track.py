@@ -12,12 +12,10 @@ from __future__ import annotations
 
 import argparse
 import statistics
-import time
 from typing import Any
 
-import gymnasium as gym
-import numpy as np
 import quadgym
+from bench_env import bench_vector  # this folder's make_vec timing loop (the script's folder is on sys.path)
 from quadgym import _core
 
 CASES: dict[str, tuple[str, dict[str, Any]]] = {
@@ -31,19 +29,6 @@ CASES: dict[str, tuple[str, dict[str, Any]]] = {
 }
 
 
-def rate(env_id: str, kwargs: dict[str, Any], num_envs: int, steps: int, threads: int) -> float:
-    env = gym.make_vec(env_id, num_envs=num_envs, threads=threads, **kwargs)
-    env.reset(seed=0)
-    actions = np.random.default_rng(0).uniform(-0.05, 0.05, (8, num_envs, 4)).astype(np.float32)
-    env.step(actions[0])
-    start = time.perf_counter()
-    for k in range(steps):
-        env.step(actions[k % 8])
-    out = num_envs * steps / (time.perf_counter() - start)
-    env.close()
-    return out
-
-
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--num-envs", type=int, default=1024)
@@ -54,7 +39,7 @@ def main() -> None:
     runs: dict[str, list[float]] = {name: [] for name in CASES}
     for _ in range(a.reps):
         for name, (env_id, kwargs) in CASES.items():
-            runs[name].append(rate(env_id, kwargs, a.num_envs, a.steps, a.threads))
+            runs[name].append(bench_vector(env_id, a.num_envs, a.steps, a.threads, **kwargs))
     med = {name: statistics.median(v) for name, v in runs.items()}
     print(
         f"quadgym {quadgym.__version__}, {a.threads} threads, SIMD {_core._simd_level()}, {a.num_envs} envs, "
