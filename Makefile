@@ -99,7 +99,7 @@ fuzz: py-develop ## The deep generative run: 100x the cases of `make test` (rrd 
 		tests/test_properties.py --durations=0
 	QUADGYM_FAULT_CUTS=15000 QUADGYM_CORRUPT_TRIALS_MCAP=5000 QUADGYM_CORRUPT_TRIALS_RRD=1000 \
 		QUADGYM_KILL_TRIALS=120 $(PY) -m pytest -c py-bindings/pyproject.toml --rootdir . tests/test_faults.py \
-		--durations=0
+		--durations=0 -rP  # -rP prints each test's "figure:" lines
 
 soak: py-develop ## The reliability soaks (README, Guarantees): 10^9 env steps, then 10^4 recorded episodes
 	OPENBLAS_NUM_THREADS=1 $(PY) tests/bench/rss_long_run.py --env-steps 1000000000

@@ -97,6 +97,7 @@ def test_an_mcap_file_cut_anywhere_keeps_every_episode_flushed_before_the_cut(tm
                 )
         assert all(n <= per_episode[k] for k, n in got.items())
     assert len(offsets) > CUTS // 2
+    print(f"figure: MCAP {len(data)} bytes, {len(mcap_record_ends(data))} records, {len(offsets)} distinct cuts")
 
 
 def test_an_rrd_file_cut_anywhere_keeps_every_episode_flushed_before_the_cut(tmp_path: Path) -> None:
@@ -122,6 +123,7 @@ def test_an_rrd_file_cut_anywhere_keeps_every_episode_flushed_before_the_cut(tmp
                 rid = order[k]
                 assert rid in got, f"cut at {c}: episode {k} (flushed by {flushed_at}) missing"
                 assert len(next(iter(got[rid].values()))["step"]) == steps[rid]
+    print(f"figure: rrd {len(data)} bytes, {len(rrd_message_ends(data))} messages, {len(offsets)} distinct cuts")
 
 
 _RECORDED: dict[str, tuple[bytes, list[int]]] = {}
@@ -151,6 +153,7 @@ def test_a_corrupted_log_reads_back_or_raises_a_typed_error(
     rng = random.Random(1)
     path = tmp_path_factory.mktemp("corrupt") / f"bad.{kind}"
     trials = int(os.environ.get(f"QUADGYM_CORRUPT_TRIALS_{kind.upper()}", "50"))
+    outcomes = {"read": 0, "LogFileError": 0, "of which the reader crashed": 0}
     for trial in range(trials):
         b = bytearray(data)
         for _ in range(rng.randint(1, 4)):
@@ -167,10 +170,13 @@ def test_a_corrupted_log_reads_back_or_raises_a_typed_error(
         path.write_bytes(bytes(b))
         try:
             reader(path)
-        except QuadgymError:
-            pass
+            outcomes["read"] += 1
+        except QuadgymError as e:
+            outcomes["LogFileError"] += 1
+            outcomes["of which the reader crashed"] += "crashed" in str(e)
         except Exception as e:
             pytest.fail(f"trial {trial}: {kind} reader raised {type(e).__name__}: {e}")
+    print(f"figure: {trials} corrupted {kind} files: {outcomes}")
 
 
 def test_a_viewer_that_vanishes_mid_episode_loses_no_step_of_the_file(rerun_server, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
@@ -231,3 +237,4 @@ def test_sigkill_at_random_times_keeps_every_flushed_episode(binaries, tmp_path:
         survived += len(whole)
         flushed_total += flushed
     assert survived >= flushed_total
+    print(f"figure: {KILL_TRIALS} kills, {flushed_total} episodes reported flushed, {survived} whole in the files")
