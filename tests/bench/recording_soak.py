@@ -27,11 +27,15 @@ def main() -> None:
     p.add_argument("--steps", type=int, default=20)
     p.add_argument("--samples", type=int, default=10)
     p.add_argument("--out", default=None, help="folder for the files (default: a temporary one)")
+    p.add_argument("--only", choices=("mcap", "rrd"), default=None, help="record to one of the two files only")
     a = p.parse_args()
     out = Path(a.out or tempfile.mkdtemp(prefix="quadgym-soak-"))
     out.mkdir(parents=True, exist_ok=True)
     mcap, rrd = out / "soak.mcap", out / "soak.rrd"
-    env = RecordEpisode(gym.make("quadgym/Track-v0", max_episode_steps=a.steps), mcap=str(mcap), rrd=str(rrd))
+    targets = {"mcap": str(mcap), "rrd": str(rrd)}
+    if a.only:
+        targets = {a.only: targets[a.only]}
+    env = RecordEpisode(gym.make("quadgym/Track-v0", max_episode_steps=a.steps), **targets)
     zero = np.zeros(4, dtype=np.float32)
     every = max(1, a.episodes // a.samples)
     start = time.perf_counter()
@@ -51,16 +55,19 @@ def main() -> None:
     print("episodes,rss_mib,mcap_mib,rrd_mib,elapsed_s")
     for r in rows:
         print(f"{r[0]},{r[1]:.1f},{r[2]:.2f},{r[3]:.2f},{r[4]:.1f}")
-    state = read_mcap(mcap)["/quadgym/state"]
-    episodes, counts = np.unique(state["episode"].astype(int), return_counts=True)
-    whole = int((counts == a.steps + 1).sum())
-    recordings = len(read_rrd(rrd))
+    whole = episodes = recordings = 0
+    if "mcap" in targets:
+        state = read_mcap(mcap)["/quadgym/state"]
+        ids, counts = np.unique(state["episode"].astype(int), return_counts=True)
+        whole, episodes = int((counts == a.steps + 1).sum()), len(ids)
+    if "rrd" in targets:
+        recordings = len(read_rrd(rrd))
     first, last = rows[0], rows[-1]
     print(
         f"# {a.episodes} episodes: RSS {first[1]:.1f} -> {last[1]:.1f} MiB (growth {last[1] - first[1]:+.1f} MiB "
         f"after the first sample); MCAP {last[2]:.1f} MiB ({1024 * last[2] / a.episodes:.1f} KiB/episode), rrd "
         f"{last[3]:.1f} MiB ({1024 * last[3] / a.episodes:.1f} KiB/episode); read back: {whole} whole episodes "
-        f"of {len(episodes)} in the MCAP, {recordings} recordings in the rrd; {last[4]:.0f} s"
+        f"of {episodes} in the MCAP, {recordings} recordings in the rrd; {last[4]:.0f} s"
     )
 
 
