@@ -170,10 +170,7 @@ impl PyQuadVecEnv {
         seed: Option<u64>,
         mask: Option<PyReadonlyArray1<'py, bool>>,
     ) -> PyResult<StepTuple<'py>> {
-        let mask: Option<Vec<bool>> = match mask {
-            Some(m) => Some(m.as_array().to_vec()),
-            None => None,
-        };
+        let mask: Option<Vec<bool>> = mask.map(|m| m.as_array().to_vec());
         let (n, o) = (self.0.num_envs(), self.0.observation_size());
         let env = &mut self.0;
         let out = guard_detached(py, || env.reset(seed, mask.as_deref()))?;
