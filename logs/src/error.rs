@@ -2,7 +2,7 @@
 
 use thiserror::Error;
 
-/// Everything that can go wrong while recording. Every variant names the file.
+/// Everything that can go wrong while recording or reading a log back. Every variant names the file.
 #[derive(Clone, Debug, Error)]
 pub enum Error {
     /// The file could not be created or written (unwritable path, full disk, ...).
@@ -30,6 +30,14 @@ pub enum Error {
         /// What went wrong.
         message: String,
     },
+    /// A log file could not be read back: missing, not a file of this format, or damaged.
+    #[error("cannot read log file `{path}`: {message}")]
+    Unreadable {
+        /// The file.
+        path: String,
+        /// What is wrong with it.
+        message: String,
+    },
     /// A target was configured whose sink this build leaves out.
     #[error("cannot record to `{path}`: quadgym-logs was built without its `{feature}` feature")]
     FeatureOff {
@@ -44,7 +52,10 @@ impl Error {
     /// The file, viewer or address the error is about.
     pub fn target(&self) -> &str {
         match self {
-            Self::Io { path, .. } | Self::Closed { path } | Self::FeatureOff { path, .. } => path,
+            Self::Io { path, .. }
+            | Self::Closed { path }
+            | Self::Unreadable { path, .. }
+            | Self::FeatureOff { path, .. } => path,
             Self::Viewer { target, .. } => target,
         }
     }

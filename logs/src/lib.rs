@@ -10,6 +10,10 @@
 //! - [`RerunSink`]: one rerun recording per episode, buffered and sent in columns at the episode's end to an
 //!   `.rrd` file, a spawned viewer or a gRPC URL (cargo feature `rerun`, on by default).
 //!
+//! Back the other way, [`read_rrd`] reads an `.rrd` file (a whole one, or one cut short) into columns per
+//! recording and entity in one pass, with rerun's own decoder (`quadgym.logs.read_rrd` in Python); MCAP files
+//! are read with the `mcap` package's readers.
+//!
 //! Episodes are delimited by [`Recorder::begin_episode`] / [`Recorder::end_episode`]; `end_episode` waits until
 //! every sink has written and flushed the episode, so an episode whose end returned survives a crash. Targets
 //! are finished on [`Recorder::finish`] or drop. A failing sink (unwritable path, full disk, lost viewer)
@@ -40,6 +44,8 @@ mod foxglove_sink;
 mod record;
 #[cfg(feature = "rerun")]
 mod rerun_sink;
+#[cfg(feature = "rerun")]
+mod rrd_read;
 
 // Public items
 pub use error::{Error, Result};
@@ -51,6 +57,8 @@ pub use foxglove_sink::{
 pub use record::{EpisodeMeta, StepRecord, rotation_world_from_body};
 #[cfg(feature = "rerun")]
 pub use rerun_sink::{APPLICATION_ID, ENTITY_PATHS, RerunSink, RerunTargets};
+#[cfg(feature = "rerun")]
+pub use rrd_read::{Column, EntityColumns, Nested, RrdContents, read_rrd};
 
 use std::net::SocketAddr;
 use std::path::PathBuf;
@@ -61,6 +69,9 @@ use std::thread::JoinHandle;
 
 /// The live Foxglove server's default address (Foxglove's own default port).
 pub const DEFAULT_FOXGLOVE_WS: &str = "127.0.0.1:8765";
+
+/// The default of [`RecorderConfig::rrd_footer_max_episodes`]: about 70 MiB of rerun footer manifests at most.
+pub const DEFAULT_RRD_FOOTER_MAX_EPISODES: usize = 1000;
 
 /// Where and how often to record.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -85,6 +96,11 @@ pub struct RecorderConfig {
     pub connect_grpc: Option<String>,
     /// Prefix of the rerun recording ids (`<run_id>/episode-<i>`). Default `quadgym`.
     pub run_id: String,
+    /// The `.rrd` file ends with rerun's footer (a manifest of every chunk, for seeking readers) only if it
+    /// holds at most this many episodes: rerun keeps the manifests in memory until the file closes, about
+    /// 70 KiB per episode, so a longer run drops them and its file ends without a footer (readable as a file
+    /// cut short is). 0: never a footer. Default [`DEFAULT_RRD_FOOTER_MAX_EPISODES`] (1000).
+    pub rrd_footer_max_episodes: usize,
 }
 
 impl Default for RecorderConfig {
@@ -98,6 +114,7 @@ impl Default for RecorderConfig {
             spawn: false,
             connect_grpc: None,
             run_id: "quadgym".into(),
+            rrd_footer_max_episodes: DEFAULT_RRD_FOOTER_MAX_EPISODES,
         }
     }
 }
@@ -365,6 +382,7 @@ impl Recorder {
                         rrd: config.rrd.clone(),
                         spawn: config.spawn,
                         connect_grpc: config.connect_grpc.clone(),
+                        rrd_footer_max_episodes: config.rrd_footer_max_episodes,
                     },
                     &config.run_id,
                 )?;

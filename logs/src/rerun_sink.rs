@@ -34,16 +34,27 @@
 //! time panel on `sim_time`, following the latest data; the side panels collapsed.
 //!
 //! **Durability.** Rows are buffered for the current episode and sent at its end, followed by a blocking
-//! flush. The `.rrd` footer is written when the sink finishes ([`RerunSink::finish`] or drop); a file cut
-//! short by a crash keeps its flushed episodes but has no footer.
+//! flush: every message is written to the file as it is encoded, so an episode is on disk once its
+//! `end_episode` returns. The `.rrd` footer (rerun 0.36's manifest of every chunk, which lets readers such as
+//! `RrdReader.store` seek) is written when the sink finishes ([`RerunSink::finish`] or drop); a file cut short
+//! by a crash keeps its flushed episodes but has no footer.
+//!
+//! **Memory.** rerun's encoder keeps the footer's manifests in memory until the file closes, about 70 KiB per
+//! quadgym episode (measured by `tests/bench/recording_soak.py`). So that a long run's memory stays bounded,
+//! the file keeps its footer only while it holds at most [`RerunTargets::rrd_footer_max_episodes`] episodes
+//! (default [`DEFAULT_RRD_FOOTER_MAX_EPISODES`]); past that the manifests are dropped and the file ends
+//! without a footer, which rerun's viewer and `RrdReader.stream` read as they read a file cut short
+//! (`rerun rrd optimize` writes a copy with one).
 
 use std::path::PathBuf;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex, PoisonError};
 use std::time::Duration;
 
-use rerun::sink::{FileSink, GrpcSink, LogSink, MultiSink, SinkFlushError};
+use rerun::external::re_log_encoding::{CrateVersion, Encoder, EncodingOptions};
+use rerun::sink::{GrpcSink, LogSink, MultiSink, SinkFlushError};
 use rerun::{RecordingStream, RecordingStreamBuilder, TimeColumn};
 
+use crate::DEFAULT_RRD_FOOTER_MAX_EPISODES;
 use crate::error::{Error, Result};
 use crate::record::{EpisodeMeta, StepRecord, rotation_world_from_body};
 
@@ -77,7 +88,7 @@ const TRAIL_EVERY: usize = 10;
 const FLUSH_TIMEOUT: Duration = Duration::from_secs(30);
 
 /// Where a [`RerunSink`] sends its recordings.
-#[derive(Clone, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq)]
 pub struct RerunTargets {
     /// An `.rrd` file to write.
     pub rrd: Option<PathBuf>,
@@ -85,6 +96,141 @@ pub struct RerunTargets {
     pub spawn: bool,
     /// Stream to a viewer at this gRPC URL (`rerun+http://127.0.0.1:9876/proxy`).
     pub connect_grpc: Option<String>,
+    /// The `.rrd` file ends with a footer only if it holds at most this many episodes; past them the footer's
+    /// manifests are dropped from memory (see the module docs). Default [`DEFAULT_RRD_FOOTER_MAX_EPISODES`].
+    pub rrd_footer_max_episodes: usize,
+}
+
+impl Default for RerunTargets {
+    fn default() -> Self {
+        Self {
+            rrd: None,
+            spawn: false,
+            connect_grpc: None,
+            rrd_footer_max_episodes: DEFAULT_RRD_FOOTER_MAX_EPISODES,
+        }
+    }
+}
+
+/// The `.rrd` file: rerun's encoder writing straight to the file on the caller's thread (the recorder already
+/// runs each sink on its own thread), so an encoding or write error comes back with the OS's words, and the
+/// footer can be given up while the file is open.
+struct RrdFile {
+    path: String,
+    state: Mutex<RrdFileState>,
+}
+
+struct RrdFileState {
+    /// `None` once finished.
+    encoder: Option<Encoder<std::fs::File>>,
+    /// The first write error; nothing more is written after it.
+    error: Option<String>,
+    /// Episodes written; the footer is kept while it is at most `footer_max_episodes`.
+    episodes: usize,
+    footer_max_episodes: usize,
+}
+
+impl RrdFile {
+    fn create(path: &std::path::Path, footer_max_episodes: usize) -> std::io::Result<Self> {
+        let file = std::fs::File::create(path)?;
+        let mut encoder = Encoder::new_eager(
+            CrateVersion::LOCAL,
+            EncodingOptions::PROTOBUF_COMPRESSED,
+            file,
+        )
+        .map_err(std::io::Error::other)?;
+        if footer_max_episodes == 0 {
+            encoder.do_not_emit_footer();
+        }
+        Ok(Self {
+            path: path.display().to_string(),
+            state: Mutex::new(RrdFileState {
+                encoder: Some(encoder),
+                error: None,
+                episodes: 0,
+                footer_max_episodes,
+            }),
+        })
+    }
+
+    fn lock(&self) -> std::sync::MutexGuard<'_, RrdFileState> {
+        // A panic while encoding leaves the state as consistent as an error does.
+        self.state.lock().unwrap_or_else(PoisonError::into_inner)
+    }
+
+    /// Counts a written episode; past the limit, drops the footer's manifests (once).
+    fn episode_written(&self) {
+        let mut state = self.lock();
+        state.episodes += 1;
+        if state.episodes == state.footer_max_episodes.saturating_add(1)
+            && let Some(encoder) = state.encoder.as_mut()
+        {
+            encoder.do_not_emit_footer();
+        }
+    }
+
+    /// Writes the end-of-stream marker (and the footer, if kept) and closes the file.
+    fn finish(&self) -> std::result::Result<(), String> {
+        let mut state = self.lock();
+        let Some(mut encoder) = state.encoder.take() else {
+            return Ok(());
+        };
+        let result = match state.error.take() {
+            Some(e) => Err(e),
+            None => encoder
+                .finish()
+                .and_then(|()| encoder.flush_blocking())
+                .map_err(|e| e.to_string()),
+        };
+        // The encoder is finished (or failed): dropping it writes nothing more.
+        drop(encoder);
+        result
+    }
+}
+
+impl LogSink for RrdFile {
+    fn send(&self, msg: rerun::log::LogMsg) {
+        let mut state = self.lock();
+        if state.error.is_some() {
+            return;
+        }
+        let written = match state.encoder.as_mut() {
+            Some(encoder) => encoder.append(&msg).map(|_| ()),
+            None => return,
+        };
+        if let Err(e) = written {
+            state.error = Some(e.to_string());
+        }
+    }
+
+    fn flush_blocking(&self, _timeout: Duration) -> std::result::Result<(), SinkFlushError> {
+        let mut state = self.lock();
+        if let Some(message) = &state.error {
+            return Err(SinkFlushError::Failed {
+                message: message.clone(),
+            });
+        }
+        match state.encoder.as_mut().map(Encoder::flush_blocking) {
+            Some(Err(e)) => {
+                let message = e.to_string();
+                state.error = Some(message.clone());
+                Err(SinkFlushError::Failed { message })
+            }
+            Some(Ok(())) | None => Ok(()),
+        }
+    }
+
+    fn defers_finalization_to_shutdown(&self) -> bool {
+        true
+    }
+}
+
+impl std::fmt::Debug for RrdFile {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RrdFile")
+            .field("path", &self.path)
+            .finish_non_exhaustive()
+    }
 }
 
 /// Forwards to a sink shared by every episode's recording (one file for the whole run).
@@ -192,6 +338,8 @@ pub struct RerunSink {
     label: String,
     run_id: String,
     sink: Option<Arc<dyn LogSink>>,
+    /// The `.rrd` file among the targets, if any (also inside `sink`).
+    file: Option<Arc<RrdFile>>,
     blueprint_sent: bool,
     episode: u64,
     meta: EpisodeMeta,
@@ -226,14 +374,18 @@ impl RerunSink {
     pub fn create(targets: &RerunTargets, run_id: &str) -> Result<Self> {
         let mut labels = Vec::new();
         let mut sinks: Vec<Box<dyn LogSink>> = Vec::new();
+        let mut file = None;
         if let Some(path) = &targets.rrd {
             let label = path.display().to_string();
             if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
                 std::fs::create_dir_all(dir).map_err(|e| rerun_error(&label, &e))?;
             }
-            sinks.push(Box::new(
-                FileSink::new(path).map_err(|e| rerun_error(&label, &e))?,
-            ));
+            let rrd = Arc::new(
+                RrdFile::create(path, targets.rrd_footer_max_episodes)
+                    .map_err(|e| rerun_error(&label, &e))?,
+            );
+            sinks.push(Box::new(Shared(Arc::clone(&rrd) as Arc<dyn LogSink>)));
+            file = Some(rrd);
             labels.push(label);
         }
         let mut urls = Vec::new();
@@ -271,6 +423,7 @@ impl RerunSink {
             label: labels.join(", "),
             run_id: run_id.to_string(),
             sink: Some(sink),
+            file,
             blueprint_sent: false,
             episode: 0,
             meta: EpisodeMeta::default(),
@@ -329,7 +482,14 @@ impl RerunSink {
         self.columns.clear();
         if let Err(e) = result {
             self.sink = None;
+            if let Some(file) = self.file.take() {
+                // What it wrote stays; its own error, if any, is the one just reported.
+                let _ = file.finish();
+            }
             return Err(rerun_error(&self.label, &e));
+        }
+        if let Some(file) = &self.file {
+            file.episode_written();
         }
         Ok(())
     }
@@ -370,11 +530,16 @@ impl RerunSink {
         }
         if let Some(sink) = self.sink.take() {
             let flushed = sink.flush_blocking(FLUSH_TIMEOUT);
-            // Dropping the last handle joins the file writer, which writes the footer.
+            // Dropping the sink joins the viewer connections' senders.
             drop(sink);
             if let Err(e) = flushed {
                 result = result.and(Err(rerun_error(&self.label, &e)));
             }
+        }
+        if let Some(file) = self.file.take()
+            && let Err(e) = file.finish()
+        {
+            result = result.and(Err(rerun_error(&self.label, &e)));
         }
         result
     }

@@ -113,6 +113,7 @@ impl Feed {
             spawn: targets.spawn,
             connect_grpc: targets.connect,
             run_id: targets.run_id,
+            ..RecorderConfig::default()
         };
         if !config.has_target() {
             return Err(py_error(

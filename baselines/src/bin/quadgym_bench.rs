@@ -203,6 +203,7 @@ fn run(args: &Args) -> Result<(), Error> {
         spawn: args.spawn,
         connect_grpc: args.connect.clone(),
         run_id: "quadgym-bench".into(),
+        ..RecorderConfig::default()
     };
     let targets = || {
         [config.mcap.as_ref(), config.rrd.as_ref()]
