@@ -93,11 +93,11 @@ rust-check: ## Rust gates: fmt, clippy (pedantic, -D warnings), docs, tests
 		-p quadgym-logs -p quadgym-py
 	$(CARGO) test --locked --release
 
-fuzz: py-develop ## The deep generative run: 100x the cases of `make test` (rrd corruption and kills 20x)
+fuzz: py-develop ## The deep generative run: 100x the cases of `make test` (the kills 20x)
 	QUADGYM_PROPTEST_CASES=20000 $(CARGO) test --locked --release -p quadgym-env-core --test properties
 	QUADGYM_HYPOTHESIS_EXAMPLES=20000 $(PY) -m pytest -c py-bindings/pyproject.toml --rootdir . \
 		tests/test_properties.py --durations=0
-	QUADGYM_FAULT_CUTS=15000 QUADGYM_CORRUPT_TRIALS_MCAP=5000 QUADGYM_CORRUPT_TRIALS_RRD=1000 \
+	QUADGYM_FAULT_CUTS=15000 QUADGYM_CORRUPT_TRIALS_MCAP=5000 QUADGYM_CORRUPT_TRIALS_RRD=5000 \
 		QUADGYM_KILL_TRIALS=120 $(PY) -m pytest -c py-bindings/pyproject.toml --rootdir . tests/test_faults.py \
 		--durations=0 -rP  # -rP prints each test's "figure:" lines
 

@@ -125,3 +125,51 @@ def test_quadgym_num_threads_never_changes_the_results(monkeypatch: pytest.Monke
     assert env.unwrapped.threads == min(int(threads), 3)
     np.testing.assert_array_equal(run(), one)
     assert os.environ["QUADGYM_NUM_THREADS"] == threads
+
+
+def _read_in_child(path: str, queue: multiprocessing.Queue) -> None:  # type: ignore[type-arg]
+    from quadgym.logs import read_rrd
+
+    try:
+        queue.put(len(read_rrd(path)))
+    except Exception as e:  # reported to the parent, which fails the test with it
+        queue.put(f"{type(e).__name__}: {e}")
+
+
+def test_read_rrd_takes_turns_across_threads_and_a_forked_child_starts_its_own_helper(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """``read_rrd``'s helper process serves one call at a time, from any thread; a forked child must not talk to
+    its parent's helper (their pipes would cross), so it starts its own."""
+    from quadgym.logs import read_rrd
+    from quadgym.wrappers import RecordEpisode
+
+    path = tmp_path / "t.rrd"
+    env = RecordEpisode(gym.make("quadgym/Track-v0", max_episode_steps=20), rrd=path)
+    env.reset(seed=0)
+    for k in range(3):
+        while not any(env.step(np.zeros(4, dtype=np.float32))[2:4]):
+            pass
+        if k < 2:
+            env.reset()
+    env.close()
+    expected = read_rrd(path, isolate=False)
+    got: list[object] = []
+    threads = [threading.Thread(target=lambda: got.append(read_rrd(path))) for _ in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(timeout=120)
+    assert len(got) == 4
+    for contents in got:
+        assert isinstance(contents, dict) and list(contents) == list(expected)
+        for rid, entities in expected.items():
+            np.testing.assert_array_equal(
+                contents[rid]["/errors"]["Scalars:scalars"], entities["/errors"]["Scalars:scalars"]
+            )
+    ctx = multiprocessing.get_context("fork")
+    queue = ctx.Queue()
+    child = ctx.Process(target=_read_in_child, args=(str(path), queue))
+    child.start()
+    answer = queue.get(timeout=120)
+    child.join(timeout=60)
+    assert answer == 3 and child.exitcode == 0, answer
+    assert len(read_rrd(path)) == 3, "the parent's helper still answers"

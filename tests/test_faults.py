@@ -101,7 +101,6 @@ def test_an_mcap_file_cut_anywhere_keeps_every_episode_flushed_before_the_cut(tm
 
 
 def test_an_rrd_file_cut_anywhere_keeps_every_episode_flushed_before_the_cut(tmp_path: Path) -> None:
-    pytest.importorskip("rerun")
     from quadgym.logs import read_rrd
 
     path, sizes = record(tmp_path, "rrd")
@@ -115,7 +114,7 @@ def test_an_rrd_file_cut_anywhere_keeps_every_episode_flushed_before_the_cut(tmp
     for c in offsets:
         cut_path.write_bytes(data[:c])
         try:
-            got = read_rrd(cut_path)
+            got = read_rrd(cut_path, isolate=False)  # cuts never reach the decoder's abort; in-process is faster
         except Exception as e:
             pytest.fail(f"cut at {c}: read_rrd raised {type(e).__name__}: {e}")
         for k, flushed_at in enumerate(sizes):
@@ -124,6 +123,32 @@ def test_an_rrd_file_cut_anywhere_keeps_every_episode_flushed_before_the_cut(tmp
                 assert rid in got, f"cut at {c}: episode {k} (flushed by {flushed_at}) missing"
                 assert len(next(iter(got[rid].values()))["step"]) == steps[rid]
     print(f"figure: rrd {len(data)} bytes, {len(rrd_message_ends(data))} messages, {len(offsets)} distinct cuts")
+
+
+REGRESSIONS = Path(__file__).parent / "regressions"
+
+
+def test_an_rrd_message_that_aborts_rerun_s_decoder_is_a_log_file_error(tmp_path: Path) -> None:
+    """The shrunk case of the mutation loop: one message whose damaged arrow length makes rerun's decoder ask
+    for 8 PiB, and the failed allocation aborts its process (rerun-sdk's reader took the caller with it)."""
+    from quadgym.errors import LogFileError
+    from quadgym.logs import read_rrd
+
+    with pytest.raises(LogFileError, match=r"ended its process on it.*memory allocation"):
+        read_rrd(REGRESSIONS / "rrd-ipc-length-aborts-the-decoder.rrd")
+    # The helper process is replaced: the next read works.
+    path, _ = record(tmp_path, "rrd")
+    assert len(read_rrd(path)) == EPISODES
+
+
+def test_an_rrd_message_that_panics_rerun_s_decoder_is_a_log_file_error_in_process() -> None:
+    """The other shrunk case: a damaged buffer offset panics inside arrow; the panic is caught even in-process."""
+    from quadgym.errors import LogFileError
+    from quadgym.logs import read_rrd
+
+    for isolate in (False, True):
+        with pytest.raises(LogFileError, match=r"rrd-buffer-offset-panics-the-decoder\.rrd.*panicked"):
+            read_rrd(REGRESSIONS / "rrd-buffer-offset-panics-the-decoder.rrd", isolate=isolate)
 
 
 _RECORDED: dict[str, tuple[bytes, list[int]]] = {}
@@ -142,13 +167,11 @@ def test_a_corrupted_log_reads_back_or_raises_a_typed_error(
 ) -> None:
     """A mutation loop over the recorded file (bytes flipped, spans zeroed or repeated, the end cut): the readers
     return what they can read or raise a typed ``QuadgymError``; never another exception, never a crash."""
-    if kind == "rrd":
-        pytest.importorskip("rerun")
     from quadgym.errors import QuadgymError
     from quadgym.logs import read_rrd
 
-    # Isolated: rerun-sdk's reader aborts the process on some damaged files (an upstream bug this test found).
-    reader = read_mcap if kind == "mcap" else lambda p: read_rrd(p, isolate=True)
+    # read_rrd as a user calls it: its default reads in its helper process, which rerun's decoder may abort.
+    reader = read_mcap if kind == "mcap" else read_rrd
     data = recorded(tmp_path_factory, kind)
     rng = random.Random(1)
     path = tmp_path_factory.mktemp("corrupt") / f"bad.{kind}"
@@ -173,7 +196,7 @@ def test_a_corrupted_log_reads_back_or_raises_a_typed_error(
             outcomes["read"] += 1
         except QuadgymError as e:
             outcomes["LogFileError"] += 1
-            outcomes["of which the reader crashed"] += "crashed" in str(e)
+            outcomes["of which the reader crashed"] += "ended its process" in str(e)
         except Exception as e:
             pytest.fail(f"trial {trial}: {kind} reader raised {type(e).__name__}: {e}")
     print(f"figure: {trials} corrupted {kind} files: {outcomes}")

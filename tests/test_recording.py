@@ -92,6 +92,66 @@ def test_benchmark_rrd_values_equal_the_mcap_and_the_results(paper_run) -> None:
         assert np.array_equal(gains[:, 2], state["kp_z"][mine])
 
 
+def _rerun_sdk_columns(path: pathlib.Path) -> dict[str, dict[str, dict[str, np.ndarray]]]:
+    """The oracle: the same columns through rerun-sdk's own reader (``RrdReader``, one stream per recording)."""
+    from rerun.experimental import RrdReader
+
+    reader, out = RrdReader(path), {}
+    for entry in reader.recordings():
+        parts: dict[str, list[dict[str, np.ndarray]]] = {}
+        for chunk in reader.stream(store=entry):
+            if chunk.is_static or chunk.num_rows == 0:
+                continue
+            batch, part = chunk.to_record_batch(), {}
+            for name, column in zip(batch.schema.names, batch.columns, strict=True):
+                if name == "step":
+                    part[name] = np.asarray(column.to_numpy(zero_copy_only=False), dtype=np.int64)
+                elif name == "sim_time":
+                    part[name] = column.cast("int64").to_numpy(zero_copy_only=False) / 1e9
+                elif not name.startswith("rerun."):
+                    rows = column.to_pylist()
+                    try:
+                        part[name] = np.asarray(rows, dtype=float)
+                    except ValueError:
+                        part[name] = np.asarray(rows, dtype=object)
+            parts.setdefault(chunk.entity_path, []).append(part)
+        out[entry.recording_id] = {
+            entity: {
+                k: np.concatenate([c[k] for c in sorted(chunks, key=lambda c: int(c["step"][0])) if k in c])
+                for k in {k for c in chunks for k in c}
+            }
+            for entity, chunks in parts.items()
+        }
+    return out
+
+
+def test_read_rrd_gives_what_rerun_sdk_s_reader_gives(paper_run) -> None:  # type: ignore[no-untyped-def]
+    """quadgym's one-pass reader (rerun's decoder, compiled in) against rerun-sdk's: the same recordings,
+    entities, components, shapes, dtypes and values, the trails' ragged rows included."""
+    pytest.importorskip("rerun")
+    path = paper_run[0] / "runs" / "paper" / "paper.rrd"
+    mine = read_rrd(path)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        theirs = _rerun_sdk_columns(path)
+    assert list(mine) == [f"quadgym-bench/episode-{i}" for i in range(12)], "recordings in file order"
+    assert set(mine) == set(theirs)
+    compared = 0
+    for rid, entities in theirs.items():
+        assert set(mine[rid]) == set(entities)
+        for entity, columns in entities.items():
+            assert set(mine[rid][entity]) == set(columns), (rid, entity)
+            for name, expected in columns.items():
+                got = mine[rid][entity][name]
+                assert (got.shape, got.dtype) == (expected.shape, expected.dtype), (rid, entity, name)
+                if expected.dtype == object:
+                    assert got.tolist() == expected.tolist(), (rid, entity, name)
+                else:
+                    assert np.array_equal(got, expected), (rid, entity, name)
+                compared += 1
+    assert compared == 12 * 37
+
+
 def _rollout(env: gym.Env, steps: int) -> list[np.ndarray]:
     """Steps with the expert; returns the state after every step (index k = state at step k + 1)."""
     base = env.unwrapped

@@ -23,6 +23,8 @@ pub enum Kind {
     Internal,
     /// `RecordingError(QuadgymError, OSError)`: a log file, viewer, results file or plot cannot be written.
     Recording,
+    /// `LogFileError(QuadgymError, ValueError)`: a log file cannot be read back (damaged, not of its format).
+    LogFile,
 }
 
 impl Kind {
@@ -34,6 +36,7 @@ impl Kind {
             Self::Simulation => "SimulationError",
             Self::Internal => "InternalError",
             Self::Recording => "RecordingError",
+            Self::LogFile => "LogFileError",
         }
     }
 }

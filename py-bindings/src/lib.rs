@@ -7,7 +7,7 @@
 //! `quadgym-baselines`, and the recorder of `quadgym-logs`; results come back as fresh numpy arrays.
 //! Every error and every panic is turned into a `quadgym.errors.QuadgymError` subclass (`errors::guard`).
 //! Files mirror the Rust areas: `env.rs` (environments), `experts.rs` (controllers and metrics), `vector.rs` (batched envs),
-//! `record.rs` (episode recording into `quadgym-logs`), `errors.rs`.
+//! `record.rs` (episode recording into `quadgym-logs`), `rrd.rs` (reading `.rrd` files back), `errors.rs`.
 
 // pyo3 hands extracted arguments (numpy views, strings) to #[pyfunction]s by value; that is its convention.
 #![allow(clippy::needless_pass_by_value)]
@@ -17,6 +17,7 @@ mod errors;
 mod experts;
 mod options;
 mod record;
+mod rrd;
 mod vector;
 
 use pyo3::prelude::*;
@@ -39,6 +40,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(experts::episode_metrics, m)?)?;
     m.add_function(wrap_pyfunction!(experts::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(experts::plot_lines, m)?)?;
+    m.add_function(wrap_pyfunction!(rrd::read_rrd_columns, m)?)?;
     m.add_function(wrap_pyfunction!(experts::_raise_panic_for_tests, m)?)?;
     m.add_function(wrap_pyfunction!(experts::_bench_raw_batch, m)?)?;
     m.add_function(wrap_pyfunction!(experts::_simd_level, m)?)?;

@@ -56,18 +56,25 @@ def main() -> None:
     for r in rows:
         print(f"{r[0]},{r[1]:.1f},{r[2]:.2f},{r[3]:.2f},{r[4]:.1f}")
     whole = episodes = recordings = 0
+    read_secs = {"mcap": 0.0, "rrd": 0.0}
     if "mcap" in targets:
+        t = time.perf_counter()
         state = read_mcap(mcap)["/quadgym/state"]
+        read_secs["mcap"] = time.perf_counter() - t
         ids, counts = np.unique(state["episode"].astype(int), return_counts=True)
         whole, episodes = int((counts == a.steps + 1).sum()), len(ids)
     if "rrd" in targets:
-        recordings = len(read_rrd(rrd))
+        t = time.perf_counter()
+        contents = read_rrd(rrd)
+        read_secs["rrd"] = time.perf_counter() - t
+        recordings = sum(len(e["/errors"]["step"]) == a.steps + 1 for e in contents.values())
     first, last = rows[0], rows[-1]
     print(
         f"# {a.episodes} episodes: RSS {first[1]:.1f} -> {last[1]:.1f} MiB (growth {last[1] - first[1]:+.1f} MiB "
         f"after the first sample); MCAP {last[2]:.1f} MiB ({1024 * last[2] / a.episodes:.1f} KiB/episode), rrd "
         f"{last[3]:.1f} MiB ({1024 * last[3] / a.episodes:.1f} KiB/episode); read back: {whole} whole episodes "
-        f"of {episodes} in the MCAP, {recordings} recordings in the rrd; {last[4]:.0f} s"
+        f"of {episodes} in the MCAP ({read_secs['mcap']:.0f} s), {recordings} whole recordings in the rrd "
+        f"({read_secs['rrd']:.0f} s); recording took {last[4]:.0f} s"
     )
 
 

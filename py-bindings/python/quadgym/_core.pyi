@@ -1,6 +1,6 @@
 """Type stubs of the private compiled module ``quadgym._core`` (checked with ``mypy.stubtest``)."""
 
-from typing import TypeAlias, final
+from typing import Any, TypeAlias, final
 
 import numpy as np
 from numpy.typing import NDArray
@@ -21,6 +21,7 @@ __all__ = [
     "option_defaults",
     "option_docs",
     "plot_lines",
+    "read_rrd_columns",
     "resolve_options",
     "resolve_threads",
     "simulate",
@@ -114,6 +115,7 @@ def plot_lines(
     y_label: str,
     series: list[tuple[str, NDArray[np.float64], NDArray[np.float64]]],
 ) -> None: ...
+def read_rrd_columns(path: str) -> dict[str, dict[str, dict[str, Any]]]: ...
 def _raise_panic_for_tests() -> None: ...
 def _bench_raw_batch(num_envs: int, steps: int, threads: int) -> float: ...
 def _simd_level() -> str: ...

@@ -1,4 +1,4 @@
-"""Reading the files quadgym writes: MCAP (``mcap`` package) and rerun ``.rrd`` (``rerun-sdk``, optional).
+"""Reading the files quadgym writes: MCAP (the ``mcap`` package) and rerun ``.rrd`` (rerun's decoder, in Rust).
 
 >>> data = read_mcap("runs/paper/paper.mcap")            # doctest: +SKIP
 >>> data["/quadgym/state"]["e_z"]                         # one numpy array per field    # doctest: +SKIP
@@ -13,10 +13,15 @@ file carries), and JSON for files from quadgym before its Foxglove SDK sink.
 
 from __future__ import annotations
 
+import atexit
+import contextlib
 import json
+import os
 import struct
+import subprocess
+import sys
 import tempfile
-import warnings
+import threading
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -29,7 +34,7 @@ from mcap.records import Schema
 from mcap_protobuf.decoder import DecoderFactory as ProtobufDecoderFactory
 
 from quadgym import _core
-from quadgym.errors import ConfigError, LogFileError
+from quadgym.errors import ConfigError, InternalError, LogFileError
 
 __all__ = ["RRD_ENTITY_PATHS", "JsonDecoderFactory", "read_mcap", "read_mcap_metadata", "read_rrd"]
 
@@ -123,111 +128,135 @@ def read_mcap_metadata(path: str | Path) -> list[tuple[str, dict[str, str]]]:
     return out
 
 
-def _column(values: Any) -> np.ndarray:
-    """A pyarrow column of per-row lists as (rows, width, ...) when every row has the same shape."""
-    rows = values.to_pylist()
-    try:
-        return np.asarray(rows, dtype=float)
-    except (TypeError, ValueError):
-        return np.asarray(rows, dtype=object)
+def read_rrd(path: str | Path, *, isolate: bool = True) -> dict[str, dict[str, dict[str, Any]]]:
+    """The temporal data of every recording in an ``.rrd`` file, in one pass with rerun's own decoder (compiled
+    into quadgym: no ``rerun-sdk`` needed).
 
+    Returns ``{recording id: {entity path: {"step": (n,), "sim_time": (n,) s, "<Archetype:component>": ...}}}``,
+    recordings in file order, rows ordered by step. A component whose rows share one shape is a float64 array of
+    shape ``(n, ...)`` (``"Scalars:scalars"``: ``(n, 3)``; ``"Transform3D:translation"``: ``(n, 1, 3)``); one
+    whose rows differ (the trails' ``"LineStrips3D:strips"``) is an object array of nested lists. Static data
+    (styles, the scenario text) is left out. A file that ends early (a crash, a full disk) gives every recording
+    written before the end; a damaged one raises :class:`LogFileError` naming the file.
 
-def read_rrd(path: str | Path, *, isolate: bool = False) -> dict[str, dict[str, dict[str, np.ndarray]]]:
-    """The temporal data of every recording in an ``.rrd`` file (needs ``rerun-sdk==0.36.3``).
-
-    Returns ``{recording id: {entity path: {"step": (n,), "sim_time": (n,) s, "<Archetype:component>": (n, ...)}}}``,
-    rows sorted by step. Static data (styles, the scenario text) is left out. A file that ends early (a crash, a
-    full disk) gives every recording written before the end; a damaged one raises :class:`LogFileError`.
-
-    ``isolate=True`` reads in a child process: rerun-sdk 0.36.3's reader aborts the whole process on some damaged
-    files (found by ``tests/test_faults.py``), which no ``except`` can catch; isolated, that abort becomes a
-    ``LogFileError``. Use it for files of unknown origin; it costs a process start.
+    By default the file is read in a helper process (one, kept for later calls): rerun's arrow decoder aborts
+    the process on some damaged files (a length field that asks for petabytes; found by
+    ``tests/test_faults.py``), which no ``except`` can catch, and isolated that abort becomes a ``LogFileError``.
+    ``isolate=False`` reads in this process, which is faster for many small files you trust.
     """
     p = Path(path)
     if not p.is_file():
         raise ConfigError(f"no .rrd file at {str(p)!r}")
     if isolate:
         return _read_rrd_isolated(p)
-    try:
-        from rerun.experimental import RrdReader
-    except ImportError as e:  # pragma: no cover - depends on the environment
-        raise ConfigError("read_rrd needs rerun-sdk: pip install 'rerun-sdk==0.36.3'") from e
-    with warnings.catch_warnings():
-        # A file cut short (a crash, a full disk) has no footer: rerun falls back to scanning it, which is what
-        # `stream()` does anyway; the warning says nothing the caller can act on.
-        warnings.filterwarnings("ignore", message="RRD file has no footer")
-        try:
-            return _read_rrd(RrdReader(p))
-        except RuntimeError as e:  # rerun's reader: a damaged block (lz4, protobuf), an early end, not an rrd
-            end = _last_whole_rrd_message(p) if "failed to fill whole buffer" in str(e) else None
-            if end is None:
-                raise LogFileError(f"{str(p)!r} is damaged or not an .rrd file: {e}") from e
-        # The file ends inside a message, and rerun's reader gave up while listing its recordings: read the
-        # messages before that end (none: nothing was flushed yet).
-        if end <= 12:
-            return {}
-        with tempfile.TemporaryDirectory() as tmp:
-            whole = Path(tmp) / p.name
-            with p.open("rb") as src:
-                whole.write_bytes(src.read(end))
-            try:
-                return _read_rrd(RrdReader(whole))
-            except RuntimeError as e:
-                raise LogFileError(f"{str(p)!r} is damaged or not an .rrd file: {e}") from e
+    return _read_rrd_here(str(p))
 
 
-def _last_whole_rrd_message(p: Path) -> int | None:
-    """The offset just past the last whole message of an rrd file that ends early, or None if it does not read as
-    rerun 0.36's framing (a 12-byte file header "RRF2", then messages of a 16-byte header: kind, length as u64 LE,
-    and `length` bytes)."""
-    data = p.read_bytes()
-    if data[:4] != b"RRF2":
-        return None
-    i = 12
-    while i + 16 <= len(data):
-        _kind, length = struct.unpack_from("<QQ", data, i)
-        if i + 16 + length > len(data):
-            break
-        i += 16 + length
-    return i if i < len(data) else None
-
-
-def _read_rrd_isolated(p: Path) -> dict[str, dict[str, dict[str, np.ndarray]]]:
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
-    from concurrent.futures.process import BrokenProcessPool
-
-    methods = multiprocessing.get_all_start_methods()
-    context = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
-    with ProcessPoolExecutor(max_workers=1, mp_context=context) as pool:
-        try:
-            return pool.submit(read_rrd, str(p)).result()
-        except BrokenProcessPool as e:
-            raise LogFileError(f"{str(p)!r} is damaged: rerun's reader crashed on it") from e
-
-
-def _read_rrd(reader: Any) -> dict[str, dict[str, dict[str, np.ndarray]]]:
-    out: dict[str, dict[str, dict[str, np.ndarray]]] = {}
-    for entry in reader.recordings():
-        parts: dict[str, list[dict[str, np.ndarray]]] = {}
-        for chunk in reader.stream(store=entry):
-            if chunk.is_static or chunk.num_rows == 0:
-                continue
-            batch = chunk.to_record_batch()
-            part: dict[str, np.ndarray] = {}
-            for name, column in zip(batch.schema.names, batch.columns, strict=True):
-                if name == "step":
-                    part["step"] = np.asarray(column.to_numpy(zero_copy_only=False), dtype=np.int64)
-                elif name == "sim_time":
-                    ns = column.cast("int64").to_numpy(zero_copy_only=False)
-                    part["sim_time"] = np.asarray(ns, dtype=np.float64) / 1e9
-                elif not name.startswith("rerun."):
-                    part[name] = _column(column)
-            parts.setdefault(chunk.entity_path, []).append(part)
-        entities: dict[str, dict[str, np.ndarray]] = {}
-        for entity, chunks in parts.items():
-            chunks.sort(key=lambda c: int(c["step"][0]) if "step" in c and len(c["step"]) else 0)
-            keys = {k for c in chunks for k in c}
-            entities[entity] = {k: np.concatenate([c[k] for c in chunks if k in c]) for k in sorted(keys)}
-        out[entry.recording_id] = entities
+def _read_rrd_here(path: str) -> dict[str, dict[str, dict[str, Any]]]:
+    out = _core.read_rrd_columns(path)
+    for entities in out.values():
+        for columns in entities.values():
+            for name, value in columns.items():
+                if isinstance(value, list):
+                    columns[name] = _ragged(value)
     return out
+
+
+def _ragged(rows: list[Any]) -> np.ndarray:
+    """Rows of different shapes as an object array (numpy goes as deep as the rows agree)."""
+    try:
+        return np.asarray(rows, dtype=object)
+    except ValueError:  # rows that agree in depth but not in length at some level numpy cannot split
+        out = np.empty(len(rows), dtype=object)
+        out[:] = rows
+        return out
+
+
+class _Reader:
+    """The helper process of ``read_rrd`` (``quadgym._rrd_worker``, a plain subprocess: nothing of the caller's
+    ``__main__`` is imported again), started on first use, kept for later calls, replaced after a crash or in a
+    forked child. Calls from several threads take turns."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._proc: subprocess.Popen[bytes] | None = None
+        self._stderr: Any = None
+        self._pid = 0
+
+    def _start(self) -> subprocess.Popen[bytes]:
+        from quadgym._rrd_worker import read_frame
+
+        self._stderr = tempfile.TemporaryFile()  # noqa: SIM115  (kept open with the process; closed in _discard)
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "quadgym._rrd_worker"],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            stderr=self._stderr,
+            env={**os.environ, "RUST_BACKTRACE": "0"},
+        )
+        assert proc.stdout is not None
+        if read_frame(proc.stdout) != "ready":
+            why = self._stderr_tail()
+            self._discard(proc)
+            raise InternalError(f"read_rrd's helper process did not start: {why}")
+        self._proc, self._pid = proc, os.getpid()
+        return proc
+
+    def _discard(self, proc: subprocess.Popen[bytes]) -> int:
+        """Closes the process's pipes and error file and waits for it; its exit code."""
+        for stream in (proc.stdin, proc.stdout):
+            if stream is not None:
+                with contextlib.suppress(OSError):  # a pipe whose reader is gone
+                    stream.close()
+        code = proc.wait()
+        if self._stderr is not None:
+            self._stderr.close()
+            self._stderr = None
+        if self._proc is proc:
+            self._proc = None
+        return code
+
+    def _stderr_tail(self) -> str:
+        if self._stderr is None:
+            return ""
+        self._stderr.seek(0)
+        lines = self._stderr.read().decode(errors="replace").strip().splitlines()
+        return lines[0] if lines else "no message"
+
+    def read(self, p: Path) -> dict[str, dict[str, dict[str, Any]]]:
+        from quadgym._rrd_worker import read_frame, write_frame
+
+        with self._lock:
+            proc = self._proc if self._proc is not None and self._pid == os.getpid() else self._start()
+            assert proc.stdin is not None and proc.stdout is not None
+            if self._stderr is not None:  # this call's messages only (the child shares the file's offset)
+                self._stderr.seek(0)
+                self._stderr.truncate()
+            try:
+                write_frame(proc.stdin, str(p))
+                answer = read_frame(proc.stdout)
+            except (BrokenPipeError, OSError):
+                answer = None
+            if answer is None:  # the process died on this file
+                why = self._stderr_tail()
+                code = self._discard(proc)
+                raise LogFileError(
+                    f"{str(p)!r} is damaged: rerun's decoder ended its process on it (exit {code}: {why})"
+                )
+        kind, value = answer
+        if kind == "error":
+            raise LogFileError(value)
+        return value  # type: ignore[no-any-return]
+
+    def close(self) -> None:
+        with self._lock:
+            if self._proc is not None and self._pid == os.getpid():
+                self._discard(self._proc)
+
+
+_READER = _Reader()
+atexit.register(_READER.close)
+
+
+def _read_rrd_isolated(p: Path) -> dict[str, dict[str, dict[str, Any]]]:
+    return _READER.read(p)
