@@ -128,6 +128,16 @@ def test_an_rrd_file_cut_anywhere_keeps_every_episode_flushed_before_the_cut(tmp
 REGRESSIONS = Path(__file__).parent / "regressions"
 
 
+def test_an_mcap_writer_killed_inside_a_chunk_leaves_a_readable_file() -> None:
+    """The shrunk case of the SIGKILL test: the file's header and the chunk the writer was killed in, whose header
+    still holds the writer's placeholder lengths (2^64 - 1); ``mcap``'s reader raised ``OverflowError`` on it.
+    The unfinished chunk is the end of the readable file, like any incomplete last record."""
+    path = REGRESSIONS / "mcap-killed-mid-chunk-placeholder-lengths.mcap"
+    (uncompressed_size,) = struct.unpack_from("<Q", path.read_bytes(), 66 + 9 + 16)
+    assert uncompressed_size == 2**64 - 1, "the placeholder is there"
+    assert read_mcap(path) == {}
+
+
 def test_an_rrd_message_that_aborts_rerun_s_decoder_is_a_log_file_error(tmp_path: Path) -> None:
     """The shrunk case of the mutation loop: one message whose damaged arrow length makes rerun's decoder ask
     for 8 PiB, and the failed allocation aborts its process (rerun-sdk's reader took the caller with it)."""

@@ -86,6 +86,12 @@ def _open(path: str | Path) -> Any:
     return p.open("rb")
 
 
+#: What the ``mcap`` reader raises on the incomplete last record of an unfinished file. ``OverflowError``: a
+#: writer killed inside a chunk leaves the chunk's header with its placeholder lengths (2^64 - 1), which the
+#: reader tries to read (found by the SIGKILL test; ``tests/regressions/mcap-killed-mid-chunk-*.mcap``).
+_UNFINISHED = (McapError, EOFError, ValueError, OSError, OverflowError, struct.error)
+
+
 def read_mcap(path: str | Path) -> dict[str, dict[str, np.ndarray]]:
     """Every topic of the file as a dict of numpy arrays: ``log_time`` (ns), ``schema`` and one array per field.
 
@@ -100,7 +106,7 @@ def read_mcap(path: str | Path) -> dict[str, dict[str, np.ndarray]]:
                 row: dict[str, Any] = {"log_time": message.log_time, "schema": schema.name if schema else ""}
                 _flatten("", decoded, row)
                 rows.setdefault(channel.topic, []).append(row)
-        except (McapError, EOFError, ValueError, OSError, struct.error):
+        except _UNFINISHED:
             # An unfinished file ends in an incomplete record: keep everything before it.
             pass
         except Exception as e:  # a damaged compressed chunk or message (zstd, lz4, protobuf): no partial answer
@@ -121,14 +127,14 @@ def read_mcap_metadata(path: str | Path) -> list[tuple[str, dict[str, str]]]:
         try:
             for m in NonSeekingReader(fh).iter_metadata():
                 out.append((m.name, dict(m.metadata)))
-        except (McapError, EOFError, ValueError, OSError, struct.error):
+        except _UNFINISHED:
             pass
         except Exception as e:  # as in read_mcap
             raise LogFileError(f"{str(path)!r} is damaged: {type(e).__name__}: {e}") from e
     return out
 
 
-def read_rrd(path: str | Path, *, isolate: bool = True) -> dict[str, dict[str, dict[str, Any]]]:
+def read_rrd(path: str | Path, *, isolate: bool = True) -> dict[str, dict[str, dict[str, np.ndarray]]]:
     """The temporal data of every recording in an ``.rrd`` file, in one pass with rerun's own decoder (compiled
     into quadgym: no ``rerun-sdk`` needed).
 
@@ -152,7 +158,7 @@ def read_rrd(path: str | Path, *, isolate: bool = True) -> dict[str, dict[str, d
     return _read_rrd_here(str(p))
 
 
-def _read_rrd_here(path: str) -> dict[str, dict[str, dict[str, Any]]]:
+def _read_rrd_here(path: str) -> dict[str, dict[str, dict[str, np.ndarray]]]:
     out = _core.read_rrd_columns(path)
     for entities in out.values():
         for columns in entities.values():
@@ -223,7 +229,7 @@ class _Reader:
         lines = self._stderr.read().decode(errors="replace").strip().splitlines()
         return lines[0] if lines else "no message"
 
-    def read(self, p: Path) -> dict[str, dict[str, dict[str, Any]]]:
+    def read(self, p: Path) -> dict[str, dict[str, dict[str, np.ndarray]]]:
         from quadgym._rrd_worker import read_frame, write_frame
 
         with self._lock:
@@ -258,5 +264,5 @@ _READER = _Reader()
 atexit.register(_READER.close)
 
 
-def _read_rrd_isolated(p: Path) -> dict[str, dict[str, dict[str, Any]]]:
+def _read_rrd_isolated(p: Path) -> dict[str, dict[str, dict[str, np.ndarray]]]:
     return _READER.read(p)
