@@ -173,3 +173,35 @@ def test_read_rrd_takes_turns_across_threads_and_a_forked_child_starts_its_own_h
     child.join(timeout=60)
     assert answer == 3 and child.exitcode == 0, answer
     assert len(read_rrd(path)) == 3, "the parent's helper still answers"
+
+
+def test_read_rrd_interrupted_mid_answer_starts_a_fresh_helper(tmp_path, monkeypatch: pytest.MonkeyPatch) -> None:  # type: ignore[no-untyped-def]
+    """Ctrl-C while the helper answers leaves its pipe out of step; the next call must not read the stale answer."""
+    import quadgym._rrd_worker as worker
+    from quadgym.logs import read_rrd
+    from quadgym.wrappers import RecordEpisode
+
+    paths = []
+    for steps in (10, 30):
+        paths.append(tmp_path / f"{steps}.rrd")
+        env = RecordEpisode(gym.make("quadgym/Track-v0", max_episode_steps=steps), rrd=paths[-1])
+        env.reset(seed=0)
+        while not any(env.step(np.zeros(4, dtype=np.float32))[2:4]):
+            pass
+        env.close()
+    read_rrd(paths[0])  # the helper is running
+    real = worker.read_frame
+    calls = []
+
+    def interrupted(stream):  # type: ignore[no-untyped-def]
+        if not calls:
+            calls.append(1)
+            raise KeyboardInterrupt
+        return real(stream)
+
+    monkeypatch.setattr(worker, "read_frame", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        read_rrd(paths[0])
+    monkeypatch.setattr(worker, "read_frame", real)
+    (recording,) = read_rrd(paths[1]).values()
+    assert len(recording["/errors"]["step"]) == 31, "the answer for this file, not the interrupted one"

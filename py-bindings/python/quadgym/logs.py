@@ -148,7 +148,8 @@ def read_rrd(path: str | Path, *, isolate: bool = True) -> dict[str, dict[str, d
     By default the file is read in a helper process (one, kept for later calls): rerun's arrow decoder aborts
     the process on some damaged files (a length field that asks for petabytes; found by
     ``tests/test_faults.py``), which no ``except`` can catch, and isolated that abort becomes a ``LogFileError``.
-    ``isolate=False`` reads in this process, which is faster for many small files you trust.
+    ``isolate=False`` reads in this process (no helper, no copy of the result through its pipe), for files you
+    trust: a damaged one can then end your process.
     """
     p = Path(path)
     if not p.is_file():
@@ -193,12 +194,15 @@ class _Reader:
         from quadgym._rrd_worker import read_frame
 
         self._stderr = tempfile.TemporaryFile()  # noqa: SIM115  (kept open with the process; closed in _discard)
+        # The child imports this very package, wherever it was imported from here.
+        root = str(Path(__file__).resolve().parent.parent)
+        path = os.pathsep.join(p for p in (root, os.environ.get("PYTHONPATH", "")) if p)
         proc = subprocess.Popen(
             [sys.executable, "-m", "quadgym._rrd_worker"],
             stdin=subprocess.PIPE,
             stdout=subprocess.PIPE,
             stderr=self._stderr,
-            env={**os.environ, "RUST_BACKTRACE": "0"},
+            env={**os.environ, "RUST_BACKTRACE": "0", "PYTHONPATH": path},
         )
         assert proc.stdout is not None
         if read_frame(proc.stdout) != "ready":
@@ -241,8 +245,12 @@ class _Reader:
             try:
                 write_frame(proc.stdin, str(p))
                 answer = read_frame(proc.stdout)
-            except (BrokenPipeError, OSError):
+            except OSError:  # a broken pipe: the process is gone
                 answer = None
+            except BaseException:  # interrupted (Ctrl-C) mid-answer: the pipe is out of step, start afresh
+                proc.kill()
+                self._discard(proc)
+                raise
             if answer is None:  # the process died on this file
                 why = self._stderr_tail()
                 code = self._discard(proc)
@@ -259,9 +267,25 @@ class _Reader:
             if self._proc is not None and self._pid == os.getpid():
                 self._discard(self._proc)
 
+    def after_fork_in_child(self) -> None:
+        """A forked child starts its own helper: the parent's pipes are not its to use, and the lock may have been
+        held by a thread the fork did not copy. The child closes its copies of the parent's pipes (so the parent's
+        helper still sees its end when the parent closes them) and keeps the parent's process object referenced:
+        collected here, it would warn that a process it does not own is running."""
+        if self._proc is not None:
+            for stream in (self._proc.stdin, self._proc.stdout, self._stderr):
+                if stream is not None:
+                    with contextlib.suppress(OSError):
+                        stream.close()
+            _INHERITED.append(self._proc)
+        self._lock, self._proc, self._stderr = threading.Lock(), None, None
 
+
+_INHERITED: list[object] = []
 _READER = _Reader()
 atexit.register(_READER.close)
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_READER.after_fork_in_child)
 
 
 def _read_rrd_isolated(p: Path) -> dict[str, dict[str, dict[str, np.ndarray]]]:
