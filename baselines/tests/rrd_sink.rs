@@ -166,7 +166,10 @@ fn read_rrd_gives_back_every_episode_in_columns_and_names_a_bad_file() {
     let errors = &contents[0].1["/errors"];
     let steps = &errors.timelines["step"];
     assert_eq!(steps.len(), 100, "1 s logged at 100 Hz");
-    assert!(steps.windows(2).all(|w| w[1] == w[0] + 10), "every 10th 1 kHz step");
+    assert!(
+        steps.windows(2).all(|w| w[1] == w[0] + 10),
+        "every 10th 1 kHz step"
+    );
     match &errors.components["Scalars:scalars"] {
         Column::Dense { shape, values } => {
             assert_eq!(shape, &[100, 3]);

@@ -158,8 +158,8 @@ fn decode(path: &Path, data: &[u8]) -> Result<RrdContents> {
         if !store_id.is_recording() {
             continue;
         }
-        let chunk =
-            Chunk::from_arrow_msg(&arrow_msg).map_err(|e| unreadable(path, format!("damaged: {e}")))?;
+        let chunk = Chunk::from_arrow_msg(&arrow_msg)
+            .map_err(|e| unreadable(path, format!("damaged: {e}")))?;
         let id = store_id.recording_id().to_string();
         if !chunks.contains_key(&id) {
             order.push(id.clone());
@@ -265,7 +265,8 @@ fn nested(array: &ArrayRef) -> Option<Nested> {
                 .collect()
         };
     }
-    #[allow(clippy::cast_precision_loss)] // 64-bit integers as f64, as numpy's float conversion does
+    // 64-bit integers as f64, as numpy's float conversion does.
+    #[allow(clippy::cast_precision_loss)]
     let items: Vec<Nested> = match array.data_type() {
         DataType::Float16 => array
             .as_primitive::<Float16Type>()
@@ -322,7 +323,10 @@ fn shape_of(value: &Nested) -> Option<Vec<usize>> {
             let mut shape = vec![items.len()];
             if let Some(first) = items.first() {
                 let inner = shape_of(first)?;
-                if items[1..].iter().any(|v| shape_of(v).as_ref() != Some(&inner)) {
+                if items[1..]
+                    .iter()
+                    .any(|v| shape_of(v).as_ref() != Some(&inner))
+                {
                     return None;
                 }
                 shape.extend(inner);

@@ -54,7 +54,10 @@ pub fn read_rrd_columns<'py>(py: Python<'py>, path: &str) -> PyResult<Bound<'py,
             py_error(
                 py,
                 Kind::LogFile,
-                format!("cannot read log file `{}`: the reader panicked", path.display()),
+                format!(
+                    "cannot read log file `{}`: the reader panicked",
+                    path.display()
+                ),
             )
         })?
         .map_err(|e| py_error(py, Kind::LogFile, e.to_string()))?;
