@@ -43,8 +43,8 @@
 //! quadgym episode (measured by `tests/bench/recording_soak.py`). So that a long run's memory stays bounded,
 //! the file keeps its footer only while it holds at most [`RerunTargets::rrd_footer_max_episodes`] episodes
 //! (default [`DEFAULT_RRD_FOOTER_MAX_EPISODES`]); past that the manifests are dropped and the file ends
-//! without a footer, which rerun's viewer and `RrdReader.stream` read as they read a file cut short
-//! (`rerun rrd optimize` writes a copy with one).
+//! without a footer, like a file cut short: [`crate::read_rrd`] and rerun-sdk's `RrdReader.stream` read it,
+//! `RrdReader.store` and `rerun rrd verify` refuse it, and `rerun rrd optimize` writes a copy with one.
 
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex, PoisonError};
