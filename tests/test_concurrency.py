@@ -110,6 +110,23 @@ def test_a_vector_env_pickle_round_trips_or_raises_a_typed_error(env_id: str) ->
     np.testing.assert_array_equal(a, b)
 
 
+def test_the_sb3_adapter_s_pickle_is_a_typed_error_and_the_adapter_goes_on() -> None:
+    """Found by the SB3 state machine (``tests/test_properties.py``): pickling it was a bare ``TypeError``."""
+    pytest.importorskip("stable_baselines3")
+    from quadgym.errors import NotPicklableError
+    from quadgym.sb3 import QuadgymVecEnv
+
+    env = QuadgymVecEnv("quadgym/Track-v0", num_envs=3, seed=1, **KW)
+    twin = QuadgymVecEnv("quadgym/Track-v0", num_envs=3, seed=1, **KW)
+    env.reset()
+    twin.reset()
+    with pytest.raises(NotPicklableError, match="QuadgymVecEnv cannot be pickled"):
+        pickle.dumps(env)
+    np.testing.assert_array_equal(env.step(actions(0, 3))[0], twin.step(actions(0, 3))[0])
+    env.close()
+    twin.close()
+
+
 @pytest.mark.parametrize("threads", ["1", "2", "3"])
 def test_quadgym_num_threads_never_changes_the_results(monkeypatch: pytest.MonkeyPatch, threads: str) -> None:
     def run() -> np.ndarray:

@@ -236,8 +236,8 @@ class ScalarEnvMachine(RuleBasedStateMachine):
 
 
 class VectorEnvMachine(RuleBasedStateMachine):
-    """The native vector env (and the SB3 adapter over it) under valid and invalid batches, masked resets and
-    closes, against a twin that sees only the successful calls."""
+    """Interleavings of step, masked reset, expert_actions, pickle and close on the native vector env, under valid
+    and invalid batches, against a twin (on one thread) that sees only the calls that succeeded."""
 
     @initialize(seed=st.integers(0, 2**32), threads=st.integers(1, 3))
     def build(self, seed: int, threads: int) -> None:
@@ -270,15 +270,107 @@ class VectorEnvMachine(RuleBasedStateMachine):
             return
         np.testing.assert_array_equal(out[0], self.twin.reset(options={"reset_mask": mask})[0])
 
+    @rule(seed=st.one_of(st.none(), st.integers(0, 2**32)))
+    def reset(self, seed: Any) -> None:
+        np.testing.assert_array_equal(self.env.reset(seed=seed)[0], self.twin.reset(seed=seed)[0])
+
+    @rule(name=st.sampled_from(["af-pd-smc", "pid", "no-such-expert"]))
+    def expert_actions(self, name: str) -> None:
+        try:
+            out = self.env.unwrapped.expert_actions(name)
+        except Exception as e:
+            assert typed(e), f"{type(e).__name__}: {e}"
+            return
+        np.testing.assert_array_equal(out, self.twin.unwrapped.expert_actions(name))
+
+    @rule()
+    def pickle_is_refused_by_name(self) -> None:
+        from quadgym.errors import NotPicklableError
+
+        with pytest.raises(NotPicklableError):
+            pickle.dumps(self.env)
+
+    @rule()
+    def close(self) -> None:  # closing twice is harmless; a step after it asks for a reset (typed)
+        self.env.close()
+        self.twin.close()
+
     def teardown(self) -> None:
         self.env.close()
         self.twin.close()
 
 
+class Sb3AdapterMachine(RuleBasedStateMachine):
+    """The same interleavings on the SB3 adapter (``QuadgymVecEnv``), through SB3's own calls: ``step``,
+    ``reset``, ``env_method("reset", indices=...)``, ``env_method("expert_action", ...)``, pickle and close."""
+
+    @initialize(seed=st.integers(0, 2**32), threads=st.integers(1, 3))
+    def build(self, seed: int, threads: int) -> None:
+        pytest.importorskip("stable_baselines3")
+        from quadgym.sb3 import QuadgymVecEnv
+
+        self.env = QuadgymVecEnv("quadgym/Track-v0", num_envs=3, seed=seed, threads=threads, **SHORT)
+        self.twin = QuadgymVecEnv("quadgym/Track-v0", num_envs=3, seed=seed, threads=1, **SHORT)
+        np.testing.assert_array_equal(self.env.reset(), self.twin.reset())
+
+    def call(self, f: Any, *args: Any, **kwargs: Any) -> tuple[bool, Any]:
+        try:
+            return True, f(*args, **kwargs)
+        except Exception as e:
+            assert typed(e), f"{type(e).__name__}: {e}"
+            return False, e
+
+    @rule(a=st.one_of(hnp.arrays(np.float32, (3, 4), elements=st.floats(-2, 2, width=32)), actions(), arrays))
+    def step(self, a: Any) -> None:
+        ok, out = self.call(self.env.step, a)
+        if ok:
+            t = self.twin.step(np.asarray(a, dtype=np.float64))
+            for got, expected in zip(out[:3], t[:3], strict=True):
+                np.testing.assert_array_equal(got, expected)
+            assert np.isfinite(out[0]).all() and np.isfinite(out[1]).all()
+
+    @rule()
+    def reset(self) -> None:
+        np.testing.assert_array_equal(self.env.reset(), self.twin.reset())
+
+    @rule(indices=st.one_of(st.none(), st.integers(0, 2), st.lists(st.integers(0, 2), max_size=3), st.just(7)))
+    def reset_some(self, indices: Any) -> None:
+        ok, out = self.call(self.env.env_method, "reset", indices=indices)
+        if ok:
+            for got, expected in zip(out, self.twin.env_method("reset", indices=indices), strict=True):
+                np.testing.assert_array_equal(got, expected)
+
+    @rule(name=st.sampled_from(["af-pd-smc", "pid", "no-such-expert"]))
+    def expert_action(self, name: str) -> None:
+        ok, out = self.call(self.env.env_method, "expert_action", name)
+        if ok:
+            for got, expected in zip(out, self.twin.env_method("expert_action", name), strict=True):
+                np.testing.assert_array_equal(got, expected)
+
+    @rule()
+    def pickle_is_refused_by_name(self) -> None:
+        from quadgym.errors import NotPicklableError
+
+        with pytest.raises(NotPicklableError):
+            pickle.dumps(self.env)
+
+    @rule()
+    def close(self) -> None:
+        self.env.close()
+        self.twin.close()
+
+    def teardown(self) -> None:
+        if hasattr(self, "env"):
+            self.env.close()
+            self.twin.close()
+
+
 ScalarEnvMachine.TestCase.settings = settings(SETTINGS, max_examples=max(1, EXAMPLES // 4), stateful_step_count=30)
 VectorEnvMachine.TestCase.settings = settings(SETTINGS, max_examples=max(1, EXAMPLES // 4), stateful_step_count=30)
+Sb3AdapterMachine.TestCase.settings = settings(SETTINGS, max_examples=max(1, EXAMPLES // 4), stateful_step_count=30)
 test_scalar_env_call_sequences = ScalarEnvMachine.TestCase
 test_vector_env_call_sequences = VectorEnvMachine.TestCase
+test_sb3_adapter_call_sequences = Sb3AdapterMachine.TestCase
 
 
 @SETTINGS
