@@ -70,7 +70,7 @@ def rrd_message_ends(data: bytes) -> list[int]:
 
 def cuts(size: int, boundaries: list[int]) -> list[int]:
     rng = random.Random(0)
-    near = {b + d for b in boundaries for d in (-1, 0, 1)}
+    near = {b + d for b in boundaries for d in (-1, 0, 1)} | set(range(16))  # the file header's bytes too
     return sorted({c for c in near | {rng.randrange(size + 1) for _ in range(CUTS)} if 0 <= c <= size})
 
 

@@ -192,6 +192,12 @@ fn read_rrd_gives_back_every_episode_in_columns_and_names_a_bad_file() {
     let contents = read_rrd(&cut).unwrap();
     assert_eq!(contents[0].1["/errors"].timelines["step"].len(), 100);
 
+    // Cut inside the file header (a writer killed at once): nothing yet, no error.
+    for len in [0, 3, 4, 11] {
+        std::fs::write(&cut, &data[..len]).unwrap();
+        assert!(read_rrd(&cut).unwrap().is_empty(), "cut at {len}");
+    }
+
     // Not an rrd file, and a missing one: errors naming the file.
     let text = dir.join("not.rrd");
     std::fs::write(&text, b"this is not an rrd file").unwrap();

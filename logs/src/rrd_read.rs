@@ -85,6 +85,10 @@ fn unreadable(path: &Path, message: impl Into<String>) -> Error {
 /// The length of the file's readable prefix: up to and with its `End` message, or up to its last whole
 /// message when it was cut short.
 fn readable_prefix(path: &Path, data: &[u8]) -> Result<usize> {
+    // A file cut inside its header (a writer killed at once) holds nothing yet.
+    if data.len() < FILE_HEADER_BYTES && b"RRF2".starts_with(&data[..data.len().min(4)]) {
+        return Ok(0);
+    }
     if data.len() < FILE_HEADER_BYTES || &data[..4] != b"RRF2" {
         return Err(unreadable(
             path,
@@ -148,6 +152,9 @@ pub fn read_rrd(path: &Path) -> Result<RrdContents> {
 }
 
 fn decode(path: &Path, data: &[u8]) -> Result<RrdContents> {
+    if data.is_empty() {
+        return Ok(Vec::new());
+    }
     let mut order: Vec<String> = Vec::new();
     let mut chunks: BTreeMap<String, Vec<Chunk>> = BTreeMap::new();
     for msg in DecoderApp::decode_lazy(BufReader::new(data)) {
