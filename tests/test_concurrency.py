@@ -222,3 +222,20 @@ def test_read_rrd_interrupted_mid_answer_starts_a_fresh_helper(tmp_path, monkeyp
     monkeypatch.setattr(worker, "read_frame", real)
     (recording,) = read_rrd(paths[1]).values()
     assert len(recording["/errors"]["step"]) == 31, "the answer for this file, not the interrupted one"
+
+
+def test_read_rrd_reads_a_relative_path_after_the_working_directory_changed(tmp_path, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """Found by the README's quickstart test: the helper keeps the directory it was started in, so a relative
+    path given after a ``chdir`` was looked up there."""
+    from quadgym.logs import read_rrd
+    from quadgym.wrappers import RecordEpisode
+
+    (tmp_path / "here").mkdir()
+    env = RecordEpisode(gym.make("quadgym/Track-v0", max_episode_steps=5), rrd=tmp_path / "here" / "r.rrd")
+    env.reset(seed=0)
+    while not any(env.step(np.zeros(4, dtype=np.float32))[2:4]):
+        pass
+    env.close()
+    read_rrd(tmp_path / "here" / "r.rrd")  # the helper is running, started in the old directory
+    monkeypatch.chdir(tmp_path / "here")
+    assert len(read_rrd("r.rrd")) == 1

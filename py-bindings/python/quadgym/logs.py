@@ -289,4 +289,5 @@ if hasattr(os, "register_at_fork"):
 
 
 def _read_rrd_isolated(p: Path) -> dict[str, dict[str, dict[str, np.ndarray]]]:
-    return _READER.read(p)
+    # Absolute: the helper keeps the working directory it was started in.
+    return _READER.read(Path(os.path.abspath(p)))
