@@ -176,13 +176,16 @@ impl RrdFile {
             return Ok(());
         };
         let result = match state.error.take() {
-            Some(e) => Err(e),
+            Some(e) => {
+                // Nothing more to a file that failed: no footer, which dropping the encoder would try to write.
+                encoder.do_not_emit_footer();
+                Err(e)
+            }
             None => encoder
                 .finish()
                 .and_then(|()| encoder.flush_blocking())
                 .map_err(|e| e.to_string()),
         };
-        // The encoder is finished (or failed): dropping it writes nothing more.
         drop(encoder);
         result
     }

@@ -130,25 +130,26 @@ fn readable_prefix(path: &Path, data: &[u8]) -> Result<usize> {
 /// [`Error::Unreadable`] naming the file when it cannot be read, is not an `.rrd` file, or holds a damaged
 /// message (the decoder's message, or its panic's).
 pub fn read_rrd(path: &Path) -> Result<RrdContents> {
-    let mut data = Vec::new();
-    std::fs::File::open(path)
-        .and_then(|mut f| f.read_to_end(&mut data))
-        .map_err(|e| unreadable(path, e.to_string()))?;
-    let prefix = readable_prefix(path, &data)?;
-    data.truncate(prefix);
-    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| decode(path, &data))).unwrap_or_else(
-        |panic| {
-            let what = panic
-                .downcast_ref::<String>()
-                .map(String::as_str)
-                .or_else(|| panic.downcast_ref::<&str>().copied())
-                .unwrap_or("no message");
-            Err(unreadable(
-                path,
-                format!("damaged: rerun's decoder panicked ({what})"),
-            ))
-        },
-    )
+    // No panic leaves this function: one inside rerun's decoder (or ours) becomes an `Unreadable` error.
+    std::panic::catch_unwind(|| {
+        let mut data = Vec::new();
+        std::fs::File::open(path)
+            .and_then(|mut f| f.read_to_end(&mut data))
+            .map_err(|e| unreadable(path, e.to_string()))?;
+        let prefix = readable_prefix(path, &data)?;
+        decode(path, &data[..prefix])
+    })
+    .unwrap_or_else(|panic| {
+        let what = panic
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| panic.downcast_ref::<&str>().copied())
+            .unwrap_or("no message");
+        Err(unreadable(
+            path,
+            format!("damaged: rerun's decoder panicked ({what})"),
+        ))
+    })
 }
 
 fn decode(path: &Path, data: &[u8]) -> Result<RrdContents> {
@@ -221,17 +222,7 @@ fn entity_columns(chunks: &[Chunk]) -> EntityColumns {
             if name.starts_with("rerun.") {
                 continue;
             }
-            let list = &column.list_array;
-            let Some(values) = (0..list.len())
-                .map(|i| {
-                    if list.is_null(i) {
-                        Some(Nested::List(Vec::new()))
-                    } else {
-                        nested(&list.value(i))
-                    }
-                })
-                .collect::<Option<Vec<_>>>()
-            else {
+            let Some(values) = list_rows(&column.list_array) else {
                 // A component of a type without a numeric reading (structs, unions, binary): left out.
                 continue;
             };

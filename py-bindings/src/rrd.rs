@@ -44,22 +44,9 @@ fn column_to_py<'py>(py: Python<'py>, column: &Column) -> PyResult<Bound<'py, Py
 #[pyfunction]
 pub fn read_rrd_columns<'py>(py: Python<'py>, path: &str) -> PyResult<Bound<'py, PyDict>> {
     let path = std::path::PathBuf::from(path);
+    // `read_rrd` turns any panic of the decoder into an error itself.
     let contents = py
-        .detach(|| {
-            std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                quadgym_logs::read_rrd(&path)
-            }))
-        })
-        .map_err(|_| {
-            py_error(
-                py,
-                Kind::LogFile,
-                format!(
-                    "cannot read log file `{}`: the reader panicked",
-                    path.display()
-                ),
-            )
-        })?
+        .detach(|| quadgym_logs::read_rrd(&path))
         .map_err(|e| py_error(py, Kind::LogFile, e.to_string()))?;
     let out = PyDict::new(py);
     for (recording, entities) in &contents {
