@@ -144,6 +144,21 @@ def test_quadgym_num_threads_never_changes_the_results(monkeypatch: pytest.Monke
     assert os.environ["QUADGYM_NUM_THREADS"] == threads
 
 
+def _recorded_rrd(path, steps: int, episodes: int = 1):  # type: ignore[no-untyped-def]
+    """``episodes`` episodes of ``steps`` zero-action steps recorded into ``path``; the path."""
+    from quadgym.wrappers import RecordEpisode
+
+    env = RecordEpisode(gym.make("quadgym/Track-v0", max_episode_steps=steps), rrd=path)
+    env.reset(seed=0)
+    for k in range(episodes):
+        while not any(env.step(np.zeros(4, dtype=np.float32))[2:4]):
+            pass
+        if k + 1 < episodes:
+            env.reset()
+    env.close()
+    return path
+
+
 def _read_in_child(path: str, queue: multiprocessing.Queue) -> None:  # type: ignore[type-arg]
     from quadgym.logs import read_rrd
 
@@ -157,17 +172,8 @@ def test_read_rrd_takes_turns_across_threads_and_a_forked_child_starts_its_own_h
     """``read_rrd``'s helper process serves one call at a time, from any thread; a forked child must not talk to
     its parent's helper (their pipes would cross), so it starts its own."""
     from quadgym.logs import read_rrd
-    from quadgym.wrappers import RecordEpisode
 
-    path = tmp_path / "t.rrd"
-    env = RecordEpisode(gym.make("quadgym/Track-v0", max_episode_steps=20), rrd=path)
-    env.reset(seed=0)
-    for k in range(3):
-        while not any(env.step(np.zeros(4, dtype=np.float32))[2:4]):
-            pass
-        if k < 2:
-            env.reset()
-    env.close()
+    path = _recorded_rrd(tmp_path / "t.rrd", steps=20, episodes=3)
     expected = read_rrd(path, isolate=False)
     got: list[object] = []
     threads = [threading.Thread(target=lambda: got.append(read_rrd(path))) for _ in range(4)]
@@ -196,16 +202,8 @@ def test_read_rrd_interrupted_mid_answer_starts_a_fresh_helper(tmp_path, monkeyp
     """Ctrl-C while the helper answers leaves its pipe out of step; the next call must not read the stale answer."""
     import quadgym._rrd_worker as worker
     from quadgym.logs import read_rrd
-    from quadgym.wrappers import RecordEpisode
 
-    paths = []
-    for steps in (10, 30):
-        paths.append(tmp_path / f"{steps}.rrd")
-        env = RecordEpisode(gym.make("quadgym/Track-v0", max_episode_steps=steps), rrd=paths[-1])
-        env.reset(seed=0)
-        while not any(env.step(np.zeros(4, dtype=np.float32))[2:4]):
-            pass
-        env.close()
+    paths = [_recorded_rrd(tmp_path / f"{steps}.rrd", steps) for steps in (10, 30)]
     read_rrd(paths[0])  # the helper is running
     real = worker.read_frame
     calls = []
@@ -228,14 +226,9 @@ def test_read_rrd_reads_a_relative_path_after_the_working_directory_changed(tmp_
     """Found by the README's quickstart test: the helper keeps the directory it was started in, so a relative
     path given after a ``chdir`` was looked up there."""
     from quadgym.logs import read_rrd
-    from quadgym.wrappers import RecordEpisode
 
     (tmp_path / "here").mkdir()
-    env = RecordEpisode(gym.make("quadgym/Track-v0", max_episode_steps=5), rrd=tmp_path / "here" / "r.rrd")
-    env.reset(seed=0)
-    while not any(env.step(np.zeros(4, dtype=np.float32))[2:4]):
-        pass
-    env.close()
+    _recorded_rrd(tmp_path / "here" / "r.rrd", steps=5)
     read_rrd(tmp_path / "here" / "r.rrd")  # the helper is running, started in the old directory
     monkeypatch.chdir(tmp_path / "here")
     assert len(read_rrd("r.rrd")) == 1

@@ -155,7 +155,8 @@ def read_rrd(path: str | Path, *, isolate: bool = True) -> dict[str, dict[str, d
     if not p.is_file():
         raise ConfigError(f"no .rrd file at {str(p)!r}")
     if isolate:
-        return _read_rrd_isolated(p)
+        # Absolute: the helper keeps the working directory it was started in.
+        return _READER.read(Path(os.path.abspath(p)))
     return _read_rrd_here(str(p))
 
 
@@ -286,8 +287,3 @@ _READER = _Reader()
 atexit.register(_READER.close)
 if hasattr(os, "register_at_fork"):
     os.register_at_fork(after_in_child=_READER.after_fork_in_child)
-
-
-def _read_rrd_isolated(p: Path) -> dict[str, dict[str, dict[str, np.ndarray]]]:
-    # Absolute: the helper keeps the working directory it was started in.
-    return _READER.read(Path(os.path.abspath(p)))

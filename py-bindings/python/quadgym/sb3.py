@@ -27,8 +27,8 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices,
 
 from quadgym import _core
 from quadgym.envs import ENV_CLASSES
-from quadgym.errors import ConfigError, NotPicklableError
-from quadgym.vector import _thread_count, batch_config, validated_actions
+from quadgym.errors import ConfigError
+from quadgym.vector import _thread_count, batch_config, not_picklable, validated_actions
 
 __all__ = ["QuadgymVecEnv"]
 
@@ -71,11 +71,7 @@ class QuadgymVecEnv(VecEnv):
         return self._internal.threads
 
     def __getstate__(self) -> Any:
-        raise NotPicklableError(
-            f"a {type(self).__name__} cannot be pickled: its {self.num_envs} envs live in one Rust batch. Pickle "
-            f"the id ({self.env_id!r}) and keyword arguments and build it again, or pickle scalar envs, which "
-            "round-trip mid-episode"
-        )
+        raise not_picklable(self, self.num_envs, f"({self.env_id!r}, ...) and build it again")
 
     def reset(self) -> VecEnvObs:
         obs, *_ = self._internal.reset(self._seed, None)

@@ -60,6 +60,14 @@ def batch_config(
     return (config_json, *spaces(config_json))
 
 
+def not_picklable(env: object, num_envs: int, rebuild: str) -> NotPicklableError:
+    """The error of pickling a batch (the native vector env, the SB3 adapter): what to pickle instead."""
+    return NotPicklableError(
+        f"a {type(env).__name__} cannot be pickled: its {num_envs} envs live in one Rust batch. Pickle the id and "
+        f"keyword arguments {rebuild}, or pickle scalar envs, which round-trip mid-episode"
+    )
+
+
 def validated_actions(actions: Any, shape: tuple[int, ...]) -> NDArray[np.float64]:
     """``actions`` as a contiguous float64 array of ``shape`` (num_envs, action_size), or an ActionError for a
     wrong dtype or shape."""
@@ -129,11 +137,7 @@ class QuadgymVectorEnv(gym.vector.VectorEnv[NDArray[np.float32], NDArray[np.floa
         )
 
     def __getstate__(self) -> Any:
-        raise NotPicklableError(
-            f"a {type(self).__name__} cannot be pickled: its {self.num_envs} envs live in one Rust batch. Pickle "
-            "the id and keyword arguments (env.spec) and call gymnasium.make_vec again, or pickle scalar envs, "
-            "which round-trip mid-episode"
-        )
+        raise not_picklable(self, self.num_envs, "(env.spec) and call gymnasium.make_vec again")
 
     def close_extras(self, **kwargs: Any) -> None:
         """Writes the recorded envs' open episodes and completes the files."""
