@@ -63,6 +63,31 @@ def test_bad_input_is_a_clear_error(tmp_path, monkeypatch) -> None:  # type: ign
         train_ppo("quadgym/Hover-v0", 1000, 4)
 
 
+class _RunsCode:
+    """Unpickling this creates the file ``marker``: what a malicious checkpoint would do."""
+
+    def __init__(self, marker: str) -> None:
+        self.marker = marker
+
+    def __reduce__(self) -> tuple[object, tuple[str, str]]:
+        return (open, (self.marker, "w"))
+
+
+def test_a_checkpoint_that_would_run_code_is_refused_and_nothing_runs(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    import torch
+    from quadgym.fast import load_policy, train_ppo
+
+    marker = tmp_path / "ran"
+    evil = tmp_path / "evil.pt"
+    keys = ("modules", "settings", "env_id", "env_kwargs", "steps_done", "torch_rng")
+    torch.save({**dict.fromkeys(keys), "payload": _RunsCode(str(marker))}, evil)
+    with pytest.raises(ConfigError, match="could run code when loaded"):
+        load_policy(evil)
+    with pytest.raises(ConfigError, match=r"evil\.pt.*refuses it"):
+        train_ppo("quadgym/Hover-v0", 1024, 16, resume=evil)
+    assert not marker.exists(), "nothing in the file ran"
+
+
 def test_a_checkpoint_resumes_training_reproducibly(tmp_path) -> None:  # type: ignore[no-untyped-def]
     from quadgym.fast import FastPPO, load_policy, train_ppo
 

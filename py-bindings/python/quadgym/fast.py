@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from quadgym import _core
-from quadgym.envs import ENV_CLASSES
+from quadgym.envs import ENV_CLASSES, _plain
 from quadgym.errors import ConfigError, positive_int
 from quadgym.vector import _thread_count, batch_config
 
@@ -154,9 +154,10 @@ def train_ppo(
     """Trains skrl's PPO on ``n_envs`` envs of ``env_id`` for about ``steps`` env steps (whole updates).
 
     The curve holds ``(timesteps, episode return, episode length, wall secs)`` per finished episode; the
-    checkpoint (``torch.save``) holds the agent's modules (policy, value, observation scaler, optimizer with its
-    adapted learning rate), torch's random state, the settings and the env steps done. ``on_progress(done_steps,
-    curve)`` is called after every step of the batch.
+    checkpoint (``torch.save``: tensors and plain data only, read back with ``weights_only=True``) holds the
+    agent's modules (policy, value, observation scaler, optimizer with its adapted learning rate), torch's random
+    state, the settings and the env steps done. ``on_progress(done_steps, curve)`` is called after every step of
+    the batch.
 
     ``resume`` continues from such a checkpoint for ``steps`` more env steps; the curve's timesteps go on from
     the checkpoint's. The batch starts fresh episodes, reset with ``seed + steps done``: the episodes in flight
@@ -251,10 +252,20 @@ def _agent(s: types.SimpleNamespace, obs_space: Any, act_space: Any, settings: F
 
 
 def _read_checkpoint(torch: Any, path: str | Path) -> dict[str, Any]:
+    """A checkpoint of :func:`train_ppo`, read with ``torch.load(weights_only=True)``: tensors and plain data only,
+    so a file from elsewhere cannot run code when it is loaded (a pickle that would is refused)."""
     path = Path(path)
     try:
-        state = torch.load(path, weights_only=False)
-    except (OSError, RuntimeError, EOFError, ValueError, pickle.UnpicklingError) as e:
+        state = torch.load(path, weights_only=True)
+    except pickle.UnpicklingError as e:
+        if "weights only" not in str(e).lower():  # not a pickle at all
+            raise ConfigError(f"cannot read the checkpoint {str(path)!r}: {e}") from e
+        raise ConfigError(
+            f"cannot read the checkpoint {str(path)!r}: it holds more than tensors and plain data (a pickled object "
+            f"that could run code when loaded), so quadgym refuses it; checkpoints written by quadgym.fast hold "
+            f"none. torch said: {str(e).splitlines()[0]}"
+        ) from e
+    except (OSError, RuntimeError, EOFError, ValueError) as e:
         raise ConfigError(f"cannot read the checkpoint {str(path)!r}: {e}") from e
     keys = {"modules", "settings", "env_id", "env_kwargs", "steps_done", "torch_rng"}
     if not isinstance(state, dict) or not keys <= set(state):
@@ -386,7 +397,8 @@ def _train(
                 "modules": modules,
                 "settings": asdict(settings),
                 "env_id": env_id,
-                "env_kwargs": dict(env_kwargs or {}),
+                # Plain data (numpy values become Python ones), so that weights_only loading reads it back.
+                "env_kwargs": {str(k): _plain(str(k), v) for k, v in (env_kwargs or {}).items()},
                 "seed": seed,
                 "steps_done": clock["done"],
                 "torch_rng": torch.get_rng_state(),
