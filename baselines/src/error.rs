@@ -68,6 +68,20 @@ pub enum Error {
         /// The OS message.
         message: String,
     },
+    /// A command-line argument is out of range or lacks the argument it works with.
+    #[error("invalid {flag}: {message}")]
+    InvalidArgument {
+        /// The flag, as written on the command line.
+        flag: &'static str,
+        /// What is wrong and what to write instead.
+        message: String,
+    },
+    /// Writing the CSV table failed.
+    #[error("could not write the CSV table: {message}")]
+    Csv {
+        /// The writer's message.
+        message: String,
+    },
     /// Drawing a plot failed.
     #[error("could not draw plot `{path}`: {message}")]
     Plot {

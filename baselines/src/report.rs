@@ -21,7 +21,7 @@ pub struct ResultRow {
     pub plant_mass_kg: f64,
     /// Seed.
     pub seed: u64,
-    /// The NOTES §4 metrics.
+    /// The docs/paper.md §4 metrics.
     pub metrics: Metrics,
 }
 
@@ -29,8 +29,12 @@ fn fmt_opt(v: Option<f64>) -> String {
     v.map_or_else(|| "-".into(), |x| format!("{x:.2}"))
 }
 
-/// CSV header and rows, every metric flattened into its own column.
-pub fn to_csv(rows: &[ResultRow]) -> String {
+/// CSV header and rows, every metric flattened into its own column (RFC 4180, written by the `csv` crate: a
+/// field with a comma, a quote or a line break, such as a scenario name from a user's TOML, is quoted).
+///
+/// # Errors
+/// [`Error::Csv`] if the writer fails (it writes to memory, so only on a bug in the writer).
+pub fn to_csv(rows: &[ResultRow]) -> Result<String> {
     let max_dist = rows
         .iter()
         .map(|r| r.metrics.disturbances.len())
@@ -83,8 +87,8 @@ pub fn to_csv(rows: &[ResultRow]) -> String {
     ] {
         header.push(f.into());
     }
-    let mut out = header.join(",");
-    out.push('\n');
+    let mut out = csv::Writer::from_writer(Vec::new());
+    out.write_record(&header).map_err(csv_error)?;
     for r in rows {
         let m = &r.metrics;
         let mut cols: Vec<String> = vec![
@@ -131,10 +135,20 @@ pub fn to_csv(rows: &[ResultRow]) -> String {
                 ])
                 .map(f64::to_string),
         );
-        out.push_str(&cols.join(","));
-        out.push('\n');
+        out.write_record(&cols).map_err(csv_error)?;
     }
-    out
+    let bytes = out.into_inner().map_err(|e| Error::Csv {
+        message: e.to_string(),
+    })?;
+    String::from_utf8(bytes).map_err(|e| Error::Csv {
+        message: e.to_string(),
+    })
+}
+
+fn csv_error(e: csv::Error) -> Error {
+    Error::Csv {
+        message: e.to_string(),
+    }
 }
 
 /// The terminal table: the headline metrics in mm, s and totals.

@@ -99,7 +99,7 @@ impl Default for Scenario {
 }
 
 impl Scenario {
-    /// The paper's scenario A (NOTES §3): arc reference, persistent wind steps, 60 s, 1 ms RK4.
+    /// The paper's scenario A (docs/paper.md §3): arc reference, persistent wind steps, 60 s, 1 ms RK4.
     pub fn paper_a() -> Self {
         Self {
             name: "paper-a".into(),
@@ -200,6 +200,25 @@ impl Scenario {
     /// # Errors
     /// [`Error::InvalidParameter`] or [`Error::InvalidConfig`].
     pub fn validate(&self) -> Result<()> {
+        // The name names output files (the benchmark's `scenarios/<name>.toml` and plot folders); commas and
+        // quotes are fine (the CSV writer quotes them), a path separator or a control character is not.
+        if self.name.is_empty()
+            || self.name == "."
+            || self.name == ".."
+            || self
+                .name
+                .chars()
+                .any(|c| c == '/' || c == '\\' || c.is_control())
+        {
+            return Err(Error::InvalidConfig {
+                field: "name".into(),
+                reason: format!(
+                    "{:?} cannot name an output file: it must be non-empty, not . or .., and hold no '/', '\\' \
+                     or control characters",
+                    self.name
+                ),
+            });
+        }
         if !(self.physics_dt_secs.is_finite()
             && self.physics_dt_secs > 0.0
             && self.physics_dt_secs <= 0.1)
@@ -369,7 +388,10 @@ mod tests {
     #[test]
     fn invalid_scenarios_name_the_field() {
         type Edit = fn(&mut Scenario);
-        let cases: [(&str, Edit); 5] = [
+        let cases: [(&str, Edit); 8] = [
+            ("name", |s| s.name = "runs/../x".into()),
+            ("name", |s| s.name = "..".into()),
+            ("name", |s| s.name = "tab\there".into()),
             ("physics_dt_secs", |s| s.physics_dt_secs = 0.0),
             ("duration_secs", |s| s.duration_secs = f64::NAN),
             ("control_decimation", |s| s.control_decimation = 0),
@@ -386,6 +408,9 @@ mod tests {
             let e = s.validate().unwrap_err();
             assert!(e.to_string().contains(field), "{field}: {e}");
         }
+        let mut quoted = Scenario::paper_a();
+        quoted.name = "arc, \"windy\" ".into();
+        assert!(quoted.validate().is_ok(), "commas and quotes are CSV's job");
         let text = "[params]\nmass_kg = -2.0\n";
         assert!(matches!(
             Scenario::from_toml_str(text).unwrap_err(),

@@ -91,13 +91,16 @@ pub fn kind_of(e: &BaselinesError) -> Kind {
     match e {
         BaselinesError::NonFiniteCommand { .. } => Kind::Simulation,
         // An output that cannot be written is an OS-level failure: `RecordingError` is the `OSError` class.
-        BaselinesError::Io { .. } | BaselinesError::Plot { .. } => Kind::Recording,
+        BaselinesError::Io { .. } | BaselinesError::Plot { .. } | BaselinesError::Csv { .. } => {
+            Kind::Recording
+        }
         BaselinesError::Env(inner) => env_kind(inner),
         // A NaN state or reference handed to an expert is bad input, like a bad config value.
         BaselinesError::NonFiniteInput { .. }
         | BaselinesError::InvalidConfig { .. }
         | BaselinesError::InvalidFuzzy { .. }
         | BaselinesError::UnknownController { .. }
+        | BaselinesError::InvalidArgument { .. }
         | BaselinesError::Toml { .. } => Kind::Config,
     }
 }

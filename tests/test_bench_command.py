@@ -1,0 +1,41 @@
+"""The benchmark command (`quadgym-bench`) as a user runs it: its CSV and its bad input."""
+
+from __future__ import annotations
+
+import csv
+import subprocess
+
+NAME = 'arc, "windy" one'
+
+
+def test_a_scenario_name_with_commas_and_quotes_reads_back_with_python_s_csv(binaries, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    scenario = tmp_path / "windy.toml"
+    scenario.write_text('name = "arc, \\"windy\\" one"\nduration_secs = 6.0\n')
+    done = subprocess.run(
+        [binaries["bench"], "--scenario", str(scenario), "--controller", "pid", "--no-plots", "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+    )
+    assert done.returncode == 0, done.stderr
+    with open(tmp_path / "results.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 1
+    row = rows[0]
+    assert row["scenario"] == NAME
+    assert row["controller"] == "pid"
+    assert row["plant_mass_kg"] == "1.5"
+    assert float(row["rmse_x_m"]) >= 0.0  # the columns after the name are where the header says
+
+
+def test_a_scenario_name_that_would_leave_the_output_folder_is_refused(binaries, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    scenario = tmp_path / "escape.toml"
+    scenario.write_text('name = "../../escaped"\nduration_secs = 6.0\n')
+    done = subprocess.run(
+        [binaries["bench"], "--scenario", str(scenario), "--no-plots", "--out", str(tmp_path / "out")],
+        capture_output=True,
+        text=True,
+    )
+    assert done.returncode != 0
+    assert "name" in done.stderr and "'/'" in done.stderr, done.stderr
+    assert not (tmp_path.parent / "escaped.toml").exists()
+
