@@ -514,6 +514,16 @@ impl Recorder {
         Ok(())
     }
 
+    /// Hands the records buffered so far to the sinks now, instead of when the buffer is full: a live viewer
+    /// fed at wall-clock pace then sees them as they happen.
+    ///
+    /// # Errors
+    /// The first sink error found; that sink is then closed.
+    pub fn flush(&mut self) -> Result<()> {
+        let found = self.reap();
+        found.and(self.dispatch())
+    }
+
     /// Ends the episode and waits until every sink has written and flushed it.
     ///
     /// # Errors

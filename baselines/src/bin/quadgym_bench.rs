@@ -1,10 +1,10 @@
 //! `quadgym-bench`: runs scenarios × controllers (optionally swept over gain spread, plant mass and seeds) in
-//! parallel, prints the NOTES §4 metrics table and writes CSV, JSON and PNG plots under one run folder.
+//! parallel, prints the docs/paper.md §4 metrics table and writes CSV, JSON and PNG plots under one run folder.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use clap::Parser;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -58,13 +58,19 @@ struct Args {
     #[arg(long, value_name = "URL")]
     connect: Option<String>,
     /// Serve the recorded runs live to the Foxglove app (Open connection > Foxglove WebSocket) on this address
-    /// (default 127.0.0.1:8765), beside or instead of --mcap. The runs are sent as fast as they are written.
+    /// (default 127.0.0.1:8765), beside or instead of --mcap. The runs are sent as fast as they are written,
+    /// unless --realtime paces them.
     #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = quadgym_logs::DEFAULT_FOXGLOVE_WS)]
     foxglove_ws: Option<String>,
     /// With --foxglove-ws: wait up to this long for the Foxglove app to connect and subscribe before the
     /// simulation starts, s.
     #[arg(long, default_value_t = 0.0, value_name = "SECS")]
     foxglove_wait_secs: f64,
+    /// Pace the recorded runs at FACTOR times real time (1 = wall-clock pace, 2 = twice as fast), so that a
+    /// live viewer (--foxglove-ws, --spawn, --connect) shows them as they would fly. Every target of the run is
+    /// paced, files too; the simulation itself is not slowed.
+    #[arg(long, value_name = "FACTOR")]
+    realtime: Option<f64>,
     /// Logging rate for --mcap, --foxglove-ws, --rrd, --spawn and --connect, Hz.
     #[arg(long, default_value_t = 100.0)]
     log_rate_hz: f64,
@@ -146,6 +152,7 @@ fn record_in_order(
     recorder: &mut Recorder,
     jobs: &[Job],
     runs: &std::sync::mpsc::Receiver<(usize, Vec<StepRecord>, f64, String)>,
+    realtime: Option<f64>,
 ) -> (usize, Vec<String>) {
     let mut failed = Vec::new();
     let mut order = jobs
@@ -168,7 +175,11 @@ fn record_in_order(
                 seed: job.seed,
                 controller,
             };
-            match recorder.record_episode(&meta, hover, &records) {
+            let result = match realtime {
+                Some(factor) => record_paced(recorder, &meta, hover, &records, factor),
+                None => recorder.record_episode(&meta, hover, &records),
+            };
+            match result {
                 Ok(()) => recorded += 1,
                 Err(e) => {
                     eprintln!("quadgym-bench: error: recording: {e}; the other targets go on");
@@ -186,7 +197,57 @@ fn record_in_order(
     (recorded, failed)
 }
 
+/// [`Recorder::record_episode`] at `factor` times real time: each logged step is handed over when its
+/// simulated time comes, and the sinks get what is buffered about 30 times a second.
+fn record_paced(
+    recorder: &mut Recorder,
+    meta: &EpisodeMeta,
+    hover_thrust_n: f64,
+    records: &[StepRecord],
+    factor: f64,
+) -> quadgym_logs::Result<()> {
+    const FLUSH_EVERY: Duration = Duration::from_millis(33);
+    let mut first = recorder.begin_episode(meta, hover_thrust_n);
+    let start = Instant::now();
+    let mut flushed = start;
+    let t0 = records.first().map_or(0.0, |r| r.sim_time_secs);
+    for r in records {
+        if !r.step.is_multiple_of(recorder.every()) {
+            continue;
+        }
+        let due = start + Duration::from_secs_f64(((r.sim_time_secs - t0) / factor).max(0.0));
+        let now = Instant::now();
+        if due > now {
+            std::thread::sleep(due - now);
+        }
+        let result = recorder.record(r);
+        first = first.and(result);
+        if flushed.elapsed() >= FLUSH_EVERY {
+            let result = recorder.flush();
+            first = first.and(result);
+            flushed = Instant::now();
+        }
+    }
+    let ended = recorder.end_episode();
+    first.and(ended)
+}
+
 fn run(args: &Args) -> Result<(), Error> {
+    if let Some(factor) = args.realtime {
+        if !(factor.is_finite() && factor > 0.0) {
+            return Err(Error::InvalidArgument {
+                flag: "--realtime",
+                message: format!("{factor} is not a finite factor > 0 (1 = real time)"),
+            });
+        }
+        if args.foxglove_ws.is_none() && !args.spawn && args.connect.is_none() {
+            return Err(Error::InvalidArgument {
+                flag: "--realtime",
+                message: "it paces a live viewer: give --foxglove-ws, --spawn or --connect with it"
+                    .into(),
+            });
+        }
+    }
     if let Some(n) = args.threads {
         // Only fails if a global pool already exists, which cannot happen before this point.
         let _ = rayon::ThreadPoolBuilder::new()
@@ -238,6 +299,10 @@ fn run(args: &Args) -> Result<(), Error> {
             "serving Foxglove live on ws://{addr} (Foxglove: Open connection > Foxglove WebSocket)"
         );
     }
+    let realtime = args.realtime;
+    if let (Some(factor), Some(_)) = (realtime, &recorder) {
+        eprintln!("the recorded runs are paced at {factor}x real time (--realtime)");
+    }
     let every = recorder.as_ref().map_or(1, Recorder::every);
     let started = Instant::now();
     let bar = ProgressBar::new(jobs.len() as u64);
@@ -253,7 +318,7 @@ fn run(args: &Args) -> Result<(), Error> {
     let (traces, recorded, failed) = std::thread::scope(|scope| {
         let recording = recorder.as_mut().map(|rec| {
             let jobs = &jobs;
-            scope.spawn(move || record_in_order(rec, jobs, &recorded_runs))
+            scope.spawn(move || record_in_order(rec, jobs, &recorded_runs, realtime))
         });
         let traces: Result<Vec<Trace>, Error> = jobs
             .par_iter()
@@ -299,7 +364,7 @@ fn run(args: &Args) -> Result<(), Error> {
     print!("{table}");
     let out = &args.out;
     report::write_file(&out.join("table.txt"), &table)?;
-    report::write_file(&out.join("results.csv"), &report::to_csv(&rows))?;
+    report::write_file(&out.join("results.csv"), &report::to_csv(&rows)?)?;
     let json = serde_json::to_string_pretty(&rows).map_err(|e| Error::Io {
         path: out.join("results.json").display().to_string(),
         message: e.to_string(),
