@@ -31,7 +31,8 @@ PY_DEPS := "gymnasium==1.2.2" "numpy>=1.26" "pytest>=8" "ruff>=0.6" "mypy>=1.10"
 PY_GYM14_DEPS := "gymnasium==1.4.*" "numpy>=1.26" "pytest>=8" "mcap>=1.2" "mcap-protobuf-support>=0.5" \
 	"cloudpickle>=3" "hypothesis>=6.100"
 # The env suites that the light venv runs.
-GYM14_SUITES := tests/test_envs.py tests/test_vector.py tests/test_validation.py tests/test_gym_vectorisers.py
+GYM14_SUITES := tests/test_envs.py tests/test_vector.py tests/test_validation.py tests/test_gym_vectorisers.py \
+	tests/test_episode_length.py
 
 .PHONY: help paper test check rust-check py-check py-develop venv fuzz soak bench clean
 

@@ -158,7 +158,11 @@ def test_step_before_reset_raises() -> None:
         ({"model": "quantum"}, "model: unknown variant `quantum`, expected one of `reduced`, `full`, `rigid_body`"),
         ({"position_noise": 0.1}, "renamed start_position_spread"),
         ({"scenario_seed": -1}, "scenario_seed"),
-        ({"action_mode": "rotor_speeds"}, "rotor-speeds needs model"),
+        (
+            {"action_mode": "rotor_speeds"},
+            "allowed with model='reduced': 'thrust_accel', 'residual', 'gains'; or set model='full' or "
+            "model='rigid_body'",
+        ),
         ({"wind": "hurricane"}, "'none', 'dryden', 'paper-a', 'paper-b'"),
         ({"physics_dt": -1.0}, "physics_dt"),
         ({"control_decimation": 2.5}, "control_decimation"),
@@ -171,6 +175,22 @@ def test_step_before_reset_raises() -> None:
 def test_invalid_keywords_name_the_key_and_the_allowed_values(kwargs: dict, needle: str) -> None:
     with pytest.raises(ConfigError, match=needle.replace("(", r"\(").replace(")", r"\)")):
         gym.make("quadgym/Hover-v0", **kwargs)
+
+
+def test_the_action_mode_error_lists_exactly_what_the_user_may_write() -> None:
+    # Every spelling the message offers works where it says it does (snake_case, as the keywords are written).
+    import re
+
+    with pytest.raises(ConfigError) as caught:
+        gym.make("quadgym/Hover-v0", action_mode="rotor_speeds")
+    message = str(caught.value)
+    assert "-" not in message.split("allowed", 1)[1], message  # no kebab-case value in the offer
+    allowed, models = message.split("allowed with model='reduced': ", 1)[1].split("; or set ", 1)
+    for mode in re.findall(r"'([a-z_]+)'", allowed):
+        gym.make("quadgym/Hover-v0", action_mode=mode).close()
+    for model in re.findall(r"model='([a-z_]+)'", models):
+        gym.make("quadgym/Hover-v0", action_mode="rotor_speeds", model=model).close()
+    assert len(re.findall(r"'([a-z_]+)'", allowed)) == 3
 
 
 def test_render_modes_are_not_offered() -> None:
@@ -226,3 +246,70 @@ def test_a_restored_env_keeps_the_experts_that_expert_action_registered(joined_a
         return env.expert_action("af-pd-smc")
 
     np.testing.assert_array_equal(run(True), run(False))
+
+
+LAYOUT_OPTIONS = [
+    {},
+    {"lookahead_steps": 5},
+    {"action_history": 3},
+    {"observe_hover_thrust": True, "model": "full"},
+    {"action_mode": "gains", "lookahead_steps": 0},
+]
+
+
+@pytest.mark.parametrize("env_id", ALL_IDS)
+@pytest.mark.parametrize("kwargs", LAYOUT_OPTIONS)
+def test_the_documented_observation_layout_is_the_env_s(env_id: str, kwargs: dict) -> None:
+    import json
+    import re
+
+    from quadgym import _core
+
+    env = gym.make(env_id, **kwargs).unwrapped
+    layout = _core.observation_layout(json.dumps(env._config))
+    n = env.observation_space.shape[0]
+    assert sum(length for _, length, *_ in layout) == n
+    low = np.concatenate([np.full(length, lo, np.float32) for _, length, _, _, lo, _ in layout])
+    high = np.concatenate([np.full(length, hi, np.float32) for _, length, _, _, _, hi in layout])
+    np.testing.assert_array_equal(low, env.observation_space.low)
+    np.testing.assert_array_equal(high, env.observation_space.high)
+    # help()'s table, its symbolic ranges evaluated for this config, gives the same segments.
+    doc = quadgym.QuadgymEnv.__doc__ or ""
+    symbols = {"H": env._options["lookahead_steps"], "k": env._options["action_history"], "A": env._n}
+
+    def value(expr: str) -> int:
+        expr = re.sub(r"(\d)([HkA])", r"\1*\2", expr).replace("kA", "k*A")
+        return int(eval(expr, {}, dict(symbols)))
+
+    documented = {}
+    for index, content, _unit, _bound in _core.observation_layout_doc():
+        assert f"| {index} | {content} |" in doc, content
+        if index == "last":
+            documented[content] = (n - 1, 1)
+        elif " … " in index:
+            a, b = index.split(" … ")
+            documented[content] = (value(a), value(b.removesuffix("−1")) - value(a))
+        else:
+            a, b = map(int, index.split("-"))
+            documented[content] = (a, b - a + 1)
+    for start, length, content, *_ in layout:
+        assert documented[content] == (start, length), content
+
+
+def test_the_documented_action_scales_are_the_env_s() -> None:
+    import re
+
+    from quadgym import _core
+
+    doc = quadgym.QuadgymEnv.__doc__ or ""
+    modes = {name: (n, text) for name, n, text in _core.action_mode_docs()}
+    assert set(modes) == {"thrust_accel", "rotor_speeds", "residual", "gains"}
+    for name, (n, text) in modes.items():
+        assert f"- ``{name!r}`` (n = {n}): {text};" in doc
+        assert gym.make("quadgym/Hover-v0", action_mode=name, model="full").action_space.shape == (n,)
+    scale = float(re.search(r"u4\.\.u6 = ([\d.]+) rad/s²", modes["thrust_accel"][1]).group(1))
+    env = gym.make("quadgym/Hover-v0").unwrapped
+    env.reset(seed=0)
+    env.step(np.array([0.0, 0.5, -0.25, 1.0], dtype=np.float32))
+    np.testing.assert_allclose(env.last_input[1:], [0.5 * scale, -0.25 * scale, scale])
+    assert "RobustEnv" in doc and "rigid_body" in doc and "``sensor``" in doc

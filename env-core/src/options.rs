@@ -473,6 +473,16 @@ impl EnvOptions {
                 ModelConfig::Reduced
             }
         };
+        if self.action_mode == ActionModeName::RotorSpeeds && self.model == ModelName::Reduced {
+            // Said here, in the keyword spelling: EnvConfig's own check speaks the scenario files' kebab-case.
+            return Err(bad(
+                "action_mode",
+                "invalid action_mode='rotor_speeds' with model='reduced' (the paper's model has no rotors); \
+                 allowed with model='reduced': 'thrust_accel', 'residual', 'gains'; or set model='full' or \
+                 model='rigid_body' to keep 'rotor_speeds'"
+                    .into(),
+            ));
+        }
         let params = resolve_params(&self.params)?;
         let reference = resolve_reference(&self.reference, self.episode_secs)?;
         let wind = resolve_wind(&self.wind, self.dryden)?;
@@ -809,6 +819,31 @@ fn resolve_wind(value: &Value, dryden: Option<DrydenConfig>) -> Result<Vec<WindC
     }
 }
 
+/// `(option value, action size, what an action does)` of every action mode with the default scales, in the
+/// spelling of the `action_mode` option (for the docs of the envs).
+pub fn action_mode_docs() -> Vec<(String, usize, String)> {
+    [
+        ActionModeName::ThrustAccel,
+        ActionModeName::RotorSpeeds,
+        ActionModeName::Residual,
+        ActionModeName::Gains,
+    ]
+    .into_iter()
+    .map(|name| {
+        let mode = ActionMode::from(name);
+        let spelled = serde_json::to_value(name)
+            .ok()
+            .and_then(|v| v.as_str().map(str::to_owned))
+            .unwrap_or_default();
+        (
+            spelled,
+            mode.size(),
+            mode.describe(&ActionScaling::default()),
+        )
+    })
+    .collect()
+}
+
 /// The options of `preset` with `given` laid over them, and the config they describe.
 ///
 /// `given` may also hold `max_episode_steps` (the episode length in control steps, instead of `episode_secs`)
@@ -1021,7 +1056,8 @@ mod tests {
             (r#"{"scenario": "b"}"#, "PaperArc-v0 only"),
             (
                 r#"{"action_mode": "rotor_speeds"}"#,
-                "rotor-speeds needs model",
+                "allowed with model='reduced': 'thrust_accel', 'residual', 'gains'; or set model='full' or \
+                 model='rigid_body'",
             ),
             (
                 r#"{"episode_secs": 2.0, "max_episode_steps": 5}"#,

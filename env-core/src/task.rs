@@ -11,9 +11,12 @@
 //! | 6..12 | sin θ, cos θ, sin φ, cos φ, sin ψ, cos ψ | – | ±1 |
 //! | 12..15 | θ̇, φ̇, ψ̇ | rad/s | ±[`OBS_LIMIT`] |
 //! | 15..15+3H | r(t + k Δ) − p for k = 1..H | m | ±[`OBS_LIMIT`] |
-//! | 15+3H.. | previous action | – | ±1 |
+//! | 15+3H..15+3H+kA | the last k actions, newest first (k = [`TaskConfig::action_history`]) | – | ±1 |
+//! | last, if [`TaskConfig::observe_hover_thrust`] | the plant's hover thrust over its full rotor thrust | – | [0, 1] |
 //!
-//! Values beyond a bound are clipped to it, so every observation lies in the space.
+//! [`OBSERVATION_SEGMENTS`] is this table as data: [`TaskConfig::observation_layout`] gives it for a config, and
+//! [`observation_layout_doc`] writes it with symbolic sizes (for `help()` of the Python envs). Values beyond a
+//! bound are clipped to it, so every observation lies in the space.
 //!
 //! **Reward** = tracking + effort + smoothness + alive + crash (added in that order, so the total is exactly the
 //! sum of the terms):
@@ -105,28 +108,168 @@ impl Default for TaskConfig {
     }
 }
 
+/// How many components an observation segment holds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SegmentLen {
+    /// Always this many.
+    Fixed(usize),
+    /// Three per look-ahead point: 3H.
+    Lookahead,
+    /// One action per remembered step: k A.
+    ActionHistory,
+    /// One, when [`TaskConfig::observe_hover_thrust`] is on; else none.
+    HoverThrust,
+}
+
+/// One segment of the observation: the rows of the module's table, in order.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ObservationSegment {
+    /// What it holds.
+    pub content: &'static str,
+    /// Its unit (`–` for none).
+    pub unit: &'static str,
+    /// Its size.
+    pub len: SegmentLen,
+    /// The lower bound of each component.
+    pub low: f32,
+    /// The upper bound of each component.
+    pub high: f32,
+}
+
+/// The observation, segment by segment, as [`observation`] writes it.
+pub const OBSERVATION_SEGMENTS: [ObservationSegment; 7] = [
+    ObservationSegment {
+        content: "position error r − p, world frame",
+        unit: "m",
+        len: SegmentLen::Fixed(3),
+        low: -OBS_LIMIT,
+        high: OBS_LIMIT,
+    },
+    ObservationSegment {
+        content: "velocity error ṙ − ṗ, world frame",
+        unit: "m/s",
+        len: SegmentLen::Fixed(3),
+        low: -OBS_LIMIT,
+        high: OBS_LIMIT,
+    },
+    ObservationSegment {
+        content: "sin θ, cos θ, sin φ, cos φ, sin ψ, cos ψ",
+        unit: "–",
+        len: SegmentLen::Fixed(6),
+        low: -1.0,
+        high: 1.0,
+    },
+    ObservationSegment {
+        content: "angular rates θ̇, φ̇, ψ̇",
+        unit: "rad/s",
+        len: SegmentLen::Fixed(3),
+        low: -OBS_LIMIT,
+        high: OBS_LIMIT,
+    },
+    ObservationSegment {
+        content: "look-ahead r(t + kΔ) − p, k = 1..H (H = lookahead_steps, Δ = lookahead_dt), world frame",
+        unit: "m",
+        len: SegmentLen::Lookahead,
+        low: -OBS_LIMIT,
+        high: OBS_LIMIT,
+    },
+    ObservationSegment {
+        content: "the last k actions, newest first (k = action_history, A = action size; zeros before the first)",
+        unit: "–",
+        len: SegmentLen::ActionHistory,
+        low: -1.0,
+        high: 1.0,
+    },
+    ObservationSegment {
+        content: "hover thrust over full rotor thrust, m g / (4 b Ω_max²) (only with observe_hover_thrust)",
+        unit: "–",
+        len: SegmentLen::HoverThrust,
+        low: 0.0,
+        high: 1.0,
+    },
+];
+
+/// [`OBSERVATION_SEGMENTS`] as `(index range, content, unit, bound)` rows with symbolic sizes (H look-ahead
+/// points, k past actions of size A), for documentation.
+pub fn observation_layout_doc() -> Vec<(String, &'static str, &'static str, String)> {
+    let mut start = String::from("0");
+    let mut fixed = 0usize;
+    let mut symbolic = String::new();
+    let mut rows = Vec::new();
+    for seg in OBSERVATION_SEGMENTS {
+        let (add_fixed, add_symbol) = match seg.len {
+            SegmentLen::Fixed(n) => (n, ""),
+            SegmentLen::Lookahead => (0, "+3H"),
+            SegmentLen::ActionHistory => (0, "+kA"),
+            SegmentLen::HoverThrust => (1, ""),
+        };
+        let end = |fixed: usize, symbolic: &str| {
+            if symbolic.is_empty() {
+                fixed.to_string()
+            } else {
+                format!("{fixed}{symbolic}")
+            }
+        };
+        let next_fixed = fixed + add_fixed;
+        let next_symbolic = format!("{symbolic}{add_symbol}");
+        let range = if seg.len == SegmentLen::HoverThrust {
+            "last".to_string()
+        } else if next_symbolic.is_empty() {
+            format!("{fixed}-{}", next_fixed - 1)
+        } else {
+            format!("{start} … {}−1", end(next_fixed, &next_symbolic))
+        };
+        let bound = if seg.low == -seg.high {
+            format!("±{}", seg.high)
+        } else {
+            format!("[{}, {}]", seg.low, seg.high)
+        };
+        rows.push((range, seg.content, seg.unit, bound));
+        fixed = next_fixed;
+        symbolic = next_symbolic;
+        start = end(fixed, &symbolic);
+    }
+    rows
+}
+
 impl TaskConfig {
-    /// Observation length for an action of size `action_size`.
+    /// Observation length for an action of size `action_size` (the sum of [`Self::observation_layout`]'s
+    /// lengths, written out because the batch asks for it on every step).
     pub fn observation_size(&self, action_size: usize) -> usize {
         15 + 3 * self.lookahead_steps
             + self.action_history.max(1) * action_size
             + usize::from(self.observe_hover_thrust)
     }
 
-    /// Lower and upper observation bounds.
+    /// [`OBSERVATION_SEGMENTS`] for this config: `(first index, length, segment)`, empty segments left out.
+    pub fn observation_layout(
+        &self,
+        action_size: usize,
+    ) -> Vec<(usize, usize, ObservationSegment)> {
+        let mut start = 0;
+        let mut out = Vec::with_capacity(OBSERVATION_SEGMENTS.len());
+        for seg in OBSERVATION_SEGMENTS {
+            let len = match seg.len {
+                SegmentLen::Fixed(n) => n,
+                SegmentLen::Lookahead => 3 * self.lookahead_steps,
+                SegmentLen::ActionHistory => self.action_history.max(1) * action_size,
+                SegmentLen::HoverThrust => usize::from(self.observe_hover_thrust),
+            };
+            if len > 0 {
+                out.push((start, len, seg));
+            }
+            start += len;
+        }
+        out
+    }
+
+    /// Lower and upper observation bounds, from [`Self::observation_layout`].
     pub fn observation_bounds(&self, action_size: usize) -> (Vec<f32>, Vec<f32>) {
-        let n = self.observation_size(action_size);
-        let mut high = vec![OBS_LIMIT; n];
-        for v in &mut high[6..12] {
-            *v = 1.0;
-        }
-        let actions_end = n - usize::from(self.observe_hover_thrust);
-        for v in &mut high[actions_end - self.action_history.max(1) * action_size..] {
-            *v = 1.0;
-        }
-        let mut low: Vec<f32> = high.iter().map(|v| -v).collect();
-        if self.observe_hover_thrust {
-            low[n - 1] = 0.0;
+        let mut low = Vec::with_capacity(self.observation_size(action_size));
+        let mut high = Vec::with_capacity(low.capacity());
+        for (_, len, seg) in self.observation_layout(action_size) {
+            low.extend(std::iter::repeat_n(seg.low, len));
+            high.extend(std::iter::repeat_n(seg.high, len));
         }
         (low, high)
     }
@@ -479,6 +622,41 @@ pub fn reward(
 mod tests {
     use super::*;
     use crate::reference::ReferenceConfig;
+
+    #[test]
+    fn the_layout_sums_to_the_observation_size_and_its_doc_has_every_segment() {
+        for lookahead_steps in [0, 1, 3, 7] {
+            for action_history in [1, 2, 4] {
+                for observe_hover_thrust in [false, true] {
+                    for action_size in [4, 12] {
+                        let c = TaskConfig {
+                            lookahead_steps,
+                            action_history,
+                            observe_hover_thrust,
+                            ..TaskConfig::default()
+                        };
+                        let layout = c.observation_layout(action_size);
+                        let n: usize = layout.iter().map(|(_, len, _)| len).sum();
+                        assert_eq!(n, c.observation_size(action_size), "{c:?}");
+                        let mut next = 0;
+                        for (start, len, _) in &layout {
+                            assert_eq!(*start, next, "segments are contiguous");
+                            next += len;
+                        }
+                        assert_eq!(c.observation_bounds(action_size).0.len(), n);
+                    }
+                }
+            }
+        }
+        let doc = observation_layout_doc();
+        assert_eq!(doc.len(), OBSERVATION_SEGMENTS.len());
+        assert_eq!(doc[0].0, "0-2");
+        assert_eq!(doc[3].0, "12-14");
+        assert_eq!(doc[4].0, "15 … 15+3H−1");
+        assert_eq!(doc[5].0, "15+3H … 15+3H+kA−1");
+        assert_eq!(doc[6].0, "last");
+        assert_eq!(doc[6].3, "[0, 1]");
+    }
 
     #[test]
     fn observation_layout_and_bounds() {

@@ -35,6 +35,9 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(options::option_defaults, m)?)?;
     m.add_function(wrap_pyfunction!(options::option_docs, m)?)?;
     m.add_function(wrap_pyfunction!(options::env_spaces, m)?)?;
+    m.add_function(wrap_pyfunction!(options::action_mode_docs, m)?)?;
+    m.add_function(wrap_pyfunction!(options::observation_layout_doc, m)?)?;
+    m.add_function(wrap_pyfunction!(options::observation_layout, m)?)?;
     m.add_function(wrap_pyfunction!(options::resolve_threads, m)?)?;
     m.add_function(wrap_pyfunction!(experts::benchmark_metrics, m)?)?;
     m.add_function(wrap_pyfunction!(experts::episode_metrics, m)?)?;

@@ -54,6 +54,35 @@ pub fn option_docs() -> Vec<(&'static str, &'static str)> {
     OPTION_DOCS.to_vec()
 }
 
+/// `(option value, action size, meaning)` of every action mode (`quadgym_env_core::options::action_mode_docs`).
+#[pyfunction]
+pub fn action_mode_docs() -> Vec<(String, usize, String)> {
+    options::action_mode_docs()
+}
+
+/// The observation's segments with symbolic sizes: `(index range, content, unit, bound)` rows
+/// (`quadgym_env_core::task::observation_layout_doc`).
+#[pyfunction]
+pub fn observation_layout_doc() -> Vec<(String, &'static str, &'static str, String)> {
+    quadgym_env_core::task::observation_layout_doc()
+}
+
+/// The observation's segments for a config: `(first index, length, content, unit, low, high)`.
+#[pyfunction]
+pub fn observation_layout(
+    py: Python<'_>,
+    config_json: &str,
+) -> PyResult<Vec<(usize, usize, &'static str, &'static str, f32, f32)>> {
+    let config: EnvConfig =
+        serde_json::from_str(config_json).map_err(|e| json_error(py, "environment config", &e))?;
+    Ok(config
+        .task
+        .observation_layout(config.action_mode.size())
+        .into_iter()
+        .map(|(start, len, seg)| (start, len, seg.content, seg.unit, seg.low, seg.high))
+        .collect())
+}
+
 /// Action size and the observation bounds (low, high).
 type Spaces<'py> = (usize, Bound<'py, PyArray1<f32>>, Bound<'py, PyArray1<f32>>);
 

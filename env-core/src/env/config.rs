@@ -34,6 +34,29 @@ impl ActionMode {
         }
     }
 
+    /// What an action `a` in [−1, 1]^n does in this mode with the scales `s` (for the docs of the envs).
+    pub fn describe(self, s: &ActionScaling) -> String {
+        match self {
+            Self::ThrustAccel => format!(
+                "u3 = m g (1 + a0), clamped to the thrust limits; u4..u6 = {} rad/s² · a1..a3",
+                s.max_angular_accel_radps2
+            ),
+            Self::RotorSpeeds => format!(
+                "models with rotors only (model = full or rigid_body): Ω_i = Ω_hover (1 + {} a_i), Ω_hover of the \
+                 vehicle as designed",
+                s.rotor_speed_range
+            ),
+            Self::Residual => format!(
+                "AF-PD-SMC's command + ({} m g · a0, {} rad/s² · a1..a3)",
+                s.residual_thrust_fraction, s.residual_angular_accel_radps2
+            ),
+            Self::Gains => format!(
+                "PD-SMC gains k_p = M (1 + {r} a_c), k_d = M (1 + {r} a_(6+c)) for x, y, z, θ, φ, ψ (M the nominal gain)",
+                r = s.gain_range
+            ),
+        }
+    }
+
     /// Whether the mode runs an expert inside every step (`residual`, `gains`).
     pub fn hosts_expert(self) -> bool {
         matches!(self, Self::Residual | Self::Gains)
@@ -390,8 +413,11 @@ impl EnvConfig {
             return Err(Error::InvalidMode {
                 field: "action_mode".into(),
                 value: "rotor-speeds".into(),
-                allowed: "thrust-accel, residual, gains (rotor-speeds needs model = \"full\")"
-                    .into(),
+                // The scenario files' spelling (kebab-case); the Python keywords get theirs from `options`.
+                allowed:
+                    "thrust-accel, residual, gains (rotor-speeds needs model type \"full\" or \
+                          \"rigid-body\")"
+                        .into(),
             });
         }
         let s = &self.action_scaling;

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 from typing import Any, ClassVar
 
 import gymnasium as gym
@@ -67,6 +68,18 @@ def spaces(config_json: str) -> tuple[gym.spaces.Box, gym.spaces.Box]:
     return gym.spaces.Box(low, high, dtype=np.float32), gym.spaces.Box(-1.0, 1.0, shape=(n,), dtype=np.float32)
 
 
+def _actions_doc() -> str:
+    """The action modes, one bullet each, from Rust."""
+    return "\n    ".join(f"- ``{name!r}`` (n = {n}): {text};" for name, n, text in _core.action_mode_docs())
+
+
+def _observation_doc() -> str:
+    """The observation table, from Rust's segment list."""
+    rows = ["| index | observation | unit | bound |", "|---|---|---|---|"]
+    rows += [f"| {i} | {content} | {unit} | {bound} |" for i, content, unit, bound in _core.observation_layout_doc()]
+    return "\n    ".join(rows)
+
+
 def _arguments_doc() -> str:
     """The "Arguments" section of the env docstrings: every option with its default, from Rust."""
     defaults = json.loads(_core.option_defaults("custom"))
@@ -77,6 +90,23 @@ def _arguments_doc() -> str:
 
 
 _FAST_DTYPES = (np.dtype(np.float32), np.dtype(np.float64))
+
+
+def _make_max_episode_steps() -> int | None:
+    """The positive ``max_episode_steps`` of the ``gymnasium.make`` call that is building this env, if any."""
+    frame = sys._getframe(2)  # the caller of the spec setter
+    for _ in range(4):  # ``make`` sets the spec itself; allow for a wrapper or two in between
+        if frame is None:
+            return None
+        if frame.f_code is gym.make.__code__:
+            # Its argument, else the spec's own (``gym.make(env.spec)`` of a TimeLimit-wrapped env); -1 is none.
+            steps = frame.f_locals.get("max_episode_steps")
+            if steps is None:
+                steps = getattr(frame.f_locals.get("env_spec"), "max_episode_steps", None)
+            ok = isinstance(steps, int) and not isinstance(steps, bool) and steps > 0
+            return steps if ok else None
+        frame = frame.f_back
+    return None
 
 
 def _as_action(action: Any, size: int) -> NDArray[np.float64]:
@@ -100,31 +130,26 @@ class QuadgymEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
 
     ## Description
 
-    A quadrotor (the paper's reduced model by default, or the full rigid-body model) follows a reference
-    trajectory under optional wind. Physics runs at ``physics_dt`` (RK4); the agent acts every
-    ``control_decimation`` physics steps.
+    A quadrotor follows a reference trajectory under optional wind. The plant is the paper's reduced model
+    (``model="reduced"``, the default: thrust and angular accelerations act directly), the paper's full model
+    with rotors (``model="full"``, Eq. 1) or a quaternion rigid body on the same rotors (``model="rigid_body"``).
+    Physics runs at ``physics_dt`` (RK4); the agent acts every ``control_decimation`` physics steps.
 
     ## Action Space
 
-    ``Box(-1, 1, (n,), float32)``; ``n`` and meaning depend on ``action_mode``:
+    ``Box(-1, 1, (n,), float32)``; ``n`` and the meaning depend on ``action_mode`` (scales as the defaults set
+    them; the list is generated from the Rust action modes):
 
-    - ``"thrust_accel"`` (n = 4): u3 = m g (1 + a0) clamped to [0, 3 m g]; u4..u6 = 20 rad/s² · a1..a3;
-    - ``"rotor_speeds"`` (n = 4, full model only): Ω_i = Ω_hover (1 + 0.5 a_i);
-    - ``"residual"`` (n = 4): AF-PD-SMC's command + (0.2 m g · a0, 5 rad/s² · a1..a3);
-    - ``"gains"`` (n = 12): PD-SMC gains k_p = M (1 + 0.5 a_c), k_d = M (1 + 0.5 a_{6+c}) for x, y, z, θ, φ, ψ.
+    {actions}
 
     ## Observation Space
 
-    ``Box(low, high, (15 + 3 H + n,), float32)`` with H = ``lookahead_steps``; values are clipped to the bounds.
+    ``Box(low, high, (N,), float32)``; ``N`` is the sum of the segments below (H = ``lookahead_steps``,
+    k = ``action_history``, A = the action size ``n``); values are clipped to the bounds. The table is generated
+    from the Rust observation definition. With a ``sensor`` model the state terms come from the sensed
+    (noisy, biased) state, and with an ``observation_delay`` the whole observation is that many steps old.
 
-    | index | observation | unit | bound |
-    |---|---|---|---|
-    | 0-2 | position error r − p (world) | m | ±50 |
-    | 3-5 | velocity error (world) | m/s | ±50 |
-    | 6-11 | sin θ, cos θ, sin φ, cos φ, sin ψ, cos ψ | – | ±1 |
-    | 12-14 | θ̇, φ̇, ψ̇ | rad/s | ±50 |
-    | 15 … 15+3H−1 | r(t + kΔ) − p, k = 1..H, Δ = ``lookahead_dt`` | m | ±50 |
-    | last n | previous action | – | ±1 |
+    {observation}
 
     ## Rewards
 
@@ -136,18 +161,20 @@ class QuadgymEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
 
     On the reference at t = 0 (position, velocity, yaw) when ``start_at_reference``, else at rest at the origin;
     plus a uniform spread of ``start_position_spread`` m, ``start_velocity_spread`` m/s and
-    ``start_attitude_spread`` rad (a perturbed start; there is no sensor noise).
+    ``start_attitude_spread`` rad (a perturbed start; measurement noise is the separate ``sensor`` option).
 
     ## Episode End
 
     ``terminated``: z < −0.05 m, |θ| or |φ| > ``max_tilt``, |e_p| > ``max_position_error``, or a non-finite
-    state (``info["termination_reason"]`` says which). ``truncated``: after ``episode_secs``.
+    state (``info["termination_reason"]`` says which). ``truncated``: after ``episode_secs``, or after
+    ``max_episode_steps`` control steps when that is given instead (``gymnasium.make(id, max_episode_steps=N)``
+    sets it too).
 
     ## Arguments
 
     Every option is a keyword argument with a default; the list below is generated from the Rust options type.
     The registered ids are presets over these defaults (see :class:`HoverEnv`, :class:`TrackEnv`,
-    :class:`PaperArcEnv`). An unknown, renamed, out-of-range or ineffective option raises
+    :class:`PaperArcEnv`, :class:`RobustEnv`). An unknown, renamed, out-of-range or ineffective option raises
     :class:`quadgym.errors.ConfigError` naming it.
     """
 
@@ -155,17 +182,45 @@ class QuadgymEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     #: The Rust preset (``quadgym_env_core::options::PRESETS``) under the keyword arguments.
     _preset: ClassVar[str] = "custom"
 
+    _spec: gym.envs.registration.EnvSpec | None = None
+
     def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
         if render_mode is not None:
             raise ConfigError(
                 f"invalid render_mode={render_mode!r}; allowed values: None (use quadgym's logs for visualisation)"
             )
+        self._kwargs = dict(kwargs)
+        self._build(self._kwargs)
+        self.render_mode = None
+
+    def _build(self, kwargs: dict[str, Any]) -> None:
         self._options, config_json = resolve(self._preset, kwargs)
         self._config = json.loads(config_json)
         self._internal = _core.QuadEnv(config_json)
         self.observation_space, self.action_space = spaces(config_json)
-        self.render_mode = None
         self._n = self._internal.action_size
+
+    @property
+    def spec(self) -> gym.envs.registration.EnvSpec | None:  # type: ignore[override]
+        """The spec ``gymnasium.make`` built this env from (None for an env built by its class)."""
+        return self._spec
+
+    @spec.setter
+    def spec(self, value: gym.envs.registration.EnvSpec | None) -> None:
+        # ``gymnasium.make(id, max_episode_steps=N)`` keeps N for its own TimeLimit wrapper and never passes it to
+        # the env, which would then still end its episodes at its own length: N above it would never be reached.
+        # ``make`` sets the spec right after building the env, so the env reads N from that call here and takes
+        # it as its length; the TimeLimit and the env then cut at the same step, as with ``make_vec``.
+        self._spec = value
+        steps = _make_max_episode_steps()
+        if steps is not None and self._kwargs.get("max_episode_steps") != steps:
+            if "episode_secs" in self._kwargs:
+                raise ConfigError(
+                    f"give episode_secs or max_episode_steps, not both (gymnasium.make got max_episode_steps={steps} "
+                    f"and episode_secs={self._kwargs['episode_secs']!r})"
+                )
+            self._kwargs["max_episode_steps"] = steps
+            self._build(self._kwargs)
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -277,7 +332,9 @@ class RobustEnv(QuadgymEnv):
     _preset = "robust"
 
 
-QuadgymEnv.__doc__ = (QuadgymEnv.__doc__ or "") + "\n" + _arguments_doc()
+QuadgymEnv.__doc__ = (QuadgymEnv.__doc__ or "").format(actions=_actions_doc(), observation=_observation_doc()) + (
+    "\n" + _arguments_doc()
+)
 
 #: The registered ids and their env classes.
 ENV_CLASSES: dict[str, type[QuadgymEnv]] = {
