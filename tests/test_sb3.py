@@ -87,6 +87,61 @@ def test_get_attr_set_attr_and_env_method_act_on_the_real_envs() -> None:
     env.close()
 
 
+@pytest.mark.parametrize("env_id", ["quadgym/Track-v0", "quadgym/PaperArc-v0"])
+def test_get_attr_reads_every_public_attribute_of_the_scalar_env(env_id: str) -> None:
+    # Each env i of the adapter against a scalar env seeded seed + i that is given the same actions. Track-v0
+    # draws its reference and wind per episode; PaperArc-v0's wind steps start at 15 s, so its wind is checked
+    # at zero here and through Track-v0's Dryden gusts.
+    from quadgym.sb3 import ENV_ATTRIBUTES, SHARED_ATTRIBUTES, QuadgymVecEnv
+
+    seed, n = 40, 3
+    env = QuadgymVecEnv(env_id, num_envs=n, seed=seed, episode_secs=1.0)
+    scalars = [gym.make(env_id, episode_secs=1.0).unwrapped for _ in range(n)]
+    env.reset()
+    for i, s in enumerate(scalars):
+        s.reset(seed=seed + i)
+    public = [name for name in dir(scalars[0]) if not name.startswith("_")]
+    data = [name for name in public if not callable(getattr(scalars[0], name))]
+    data = [name for name in data if name not in ("unwrapped", "np_random", "np_random_seed")]
+    assert sorted(data) == sorted({*ENV_ATTRIBUTES, *SHARED_ATTRIBUTES}), "every data attribute is covered"
+    for k in range(12):
+        a = actions_for(k, n)
+        env.step(a)
+        for i, s in enumerate(scalars):
+            s.step(a[i])
+        for name in ENV_ATTRIBUTES:
+            got = env.get_attr(name)
+            for i, s in enumerate(scalars):
+                np.testing.assert_array_equal(got[i], getattr(s, name), err_msg=f"{name} of env {i} at step {k}")
+    assert any(np.any(w != 0) for w in env.get_attr("wind_force")) or env_id != "quadgym/Track-v0"
+    got = env.get_attr("reference")
+    got[0][:] = np.nan
+    assert np.isfinite(env.get_attr("reference")[0]).all(), "a fresh copy each call"
+    assert env.get_attr("time", [1]) == [scalars[1].time]
+    for name in ("observation_space", "action_space"):
+        assert env.get_attr(name)[0] == getattr(scalars[0], name)
+    with pytest.raises(AttributeError, match="np_random"):
+        env.get_attr("np_random")
+    env.close()
+
+
+def test_get_attr_before_the_first_reset_is_the_scalar_env_s_answer() -> None:
+    from quadgym import ResetNeededError
+    from quadgym.sb3 import QuadgymVecEnv
+
+    env = QuadgymVecEnv("quadgym/Hover-v0", num_envs=2, seed=0)
+    scalar = gym.make("quadgym/Hover-v0").unwrapped
+    for name in ("state", "reference"):
+        with pytest.raises(ResetNeededError):
+            getattr(scalar, name)
+        with pytest.raises(ResetNeededError, match=f"env 0 has no {name}"):
+            env.get_attr(name)
+    assert env.get_attr("time") == [scalar.time, scalar.time]
+    np.testing.assert_array_equal(env.get_attr("last_input")[1], scalar.last_input)
+    np.testing.assert_array_equal(env.get_attr("wind_force")[0], scalar.wind_force)
+    env.close()
+
+
 def test_ppo_trains_on_robust_v0() -> None:
     # SB3's own checker runs on every registered id, Robust-v0 included (tests/test_envs.py::test_sb3_check_env).
     from quadgym.sb3 import QuadgymVecEnv

@@ -335,6 +335,53 @@ impl PyQuadVecEnv {
         ))
     }
 
+    /// What the scalar env's attributes give, for every env: `(reset, time_secs, references, last_inputs,
+    /// wind_forces)`, shaped (n,), (n,), (n, 12), (n, 4), (n, 3). `reset[i]` is false for an env never reset (its
+    /// rows are then zeros, as the scalar env's `time`, `last_input` and `wind_force` are before a reset).
+    #[allow(clippy::type_complexity)]
+    fn probe_arrays<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> PyResult<(
+        Bound<'py, PyArray1<bool>>,
+        Bound<'py, PyArray1<f64>>,
+        Bound<'py, PyArray2<f64>>,
+        Bound<'py, PyArray2<f64>>,
+        Bound<'py, PyArray2<f64>>,
+    )> {
+        let n = self.0.num_envs();
+        let probes: Vec<_> = (0..n).map(|i| self.0.probe(i)).collect();
+        let reset: Vec<bool> = probes.iter().map(Option::is_some).collect();
+        let times: Vec<f64> = probes
+            .iter()
+            .map(|p| p.as_ref().map_or(0.0, |p| p.time_secs))
+            .collect();
+        let mut references = Vec::with_capacity(12 * n);
+        let mut inputs = Vec::with_capacity(4 * n);
+        let mut winds = Vec::with_capacity(3 * n);
+        for p in &probes {
+            match p {
+                Some(p) => {
+                    references.extend(crate::experts::reference_to_vec(&p.reference));
+                    inputs.extend(p.last_input.to_array());
+                    winds.extend(p.wind_force_in_world_n);
+                }
+                None => {
+                    references.extend([0.0; 12]);
+                    inputs.extend([0.0; 4]);
+                    winds.extend([0.0; 3]);
+                }
+            }
+        }
+        Ok((
+            PyArray1::from_vec(py, reset),
+            PyArray1::from_vec(py, times),
+            PyArray1::from_vec(py, references).reshape([n, 12])?,
+            PyArray1::from_vec(py, inputs).reshape([n, 4])?,
+            PyArray1::from_vec(py, winds).reshape([n, 3])?,
+        ))
+    }
+
     /// States of every env, (num_envs, 12).
     fn states<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let n = self.0.num_envs();

@@ -8,9 +8,12 @@ them; the other entries are empty dicts.
 The adapter owns its batch (a ``quadgym._core.QuadVecEnv`` in SB3's same-step autoreset mode), and ``get_attr``,
 ``set_attr`` and ``env_method`` act on its envs, one by one:
 
-- ``get_attr``: an attribute set with ``set_attr`` on that env; else ``state`` (the env's own state row); else an
-  attribute of the configuration all envs share (``observation_space``, ``action_space``, ``metadata``,
-  ``render_mode``, ``spec``);
+- ``get_attr``: an attribute set with ``set_attr`` on that env; else one of the scalar env's own attributes, read
+  from that env of the batch (``state``, ``reference``, ``last_input``, ``time``, ``wind_force``, as
+  :class:`quadgym.QuadgymEnv` documents them, each a fresh copy); else an attribute of the configuration all envs
+  share (``observation_space``, ``action_space``, ``metadata``, ``render_mode``, ``spec``). ``state`` and
+  ``reference`` before the first reset raise ``ResetNeededError``, as on the scalar env. The scalar env's
+  ``np_random`` has no counterpart (the batch draws in Rust) and is an ``AttributeError``;
 - ``set_attr``: stored per env, so setting it on env 0 leaves env 1 alone;
 - ``env_method``: ``reset`` resets just the chosen envs (returning their new observations) and ``expert_action``
   runs per env in Rust; any other name is a ConfigError naming these two.
@@ -27,7 +30,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices,
 
 from quadgym import _core
 from quadgym.envs import ENV_CLASSES
-from quadgym.errors import ConfigError
+from quadgym.errors import ConfigError, ResetNeededError
 from quadgym.vector import _thread_count, batch_config, not_picklable, validated_actions
 
 __all__ = ["QuadgymVecEnv"]
@@ -36,6 +39,8 @@ _ENV_CLASSES = ENV_CLASSES
 
 #: Attributes that every env of the batch shares (they come from the one configuration).
 SHARED_ATTRIBUTES = ("observation_space", "action_space", "metadata", "render_mode", "spec")
+#: The scalar env's own attributes that ``get_attr`` reads per env from the batch.
+ENV_ATTRIBUTES = ("state", "reference", "last_input", "time", "wind_force")
 #: Methods that ``env_method`` runs on the chosen envs.
 ENV_METHODS = ("reset", "expert_action")
 
@@ -108,18 +113,38 @@ class QuadgymVecEnv(VecEnv):
     def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
         """The attribute of each chosen env (see the module docs for where it comes from)."""
         idx = self._get_indices(indices)
-        states = self._internal.states() if attr_name == "state" else None
+        rows = self._env_attribute(attr_name) if attr_name in ENV_ATTRIBUTES else None
         out = []
         for i in idx:
             if attr_name in self._attributes[i]:
                 out.append(self._attributes[i][attr_name])
-            elif states is not None:
-                out.append(states[i].copy())
+            elif rows is not None:
+                out.append(rows(i))
             elif attr_name in self._shared:
                 out.append(self._shared[attr_name])
             else:
-                raise AttributeError(f"env {i} of {self.env_id} has no attribute {attr_name!r}")
+                known = sorted({*ENV_ATTRIBUTES, *SHARED_ATTRIBUTES, *self._attributes[i]})
+                raise AttributeError(f"env {i} of {self.env_id} has no attribute {attr_name!r}; it has {known}")
         return out
+
+    def _env_attribute(self, name: str) -> Any:
+        """``i -> value`` of the scalar env's attribute ``name`` for env i, read from the batch in one call."""
+        if name == "state":
+            states = self._internal.states()
+            reset = self._internal.probe_arrays()[0]
+        else:
+            reset, times, references, inputs, winds = self._internal.probe_arrays()
+
+        def value(i: int) -> Any:
+            if name in ("state", "reference") and not reset[i]:
+                raise ResetNeededError(f"env {i} has no {name} before the first reset(); call reset() first")
+            if name == "state":
+                return states[i].copy()
+            if name == "time":
+                return float(times[i])
+            return {"reference": references, "last_input": inputs, "wind_force": winds}[name][i].copy()
+
+        return value
 
     def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
         """Sets the attribute on each chosen env only."""
