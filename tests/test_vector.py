@@ -95,6 +95,35 @@ def test_next_step_autoreset_and_reset_mask() -> None:
     assert info["episode_seed"][1] == info1["episode_seed"]
 
 
+def test_the_autoreset_step_carries_the_new_episode_s_reset_info() -> None:
+    # Robust-v0 draws the mass and both delays per episode: the autoreset step says what it drew, for the envs it
+    # reset only, and the values are what the scalar env seeded the same way reports for that episode.
+    kw = {"episode_secs": 0.05}  # 5 control steps
+    v = gym.make_vec("quadgym/Robust-v0", num_envs=3, **kw)
+    _, first = v.reset(seed=11)
+    zeros = np.zeros((3, 4), dtype=np.float32)
+    for _ in range(4):
+        _, _, terminated, truncated, info = v.step(zeros)
+        assert "episode_seed" not in info, "no env was reset on this step"
+    _, _, terminated, truncated, info = v.step(zeros)
+    done = terminated | truncated
+    assert done.all() and "episode_seed" not in info
+    _, _, _, _, info = v.step(zeros)  # the autoreset step
+    for key in ("episode_seed", "plant_mass_kg", "action_delay_steps", "observation_delay_steps"):
+        assert info[f"_{key}"].tolist() == [True, True, True], key
+    assert not np.array_equal(info["plant_mass_kg"], first["plant_mass_kg"]), "a new draw"
+    single = gym.make("quadgym/Robust-v0", **kw).unwrapped
+    single.reset(seed=12)
+    for _ in range(5):
+        single.step(np.zeros(4, dtype=np.float32))
+    _, second = single.reset()  # the scalar env's next episode, from its own generator
+    assert info["episode_seed"][1] == second["episode_seed"]
+    assert info["plant_mass_kg"][1] == second["plant_mass_kg"]
+    assert info["action_delay_steps"][1] == second["action_delay_steps"]
+    _, _, _, _, info = v.step(zeros)
+    assert "episode_seed" not in info, "only the step that reset carries it"
+
+
 def test_bad_action_batches_raise_the_scalar_errors() -> None:
     v = gym.make_vec("quadgym/Hover-v0", num_envs=2, **KW)
     with pytest.raises(ResetNeededError):

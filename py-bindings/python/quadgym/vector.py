@@ -2,9 +2,10 @@
 
 ``gymnasium.make_vec("quadgym/Track-v0", num_envs=N)`` returns it (the ids register a ``vector_entry_point``).
 Autoreset follows ``AutoresetMode.NEXT_STEP``; ``reset(options={"reset_mask": mask})`` resets only the masked
-envs; env i is seeded ``seed + i`` and its trajectory equals a scalar env seeded ``seed + i``, whatever N or
-the thread count. Threads: the ``threads`` keyword, else the ``QUADGYM_NUM_THREADS`` environment variable, else
-the available cores; with 1 thread nothing is spawned.
+envs; the step that autoresets an env carries that env's reset info (``episode_seed``, ``plant_mass_kg`` and the
+delays, each with its ``_key`` mask) as ``reset()`` does; env i is seeded ``seed + i`` and its trajectory equals a
+scalar env seeded ``seed + i``, whatever N or the thread count. Threads: the ``threads`` keyword, else the
+``QUADGYM_NUM_THREADS`` environment variable, else the available cores; with 1 thread nothing is spawned.
 
 ``record={"mcap": path, "rrd": path, "envs": [0, 3], "rate_hz": 100}`` records the episodes of the chosen envs
 (default env 0) into one MCAP and/or rerun file, each episode written whole when it ends (see
@@ -111,6 +112,8 @@ class QuadgymVectorEnv(gym.vector.VectorEnv[NDArray[np.float32], NDArray[np.floa
         self._internal = _core.QuadVecEnv(config_json, num_envs, _thread_count(threads), _same_step)
         self._action_shape = (num_envs, *self.single_action_space.shape)
         self._no_reasons = np.full(num_envs, "", dtype=object)
+        # The envs whose episode ended on the last step: NEXT_STEP autoreset resets them on the next one.
+        self._autoreset = np.zeros(num_envs, dtype=bool)
         if record is not None:
             self._attach(record)
 
@@ -185,15 +188,22 @@ class QuadgymVectorEnv(gym.vector.VectorEnv[NDArray[np.float32], NDArray[np.floa
                     f"reset_mask must be a bool array of shape ({self.num_envs},), got {mask.dtype} {mask.shape}"
                 )
         obs, *_ = self._internal.reset(None if seed is None else int(seed), mask)
-        # The scalar env's reset info, batched, for the envs that were reset.
-        seeds, masses = self._internal.episode_infos()
         reset = np.ones(self.num_envs, dtype=bool) if mask is None else mask.copy()
-        info = {"episode_seed": seeds, "_episode_seed": reset, "plant_mass_kg": masses, "_plant_mass_kg": reset.copy()}
+        self._autoreset &= ~reset
+        info: dict[str, Any] = {}
+        self._add_reset_info(info, reset)
+        return obs, info
+
+    def _add_reset_info(self, info: dict[str, Any], reset: NDArray[np.bool_]) -> None:
+        """The scalar env's reset info (episode seed, plant mass, delays), batched with gymnasium's ``_key`` masks
+        for the envs in ``reset``."""
+        seeds, masses = self._internal.episode_infos()
+        info["episode_seed"], info["_episode_seed"] = seeds, reset
+        info["plant_mass_kg"], info["_plant_mass_kg"] = masses, reset.copy()
         delays = self._internal.episode_delays()
         if delays is not None:
             info["action_delay_steps"], info["_action_delay_steps"] = delays[0], reset.copy()
             info["observation_delay_steps"], info["_observation_delay_steps"] = delays[1], reset.copy()
-        return obs, info
 
     def step(
         self, actions: Any
@@ -201,7 +211,12 @@ class QuadgymVectorEnv(gym.vector.VectorEnv[NDArray[np.float32], NDArray[np.floa
         obs, rewards, terminated, truncated, terms, reasons, _ = self._internal.step(
             validated_actions(actions, self._action_shape)
         )
-        return obs, rewards, terminated, truncated, self._info(terms, reasons, terminated)
+        info = self._info(terms, reasons, terminated)
+        if self._autoreset.any():
+            # This step reset these envs (NEXT_STEP): their new episode's reset info, as reset() gives it.
+            self._add_reset_info(info, self._autoreset.copy())
+        self._autoreset = terminated | truncated
+        return obs, rewards, terminated, truncated, info
 
     def expert_actions(self, name: str = "af-pd-smc") -> NDArray[np.float32]:
         """Expert ``name``'s action for every env, (num_envs, action_size)."""
