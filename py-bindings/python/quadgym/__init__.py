@@ -8,7 +8,6 @@ stable-baselines3 when it trains.
 from __future__ import annotations
 
 import dataclasses
-import re
 from pathlib import Path
 from typing import Any
 
@@ -78,16 +77,21 @@ def collect_demonstrations(
 ) -> Any:
     """Roll out ``expert`` in ``env_id`` for ``n_steps`` steps, for imitation learning.
 
-    Returns ``observations`` (n, obs), ``actions`` (n, act, the expert's command in the env's action mode),
-    ``rewards`` (n,), ``dones`` (n, terminated or truncated) and ``next_observations``; episodes restart
-    automatically. With ``path`` the arrays are also saved as an ``.npz`` file.
+    Without ``dataset_id``: exactly ``n_steps`` transitions of one scalar env, as ``observations`` (n, obs),
+    ``actions`` (n, act, the expert's command in the env's action mode), ``rewards`` (n,), ``dones`` (n,
+    terminated or truncated) and ``next_observations``; episodes restart automatically, and the last one may be
+    cut short. With ``path`` the arrays are also saved as an ``.npz`` file.
 
-    With ``dataset_id`` (``namespace/name-vN``, Minari's syntax) it writes a Minari dataset instead and returns
-    the ``minari.MinariDataset``: ``num_envs`` envs of the native vector env step together (one Rust call per step
-    for all of them, the expert's actions from ``expert_actions``) for ``ceil(n_steps / num_envs)`` steps, and
-    every episode that ended in that time is written (the ones still running are dropped). The dataset records
-    the env's spec with ``env_kwargs``, so ``dataset.recover_environment()`` rebuilds the same env. Minari (an
-    optional dependency) stores it in its data folder (``MINARI_DATASETS_PATH``), in its Arrow format.
+    With ``dataset_id`` (Minari's syntax, ``(namespace/)name-vN``; Minari itself checks it, so nested namespaces
+    such as ``quadgym/track/af-pd-smc-v0`` work) it writes a Minari dataset instead and returns the
+    ``minari.MinariDataset``. Then ``n_steps`` counts the transitions of whole episodes: ``num_envs`` envs of the
+    native vector env step together (one Rust call per step for all of them, the expert's actions from
+    ``expert_actions``) until the episodes that have ended hold at least ``n_steps`` transitions, and those
+    episodes are written (the ones still running are dropped). The dataset therefore holds ``n_steps``
+    transitions or a little more: the episodes that end on the step that reaches ``n_steps`` are all kept. The
+    dataset records the env's spec with ``env_kwargs``, so ``dataset.recover_environment()`` rebuilds the same
+    env. Minari (an optional dependency) stores it in its data folder (``MINARI_DATASETS_PATH``), in its Arrow
+    format.
     ``dataset_metadata`` passes Minari's ``author``, ``author_email``, ``code_permalink``, ``description`` and
     ``algorithm_name`` (Minari warns about the first three when they are missing).
     """
@@ -123,9 +127,6 @@ def collect_demonstrations(
     return out
 
 
-_DATASET_ID = re.compile(r"^[A-Za-z0-9_.-]+/[A-Za-z0-9_.-]+-v[0-9]+$")
-
-
 _DATASET_METADATA = ("author", "author_email", "code_permalink", "description", "algorithm_name")
 
 
@@ -143,23 +144,33 @@ def _minari_dataset(
     unknown = sorted(set(metadata) - set(_DATASET_METADATA))
     if unknown:
         raise ConfigError(f"unknown dataset_metadata key(s) {unknown}; allowed: {', '.join(_DATASET_METADATA)}")
-    if not isinstance(dataset_id, str) or not _DATASET_ID.match(dataset_id):
-        raise ConfigError(f"invalid dataset_id={dataset_id!r}; expected 'namespace/name-vN', e.g. 'quadgym/track-v0'")
     positive_int("num_envs", num_envs)
     if env_id not in gym.registry or not env_id.startswith("quadgym/"):
         raise ConfigError(f"{env_id!r} is not a quadgym environment; allowed: {', '.join(map(repr, ENV_IDS))}")
     try:
         import minari
         from minari.data_collector import EpisodeBuffer
+        from minari.dataset.minari_dataset import parse_dataset_id
     except ImportError as e:
         raise ConfigError("Minari datasets need minari: pip install 'quadgym[minari]'") from e
+    # Minari judges its own ids (nested namespaces included); its parser raises TypeError for a missing version.
+    try:
+        if not isinstance(dataset_id, str):
+            raise TypeError(f"a dataset id is a string, not {type(dataset_id).__name__}")
+        parse_dataset_id(dataset_id)
+    except (ValueError, TypeError) as e:
+        raise ConfigError(
+            f"invalid dataset_id={dataset_id!r}: Minari refuses it ({e}); Minari ids are '(namespace/)name-vN' with "
+            "the version required, e.g. 'quadgym/track/af-pd-smc-v0'"
+        ) from e
     venv = gym.make_vec(env_id, num_envs=num_envs, vectorization_mode="vector_entry_point", **env_kwargs)
     try:
         obs, _ = venv.reset(seed=seed)
         running: list[dict[str, list[Any]]] = [{"obs": [o], "act": [], "rew": [], "term": [], "trunc": []} for o in obs]
         finished: list[Any] = []
+        transitions = 0
         restarting = np.zeros(num_envs, dtype=bool)
-        for _ in range(-(-n_steps // num_envs)):
+        while transitions < n_steps:
             actions = venv.unwrapped.expert_actions(expert)
             obs, rewards, terminated, truncated, _ = venv.step(actions)
             for i in range(num_envs):
@@ -173,6 +184,7 @@ def _minari_dataset(
                 ep["term"].append(bool(terminated[i]))
                 ep["trunc"].append(bool(truncated[i]))
                 if terminated[i] or truncated[i]:
+                    transitions += len(ep["act"])
                     finished.append(
                         EpisodeBuffer(
                             id=len(finished),
@@ -186,10 +198,6 @@ def _minari_dataset(
             restarting = terminated | truncated
     finally:
         venv.close()
-    if not finished:
-        raise ConfigError(
-            f"no episode of {env_id!r} ended within {n_steps} steps of {num_envs} envs; collect more steps"
-        )
     spec = dataclasses.replace(gym.spec(env_id), kwargs=dict(env_kwargs))
     return minari.create_dataset_from_buffers(
         dataset_id,
