@@ -25,9 +25,9 @@ return, length, wall seconds; rllib: one row per training iteration), ``models/<
 when ``tensorboard`` is installed, and PNGs in ``plots/`` (learning curves; tracking error over time per method,
 per set).
 
-    python -m quadgym.compare --algos ppo sac --steps 50000 --n-envs 8 --seed 0 --out runs/compare
-    python -m quadgym.compare --backend fast --steps 2000000 --out runs/compare-fast
-    python -m quadgym.compare --backend rllib --algos ppo --env-runners 2 --envs-per-runner 64 --out runs/compare-rllib
+    quadgym-compare --algos ppo sac --steps 100000 --n-envs 8 --seed 0 --out runs/compare
+    quadgym-compare --backend fast --steps 2000000 --out runs/compare-fast
+    quadgym-compare --backend rllib --algos ppo --env-runners 2 --envs-per-runner 64 --out runs/compare-rllib
 
 ``--env robust`` (stable-baselines3 only) trains on ``quadgym/Robust-v0`` instead (rotor speeds; vehicles from the
 Crazyflie to the paper's, perturbed; delays 0-3 steps; sensor noise; Dryden wind) and evaluates every policy and
@@ -38,7 +38,7 @@ vehicle as designed, from the delayed, noisy observation), on three sets of seed
 - ``crazyflie`` and ``paper-vehicle``: the fixed Crazyflie 2.0 and paper presets (no vehicle draw and no
   perturbation; motor time constant 0.02 s), with the same delays, sensor model and wind.
 
-    python -m quadgym.compare --env robust --algos ppo --steps 300000 --out runs/compare-robust
+    quadgym-compare --env robust --algos ppo --steps 300000 --out runs/compare-robust
 """
 
 from __future__ import annotations
@@ -73,6 +73,9 @@ BACKEND_ALGOS = {"sb3": ALGOS, "fast": ("ppo",), "rllib": ALGOS}
 FAST_ALGOS = BACKEND_ALGOS["fast"]
 #: Default batch sizes per backend (rllib: envs per EnvRunner).
 DEFAULT_N_ENVS = {"sb3": 8, "fast": 256, "rllib": 64}
+#: Default env steps per backend: the smallest budgets at which PPO flies every held-out reference in the docs'
+#: comparison tables (about 70 s, 13 s and 2 min of training on the 2-core reference machine).
+DEFAULT_STEPS = {"sb3": 500_000, "fast": 1_000_000, "rllib": 500_000}
 HELDOUT_SEED = 10_000
 #: The training tasks of ``--env``: the registered id, and the evaluation sets (name → env keyword arguments).
 TASKS = ("track", "robust")
@@ -93,10 +96,10 @@ ROBUST_SETS: dict[str, dict[str, Any]] = {
 }
 #: A successful episode ran to its end without a termination and stayed within this distance of the reference.
 SUCCESS_MAX_ERROR_M = 0.5
-#: NOTES §4 metrics are taken from 5 s on; an episode that ended earlier has none (NaN), only its length,
+#: docs/paper.md §4 metrics are taken from 5 s on; an episode that ended earlier has none (NaN), only its length,
 #: return and success.
 METRIC_WINDOW_START_SECS = 5.0
-#: The table's columns: NOTES §4 metrics (flattened), episode return and success.
+#: The table's columns: docs/paper.md §4 metrics (flattened), episode return and success.
 METRICS = (
     "rmse_x_m",
     "rmse_y_m",
@@ -345,10 +348,16 @@ def train(
         demos = collect_demonstrations(env_id, bc_steps, expert="af-pd-smc", seed=seed, **env_kwargs)
         bc_loss = _bc_pretrain(model, demos, epochs=5, seed=seed)
     progress = _Progress(name, steps)
-    model.learn(total_timesteps=steps, callback=progress.sb3_callback(), tb_log_name=name)
+    (out / "models").mkdir(parents=True, exist_ok=True)
+    try:
+        model.learn(total_timesteps=steps, callback=progress.sb3_callback(), tb_log_name=name)
+    except KeyboardInterrupt:
+        # What was learnt so far is kept, under a name that says it is unfinished.
+        model.save(out / "models" / f"{name}-interrupted.zip")
+        venv.close()
+        raise
     progress.show(steps, final=True)
     wall = time.perf_counter() - start
-    (out / "models").mkdir(parents=True, exist_ok=True)
     model.save(out / "models" / f"{name}.zip")
     venv.close()
     return Trained(name, algo, env_kwargs, model, progress.curve, wall, bc_loss)
@@ -482,10 +491,14 @@ def tune_sweep(
     return rows
 
 
-def evaluate_robust(trained: Sequence[Trained], eval_refs: int, gain_spread: float = 0.02) -> list[Episode]:
-    """``--env robust``: the policies and the experts on :data:`ROBUST_SETS`, each in ``quadgym/Robust-v0``."""
+def evaluate_robust(
+    trained: Sequence[Trained], eval_refs: int, gain_spread: float = 0.02, into: list[Episode] | None = None
+) -> list[Episode]:
+    """``--env robust``: the policies and the experts on :data:`ROBUST_SETS`, each in ``quadgym/Robust-v0``.
+
+    The episodes are appended to ``into`` (a new list by default) as they are flown, and returned."""
     seeds = [HELDOUT_SEED + i for i in range(eval_refs)]
-    episodes: list[Episode] = []
+    episodes: list[Episode] = [] if into is None else into
     for set_name, kwargs in ROBUST_SETS.items():
         for t in trained:
             policy = t.model
@@ -509,16 +522,18 @@ def evaluate(
     gain_spread: float = 0.02,
     paper: bool = True,
     record: dict[str, str] | None = None,
+    into: list[Episode] | None = None,
 ) -> list[Episode]:
     """Evaluates the policies and the experts on the held-out references and the paper scenarios.
 
     With ``record`` (``{"rrd": path, "mcap": path}``) every env-evaluated episode is recorded, one file per method
-    and set (``eval.mcap`` → ``eval-<method>-<set>.mcap``).
+    and set (``eval.mcap`` → ``eval-<method>-<set>.mcap``). The episodes are appended to ``into`` (a new list by
+    default) as they are flown, and returned.
     """
     from quadgym.wrappers import RecordEpisode
 
     seeds = [HELDOUT_SEED + i for i in range(eval_refs)]
-    episodes: list[Episode] = []
+    episodes: list[Episode] = [] if into is None else into
 
     def make(env_id: str, method: str, set_name: str, **kwargs: Any) -> gym.Env:
         env = gym.make(env_id, **kwargs)
@@ -685,9 +700,28 @@ class Comparison:
     table: str
 
 
+class Interrupted(KeyboardInterrupt):
+    """Ctrl-C during :func:`run`, after it wrote what it had: ``summary`` says what and where."""
+
+    def __init__(self, summary: str) -> None:
+        super().__init__(summary)
+        self.summary = summary
+
+
+def _writable(out: Path) -> None:
+    """A ConfigError naming ``out`` unless a file can be created in it (checked before any training)."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / ".quadgym-compare-write-check"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as e:
+        raise ConfigError(f"--out {str(out)!r} is not a writable folder: {e.strerror or e}") from e
+
+
 def run(
-    algos: Sequence[str] = ALGOS,
-    steps: int = 50_000,
+    algos: Sequence[str] = ("ppo",),
+    steps: int | None = None,
     n_envs: int = 8,
     seed: int = 0,
     mode: str = "direct",
@@ -706,9 +740,16 @@ def run(
 ) -> Comparison:
     """Trains, evaluates and writes everything (see the module docstring).
 
-    For ``backend="rllib"``, ``n_envs`` is the number of envs per EnvRunner, ``env_runners`` the number of
-    EnvRunners and ``address`` the Ray cluster to join (None: a local one for the run).
+    ``steps`` defaults to the backend's :data:`DEFAULT_STEPS`. For ``backend="rllib"``, ``n_envs`` is the number of
+    envs per EnvRunner, ``env_runners`` the number of EnvRunners and ``address`` the Ray cluster to join (None: a
+    local one for the run).
+
+    On Ctrl-C it stops, writes the rows of the episodes evaluated so far (``results.json`` says
+    ``"interrupted": true``; models already trained stay in ``models/``, an SB3 model cut short is saved as
+    ``<name>-interrupted.zip``) and raises :class:`Interrupted`.
     """
+    if steps is None:
+        steps = DEFAULT_STEPS.get(backend, DEFAULT_STEPS["sb3"])
     if task not in TASKS:
         raise ConfigError(f"invalid env={task!r}; allowed values: {', '.join(map(repr, TASKS))}")
     if task == "robust" and (backend != "sb3" or warm_start != "none" or mode != "direct"):
@@ -733,14 +774,83 @@ def run(
     for key, value in (("steps", steps), ("n_envs", n_envs), ("eval_refs", eval_refs), ("bc_steps", bc_steps)):
         positive_int(key, value)
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    _writable(out)
     env_kwargs: dict[str, Any] = (
         {} if task == "robust" else {"action_mode": "residual" if mode == "residual" else "thrust_accel"}
     )
     env_id = "quadgym/Robust-v0" if task == "robust" else "quadgym/Track-v0"
     started = time.perf_counter()
     trained: list[Trained] = []
+    episodes: list[Episode] = []
+    meta = {
+        "command": " ".join(sys.argv) if sys.argv else "",
+        "backend": backend,
+        "env": env_id,
+        "algos": list(algos),
+        "steps": steps,
+        "n_envs": n_envs,
+        **({"env_runners": env_runners, "address": address} if backend == "rllib" else {}),
+        "seed": seed,
+        "mode": mode,
+        "warm_start": warm_start,
+        "bc_steps": bc_steps if warm_start == "bc" else 0,
+        "eval_refs": eval_refs,
+        "heldout_seeds": [HELDOUT_SEED + i for i in range(eval_refs)],
+    }
+    stage = {"now": "training"}
+    try:
+        _train_and_evaluate(
+            trained, episodes, stage, algos, steps, n_envs, seed, mode, warm_start, bc_steps, eval_refs, out,
+            rrd, mcap, paper, backend, env_runners, address, task, env_kwargs, env_id,
+        )  # fmt: skip
+    except KeyboardInterrupt as e:
+        rows = summarise(episodes)
+        _write(out, rows, episodes, trained, {**meta, "interrupted": True, "wall_secs": time.perf_counter() - started})
+        done = ", ".join(t.name for t in trained) or "none"
+        raise Interrupted(
+            f"interrupted during {stage['now']}; trained: {done}; wrote the {len(rows)} result rows of the "
+            f"{len(episodes)} episodes evaluated so far to {out / 'results.csv'}"
+        ) from e
+    rows = summarise(episodes)
+    meta["wall_secs"] = time.perf_counter() - started
+    _write(out, rows, episodes, trained, meta)
+    table = _table(rows)
+    (out / "table.txt").write_text(table + "\n")
+    print(table)
+    if plots:
+        _plots(out, trained, episodes)
+    print(
+        f"wrote {out} (results.csv, results.json, episodes.csv, table.txt, curves/, models/, plots/)", file=sys.stderr
+    )
+    return Comparison(rows, trained, episodes, table)
+
+
+def _train_and_evaluate(
+    trained: list[Trained],
+    episodes: list[Episode],
+    stage: dict[str, str],
+    algos: Sequence[str],
+    steps: int,
+    n_envs: int,
+    seed: int,
+    mode: str,
+    warm_start: str,
+    bc_steps: int,
+    eval_refs: int,
+    out: Path,
+    rrd: str | None,
+    mcap: str | None,
+    paper: bool,
+    backend: str,
+    env_runners: int,
+    address: str | None,
+    task: str,
+    env_kwargs: dict[str, Any],
+    env_id: str,
+) -> None:
+    """:func:`run`'s work, filling ``trained`` and ``episodes`` as it goes (so that an interruption keeps them)."""
     for algo in algos:
+        stage["now"] = f"the training of {algo} ({backend})"
         if backend == "fast":
             trained.append(train_fast(steps, n_envs, seed, env_kwargs, out, name=f"{algo}-fast-{mode}"))
             continue
@@ -765,44 +875,44 @@ def run(
                 )
             )
     record = {k: v for k, v in (("rrd", rrd), ("mcap", mcap)) if v is not None}
+    stage["now"] = "the evaluation"
     if task == "robust":
         if record:
             raise ConfigError("--rrd and --mcap record the track evaluation only")
-        episodes = evaluate_robust(trained, eval_refs)
+        evaluate_robust(trained, eval_refs, into=episodes)
     else:
-        episodes = evaluate(trained, eval_refs, mode, paper=paper, record=record or None)
-    rows = summarise(episodes)
-    meta = {
-        "command": " ".join(sys.argv) if sys.argv else "",
-        "backend": backend,
-        "env": env_id,
-        "algos": list(algos),
-        "steps": steps,
-        "n_envs": n_envs,
-        **({"env_runners": env_runners, "address": address} if backend == "rllib" else {}),
-        "seed": seed,
-        "mode": mode,
-        "warm_start": warm_start,
-        "bc_steps": bc_steps if warm_start == "bc" else 0,
-        "eval_refs": eval_refs,
-        "heldout_seeds": [HELDOUT_SEED + i for i in range(eval_refs)],
-        "wall_secs": time.perf_counter() - started,
-    }
-    _write(out, rows, episodes, trained, meta)
-    table = _table(rows)
-    (out / "table.txt").write_text(table + "\n")
-    print(table)
-    if plots:
-        _plots(out, trained, episodes)
-    print(
-        f"wrote {out} (results.csv, results.json, episodes.csv, table.txt, curves/, models/, plots/)", file=sys.stderr
-    )
-    return Comparison(rows, trained, episodes, table)
+        evaluate(trained, eval_refs, mode, paper=paper, record=record or None, into=episodes)
+
+
+_DESCRIPTION = """\
+Train RL agents on quadgym/Track-v0 (or Robust-v0 with --env robust) and compare them with the four experts
+(SMC, A-PD-SMC, AF-PD-SMC, PID) on held-out references and the paper's scenarios A and B. Writes results.csv,
+results.json, episodes.csv, table.txt, curves/, models/ and plots/ under --out."""
+
+_EPILOG = """\
+examples:
+  quadgym-compare --backend fast --out runs/compare-fast        # PPO, 10^6 steps, about 15 s of training
+  quadgym-compare --algos ppo sac --steps 100000 --out runs/compare
+  quadgym-compare --backend rllib --env-runners 2 --out runs/compare-rllib
+
+Defaults train PPO for 500,000 env steps (sb3, rllib) or 1,000,000 (fast): the smallest budgets at which PPO
+flies every held-out reference in the docs' comparison tables; about 70 s (sb3), 15 s (fast) and 2 min (rllib)
+of training on a 2-core machine, plus about a minute of evaluation. Exit status: 0 done, 2 bad input or a
+failed run (one line on stderr; --traceback shows the Python traceback), 130 interrupted (Ctrl-C writes the
+rows evaluated so far)."""
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """The ``quadgym-compare`` console script."""
-    p = argparse.ArgumentParser(prog="quadgym-compare", description=__doc__.split("\n\n")[0] if __doc__ else None)
+    from quadgym import __version__
+
+    p = argparse.ArgumentParser(
+        prog="quadgym-compare",
+        description=_DESCRIPTION,
+        epilog=_EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--version", action="version", version=f"quadgym-compare (quadgym) {__version__}")
     p.add_argument(
         "--backend",
         choices=BACKENDS,
@@ -810,7 +920,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="sb3: stable-baselines3 (PPO, SAC); fast: skrl's PPO on a large native batch (quadgym[fast]); "
         "rllib: Ray RLlib's PPO and SAC on native batches in Ray EnvRunners (quadgym[rllib])",
     )
-    p.add_argument("--algos", nargs="+", default=None, choices=ALGOS, help="algorithms to train (fast: ppo)")
+    p.add_argument(
+        "--algos", nargs="+", default=["ppo"], choices=ALGOS, help="algorithms to train (default: ppo; fast: ppo only)"
+    )
     p.add_argument(
         "--env",
         choices=TASKS,
@@ -829,7 +941,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument(
         "--address", default=None, help="rllib: the Ray cluster to join (auto, ray://host:port or host:port)"
     )
-    p.add_argument("--steps", type=int, default=50_000, help="env steps per algorithm")
+    p.add_argument(
+        "--steps",
+        type=int,
+        default=None,
+        help="env steps per algorithm (default: 500000 for sb3 and rllib, 1000000 for fast)",
+    )
     p.add_argument(
         "--n-envs",
         "--envs-per-runner",
@@ -858,18 +975,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--rrd", help="record the evaluation episodes (eval.rrd -> eval-<method>-<set>.rrd)")
     p.add_argument("--mcap", help="record the evaluation episodes (eval.mcap -> eval-<method>-<set>.mcap)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    p.add_argument("--traceback", action="store_true", help="on an unexpected error, show the Python traceback")
     a = p.parse_args(argv)
-    algos = a.algos if a.algos is not None else list(BACKEND_ALGOS[a.backend] if a.backend != "rllib" else ("ppo",))
+    steps = a.steps if a.steps is not None else DEFAULT_STEPS[a.backend]
     try:
         if a.tune:
             if a.backend != "rllib" or a.tune < 0:
                 raise ConfigError(f"--tune {a.tune} needs --backend rllib and a positive number of trials")
             envs = a.n_envs if a.n_envs is not None else DEFAULT_N_ENVS["rllib"]
-            tune_sweep(a.tune, a.steps, a.env_runners, envs, a.seed, a.mode, a.out, a.address)
+            _writable(Path(a.out))
+            tune_sweep(a.tune, steps, a.env_runners, envs, a.seed, a.mode, a.out, a.address)
             return 0
         run(
-            algos,
-            a.steps,
+            a.algos,
+            steps,
             a.n_envs if a.n_envs is not None else DEFAULT_N_ENVS[a.backend],
             a.seed,
             a.mode,
@@ -888,6 +1007,23 @@ def main(argv: Sequence[str] | None = None) -> int:
         )
     except ConfigError as e:
         print(f"quadgym-compare: error: {e}", file=sys.stderr)
+        return 2
+    except Interrupted as e:
+        print(f"quadgym-compare: {e.summary}", file=sys.stderr)
+        return 130
+    except KeyboardInterrupt:
+        print("quadgym-compare: interrupted before anything was written", file=sys.stderr)
+        return 130
+    except OSError as e:
+        if a.traceback:
+            raise
+        where = f": {e.filename}" if e.filename else ""
+        print(f"quadgym-compare: error: {e.strerror or e}{where}", file=sys.stderr)
+        return 2
+    except Exception as e:  # a Ray, torch or SB3 error: one line, the traceback on request
+        if a.traceback:
+            raise
+        print(f"quadgym-compare: error: {type(e).__name__}: {e} (--traceback shows where)", file=sys.stderr)
         return 2
     return 0
 
