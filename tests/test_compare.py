@@ -34,7 +34,7 @@ def test_the_table_has_every_method_set_and_metric(smoke) -> None:  # type: igno
         assert row["episodes"] == (2 if row["set"] == "heldout" else 1)
         assert math.isfinite(row["success"]) and row["flown_secs"] > 0
         if row["method"] in compare.EXPERTS:
-            # The experts fly whole episodes, so every NOTES §4 metric is defined.
+            # The experts fly whole episodes, so every docs/paper.md §4 metric is defined.
             for key in ("rmse_x_m", "rmse_z_m", "max_error_m", "tv_u3", "angular_effort"):
                 assert math.isfinite(row[key]), (row["method"], row["set"], key)
         if row["set"] == "heldout" or row["method"] == "ppo-direct":

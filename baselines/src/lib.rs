@@ -12,7 +12,7 @@
 //!                                                             │ (SMC | A-PD-SMC | AF-PD-SMC | PID;
 //!                                                             │  fuzzy tuning via `fuzzy`)
 //!                                                             └─ Internals (e, ė, s, k_p, k_d, θ_d, φ_d)
-//! per control step ──► Trace ──► metrics (NOTES §4) ──► table, CSV, JSON ──► plots (PNG)
+//! per control step ──► Trace ──► metrics (docs/paper.md §4) ──► table, CSV, JSON ──► plots (PNG)
 //!                         └──► Trace::record ──► quadgym-logs Recorder ──► .rrd / .mcap
 //! ```
 //!

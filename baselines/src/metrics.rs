@@ -1,4 +1,4 @@
-//! The NOTES §4 metrics of a recorded episode (the paper itself only shows plots, Figs. 13-18).
+//! The docs/paper.md §4 metrics of a recorded episode (the paper itself only shows plots, Figs. 13-18).
 //!
 //! Unless said otherwise a metric is taken over the window [5, 60] s (after the take-off):
 //! - RMSE, IAE = ∫|e| dt and ITAE = ∫ t |e| dt (t from the episode start) of e_x, e_y, e_z;

@@ -33,7 +33,7 @@
 //! logs record), [`batch`] (the physics-only batch and [`SimdLevel`]). `quadgym-logs` records these types;
 //! `quadgym-baselines` implements the experts and the benchmark on top.
 //!
-//! The state order is defined once, in [`state`]. Angles follow NOTES §1: θ is pitch (drives x), φ is roll
+//! The state order is defined once, in [`state`]. Angles follow docs/paper.md §1: θ is pitch (drives x), φ is roll
 //! (drives y). All quantities are SI with units in the names.
 //!
 //! ```

@@ -1,6 +1,6 @@
 //! Physical parameters of the quadrotor, with the paper and OS4 presets.
 //!
-//! Conventions (see `../shared/paper/NOTES.md` §1): θ is **pitch** (rotation that drives x), φ is **roll** (drives
+//! Conventions (see `docs/paper.md` §1): θ is **pitch** (rotation that drives x), φ is **roll** (drives
 //! y), ψ is yaw. The rigid-body inertia is given about the body axes x (roll), y (pitch), z (yaw).
 
 use nalgebra::{Matrix4, Vector3};
@@ -12,18 +12,18 @@ use crate::error::{Error, Result};
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct QuadrotorParams {
-    /// Mass in kg. Default 1.5 (NOTES §1, \[E\]: the paper's Table 2 omits it).
+    /// Mass in kg. Default 1.5 (docs/paper.md §1, \[E\]: the paper's Table 2 omits it).
     pub mass_kg: f64,
     /// Gravitational acceleration in m/s². Default 9.81.
     pub gravity_mps2: f64,
     /// Distance from the centre of mass to each rotor axis in m. Default 0.23 (paper Table 2).
     pub arm_length_m: f64,
     /// Principal inertia about body x (roll), y (pitch), z (yaw) in kg·m².
-    /// Default (0.022 249 3, 0.022 261 1, 0.032 513 0), the paper's Table 2 decoded (NOTES §1).
+    /// Default (0.022 249 3, 0.022 261 1, 0.032 513 0), the paper's Table 2 decoded (docs/paper.md §1).
     pub inertia_kg_m2: [f64; 3],
     /// Rotor thrust factor b in N·s²: thrust of rotor i is `b Ω_i²`. Default 1e-5 (paper Table 2).
     pub thrust_factor_n_s2: f64,
-    /// Rotor drag-torque factor d in N·m·s²: reaction torque `d Ω_i²`. Default 9e-8 (NOTES §1: the printed
+    /// Rotor drag-torque factor d in N·m·s²: reaction torque `d Ω_i²`. Default 9e-8 (docs/paper.md §1: the printed
     /// 9e-6 gives d/b = 0.9 m, which is implausible).
     pub drag_torque_factor_n_m_s2: f64,
     /// Rotor inertia Jr in kg·m², for the rotor gyroscopic torque of the full model. Default 0 (not in the paper).
@@ -49,7 +49,7 @@ impl Default for QuadrotorParams {
 }
 
 impl QuadrotorParams {
-    /// The paper's quadrotor (NOTES §1), m = 1.5 kg.
+    /// The paper's quadrotor (docs/paper.md §1), m = 1.5 kg.
     pub fn paper() -> Self {
         Self {
             mass_kg: 1.5,

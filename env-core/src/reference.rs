@@ -93,7 +93,7 @@ pub enum ReferenceConfig {
         #[serde(default)]
         yaw_rad: f64,
     },
-    /// The paper's "arc curves" (NOTES §3): x = R sin ωt, y = R (1 − cos ωt), a quintic climb 0 → h over
+    /// The paper's "arc curves" (docs/paper.md §3): x = R sin ωt, y = R (1 − cos ωt), a quintic climb 0 → h over
     /// `climb_secs`, constant yaw.
     PaperArc {
         /// R, m. Default 2.
@@ -155,7 +155,7 @@ pub enum ReferenceConfig {
 }
 
 impl ReferenceConfig {
-    /// The paper's arc with NOTES §3 defaults.
+    /// The paper's arc with docs/paper.md §3 defaults.
     pub fn paper_arc() -> Self {
         Self::PaperArc {
             radius_m: 2.0,

@@ -156,7 +156,7 @@ fn load_scenario(py: Python<'_>, spec: &str) -> PyResult<Scenario> {
     r.map_err(|e| py_error(py, Kind::Config, e.to_string()))
 }
 
-/// NOTES §4 metrics of an episode recorded outside Rust (e.g. through the gymnasium env), computed by the same
+/// docs/paper.md §4 metrics of an episode recorded outside Rust (e.g. through the gymnasium env), computed by the same
 /// code as the benchmark. `states` (n, 12), `references` (n, 12), `inputs` (n, 4); internals-based metrics
 /// (TV of k_p, k_d, θ_d, φ_d) are 0 because the internals are not passed.
 #[pyfunction]

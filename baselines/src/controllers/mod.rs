@@ -1,6 +1,6 @@
 //! The expert controllers behind one [`Controller`] trait.
 //!
-//! All four share one cascade ([`Cascade`], NOTES §2), in this order inside every control call:
+//! All four share one cascade ([`Cascade`], docs/paper.md §2), in this order inside every control call:
 //!
 //! 1. altitude: ν_z from the channel law, then `u3 = m (ν_z + g + a3 ż) / max(cosθ cosφ, 0.5)`, clamped to the
 //!    thrust limits (a_i = K_i / m is the *known* drag; the wind stays unknown);
@@ -418,7 +418,7 @@ pub const CONTROLLER_NAMES: [&str; 4] = ["smc", "a-pd-smc", "af-pd-smc", "pid"];
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "type", rename_all = "kebab-case")]
 pub enum ControllerConfig {
-    /// Classical sliding mode (NOTES §2).
+    /// Classical sliding mode (docs/paper.md §2).
     Smc(SmcConfig),
     /// Adaptive PD-SMC with hard switching (Eq. 18-19).
     APdSmc(PdSmcConfig),

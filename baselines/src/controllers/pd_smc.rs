@@ -1,7 +1,7 @@
 //! The PD-sliding-mode family: A-PD-SMC (hard switching, Eq. 18-19) and AF-PD-SMC (fuzzy tuning, §3.3).
 //!
 //! Per channel: `s = e + λ ė`, `ν = k sat(s/ζ) + k_p e + k_d ė`. The gains take one of three values per
-//! channel, `a = M (1 + spread)`, `b = M`, `c = M (1 − spread)` (NOTES §2: Big, Medium, Small). A-PD-SMC picks
+//! channel, `a = M (1 + spread)`, `b = M`, `c = M (1 − spread)` (docs/paper.md §2: Big, Medium, Small). A-PD-SMC picks
 //! k_p = a if e·s > ε, b if |e·s| ≤ ε, c if e·s < −ε (k_d likewise with ė·s). AF-PD-SMC replaces the
 //! inequalities with two Sugeno systems per channel, (s, e) → k_p and (s, ė) → k_d, over Table 1.
 
@@ -11,7 +11,7 @@ use super::{Channel, ChannelInternals, ChannelLaw, NominalModel, sat};
 use crate::error::{Error, Result};
 use crate::fuzzy::{AndOperator, SugenoSystem, paper_rule_table};
 
-/// Gains of one channel (NOTES §2 table). `kp`, `kd` are the middle (M) values; the spread makes a and c.
+/// Gains of one channel (docs/paper.md §2 table). `kp`, `kd` are the middle (M) values; the spread makes a and c.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ChannelGains {
@@ -69,7 +69,7 @@ impl ChannelGains {
     }
 }
 
-/// Gains of the four channel groups. Defaults are NOTES §2: only k_pz is printed in the paper; the rest are
+/// Gains of the four channel groups. Defaults are docs/paper.md §2: only k_pz is printed in the paper; the rest are
 /// chosen so each inner loop is ≥ 5× faster than its outer loop and each k exceeds the disturbance F/m.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -118,7 +118,7 @@ impl PdSmcGains {
     }
 }
 
-/// Normalisation of the fuzzy inputs onto the universe [−1, 1] (NOTES §2, \[E\]).
+/// Normalisation of the fuzzy inputs onto the universe [−1, 1] (docs/paper.md §2, \[E\]).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct FuzzyScaling {

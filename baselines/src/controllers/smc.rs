@@ -1,4 +1,4 @@
-//! The classical sliding-mode law (section 3.1; NOTES §2: "the paper's third curve, never specified"):
+//! The classical sliding-mode law (section 3.1; docs/paper.md §2: "the paper's third curve, never specified"):
 //! `ν = r̈ + ė / λ + (k / λ) sat(s / ζ)` with the same λ, k, ζ as the PD-SMC family. With it,
 //! ṡ = ė + λ(r̈ − ν) = −k sat(s/ζ): the surface is reached at rate k and s then decays inside the layer.
 //! The attitude channels have no known θ̈_d, φ̈_d and use 0.
@@ -16,7 +16,7 @@ use crate::error::Result;
 pub struct SmcConfig {
     /// The controller's plant model.
     pub nominal: NominalModel,
-    /// λ, k, ζ per channel group (NOTES §2); `kp`, `kd` are ignored.
+    /// λ, k, ζ per channel group (docs/paper.md §2); `kp`, `kd` are ignored.
     pub gains: PdSmcGains,
 }
 

@@ -1,4 +1,4 @@
-//! The full rigid-body model (paper Eq. 1, NOTES §1).
+//! The full rigid-body model (paper Eq. 1, docs/paper.md §1).
 //!
 //! Translation is the same as the reduced model with `u3 = b Σ Ω_i²`. Rotation is
 //! `J η̈ = τ − C(η, η̇) η̇` with η = (θ, φ, ψ), a constant diagonal J and the gyroscopic term written as

@@ -1,4 +1,4 @@
-//! The paper's reduced model (Eq. 2-3, NOTES §1):
+//! The paper's reduced model (Eq. 2-3, docs/paper.md §1):
 //!
 //! ```text
 //! m ẍ = −sinθ · u3            − Kx ẋ + Fx

@@ -56,7 +56,7 @@ class Expert:
 
 
 class Smc(Expert):
-    """Classical sliding-mode control (NOTES §2)."""
+    """Classical sliding-mode control (docs/paper.md §2)."""
 
     kind = "smc"
 
