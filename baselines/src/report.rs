@@ -88,7 +88,7 @@ pub fn to_csv(rows: &[ResultRow]) -> Result<String> {
         header.push(f.into());
     }
     let mut out = csv::Writer::from_writer(Vec::new());
-    out.write_record(&header).map_err(csv_error)?;
+    out.write_record(&header).map_err(|e| csv_error(&e))?;
     for r in rows {
         let m = &r.metrics;
         let mut cols: Vec<String> = vec![
@@ -135,7 +135,7 @@ pub fn to_csv(rows: &[ResultRow]) -> Result<String> {
                 ])
                 .map(f64::to_string),
         );
-        out.write_record(&cols).map_err(csv_error)?;
+        out.write_record(&cols).map_err(|e| csv_error(&e))?;
     }
     let bytes = out.into_inner().map_err(|e| Error::Csv {
         message: e.to_string(),
@@ -145,7 +145,7 @@ pub fn to_csv(rows: &[ResultRow]) -> Result<String> {
     })
 }
 
-fn csv_error(e: csv::Error) -> Error {
+fn csv_error(e: &csv::Error) -> Error {
     Error::Csv {
         message: e.to_string(),
     }

@@ -219,7 +219,8 @@ pub fn observation_layout_doc() -> Vec<(String, &'static str, &'static str, Stri
         } else {
             format!("{start} … {}−1", end(next_fixed, &next_symbolic))
         };
-        let bound = if seg.low == -seg.high {
+        // The bounds are exact constants: a symmetric pair is the same number with the sign flipped.
+        let bound = if seg.low.to_bits() == (-seg.high).to_bits() {
             format!("±{}", seg.high)
         } else {
             format!("[{}, {}]", seg.low, seg.high)

@@ -67,12 +67,12 @@ pub fn observation_layout_doc() -> Vec<(String, &'static str, &'static str, Stri
     quadgym_env_core::task::observation_layout_doc()
 }
 
-/// The observation's segments for a config: `(first index, length, content, unit, low, high)`.
+/// One observation segment as Python sees it: `(first index, length, content, unit, low, high)`.
+type SegmentRow = (usize, usize, &'static str, &'static str, f32, f32);
+
+/// The observation's segments for a config.
 #[pyfunction]
-pub fn observation_layout(
-    py: Python<'_>,
-    config_json: &str,
-) -> PyResult<Vec<(usize, usize, &'static str, &'static str, f32, f32)>> {
+pub fn observation_layout(py: Python<'_>, config_json: &str) -> PyResult<Vec<SegmentRow>> {
     let config: EnvConfig =
         serde_json::from_str(config_json).map_err(|e| json_error(py, "environment config", &e))?;
     Ok(config

@@ -360,17 +360,14 @@ impl PyQuadVecEnv {
         let mut inputs = Vec::with_capacity(4 * n);
         let mut winds = Vec::with_capacity(3 * n);
         for p in &probes {
-            match p {
-                Some(p) => {
-                    references.extend(crate::experts::reference_to_vec(&p.reference));
-                    inputs.extend(p.last_input.to_array());
-                    winds.extend(p.wind_force_in_world_n);
-                }
-                None => {
-                    references.extend([0.0; 12]);
-                    inputs.extend([0.0; 4]);
-                    winds.extend([0.0; 3]);
-                }
+            if let Some(p) = p {
+                references.extend(crate::experts::reference_to_vec(&p.reference));
+                inputs.extend(p.last_input.to_array());
+                winds.extend(p.wind_force_in_world_n);
+            } else {
+                references.extend([0.0; 12]);
+                inputs.extend([0.0; 4]);
+                winds.extend([0.0; 3]);
             }
         }
         Ok((
