@@ -61,6 +61,18 @@ fn fly(scenario: &Scenario, config: &ControllerConfig) -> Flight {
     }
 }
 
+/// Every axis's RMSE of `f` within `fraction` of the reduced model's.
+fn assert_rmse_within(f: &Flight, reduced: &Flight, fraction: f64, case: &str) {
+    for axis in 0..3 {
+        assert!(
+            (f.rmse_m[axis] - reduced.rmse_m[axis]).abs() <= fraction * reduced.rmse_m[axis],
+            "{case}, axis {axis}: {} on the full model against {} on the reduced",
+            f.rmse_m[axis],
+            reduced.rmse_m[axis]
+        );
+    }
+}
+
 fn paper_a(model: ModelConfig) -> Scenario {
     Scenario {
         model,
@@ -127,14 +139,7 @@ fn without_the_yaw_step_smc_flies_the_full_model_as_the_reduced_one() {
     ] {
         let f = fly(&s, &smc());
         println!("SMC, full model, {name}: RMSE {:?} m", f.rmse_m);
-        for axis in 0..3 {
-            assert!(
-                (f.rmse_m[axis] - reduced.rmse_m[axis]).abs() <= 0.01 * reduced.rmse_m[axis],
-                "{name}, axis {axis}: {} on the full model against {} on the reduced",
-                f.rmse_m[axis],
-                reduced.rmse_m[axis]
-            );
-        }
+        assert_rmse_within(&f, &reduced, 0.01, name);
         assert!(
             f.max_abs_pitch_rad < 0.2,
             "{name}: max |θ| {}",
@@ -153,12 +158,5 @@ fn with_ten_times_the_yaw_authority_smc_flies_the_paper_s_start() {
         "SMC, full model, 10 d: RMSE {:?} m, {} saturated steps",
         f.rmse_m, f.saturated_steps_first_3_s
     );
-    for axis in 0..3 {
-        assert!(
-            (f.rmse_m[axis] - reduced.rmse_m[axis]).abs() <= 0.05 * reduced.rmse_m[axis],
-            "axis {axis}: {} against {}",
-            f.rmse_m[axis],
-            reduced.rmse_m[axis]
-        );
-    }
+    assert_rmse_within(&f, &reduced, 0.05, "10 d");
 }
