@@ -19,6 +19,7 @@ use crate::model::reduced::{LaneDrive, LaneScratch, rk_step_lanes};
 use crate::model::{ModelConfig, RotorPlant};
 use crate::params::QuadrotorParams;
 use crate::scenario::Scenario;
+use crate::simd::SimdLevel;
 use crate::state::{PlantInput, STATE_DIM, State};
 use crate::wind::Wind;
 use crate::workers::Workers;
@@ -411,51 +412,6 @@ fn step_block(
     );
 }
 
-/// A vector extension the batch's block step can be compiled for, narrowest first (so `Ord` compares width).
-#[derive(
-    Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, serde::Serialize, serde::Deserialize,
-)]
-#[serde(rename_all = "lowercase")]
-pub enum SimdLevel {
-    /// Plain x86-64 (SSE2) or any other target.
-    Baseline,
-    /// AVX2.
-    #[cfg(target_arch = "x86_64")]
-    Avx2,
-    /// AVX-512F.
-    #[cfg(target_arch = "x86_64")]
-    Avx512,
-}
-
-impl SimdLevel {
-    /// The widest level this CPU offers.
-    pub fn detect() -> Self {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx512f") {
-                return Self::Avx512;
-            }
-            if std::arch::is_x86_feature_detected!("avx2") {
-                return Self::Avx2;
-            }
-        }
-        Self::Baseline
-    }
-
-    /// Every level this CPU can run, narrowest first.
-    pub fn available() -> Vec<Self> {
-        let widest = Self::detect();
-        let all = [
-            Self::Baseline,
-            #[cfg(target_arch = "x86_64")]
-            Self::Avx2,
-            #[cfg(target_arch = "x86_64")]
-            Self::Avx512,
-        ];
-        all.into_iter().filter(|l| *l <= widest).collect()
-    }
-}
-
 /// Runs the block step compiled for the detected vector width. The arithmetic is the same IEEE operations in
 /// the same order in every copy (Rust never contracts `a * b + c` into an FMA), so results are bit-identical
 /// across CPUs and equal to the scalar path.
@@ -468,15 +424,12 @@ fn step_block_dispatch(
     t: f64,
     dt: f64,
 ) {
-    match simd {
-        #[cfg(target_arch = "x86_64")]
-        // SAFETY: `SimdLevel::detect` returned Avx512 only after `is_x86_feature_detected!("avx512f")`.
-        SimdLevel::Avx512 => unsafe { step_block_avx512(block, inputs, integrator, t, dt) },
-        #[cfg(target_arch = "x86_64")]
-        // SAFETY: `SimdLevel::detect` returned Avx2 only after `is_x86_feature_detected!("avx2")`.
-        SimdLevel::Avx2 => unsafe { step_block_avx2(block, inputs, integrator, t, dt) },
-        SimdLevel::Baseline => step_block(block, inputs, integrator, t, dt),
-    }
+    crate::simd::dispatch!(
+        simd,
+        step_block(block, inputs, integrator, t, dt),
+        avx2: step_block_avx2(block, inputs, integrator, t, dt),
+        avx512: step_block_avx512(block, inputs, integrator, t, dt),
+    );
 }
 
 #[cfg(target_arch = "x86_64")]

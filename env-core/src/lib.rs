@@ -30,7 +30,8 @@
 //! Rooms: [`task`] (observation, reward, termination over lanes), [`env`](mod@env) (action modes, randomisation, the
 //! engine, autoreset), [`options`] (every option, default and preset of the registered ids, resolved and
 //! validated once for Python and TOML alike), [`expert`] (the interface the env hosts and the internals the
-//! logs record), [`batch`] (the physics-only batch and [`SimdLevel`]). `quadgym-logs` records these types;
+//! logs record), [`batch`] (the physics-only batch), [`simd`] ([`SimdLevel`] and the one dispatch of every
+//! kernel family). `quadgym-logs` records these types;
 //! `quadgym-baselines` implements the experts and the benchmark on top.
 //!
 //! The state order is defined once, in [`state`]. Angles follow docs/paper.md §1: θ is pitch (drives x), φ is roll
@@ -66,6 +67,7 @@ pub mod params;
 pub mod reference;
 pub mod scenario;
 pub mod sim;
+pub mod simd;
 pub mod state;
 pub mod task;
 pub mod wind;
@@ -73,8 +75,8 @@ pub mod workers;
 
 // Public items
 pub use batch::{
-    BatchConfig, BatchSimulator, MIN_ENVS_PER_THREAD, MIN_PHYSICS_ENVS_PER_THREAD, SimdLevel,
-    THREADS_ENV_VAR, resolve_threads,
+    BatchConfig, BatchSimulator, MIN_ENVS_PER_THREAD, MIN_PHYSICS_ENVS_PER_THREAD, THREADS_ENV_VAR,
+    resolve_threads,
 };
 pub use env::{
     ActionMode, ActionScaling, AutoresetMode, DelaySteps, Delays, EnvConfig, EnvProbe, EnvSnapshot,
@@ -88,5 +90,6 @@ pub use params::QuadrotorParams;
 pub use reference::{RefSample, Reference, ReferenceConfig};
 pub use scenario::Scenario;
 pub use sim::Simulator;
+pub use simd::SimdLevel;
 pub use state::{Command, PlantInput, State};
 pub use wind::{DrydenConfig, ForceStep, Wind, WindConfig};

@@ -352,15 +352,12 @@ impl Harmonics {
     /// The sum for each point is [`Self::sample_impl`]'s, term by term, so the bits are the same.
     #[allow(unsafe_code)]
     fn positions(&self, times: &dyn Fn(usize) -> f64, out: &mut [[f64; 3]]) {
-        match crate::batch::SimdLevel::detect() {
-            #[cfg(target_arch = "x86_64")]
-            // SAFETY: `detect` returned Avx512 only after `is_x86_feature_detected!("avx512f")`.
-            crate::batch::SimdLevel::Avx512 => unsafe { self.positions_avx512(times, out) },
-            #[cfg(target_arch = "x86_64")]
-            // SAFETY: as above, for AVX2.
-            crate::batch::SimdLevel::Avx2 => unsafe { self.positions_avx2(times, out) },
-            crate::batch::SimdLevel::Baseline => self.positions_impl(times, out),
-        }
+        crate::simd::dispatch!(
+            crate::simd::SimdLevel::detect(),
+            self.positions_impl(times, out),
+            avx2: self.positions_avx2(times, out),
+            avx512: self.positions_avx512(times, out),
+        );
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -418,15 +415,12 @@ impl Harmonics {
     /// level: the same IEEE operations in the same order).
     #[allow(unsafe_code)]
     fn sample(&self, t: f64) -> [(f64, f64, f64); 4] {
-        match crate::batch::SimdLevel::detect() {
-            #[cfg(target_arch = "x86_64")]
-            // SAFETY: `detect` returned Avx512 only after `is_x86_feature_detected!("avx512f")`.
-            crate::batch::SimdLevel::Avx512 => unsafe { self.sample_avx512(t) },
-            #[cfg(target_arch = "x86_64")]
-            // SAFETY: as above, for AVX2.
-            crate::batch::SimdLevel::Avx2 => unsafe { self.sample_avx2(t) },
-            crate::batch::SimdLevel::Baseline => self.sample_impl(t),
-        }
+        crate::simd::dispatch!(
+            crate::simd::SimdLevel::detect(),
+            self.sample_impl(t),
+            avx2: self.sample_avx2(t),
+            avx512: self.sample_avx512(t),
+        )
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -804,38 +798,26 @@ mod tests {
         let RefKind::SumOfSines { harmonics, .. } = Reference::new(&c, 3).unwrap().kind else {
             panic!("the random family is a sum of sines");
         };
-        for level in crate::batch::SimdLevel::available() {
+        for level in crate::simd::SimdLevel::available() {
             for k in 0..2000 {
                 let t = f64::from(k) * 0.0137;
                 let baseline = harmonics.sample_impl(t);
-                let at_level = match level {
-                    #[cfg(target_arch = "x86_64")]
-                    // SAFETY: `available` lists only the levels this CPU has.
-                    crate::batch::SimdLevel::Avx512 => unsafe { harmonics.sample_avx512(t) },
-                    #[cfg(target_arch = "x86_64")]
-                    // SAFETY: as above.
-                    crate::batch::SimdLevel::Avx2 => unsafe { harmonics.sample_avx2(t) },
-                    crate::batch::SimdLevel::Baseline => harmonics.sample_impl(t),
-                };
+                let at_level = crate::simd::dispatch!(
+                    level,
+                    harmonics.sample_impl(t),
+                    avx2: harmonics.sample_avx2(t),
+                    avx512: harmonics.sample_avx512(t),
+                );
                 assert_eq!(baseline, at_level, "{level:?} at t = {t}");
                 let times = |k: usize| t + (k + 1) as f64 * 0.1;
                 let (mut base_points, mut level_points) = ([[0.0; 3]; 3], [[0.0; 3]; 3]);
                 harmonics.positions_impl(&times, &mut base_points);
-                match level {
-                    #[cfg(target_arch = "x86_64")]
-                    // SAFETY: `available` lists only the levels this CPU has.
-                    crate::batch::SimdLevel::Avx512 => unsafe {
-                        harmonics.positions_avx512(&times, &mut level_points);
-                    },
-                    #[cfg(target_arch = "x86_64")]
-                    // SAFETY: as above.
-                    crate::batch::SimdLevel::Avx2 => unsafe {
-                        harmonics.positions_avx2(&times, &mut level_points);
-                    },
-                    crate::batch::SimdLevel::Baseline => {
-                        harmonics.positions_impl(&times, &mut level_points);
-                    }
-                }
+                crate::simd::dispatch!(
+                    level,
+                    harmonics.positions_impl(&times, &mut level_points),
+                    avx2: harmonics.positions_avx2(&times, &mut level_points),
+                    avx512: harmonics.positions_avx512(&times, &mut level_points),
+                );
                 assert_eq!(base_points, level_points, "{level:?} look-ahead at t = {t}");
             }
         }

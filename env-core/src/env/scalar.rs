@@ -4,12 +4,12 @@ use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
-use crate::batch::SimdLevel;
 use crate::env::config::EnvConfig;
 use crate::env::lanes::{AutoresetMode, Block, EnvProbe, Shared};
 use crate::error::{Error, Result};
 use crate::expert::{ExpertSource, Internals};
 use crate::reference::RefSample;
+use crate::simd::SimdLevel;
 use crate::state::{PlantInput, State};
 use crate::task::{RewardTerms, TerminationReason};
 

@@ -6,11 +6,12 @@
 
 use std::sync::Arc;
 
-use crate::batch::{BatchConfig, LANES, SimdLevel};
+use crate::batch::{BatchConfig, LANES};
 use crate::env::config::EnvConfig;
 use crate::env::lanes::{AutoresetMode, Block, EnvProbe, Shared};
 use crate::error::{Error, Result};
 use crate::expert::ExpertSource;
+use crate::simd::SimdLevel;
 use crate::state::State;
 use crate::task::TerminationReason;
 use crate::workers::Workers;

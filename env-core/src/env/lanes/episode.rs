@@ -54,7 +54,7 @@ impl<const L: usize> Block<L> {
             params.translational_drag_n_s_per_m =
                 params.translational_drag_n_s_per_m.map(|k| k * f);
         }
-        let mut motor_time_constant = shared.full_motor_time_constant_secs;
+        let mut motor_time_constant_secs = shared.motor_time_constant_secs;
         if r.any_actuator() {
             // A stream of its own, so that the draws above and below stay what they were.
             let mut rng = ChaCha8Rng::seed_from_u64(episode_seed ^ 0xac70_a70e_5ca1_e5ed);
@@ -80,7 +80,7 @@ impl<const L: usize> Block<L> {
             params.drag_torque_factor_n_m_s2 *= factor(r.torque_factor_scale_range);
             params.max_rotor_speed_radps *= factor(r.max_rotor_speed_scale_range);
             if let Some([lo, hi]) = r.motor_time_constant_range_secs {
-                motor_time_constant = Some(lo + (hi - lo) * rng.random::<f64>());
+                motor_time_constant_secs = Some(lo + (hi - lo) * rng.random::<f64>());
             }
         }
         params.validate()?;
@@ -122,7 +122,7 @@ impl<const L: usize> Block<L> {
         };
         let action_delay = draw(c.delays.action_steps);
         let observation_delay = draw(c.delays.observation_steps);
-        let full = motor_time_constant
+        let full = motor_time_constant_secs
             .and_then(|tau| RotorPlant::of(&c.scenario.model, params.clone(), tau));
         if full.is_some() {
             // The rotors spin at the speed that holds the episode's own (drawn) mass, so a vehicle that starts

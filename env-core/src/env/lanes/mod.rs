@@ -29,7 +29,6 @@ use std::sync::Arc;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-use crate::batch::SimdLevel;
 use crate::env::config::{ActionMode, EnvConfig};
 use crate::error::{Error, Result};
 use crate::expert::{Expert, ExpertRole, ExpertSource, Internals};
@@ -37,6 +36,7 @@ use crate::model::RotorPlant;
 use crate::model::reduced::{LaneDrive, LaneScratch};
 use crate::params::QuadrotorParams;
 use crate::reference::{RefSample, Reference, ReferenceConfig};
+use crate::simd::SimdLevel;
 use crate::state::{Command, PlantInput, STATE_DIM, State};
 use crate::task::{self, LaneReferences, RewardTerms, TerminationReason};
 use crate::wind::Wind;
@@ -70,7 +70,7 @@ pub struct Shared {
     /// Episode length in control steps.
     pub max_control_steps: u64,
     /// The full model's motor time constant, if the plant is the full model.
-    pub full_motor_time_constant_secs: Option<f64>,
+    pub motor_time_constant_secs: Option<f64>,
     /// Vector extension of the batched step.
     pub simd: SimdLevel,
     /// The reference sample of a reference that depends neither on time nor on the seed (hover).
@@ -92,7 +92,7 @@ impl Shared {
             nominal_hover_thrust_n: p.mass_kg * p.gravity_mps2,
             thrust_limits_n: [p.min_thrust_n, p.max_thrust_limit_n()],
             max_control_steps: config.scenario.control_steps().max(1),
-            full_motor_time_constant_secs: config.scenario.model.motor_time_constant_secs(),
+            motor_time_constant_secs: config.scenario.model.motor_time_constant_secs(),
             simd,
             constant_reference: match &config.scenario.reference {
                 ReferenceConfig::Hover { .. } => {
@@ -610,15 +610,12 @@ impl<const L: usize> Block<L> {
     /// compiled for the batch's vector extension.
     #[allow(unsafe_code)]
     pub fn step(&mut self, shared: &Shared, actions: &[f64], mode: AutoresetMode) {
-        match shared.simd {
-            #[cfg(target_arch = "x86_64")]
-            // SAFETY: a `SimdLevel` above Baseline is only ever chosen after `SimdLevel::detect` found it.
-            SimdLevel::Avx512 => unsafe { step_avx512(self, shared, actions, mode) },
-            #[cfg(target_arch = "x86_64")]
-            // SAFETY: as above, for AVX2.
-            SimdLevel::Avx2 => unsafe { step_avx2(self, shared, actions, mode) },
-            SimdLevel::Baseline => self.step_impl(shared, actions, mode),
-        }
+        crate::simd::dispatch!(
+            shared.simd,
+            self.step_impl(shared, actions, mode),
+            avx2: step_avx2(self, shared, actions, mode),
+            avx512: step_avx512(self, shared, actions, mode),
+        );
     }
 
     #[inline(always)]
@@ -632,7 +629,7 @@ impl<const L: usize> Block<L> {
         let mut commands = [Command::Virtual(PlantInput::default()); L];
         // Thrust-accel on the reduced model maps actions to inputs without reading anything of the env.
         let direct = shared.config.action_mode == ActionMode::ThrustAccel
-            && shared.full_motor_time_constant_secs.is_none();
+            && shared.motor_time_constant_secs.is_none();
         let mut direct_lanes = [false; L];
         for l in 0..self.lanes.len() {
             let hot = self.hot[l];

@@ -2,9 +2,9 @@
 //! the full model lane by lane.
 
 use super::{Block, Shared};
-use crate::batch::SimdLevel;
 use crate::integrator::Integrator;
 use crate::model::reduced::rk_step_lanes;
+use crate::simd::SimdLevel;
 use crate::state::{Command, PlantInput, STATE_DIM};
 
 impl<const L: usize> Block<L> {
@@ -22,7 +22,7 @@ impl<const L: usize> Block<L> {
         if !stepping.iter().any(|s| *s) {
             return diverged;
         }
-        if shared.full_motor_time_constant_secs.is_some() {
+        if shared.motor_time_constant_secs.is_some() {
             for l in 0..self.lanes.len() {
                 if stepping[l] {
                     diverged[l] = self.full_lane(
@@ -206,27 +206,12 @@ fn physics_reduced_dispatch<const L: usize>(
     dt: f64,
     calm: bool,
 ) {
-    match simd {
-        #[cfg(target_arch = "x86_64")]
-        // SAFETY: a `SimdLevel` above Baseline is only ever chosen after `SimdLevel::detect` found the feature.
-        SimdLevel::Avx512 => unsafe {
-            physics_reduced_avx512(
-                block, inputs, stepping, diverged, integrator, decimation, dt, calm,
-            );
-        },
-        #[cfg(target_arch = "x86_64")]
-        // SAFETY: as above, for AVX2.
-        SimdLevel::Avx2 => unsafe {
-            physics_reduced_avx2(
-                block, inputs, stepping, diverged, integrator, decimation, dt, calm,
-            );
-        },
-        SimdLevel::Baseline => {
-            physics_reduced(
-                block, inputs, stepping, diverged, integrator, decimation, dt, calm,
-            );
-        }
-    }
+    crate::simd::dispatch!(
+        simd,
+        physics_reduced(block, inputs, stepping, diverged, integrator, decimation, dt, calm),
+        avx2: physics_reduced_avx2(block, inputs, stepping, diverged, integrator, decimation, dt, calm),
+        avx512: physics_reduced_avx512(block, inputs, stepping, diverged, integrator, decimation, dt, calm),
+    );
 }
 
 #[cfg(target_arch = "x86_64")]
