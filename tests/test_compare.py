@@ -9,7 +9,7 @@ import math
 import gymnasium as gym
 import numpy as np
 import pytest
-from quadgym import compare
+from quadgym.train import compare
 
 pytest.importorskip("stable_baselines3")
 

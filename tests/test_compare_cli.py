@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 import quadgym
-from quadgym import compare
+from quadgym.train import compare
 
 SCRIPT = Path(sys.executable).with_name("quadgym-compare")
 

@@ -23,7 +23,7 @@ def test_gymnasium_check_env(env_id: str, mode: str) -> None:
 
 @pytest.mark.parametrize("env_id", ALL_IDS)
 def test_gymnasium_check_env_rotor_speeds_on_the_full_model(env_id: str) -> None:
-    env = gym.make(env_id, model="full", motor_time_constant=0.02, action_mode="rotor_speeds")
+    env = gym.make(env_id, model="full", motor_time_constant_secs=0.02, action_mode="rotor_speeds")
     check_env(env.unwrapped, skip_render_check=True)
 
 
@@ -113,9 +113,9 @@ def test_truncation_at_the_episode_length() -> None:
         "quadgym/Hover-v0",
         episode_secs=0.5,
         action_mode="residual",
-        start_position_spread=0.0,
-        start_velocity_spread=0.0,
-        start_attitude_spread=0.0,
+        start_position_spread_m=0.0,
+        start_velocity_spread_mps=0.0,
+        start_attitude_spread_rad=0.0,
     )
     env.reset(seed=0)
     steps = 0
@@ -153,10 +153,10 @@ def test_step_before_reset_raises() -> None:
 @pytest.mark.parametrize(
     "kwargs,needle",
     [
-        ({"bogus": 1}, "allowed: action_delay, action_history, action_mode"),
+        ({"bogus": 1}, "allowed: action_delay_steps, action_history, action_mode"),
         ({"action_mode": "torques"}, "action_mode: unknown variant `torques`, expected one of `thrust_accel`"),
         ({"model": "quantum"}, "model: unknown variant `quantum`, expected one of `reduced`, `full`, `rigid_body`"),
-        ({"position_noise": 0.1}, "renamed start_position_spread"),
+        ({"position_noise": 0.1}, "renamed start_position_spread_m"),
         ({"scenario_seed": -1}, "scenario_seed"),
         (
             {"action_mode": "rotor_speeds"},
@@ -164,9 +164,9 @@ def test_step_before_reset_raises() -> None:
             "model='rigid_body'",
         ),
         ({"wind": "hurricane"}, "'none', 'dryden', 'paper-a', 'paper-b'"),
-        ({"physics_dt": -1.0}, "physics_dt"),
+        ({"physics_dt_secs": -1.0}, "physics_dt_secs"),
         ({"control_decimation": 2.5}, "control_decimation"),
-        ({"mass_range": (2.0, 1.0)}, "mass_range"),
+        ({"mass_range_kg": (2.0, 1.0)}, "mass_range_kg"),
         ({"params": {"mass_kg": -1.0}}, "params.mass_kg"),
         ({"params": {"mas_kg": 1.0}}, "mas_kg"),
         ({"reward_weights": {"tracking": float("nan")}}, "tracking"),
@@ -260,13 +260,12 @@ LAYOUT_OPTIONS = [
 @pytest.mark.parametrize("env_id", ALL_IDS)
 @pytest.mark.parametrize("kwargs", LAYOUT_OPTIONS)
 def test_the_documented_observation_layout_is_the_env_s(env_id: str, kwargs: dict) -> None:
-    import json
     import re
 
     from quadgym import _core
 
     env = gym.make(env_id, **kwargs).unwrapped
-    layout = _core.observation_layout(json.dumps(env._config))
+    layout = env.core_spec.observation_layout()
     n = env.observation_space.shape[0]
     assert sum(length for _, length, *_ in layout) == n
     low = np.concatenate([np.full(length, lo, np.float32) for _, length, _, _, lo, _ in layout])

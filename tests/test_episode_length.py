@@ -67,7 +67,7 @@ def test_make_vec_max_episode_steps_gives_the_same_length(steps: int) -> None:
 
 @pytest.mark.parametrize("steps", LENGTHS)
 def test_rllib_s_env_creator_gives_the_same_length(steps: int) -> None:
-    from quadgym.rllib import make_env  # imports no ray
+    from quadgym.train.rllib import make_env  # imports no ray
 
     batch = make_env(ENV_ID, {"num_envs": 2, "max_episode_steps": steps})
     assert vector_length(batch, lambda: batch.unwrapped.expert_actions("pid")) == steps

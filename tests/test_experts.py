@@ -80,7 +80,8 @@ def test_env_trajectory_equals_the_rust_simulator(model: str) -> None:
         env.step(rng.uniform(-0.05, 0.05, 4).astype(np.float32) + np.array([0.05, 0, 0, 0], dtype=np.float32))
         states.append(env.state)
         inputs.append(env.last_input)
-    scenario = json.dumps(env._config["scenario"])
+    config = json.loads(env.core_spec.config_json())
+    scenario = json.dumps(config["scenario"])
     if model == "full":
         # The full model's applied input is what the rotors realise; the simulator is driven by the same commands
         # only for the reduced model, so here compare the env against itself under a replay instead.
@@ -92,7 +93,7 @@ def test_env_trajectory_equals_the_rust_simulator(model: str) -> None:
             if k == 299:
                 assert np.array_equal(replay.state, states[-1])
         return
-    reference = _core.simulate(scenario, np.array(inputs), env._config["scenario"]["seed"])
+    reference = _core.simulate(scenario, np.array(inputs), config["scenario"]["seed"])
     assert np.array_equal(reference, np.array(states)), "the env must be the Rust simulator, bit for bit"
 
 

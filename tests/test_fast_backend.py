@@ -8,8 +8,8 @@ import sys
 
 import numpy as np
 import pytest
-from quadgym import compare
 from quadgym.errors import ConfigError
+from quadgym.train import compare
 
 pytest.importorskip("skrl")
 
@@ -37,7 +37,7 @@ def test_a_tiny_run_writes_its_curve_checkpoint_and_rows_beside_the_experts(fast
 
 
 def test_the_same_seed_gives_the_same_first_curve_points(fast_run, tmp_path) -> None:  # type: ignore[no-untyped-def]
-    from quadgym.fast import train_ppo
+    from quadgym.train.fast import train_ppo
 
     _, result = fast_run
     first = [c[:3] for c in result.trained[0].curve[:20]]
@@ -57,7 +57,7 @@ def test_bad_input_is_a_clear_error(tmp_path, monkeypatch) -> None:  # type: ign
     for name in [m for m in sys.modules if m == "skrl" or m.startswith("skrl.")]:
         monkeypatch.setitem(sys.modules, name, None)
     monkeypatch.setitem(sys.modules, "skrl", None)
-    from quadgym.fast import train_ppo
+    from quadgym.train.fast import train_ppo
 
     with pytest.raises(ConfigError, match=r"quadgym\[fast\]"):
         train_ppo("quadgym/Hover-v0", 1000, 4)
@@ -75,7 +75,7 @@ class _RunsCode:
 
 def test_a_checkpoint_that_would_run_code_is_refused_and_nothing_runs(tmp_path) -> None:  # type: ignore[no-untyped-def]
     import torch
-    from quadgym.fast import load_policy, train_ppo
+    from quadgym.train.fast import load_policy, train_ppo
 
     marker = tmp_path / "ran"
     evil = tmp_path / "evil.pt"
@@ -89,7 +89,7 @@ def test_a_checkpoint_that_would_run_code_is_refused_and_nothing_runs(tmp_path) 
 
 
 def test_a_checkpoint_resumes_training_reproducibly(tmp_path) -> None:  # type: ignore[no-untyped-def]
-    from quadgym.fast import FastPPO, load_policy, train_ppo
+    from quadgym.train.fast import FastPPO, load_policy, train_ppo
 
     budget = 16 * 32 * 2
     short = {"episode_secs": 0.2}  # 20 control steps, so that episodes end within the tiny budget

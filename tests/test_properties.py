@@ -23,14 +23,15 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 from hypothesis.stateful import RuleBasedStateMachine, initialize, invariant, precondition, rule
-from quadgym.envs import ENV_CLASSES, resolve
+from quadgym import _core
+from quadgym.envs import ENV_CLASSES
 from quadgym.errors import InternalError, QuadgymError
 
 EXAMPLES = int(os.environ.get("QUADGYM_HYPOTHESIS_EXAMPLES", "200"))
 SETTINGS = settings(
     max_examples=EXAMPLES, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large]
 )
-OPTION_NAMES = sorted(resolve("custom", {})[0])
+OPTION_NAMES = sorted(_core.EnvSpec("custom").options())
 IDS = ("quadgym/Hover-v0", "quadgym/Track-v0", "quadgym/Robust-v0")
 SHORT = {"episode_secs": 0.3}
 

@@ -306,7 +306,7 @@ def test_the_benchmark_streams_to_a_viewer_over_grpc(binaries, rerun_server) -> 
 def test_the_thrust_arrow_is_scaled_by_the_episodes_own_hover_thrust(tmp_path) -> None:  # type: ignore[no-untyped-def]
     # With g = 9 m/s², zero action commands u3 = m g = 13.5 N: exactly hover, so the arrow is 0.3 m long. A
     # recorder that assumed 9.81 m/s² (or 1.5 kg) would draw 0.3 · 13.5 / 14.715 ≈ 0.275 m.
-    still = {"start_position_spread": 0.0, "start_velocity_spread": 0.0, "start_attitude_spread": 0.0}
+    still = {"start_position_spread_m": 0.0, "start_velocity_spread_mps": 0.0, "start_attitude_spread_rad": 0.0}
     for params in ({"gravity_mps2": 9.0}, {"gravity_mps2": 9.0, "mass_kg": 0.8}):
         env = RecordEpisode(gym.make("quadgym/Hover-v0", params=params, **still), rrd=tmp_path / "g.rrd")
         env.reset(seed=0)

@@ -5,14 +5,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from quadgym import compare
 from quadgym.errors import ConfigError
+from quadgym.train import compare
 
 pytest.importorskip("ray.rllib")
 
 
 def test_each_runner_gets_its_own_episode_seeds_and_the_same_config_the_same_episodes() -> None:
-    from quadgym.rllib import make_env
+    from quadgym.train.rllib import make_env
 
     def first(seed: int):  # type: ignore[no-untyped-def]
         env = make_env("quadgym/Track-v0", {"num_envs": 4, "threads": 1})
@@ -55,7 +55,7 @@ def two_node_cluster():  # type: ignore[no-untyped-def]
 
 def test_ppo_trains_on_two_nodes_survives_a_killed_runner_and_restores(two_node_cluster, tmp_path) -> None:  # type: ignore[no-untyped-def]
     import ray
-    from quadgym.rllib import RllibPolicy, algorithm_config
+    from quadgym.train.rllib import RllibPolicy, algorithm_config
     from ray.rllib.algorithms.algorithm import Algorithm
 
     assert len([n for n in ray.nodes() if n["Alive"]]) == 2
@@ -115,7 +115,7 @@ def test_ppo_trains_on_two_nodes_survives_a_killed_runner_and_restores(two_node_
 
 def test_sac_trains_on_the_native_batch() -> None:
     import ray
-    from quadgym.rllib import RllibPolicy, algorithm_config
+    from quadgym.train.rllib import RllibPolicy, algorithm_config
 
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     try:
@@ -139,7 +139,7 @@ def test_a_two_trial_tune_sweep_writes_both_trials(tmp_path) -> None:  # type: i
     import csv
 
     import ray
-    from quadgym.rllib import sweep
+    from quadgym.train.rllib import sweep
 
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     try:
@@ -162,7 +162,7 @@ def test_a_two_trial_tune_sweep_writes_both_trials(tmp_path) -> None:  # type: i
 
 
 def test_bad_input_is_a_clear_error(tmp_path) -> None:  # type: ignore[no-untyped-def]
-    from quadgym.rllib import algorithm_config
+    from quadgym.train.rllib import algorithm_config
 
     out = str(tmp_path)
     assert compare.main(["--backend", "rllib", "--env-runners", "0", "--out", out]) == 2

@@ -12,7 +12,7 @@ from gymnasium.utils.env_checker import check_env
 
 
 def test_the_drawn_delays_are_in_the_reset_info() -> None:
-    env = gym.make("quadgym/Track-v0", action_delay=2, observation_delay=[0, 3])
+    env = gym.make("quadgym/Track-v0", action_delay_steps=2, observation_delay_steps=[0, 3])
     seen = set()
     for seed in range(12):
         _, info = env.reset(seed=seed)
@@ -28,17 +28,19 @@ def test_the_drawn_delays_are_in_the_reset_info() -> None:
 
 
 def test_a_delayed_env_passes_gymnasiums_checker() -> None:
-    check_env(gym.make("quadgym/Hover-v0", action_delay=[1, 3], observation_delay=2).unwrapped)
+    check_env(gym.make("quadgym/Hover-v0", action_delay_steps=[1, 3], observation_delay_steps=2).unwrapped)
 
 
 def test_the_batch_reports_every_envs_delays() -> None:
-    envs = gym.make_vec("quadgym/Hover-v0", num_envs=16, action_delay=[0, 3], observation_delay=[0, 3])
+    envs = gym.make_vec("quadgym/Hover-v0", num_envs=16, action_delay_steps=[0, 3], observation_delay_steps=[0, 3])
     _, info = envs.reset(seed=1)
     for key in ("action_delay_steps", "observation_delay_steps"):
         assert info[key].shape == (16,) and info[f"_{key}"].all()
         assert info[key].max() <= 3 and len(set(info[key].tolist())) > 1
     for i in (0, 7):
-        _, single = gym.make("quadgym/Hover-v0", action_delay=[0, 3], observation_delay=[0, 3]).reset(seed=1 + i)
+        _, single = gym.make("quadgym/Hover-v0", action_delay_steps=[0, 3], observation_delay_steps=[0, 3]).reset(
+            seed=1 + i
+        )
         assert single["action_delay_steps"] == info["action_delay_steps"][i]
         assert single["observation_delay_steps"] == info["observation_delay_steps"][i]
     envs.close()
@@ -47,11 +49,11 @@ def test_the_batch_reports_every_envs_delays() -> None:
 @pytest.mark.parametrize(
     ("kwargs", "key"),
     [
-        ({"action_delay": -1}, "action_delay"),
-        ({"action_delay": 1.5}, "action_delay"),
-        ({"observation_delay": [3, 1]}, "observation_delay"),
-        ({"observation_delay": 1000}, "observation_delay"),
-        ({"action_delay": "two"}, "action_delay"),
+        ({"action_delay_steps": -1}, "action_delay_steps"),
+        ({"action_delay_steps": 1.5}, "action_delay_steps"),
+        ({"observation_delay_steps": [3, 1]}, "observation_delay_steps"),
+        ({"observation_delay_steps": 1000}, "observation_delay_steps"),
+        ({"action_delay_steps": "two"}, "action_delay_steps"),
     ],
 )
 def test_bad_delays_are_config_errors_naming_the_key(kwargs: dict[str, object], key: str) -> None:
@@ -72,7 +74,9 @@ SENSOR = {
 
 
 def test_a_noisy_delayed_env_with_an_action_history_passes_the_checkers() -> None:
-    env = gym.make("quadgym/Track-v0", sensor=SENSOR, action_history=4, action_delay=[0, 2], observation_delay=1)
+    env = gym.make(
+        "quadgym/Track-v0", sensor=SENSOR, action_history=4, action_delay_steps=[0, 2], observation_delay_steps=1
+    )
     plain = gym.make("quadgym/Track-v0")
     assert env.observation_space.shape[0] == plain.observation_space.shape[0] + 3 * 4
     check_env(env.unwrapped)
@@ -109,7 +113,7 @@ def test_bad_sensor_options_are_config_errors_naming_the_key(kwargs: dict[str, o
 ACTUATORS = {
     "model": "full",
     "action_mode": "rotor_speeds",
-    "motor_time_constant_range": [0.01, 0.04],
+    "motor_time_constant_range_secs": [0.01, 0.04],
     "inertia_scale_range": [0.8, 1.2],
     "arm_length_scale_range": [0.9, 1.1],
     "thrust_factor_scale_range": [0.9, 1.1],
@@ -188,7 +192,9 @@ def test_the_experts_fly_robust_v0_without_delays_and_lag() -> None:
     # What the experts need: with the delays and the motor lag off, AF-PD-SMC flies every drawn vehicle for the
     # whole episode (Crazyflie to 1.5 kg, perturbed, with sensor noise and wind). With them on it loses most of
     # them (the README's Robust-v0 table): the paper's gains leave no margin for 30-60 ms of delay.
-    env = gym.make("quadgym/Robust-v0", action_delay=0, observation_delay=0, motor_time_constant_range=None)
+    env = gym.make(
+        "quadgym/Robust-v0", action_delay_steps=0, observation_delay_steps=0, motor_time_constant_range_secs=None
+    )
     base = env.unwrapped
     for seed in range(4):
         env.reset(seed=200 + seed)
@@ -208,9 +214,9 @@ def test_the_experts_fly_robust_v0_without_delays_and_lag() -> None:
         ({"vehicle_blend": {"toward": "paper", "fraction_range": [0.0, float("nan")]}}, "vehicle_blend"),
         ({"vehicle_blend": {"toward": "no-such-vehicle", "fraction_range": [0, 1]}}, "vehicle_blend.toward"),
         ({"vehicle_blend": {"toward": {"inertia_kg_m2": [-1, 1, 1]}, "fraction_range": [0, 1]}}, "vehicle_blend"),
-        ({"mass_range": [0.1, 0.2]}, "mass_range"),
+        ({"mass_range_kg": [0.1, 0.2]}, "mass_range_kg"),
         ({"params": "crazyfly"}, "params"),
-        ({"action_delay": [0, 2000]}, "action_delay"),
+        ({"action_delay_steps": [0, 2000]}, "action_delay_steps"),
     ],
 )
 def test_bad_robust_options_are_config_errors_naming_the_key(kwargs: dict[str, object], key: str) -> None:

@@ -14,25 +14,25 @@ from quadgym import ConfigError, RecordingError, SimulationError
 
 # (keyword, bad value, other keywords, text the message must contain)
 OUT_OF_DOMAIN: list[tuple[str, Any, dict[str, Any], str]] = [
-    ("motor_time_constant", -0.1, {"model": "full"}, "motor_time_constant"),
-    ("motor_time_constant", -0.1, {}, "motor_time_constant"),  # the reduced model (default) used to ignore it
-    ("motor_time_constant", math.nan, {"model": "full"}, "motor_time_constant"),
-    ("physics_dt", 0.0, {}, "physics_dt"),
-    ("physics_dt", 0.5, {}, "physics_dt"),
+    ("motor_time_constant_secs", -0.1, {"model": "full"}, "motor_time_constant_secs"),
+    ("motor_time_constant_secs", -0.1, {}, "motor_time_constant_secs"),  # the reduced model (default) used to ignore it
+    ("motor_time_constant_secs", math.nan, {"model": "full"}, "motor_time_constant_secs"),
+    ("physics_dt_secs", 0.0, {}, "physics_dt_secs"),
+    ("physics_dt_secs", 0.5, {}, "physics_dt_secs"),
     ("control_decimation", 0, {}, "control_decimation"),
     ("episode_secs", -1.0, {}, "episode_secs"),
-    ("mass_range", (-1.0, 2.0), {}, "mass_range"),
-    ("mass_range", (2.0, 1.0), {}, "mass_range"),
+    ("mass_range_kg", (-1.0, 2.0), {}, "mass_range_kg"),
+    ("mass_range_kg", (2.0, 1.0), {}, "mass_range_kg"),
     ("drag_scale_range", (-0.5, 2.0), {}, "drag_scale_range"),
-    ("start_position_spread", -0.1, {}, "start_position_spread"),
-    ("start_velocity_spread", -0.1, {}, "start_velocity_spread"),
-    ("start_attitude_spread", -0.1, {}, "start_attitude_spread"),
+    ("start_position_spread_m", -0.1, {}, "start_position_spread_m"),
+    ("start_velocity_spread_mps", -0.1, {}, "start_velocity_spread_mps"),
+    ("start_attitude_spread_rad", -0.1, {}, "start_attitude_spread_rad"),
     ("lookahead_steps", -1, {}, "lookahead_steps"),
     ("lookahead_steps", 10**6, {}, "lookahead_steps"),
-    ("lookahead_dt", -0.1, {}, "lookahead_dt"),
-    ("max_tilt", 0.0, {}, "max_tilt"),
-    ("max_tilt", 4.0, {}, "max_tilt"),
-    ("max_position_error", -1.0, {}, "max_position_error"),
+    ("lookahead_dt_secs", -0.1, {}, "lookahead_dt_secs"),
+    ("max_tilt_rad", 0.0, {}, "max_tilt_rad"),
+    ("max_tilt_rad", 4.0, {}, "max_tilt_rad"),
+    ("max_position_error_m", -1.0, {}, "max_position_error_m"),
     ("gain_spread", -0.1, {}, "gain_spread"),
     ("gain_spread", 1.5, {}, "gain_spread"),
     ("scenario_seed", -1, {}, "scenario_seed"),
@@ -49,7 +49,7 @@ OUT_OF_DOMAIN: list[tuple[str, Any, dict[str, Any], str]] = [
 
 # Options accepted in general but silently ignored in this configuration.
 NO_EFFECT: list[tuple[str, Any, dict[str, Any]]] = [
-    ("motor_time_constant", 0.02, {"model": "reduced"}),
+    ("motor_time_constant_secs", 0.02, {"model": "reduced"}),
     ("dryden", {"altitude_m": 50.0}, {"wind": "none"}),
     ("dryden", {"altitude_m": 50.0}, {"wind": "paper-a"}),
 ]
@@ -107,25 +107,23 @@ def test_every_error_class_is_exported_from_the_package() -> None:
 
 
 def test_help_lists_every_rust_option_with_its_rust_default() -> None:
-    import json
     import pydoc
 
     from quadgym import _core
 
     text = pydoc.render_doc(quadgym.QuadgymEnv, renderer=pydoc.plaintext)
-    defaults = json.loads(_core.option_defaults("custom"))
-    documented = [key for key, _ in _core.option_docs()]
+    defaults = _core.EnvSpec("custom").options()
+    documented = [key for key, *_ in _core.option_table()]
     assert sorted(documented) == sorted(defaults), "every Rust option has a doc line and nothing else does"
     for key, value in defaults.items():
-        assert f"``{key}`` (default ``{value!r}``)" in text, key
+        assert f"``{key}`` (default ``{value!r}``" in text, key
 
 
 @pytest.mark.parametrize(("cls", "preset"), [(quadgym.HoverEnv, "hover"), (quadgym.TrackEnv, "track")])
 def test_registered_ids_are_the_rust_presets(cls: type, preset: str) -> None:
-    import json
-
     from quadgym import _core
 
     env = gym.make(cls.__name__.replace("Env", "").join(("quadgym/", "-v0"))).unwrapped
     assert isinstance(env, cls)
-    assert env._options == json.loads(_core.option_defaults(preset))
+    assert env._options == _core.EnvSpec(preset).options()
+    assert (env.spec.id, preset) in _core.registered_ids()

@@ -24,7 +24,7 @@ fn config(mode: &str) -> EnvConfig {
     given.insert("episode_secs".into(), json!(0.3));
     if mode == "rotor_speeds" {
         given.insert("model".into(), json!("full"));
-        given.insert("motor_time_constant".into(), json!(0.02));
+        given.insert("motor_time_constant_secs".into(), json!(0.02));
     }
     options::resolve("track", &given).unwrap().1
 }

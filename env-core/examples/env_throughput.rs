@@ -22,7 +22,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let arg = |i: usize, default: usize| args.get(i).copied().unwrap_or(default);
     let (num_envs, threads, decimation, steps) = (arg(0, 1024), arg(1, 2), arg(2, 1), arg(3, 2000));
     let given = serde_json::json!({
-        "physics_dt": 0.001,
+        "physics_dt_secs": 0.001,
         "control_decimation": decimation,
         "episode_secs": 10.0,
     });

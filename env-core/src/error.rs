@@ -148,7 +148,7 @@ pub enum Error {
     /// effect in the chosen configuration.
     #[error("{message}")]
     InvalidOption {
-        /// The option as the user wrote it (`max_tilt`, `params.mass_kg`).
+        /// The option as the user wrote it (`max_tilt_rad`, `params.mass_kg`).
         key: String,
         /// What is wrong, naming the key and, where there are any, the allowed values.
         message: String,

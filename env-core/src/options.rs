@@ -2,11 +2,24 @@
 //! defaults, the presets of the registered ids, and their resolution into an [`EnvConfig`].
 //!
 //! This is the only place where an option, its default or a preset is defined: the Python package passes its
-//! keyword arguments through [`resolve`] and builds nothing but the spaces and the arrays.
+//! keyword arguments through [`resolve_noting`] (as `_core.EnvSpec`) and builds nothing but the spaces and the
+//! arrays.
+//!
+//! **Declaration.** Each option is written once, in the `declare_options!` block below: its field and type,
+//! default, doc line, unit (or why it has none), the [`EnvConfig`] path it sets (and, for the one-to-one
+//! options, the assignment), and its name before it carried a unit. That one entry makes the field of
+//! [`EnvOptions`], its `Default`, its row of [`OPTIONS`] (which `help()`, `docs/options.md` and the tests read)
+//! and the key that a validation error at its config path names.
+//!
+//! **Names.** An option that is a quantity ends with its unit (`_secs`, `_m`, `_mps`, `_rad`, `_kg`,
+//! `_steps`); the names of 0.1 without the unit (`max_tilt`, `physics_dt`, ...) are taken for one release as
+//! the new ones and reported in [`Resolved::deprecated`], which Python turns into a `DeprecationWarning`. Enum
+//! values are snake_case (`rigid_body`, `rotor_speeds`) in keywords and TOML alike; the kebab-case spellings of
+//! 0.1 are serde aliases. Expert names keep their own spelling (`af-pd-smc`).
 //!
 //! **Resolution.** [`resolve`] starts from the preset's [`EnvOptions`], lays the given keys over it (an unknown
-//! key is an error that lists the allowed ones), builds the [`EnvConfig`] and validates it. Every error names
-//! the option the user wrote (`max_tilt`, `params.mass_kg`), never only an internal config path. An option that
+//! key is an error that lists the allowed ones), builds the [`EnvConfig`] and validates it, once. Every error
+//! names the option the user wrote (`max_tilt_rad`, `params.mass_kg`), never only an internal config path. An option that
 //! would have no effect in the chosen configuration is an error too (a motor time constant with the reduced
 //! model, Dryden settings without Dryden wind, `scenario` outside `paper-arc`, both `episode_secs` and
 //! `max_episode_steps`).
@@ -22,13 +35,10 @@
 use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
 
-use crate::env::{
-    ActionMode, ActionScaling, DelaySteps, Delays, EnvConfig, Randomisation, SensorModel,
-};
+use crate::env::{ActionMode, ActionScaling, DelaySteps, EnvConfig, SensorModel};
 use crate::error::{Error, Result};
-use crate::expert::ExpertSettings;
 use crate::reference::RandomSmoothConfig;
-use crate::task::{RewardWeights, TaskConfig};
+use crate::task::RewardWeights;
 use crate::{
     DrydenConfig, Integrator, ModelConfig, QuadrotorParams, ReferenceConfig, Scenario, State,
     WindConfig,
@@ -37,11 +47,21 @@ use crate::{
 /// The presets, by name.
 pub const PRESETS: [&str; 5] = ["custom", "hover", "track", "paper-arc", "robust"];
 
-/// Options that were renamed, with their new names: an old name is an error that says what to write instead.
+/// The registered gymnasium ids and the preset each one is (every preset but `custom`, which is the class
+/// `QuadgymEnv` with no id).
+pub const REGISTERED_IDS: [(&str, &str); 4] = [
+    ("quadgym/Hover-v0", "hover"),
+    ("quadgym/Track-v0", "track"),
+    ("quadgym/PaperArc-v0", "paper-arc"),
+    ("quadgym/Robust-v0", "robust"),
+];
+
+/// Options removed in an earlier release, with what to write now: an old name is an error that says so. (The
+/// names of 0.1 without units are still accepted: see [`OptionDecl::deprecated_key`].)
 pub const RENAMED: [(&str, &str); 3] = [
-    ("position_noise", "start_position_spread"),
-    ("velocity_noise", "start_velocity_spread"),
-    ("attitude_noise", "start_attitude_spread"),
+    ("position_noise", "start_position_spread_m"),
+    ("velocity_noise", "start_velocity_spread_mps"),
+    ("attitude_noise", "start_attitude_spread_rad"),
 ];
 
 /// Keys taken by [`resolve`] besides the fields of [`EnvOptions`].
@@ -56,296 +76,240 @@ pub enum ModelName {
     /// The paper's full model with rotors (Eq. 1; Euler angles with η̇ ≈ ω).
     Full,
     /// The true rigid-body model (quaternion attitude, body rates) on the same rotors.
+    #[serde(alias = "rigid-body")]
     RigidBody,
 }
 
-/// The action modes by their option names.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum ActionModeName {
-    /// See [`ActionMode::ThrustAccel`].
-    ThrustAccel,
-    /// See [`ActionMode::RotorSpeeds`].
-    RotorSpeeds,
-    /// See [`ActionMode::Residual`].
-    Residual,
-    /// See [`ActionMode::Gains`].
-    Gains,
+/// What an option measures: a unit its name ends with, or why it has none.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum OptionUnit {
+    /// A quantity in `unit`; the option's name ends with `suffix` (`_secs`, `_m`, `_mps`, `_rad`, `_kg`,
+    /// `_steps`).
+    Si {
+        /// The unit as the docs write it (`s`, `m`, `m/s`, ...).
+        unit: &'static str,
+        /// The name's ending that says it.
+        suffix: &'static str,
+    },
+    /// No unit, for the reason given (a choice, a count, a factor, a flag, a table whose own keys carry units).
+    None(&'static str),
 }
 
-impl From<ActionModeName> for ActionMode {
-    fn from(m: ActionModeName) -> Self {
-        match m {
-            ActionModeName::ThrustAccel => Self::ThrustAccel,
-            ActionModeName::RotorSpeeds => Self::RotorSpeeds,
-            ActionModeName::Residual => Self::Residual,
-            ActionModeName::Gains => Self::Gains,
+/// One declared option: everything about it but its Rust type and default, which sit in [`EnvOptions`] beside
+/// it (both come from the one `declare_options!` entry).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct OptionDecl {
+    /// The keyword argument (and TOML key).
+    pub key: &'static str,
+    /// What it does, one line, for `help()` and the README.
+    pub doc: &'static str,
+    /// Its unit, or why it has none.
+    pub unit: OptionUnit,
+    /// The [`EnvConfig`] field path it sets (as validation errors name it), `""` where it sets no one field. A
+    /// validation error at this path, or below it, names this option.
+    pub config_path: &'static str,
+    /// The name it had before it carried its unit; accepted for one release with a deprecation notice.
+    pub deprecated_key: Option<&'static str>,
+}
+
+const fn si(unit: &'static str, suffix: &'static str) -> OptionUnit {
+    OptionUnit::Si { unit, suffix }
+}
+
+/// Declares every option once: the field of [`EnvOptions`] with its type and default, and its
+/// [`OptionDecl`] in [`OPTIONS`] (doc line, unit, config path, old name). [`EnvOptions::apply`] sets the
+/// fields that map one to one into the config; the rest (`model`, `params`, `reference`, `wind`, ...) are
+/// built in [`EnvOptions::to_config`].
+macro_rules! declare_options {
+    ($(
+        $(#[$meta:meta])*
+        $key:ident: $ty:ty = $default:expr;
+        doc $doc:literal; unit $unit:expr; config $path:literal $(=> |$c:ident, $v:ident| $set:expr)?;
+        $(@was $old:literal;)?
+    )*) => {
+        /// Every option of an environment, with its default. The field names are the keyword arguments of the
+        /// Python envs and the keys of an options TOML; [`OPTIONS`] documents each.
+        #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+        #[serde(deny_unknown_fields, default)]
+        pub struct EnvOptions {
+            $( $(#[$meta])* #[doc = ""] #[doc = $doc] pub $key: $ty, )*
         }
-    }
-}
 
-/// Every option of an environment, with its default. The field names are the keyword arguments of the Python
-/// envs; [`OPTION_DOCS`] documents each for `help()`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct EnvOptions {
-    /// `"reduced"` (default), `"full"` or `"rigid_body"`.
-    pub model: ModelName,
-    /// Motor time constant of the full model, s. Default 0 (no lag).
-    pub motor_time_constant: f64,
-    /// `"paper"` (default), `"os4"`, `"crazyflie"`, or a table of `QuadrotorParams` fields over the paper preset.
-    pub params: Value,
-    /// Physics step, s, in (0, 0.1]. Default 0.001.
-    pub physics_dt: f64,
-    /// Physics steps per control step. Default 10 (100 Hz control).
-    pub control_decimation: u32,
-    /// Episode length, s. Default 10.
-    pub episode_secs: f64,
-    /// `"hover"` (default), `"paper-arc"`, `"random"`, `"circle"`, `"helix"`, `"lemniscate"`, or a
-    /// `ReferenceConfig` table.
-    pub reference: Value,
-    /// `"none"` (default), `"dryden"`, `"paper-a"`, `"paper-b"`, or a list of `WindConfig` tables.
-    pub wind: Value,
-    /// `DrydenConfig` fields for `wind = "dryden"`. Default none (the Dryden defaults).
-    pub dryden: Option<DrydenConfig>,
-    /// Plant mass drawn per episode from [low, high] kg. Default none (the preset's mass).
-    pub mass_range: Option<[f64; 2]>,
-    /// Factor on the drag drawn per episode from [low, high]. Default none.
-    pub drag_scale_range: Option<[f64; 2]>,
-    /// Uniform spread of the start position, ± m per axis. Default 0.
-    pub start_position_spread: f64,
-    /// Uniform spread of the start velocity, ± m/s per axis. Default 0.
-    pub start_velocity_spread: f64,
-    /// Uniform spread of the start θ, φ, ψ, ± rad. Default 0.
-    pub start_attitude_spread: f64,
-    /// Start on the reference (position, velocity, yaw at t = 0) rather than at rest at the origin. Default true.
-    pub start_at_reference: bool,
-    /// Look-ahead points of the reference in the observation. Default 3.
-    pub lookahead_steps: usize,
-    /// Spacing of the look-ahead points, s. Default 0.1.
-    pub lookahead_dt: f64,
-    /// `"thrust_accel"` (default), `"rotor_speeds"`, `"residual"` or `"gains"`.
-    pub action_mode: ActionModeName,
-    /// Reward weights (`tracking`, `effort`, `smoothness`, `alive`, `crash`). Default none (1, 0.05, 0.05, 0.5, 50).
-    pub reward_weights: Option<RewardWeights>,
-    /// Terminate when |θ| or |φ| exceeds this, rad. Default 1.2.
-    pub max_tilt: f64,
-    /// Terminate when the position error exceeds this, m. Default 5.
-    pub max_position_error: f64,
-    /// The PD-SMC experts' a/b/c gain spread, in [0, 1). Default 0.02.
-    pub gain_spread: f64,
-    /// Seed of the wind and reference when they are not drawn per episode. Default 0.
-    pub scenario_seed: u64,
-    /// Action delay, control steps: `k`, or `[low, high]` drawn per episode. Default 0.
-    pub action_delay: DelaySteps,
-    /// Observation delay, control steps: `k`, or `[low, high]` drawn per episode. Default 0.
-    pub observation_delay: DelaySteps,
-    /// The policy's last k actions in the observation, newest first. Default 1 (the previous action).
-    pub action_history: usize,
-    /// `SensorModel` fields (noise, biases, the rate bias walk). Default none (a perfect sensor).
-    pub sensor: SensorModel,
-    /// Full model: factor on each principal inertia, drawn per axis per episode from (low, high). Default none.
-    pub inertia_scale_range: Option<[f64; 2]>,
-    /// Full model: factor on the arm length drawn per episode. Default none.
-    pub arm_length_scale_range: Option<[f64; 2]>,
-    /// Full model: factor on the rotor thrust factor drawn per episode. Default none.
-    pub thrust_factor_scale_range: Option<[f64; 2]>,
-    /// Full model: factor on the rotor drag-torque factor drawn per episode. Default none.
-    pub torque_factor_scale_range: Option<[f64; 2]>,
-    /// Full model: factor on the highest rotor speed drawn per episode. Default none.
-    pub max_rotor_speed_scale_range: Option<[f64; 2]>,
-    /// Full model: (low, high) s, the motor time constant drawn per episode. Default none.
-    pub motor_time_constant_range: Option<[f64; 2]>,
-    /// Full model: `{"toward": <params>, "fraction_range": [low, high]}`, the vehicle drawn per episode between
-    /// `params` and `toward` (a preset name or a table, like `params`). Default none.
-    pub vehicle_blend: Option<Value>,
-    /// End the observation with the plant's hover thrust as a fraction of its full rotor thrust, m g / (4 b
-    /// Ω_max²). Default false.
-    pub observe_hover_thrust: bool,
-    /// The experts rotate the horizontal demand into the yaw frame before the tilt law (needed on the rigid
-    /// body away from ψ = 0); off reproduces the paper, whose law ignores the yaw. Default false.
-    pub yaw_aware_tilt: bool,
-}
-
-impl Default for EnvOptions {
-    fn default() -> Self {
-        Self {
-            model: ModelName::Reduced,
-            motor_time_constant: 0.0,
-            params: Value::from("paper"),
-            physics_dt: 0.001,
-            control_decimation: 10,
-            episode_secs: 10.0,
-            reference: Value::from("hover"),
-            wind: Value::from("none"),
-            dryden: None,
-            mass_range: None,
-            drag_scale_range: None,
-            start_position_spread: 0.0,
-            start_velocity_spread: 0.0,
-            start_attitude_spread: 0.0,
-            start_at_reference: true,
-            lookahead_steps: 3,
-            lookahead_dt: 0.1,
-            action_mode: ActionModeName::ThrustAccel,
-            reward_weights: None,
-            max_tilt: 1.2,
-            max_position_error: 5.0,
-            gain_spread: 0.02,
-            scenario_seed: 0,
-            action_delay: DelaySteps::default(),
-            observation_delay: DelaySteps::default(),
-            action_history: 1,
-            sensor: SensorModel::default(),
-            inertia_scale_range: None,
-            arm_length_scale_range: None,
-            thrust_factor_scale_range: None,
-            torque_factor_scale_range: None,
-            max_rotor_speed_scale_range: None,
-            motor_time_constant_range: None,
-            vehicle_blend: None,
-            observe_hover_thrust: false,
-            yaw_aware_tilt: false,
+        impl Default for EnvOptions {
+            fn default() -> Self {
+                Self { $( $key: $default, )* }
+            }
         }
-    }
+
+        /// Every option, in declaration order (the order of `help()`).
+        pub const OPTIONS: &[OptionDecl] = &[
+            $( OptionDecl {
+                key: stringify!($key),
+                doc: $doc,
+                unit: $unit,
+                config_path: $path,
+                deprecated_key: declare_options!(@old $($old)?),
+            }, )*
+        ];
+
+        impl EnvOptions {
+            /// Sets the config fields that the options map one to one (the `=>` entries of the declaration).
+            #[allow(clippy::clone_on_copy, clippy::redundant_clone)]
+            fn apply(&self, config: &mut EnvConfig) {
+                $( $( {
+                    let $c = &mut *config;
+                    let $v = self.$key.clone();
+                    $set;
+                } )? )*
+            }
+        }
+    };
+    (@old) => { None };
+    (@old $old:literal) => { Some($old) };
 }
 
-/// One line of documentation per option, in the order of [`EnvOptions`] (a test checks that every field has
-/// one); `help(quadgym.QuadgymEnv)` shows them with the defaults.
-pub const OPTION_DOCS: [(&str, &str); 36] = [
-    (
-        "model",
-        "\"reduced\" (the paper's model), \"full\" (the paper's Eq. 1 with rotors) or \"rigid_body\" (quaternion rigid body with rotors)",
-    ),
-    (
-        "motor_time_constant",
-        "first-order motor lag of the full model, s; 0 = none",
-    ),
-    (
-        "params",
-        "\"paper\", \"os4\", \"crazyflie\" (Förster 2015), or a dict of QuadrotorParams fields over the paper preset",
-    ),
-    ("physics_dt", "physics step, s, in (0, 0.1]; RK4"),
-    (
-        "control_decimation",
-        "physics steps per control step (the agent acts every k-th)",
-    ),
-    ("episode_secs", "episode length, s (truncation)"),
-    (
-        "reference",
-        "\"hover\", \"paper-arc\", \"random\", \"circle\", \"helix\", \"lemniscate\", or a ReferenceConfig dict",
-    ),
-    (
-        "wind",
-        "\"none\", \"dryden\", \"paper-a\", \"paper-b\", or a list of WindConfig dicts",
-    ),
-    ("dryden", "DrydenConfig fields for wind=\"dryden\""),
-    (
-        "mass_range",
-        "(low, high) kg: plant mass drawn per episode (the experts keep the nominal mass)",
-    ),
-    (
-        "drag_scale_range",
-        "(low, high): factor on the drag drawn per episode",
-    ),
-    (
-        "start_position_spread",
-        "uniform spread of the start position, ± m per axis (not sensor noise)",
-    ),
-    (
-        "start_velocity_spread",
-        "uniform spread of the start velocity, ± m/s per axis",
-    ),
-    (
-        "start_attitude_spread",
-        "uniform spread of the start θ, φ, ψ, ± rad",
-    ),
-    (
-        "start_at_reference",
-        "start on the reference at t = 0, else at rest at the origin",
-    ),
-    (
-        "lookahead_steps",
-        "reference look-ahead points in the observation (at most 1000)",
-    ),
-    ("lookahead_dt", "spacing of the look-ahead points, s"),
-    (
-        "action_delay",
-        "control steps from the policy's action to the plant: k, or (low, high) drawn per episode",
-    ),
-    (
-        "inertia_scale_range",
-        "full model: factor on each principal inertia, drawn per axis per episode from (low, high)",
-    ),
-    (
-        "arm_length_scale_range",
-        "full model: factor on the arm length drawn per episode",
-    ),
-    (
-        "thrust_factor_scale_range",
-        "full model: factor on the rotor thrust factor drawn per episode",
-    ),
-    (
-        "torque_factor_scale_range",
-        "full model: factor on the rotor drag-torque factor drawn per episode",
-    ),
-    (
-        "max_rotor_speed_scale_range",
-        "full model: factor on the highest rotor speed drawn per episode",
-    ),
-    (
-        "motor_time_constant_range",
-        "full model: (low, high) s, the motor time constant drawn per episode",
-    ),
-    (
-        "sensor",
-        "dict of SensorModel fields: *_noise_std, *_bias_std and rate_bias_walk_radps_per_sqrt_s; all 0 (off)",
-    ),
-    (
-        "action_history",
-        "the policy's last k actions at the end of the observation, newest first (1..=64)",
-    ),
-    (
-        "observation_delay",
-        "control steps by which the observation (and the hosted expert's view) lags: k, or (low, high)",
-    ),
-    (
-        "action_mode",
-        "\"thrust_accel\", \"rotor_speeds\" (full model), \"residual\" or \"gains\"",
-    ),
-    (
-        "reward_weights",
-        "dict of tracking, effort, smoothness, alive, crash weights; None = (1, 0.05, 0.05, 0.5, 50)",
-    ),
-    (
-        "max_tilt",
-        "terminate when |θ| or |φ| exceeds this, rad, in (0, π]",
-    ),
-    (
-        "max_position_error",
-        "terminate when the position error exceeds this, m",
-    ),
-    (
-        "gain_spread",
-        "the PD-SMC experts' a/b/c gain spread, in [0, 1)",
-    ),
-    (
-        "scenario_seed",
-        "seed of the wind and reference when they are not drawn per episode",
-    ),
-    (
-        "vehicle_blend",
-        "dict(toward=<params>, fraction_range=(low, high)): the vehicle drawn per episode between params and toward (geometrically)",
-    ),
-    (
-        "observe_hover_thrust",
-        "end the observation with the plant's hover thrust over its full rotor thrust, m g / (4 b Ω_max²)",
-    ),
-    (
-        "yaw_aware_tilt",
-        "the experts' tilt law works in the yaw frame (needed on the rigid body away from ψ = 0; off = the paper)",
-    ),
-];
+const CHOICE: OptionUnit = OptionUnit::None("a choice by name");
+const TABLE: OptionUnit = OptionUnit::None("a name or a table whose own keys carry their units");
+const FACTOR: OptionUnit = OptionUnit::None("a dimensionless factor range");
+const FLAG: OptionUnit = OptionUnit::None("a flag");
+
+declare_options! {
+    model: ModelName = ModelName::Reduced;
+        doc "\"reduced\" (the paper's model), \"full\" (the paper's Eq. 1 with rotors) or \"rigid_body\" (quaternion rigid body with rotors)";
+        unit CHOICE; config "model";
+    motor_time_constant_secs: f64 = 0.0;
+        doc "first-order motor lag of the full and rigid-body models, s; 0 = none";
+        unit si("s", "_secs"); config "model.motor_time_constant_secs";
+        @was "motor_time_constant";
+    params: Value = Value::from("paper");
+        doc "\"paper\", \"os4\", \"crazyflie\" (Förster 2015), or a dict of QuadrotorParams fields over the paper preset";
+        unit TABLE; config "params";
+    physics_dt_secs: f64 = 0.001;
+        doc "physics step, s, in (0, 0.1]; RK4";
+        unit si("s", "_secs"); config "physics_dt_secs" => |c, v| c.scenario.physics_dt_secs = v;
+        @was "physics_dt";
+    control_decimation: u32 = 10;
+        doc "physics steps per control step (the agent acts every k-th)";
+        unit OptionUnit::None("a count of physics steps"); config "control_decimation"
+            => |c, v| c.scenario.control_decimation = v;
+    episode_secs: f64 = 10.0;
+        doc "episode length, s (truncation)";
+        unit si("s", "_secs"); config "duration_secs" => |c, v| c.scenario.duration_secs = v;
+    reference: Value = Value::from("hover");
+        doc "\"hover\", \"paper-arc\", \"random\", \"circle\", \"helix\", \"lemniscate\", or a ReferenceConfig dict";
+        unit TABLE; config "reference";
+    wind: Value = Value::from("none");
+        doc "\"none\", \"dryden\", \"paper-a\", \"paper-b\", or a list of WindConfig dicts";
+        unit TABLE; config "wind";
+    dryden: Option<DrydenConfig> = None;
+        doc "DrydenConfig fields for wind=\"dryden\"";
+        unit TABLE; config "";
+    mass_range_kg: Option<[f64; 2]> = None;
+        doc "(low, high) kg: plant mass drawn per episode (the experts keep the nominal mass)";
+        unit si("kg", "_kg"); config "randomisation.mass_range_kg" => |c, v| c.randomisation.mass_range_kg = v;
+        @was "mass_range";
+    drag_scale_range: Option<[f64; 2]> = None;
+        doc "(low, high): factor on the drag drawn per episode";
+        unit FACTOR; config "randomisation.drag_scale_range" => |c, v| c.randomisation.drag_scale_range = v;
+    start_position_spread_m: f64 = 0.0;
+        doc "uniform spread of the start position, ± m per axis (not sensor noise)";
+        unit si("m", "_m"); config "randomisation.start_position_spread_m"
+            => |c, v| c.randomisation.start_position_spread_m = v;
+        @was "start_position_spread";
+    start_velocity_spread_mps: f64 = 0.0;
+        doc "uniform spread of the start velocity, ± m/s per axis";
+        unit si("m/s", "_mps"); config "randomisation.start_velocity_spread_mps"
+            => |c, v| c.randomisation.start_velocity_spread_mps = v;
+        @was "start_velocity_spread";
+    start_attitude_spread_rad: f64 = 0.0;
+        doc "uniform spread of the start θ, φ, ψ, ± rad";
+        unit si("rad", "_rad"); config "randomisation.start_attitude_spread_rad"
+            => |c, v| c.randomisation.start_attitude_spread_rad = v;
+        @was "start_attitude_spread";
+    start_at_reference: bool = true;
+        doc "start on the reference at t = 0, else at rest at the origin";
+        unit FLAG; config "start_at_reference" => |c, v| c.start_at_reference = v;
+    lookahead_steps: usize = 3;
+        doc "reference look-ahead points in the observation (at most 1000)";
+        unit OptionUnit::None("a count of points"); config "task.lookahead_steps"
+            => |c, v| c.task.lookahead_steps = v;
+    lookahead_dt_secs: f64 = 0.1;
+        doc "spacing of the look-ahead points, s";
+        unit si("s", "_secs"); config "task.lookahead_dt_secs" => |c, v| c.task.lookahead_dt_secs = v;
+        @was "lookahead_dt";
+    action_mode: ActionMode = ActionMode::ThrustAccel;
+        doc "\"thrust_accel\", \"rotor_speeds\" (full and rigid-body models), \"residual\" or \"gains\"";
+        unit CHOICE; config "action_mode" => |c, v| c.action_mode = v;
+    reward_weights: Option<RewardWeights> = None;
+        doc "dict of tracking, effort, smoothness, alive, crash weights; None = (1, 0.05, 0.05, 0.5, 50)";
+        unit OptionUnit::None("dimensionless weights"); config "task.reward"
+            => |c, v| c.task.reward = v.unwrap_or_default();
+    max_tilt_rad: f64 = 1.2;
+        doc "terminate when |θ| or |φ| exceeds this, rad, in (0, π]";
+        unit si("rad", "_rad"); config "task.max_tilt_rad" => |c, v| c.task.max_tilt_rad = v;
+        @was "max_tilt";
+    max_position_error_m: f64 = 5.0;
+        doc "terminate when the position error exceeds this, m";
+        unit si("m", "_m"); config "task.max_position_error_m" => |c, v| c.task.max_position_error_m = v;
+        @was "max_position_error";
+    gain_spread: f64 = 0.02;
+        doc "the PD-SMC experts' a/b/c gain spread, in [0, 1)";
+        unit OptionUnit::None("a fraction of the gains"); config "expert.gain_spread"
+            => |c, v| c.expert.gain_spread = v;
+    scenario_seed: u64 = 0;
+        doc "seed of the wind and reference when they are not drawn per episode";
+        unit OptionUnit::None("a seed"); config "seed" => |c, v| c.scenario.seed = v;
+    action_delay_steps: DelaySteps = DelaySteps::default();
+        doc "control steps from the policy's action to the plant: k, or (low, high) drawn per episode";
+        unit si("control steps", "_steps"); config "delays.action_steps" => |c, v| c.delays.action_steps = v;
+        @was "action_delay";
+    observation_delay_steps: DelaySteps = DelaySteps::default();
+        doc "control steps by which the observation (and the hosted expert's view) lags: k, or (low, high)";
+        unit si("control steps", "_steps"); config "delays.observation_steps"
+            => |c, v| c.delays.observation_steps = v;
+        @was "observation_delay";
+    action_history: usize = 1;
+        doc "the policy's last k actions at the end of the observation, newest first (1..=64)";
+        unit OptionUnit::None("a count of actions"); config "task.action_history"
+            => |c, v| c.task.action_history = v;
+    sensor: SensorModel = SensorModel::default();
+        doc "dict of SensorModel fields: *_noise_std, *_bias_std and rate_bias_walk_radps_per_sqrt_s; all 0 (off)";
+        unit TABLE; config "sensor" => |c, v| c.sensor = v;
+    inertia_scale_range: Option<[f64; 2]> = None;
+        doc "rotor models: factor on each principal inertia, drawn per axis per episode from (low, high)";
+        unit FACTOR; config "randomisation.inertia_scale_range"
+            => |c, v| c.randomisation.inertia_scale_range = v;
+    arm_length_scale_range: Option<[f64; 2]> = None;
+        doc "rotor models: factor on the arm length drawn per episode";
+        unit FACTOR; config "randomisation.arm_length_scale_range"
+            => |c, v| c.randomisation.arm_length_scale_range = v;
+    thrust_factor_scale_range: Option<[f64; 2]> = None;
+        doc "rotor models: factor on the rotor thrust factor drawn per episode";
+        unit FACTOR; config "randomisation.thrust_factor_scale_range"
+            => |c, v| c.randomisation.thrust_factor_scale_range = v;
+    torque_factor_scale_range: Option<[f64; 2]> = None;
+        doc "rotor models: factor on the rotor drag-torque factor drawn per episode";
+        unit FACTOR; config "randomisation.torque_factor_scale_range"
+            => |c, v| c.randomisation.torque_factor_scale_range = v;
+    max_rotor_speed_scale_range: Option<[f64; 2]> = None;
+        doc "rotor models: factor on the highest rotor speed drawn per episode";
+        unit FACTOR; config "randomisation.max_rotor_speed_scale_range"
+            => |c, v| c.randomisation.max_rotor_speed_scale_range = v;
+    motor_time_constant_range_secs: Option<[f64; 2]> = None;
+        doc "rotor models: (low, high) s, the motor time constant drawn per episode";
+        unit si("s", "_secs"); config "randomisation.motor_time_constant_range_secs"
+            => |c, v| c.randomisation.motor_time_constant_range_secs = v;
+        @was "motor_time_constant_range";
+    vehicle_blend: Option<Value> = None;
+        doc "dict(toward=<params>, fraction_range=(low, high)): the vehicle drawn per episode between params and toward (geometrically)";
+        unit TABLE; config "randomisation.vehicle_blend";
+    observe_hover_thrust: bool = false;
+        doc "end the observation with the plant's hover thrust over its full rotor thrust, m g / (4 b Ω_max²)";
+        unit FLAG; config "task.observe_hover_thrust" => |c, v| c.task.observe_hover_thrust = v;
+    yaw_aware_tilt: bool = false;
+        doc "the experts' tilt law works in the yaw frame (needed on the rigid body away from ψ = 0; off = the paper)";
+        unit FLAG; config "expert.yaw_aware_tilt" => |c, v| c.expert.yaw_aware_tilt = v;
+}
 
 impl EnvOptions {
     /// The options of preset `name` (see [`PRESETS`]); `paper_scenario` is `"a"` or `"b"` for `paper-arc`.
@@ -357,18 +321,18 @@ impl EnvOptions {
         Ok(match name {
             "custom" => base,
             "hover" => Self {
-                start_position_spread: 0.2,
-                start_velocity_spread: 0.2,
-                start_attitude_spread: 0.1,
+                start_position_spread_m: 0.2,
+                start_velocity_spread_mps: 0.2,
+                start_attitude_spread_rad: 0.1,
                 ..base
             },
             "track" => Self {
                 reference: Value::from("random"),
                 episode_secs: 20.0,
                 wind: Value::from("dryden"),
-                mass_range: Some([1.2, 1.8]),
+                mass_range_kg: Some([1.2, 1.8]),
                 drag_scale_range: Some([0.5, 2.0]),
-                start_position_spread: 0.05,
+                start_position_spread_m: 0.05,
                 ..base
             },
             "paper-arc" => Self {
@@ -406,7 +370,7 @@ impl EnvOptions {
     pub fn robust() -> Self {
         Self {
             model: ModelName::RigidBody,
-            action_mode: ActionModeName::RotorSpeeds,
+            action_mode: ActionMode::RotorSpeeds,
             params: Value::from("crazyflie"),
             vehicle_blend: Some(
                 serde_json::json!({"toward": "paper", "fraction_range": [0.0, 1.0]}),
@@ -415,9 +379,9 @@ impl EnvOptions {
             thrust_factor_scale_range: Some([0.9, 1.1]),
             torque_factor_scale_range: Some([0.8, 1.2]),
             drag_scale_range: Some([0.5, 2.0]),
-            motor_time_constant_range: Some([0.01, 0.04]),
-            action_delay: DelaySteps::Range([0, 3]),
-            observation_delay: DelaySteps::Range([0, 3]),
+            motor_time_constant_range_secs: Some([0.01, 0.04]),
+            action_delay_steps: DelaySteps::Range([0, 3]),
+            observation_delay_steps: DelaySteps::Range([0, 3]),
             sensor: SensorModel {
                 position_noise_std_m: 0.005,
                 velocity_noise_std_mps: 0.02,
@@ -435,7 +399,7 @@ impl EnvOptions {
                 ..DrydenConfig::default()
             }),
             reference: Value::from("random"),
-            start_position_spread: 0.05,
+            start_position_spread_m: 0.05,
             action_history: 4,
             observe_hover_thrust: true,
             yaw_aware_tilt: true,
@@ -448,184 +412,83 @@ impl EnvOptions {
     /// # Errors
     /// [`Error::InvalidOption`] naming the option.
     pub fn to_config(&self, name: &str) -> Result<EnvConfig> {
-        let bad = |key: &str, message: String| Error::InvalidOption {
-            key: key.into(),
-            message,
-        };
+        let tau = self.motor_time_constant_secs;
         let model = match self.model {
             ModelName::Full => ModelConfig::Full {
-                motor_time_constant_secs: self.motor_time_constant,
+                motor_time_constant_secs: tau,
             },
             ModelName::RigidBody => ModelConfig::RigidBody {
-                motor_time_constant_secs: self.motor_time_constant,
+                motor_time_constant_secs: tau,
             },
             ModelName::Reduced => {
-                if self.motor_time_constant != 0.0 {
-                    return Err(bad(
-                        "motor_time_constant",
-                        format!(
-                            "motor_time_constant={} has no effect with model='reduced' (the paper's model takes \
-                             u3..u6 directly and has no motors); use model='full' or leave it at 0",
-                            self.motor_time_constant
+                if tau != 0.0 {
+                    return Err(Error::InvalidOption {
+                        key: "motor_time_constant_secs".into(),
+                        message: format!(
+                            "motor_time_constant_secs={tau} has no effect with model='reduced' (the paper's model \
+                             takes u3..u6 directly and has no motors); use model='full' or 'rigid_body', or leave \
+                             it at 0"
                         ),
-                    ));
+                    });
                 }
                 ModelConfig::Reduced
             }
         };
-        if self.action_mode == ActionModeName::RotorSpeeds && self.model == ModelName::Reduced {
-            // Said here, in the keyword spelling: EnvConfig's own check speaks the scenario files' kebab-case.
-            return Err(bad(
-                "action_mode",
-                "invalid action_mode='rotor_speeds' with model='reduced' (the paper's model has no rotors); \
-                 allowed with model='reduced': 'thrust_accel', 'residual', 'gains'; or set model='full' or \
-                 model='rigid_body' to keep 'rotor_speeds'"
+        if self.action_mode == ActionMode::RotorSpeeds && self.model == ModelName::Reduced {
+            return Err(Error::InvalidOption {
+                key: "action_mode".into(),
+                message: "invalid action_mode='rotor_speeds' with model='reduced' (the paper's model has no rotors); \
+                          allowed with model='reduced': 'thrust_accel', 'residual', 'gains'; or set model='full' or \
+                          model='rigid_body' to keep 'rotor_speeds'"
                     .into(),
-            ));
+            });
         }
         let params = resolve_params(&self.params)?;
         let reference = resolve_reference(&self.reference, self.episode_secs)?;
         let wind = resolve_wind(&self.wind, self.dryden)?;
         let resample_seeds = matches!(reference, ReferenceConfig::RandomSmooth(_))
             || wind.iter().any(|w| matches!(w, WindConfig::Dryden(_)));
-        let expert = ExpertSettings {
-            gain_spread: self.gain_spread,
-            yaw_aware_tilt: self.yaw_aware_tilt,
-        };
         let vehicle_blend = self
             .vehicle_blend
             .as_ref()
             .filter(|v| !v.is_null())
             .map(resolve_vehicle_blend)
             .transpose()?;
-        let config = EnvConfig {
-            scenario: Scenario {
-                name: name.into(),
-                duration_secs: self.episode_secs,
-                physics_dt_secs: self.physics_dt,
-                control_decimation: self.control_decimation,
-                integrator: Integrator::Rk4,
-                seed: self.scenario_seed,
-                params,
-                model,
-                reference,
-                wind,
-                initial_state: State::default(),
-            },
-            task: TaskConfig {
-                lookahead_steps: self.lookahead_steps,
-                lookahead_dt_secs: self.lookahead_dt,
-                reward: self.reward_weights.unwrap_or_default(),
-                max_tilt_rad: self.max_tilt,
-                max_position_error_m: self.max_position_error,
-                action_history: self.action_history,
-                observe_hover_thrust: self.observe_hover_thrust,
-                ..TaskConfig::default()
-            },
-            action_mode: self.action_mode.into(),
-            action_scaling: ActionScaling::default(),
-            randomisation: Randomisation {
-                mass_range_kg: self.mass_range,
-                drag_scale_range: self.drag_scale_range,
-                start_position_spread_m: self.start_position_spread,
-                start_velocity_spread_mps: self.start_velocity_spread,
-                start_attitude_spread_rad: self.start_attitude_spread,
-                resample_seeds,
-                inertia_scale_range: self.inertia_scale_range,
-                arm_length_scale_range: self.arm_length_scale_range,
-                thrust_factor_scale_range: self.thrust_factor_scale_range,
-                torque_factor_scale_range: self.torque_factor_scale_range,
-                max_rotor_speed_scale_range: self.max_rotor_speed_scale_range,
-                motor_time_constant_range_secs: self.motor_time_constant_range,
-                vehicle_blend,
-            },
-            start_at_reference: self.start_at_reference,
-            expert,
-            delays: Delays {
-                action_steps: self.action_delay,
-                observation_steps: self.observation_delay,
-            },
-            sensor: self.sensor,
-        };
+        let mut config = EnvConfig::new(Scenario {
+            name: name.into(),
+            integrator: Integrator::Rk4,
+            params,
+            model,
+            reference,
+            wind,
+            initial_state: State::default(),
+            ..Scenario::default()
+        });
+        self.apply(&mut config);
+        config.randomisation.resample_seeds = resample_seeds;
+        config.randomisation.vehicle_blend = vehicle_blend;
         config.validate().map_err(|e| relabel(&e))?;
         Ok(config)
     }
 }
 
-/// The option key behind a config field path, for errors.
+/// The option key behind a config field path, for errors: the declared option whose config path is the
+/// field or lies above it (the longest such), with the rest of the path after it; else the path itself.
 fn option_key(field: &str) -> String {
-    // Fields whose option has another name; any other field is its own option name.
-    const RENAMED_FIELDS: [(&str, &str); 24] = [
-        ("task.observe_hover_thrust", "observe_hover_thrust"),
-        ("expert.yaw_aware_tilt", "yaw_aware_tilt"),
-        ("randomisation.inertia_scale_range", "inertia_scale_range"),
-        (
-            "randomisation.arm_length_scale_range",
-            "arm_length_scale_range",
-        ),
-        (
-            "randomisation.thrust_factor_scale_range",
-            "thrust_factor_scale_range",
-        ),
-        (
-            "randomisation.torque_factor_scale_range",
-            "torque_factor_scale_range",
-        ),
-        (
-            "randomisation.max_rotor_speed_scale_range",
-            "max_rotor_speed_scale_range",
-        ),
-        (
-            "randomisation.motor_time_constant_range_secs",
-            "motor_time_constant_range",
-        ),
-        ("task.action_history", "action_history"),
-        ("delays.action_steps", "action_delay"),
-        ("delays.observation_steps", "observation_delay"),
-        ("expert.gain_spread", "gain_spread"),
-        ("physics_dt_secs", "physics_dt"),
-        ("duration_secs", "episode_secs"),
-        ("model.motor_time_constant_secs", "motor_time_constant"),
-        ("randomisation.mass_range_kg", "mass_range"),
-        ("randomisation.drag_scale_range", "drag_scale_range"),
-        (
-            "randomisation.start_position_spread_m",
-            "start_position_spread",
-        ),
-        (
-            "randomisation.start_velocity_spread_mps",
-            "start_velocity_spread",
-        ),
-        (
-            "randomisation.start_attitude_spread_rad",
-            "start_attitude_spread",
-        ),
-        ("task.lookahead_dt_secs", "lookahead_dt"),
-        ("task.lookahead_steps", "lookahead_steps"),
-        ("task.max_tilt_rad", "max_tilt"),
-        ("task.max_position_error_m", "max_position_error"),
-    ];
-    if let Some((_, key)) = RENAMED_FIELDS.iter().find(|(f, _)| *f == field) {
-        return (*key).into();
+    let owner = OPTIONS
+        .iter()
+        .filter(|o| !o.config_path.is_empty())
+        .filter(|o| {
+            field == o.config_path
+                || field
+                    .strip_prefix(o.config_path)
+                    .is_some_and(|rest| rest.starts_with(['.', '[']))
+        })
+        .max_by_key(|o| o.config_path.len());
+    match owner {
+        Some(o) => format!("{}{}", o.key, &field[o.config_path.len()..]),
+        None => field.into(),
     }
-    if let Some(rest) = field.strip_prefix("task.reward.") {
-        return format!("reward_weights.{rest}");
-    }
-    if field.starts_with("params.") {
-        return field.into();
-    }
-    if let Some(rest) = field.strip_prefix("randomisation.")
-        && rest.starts_with("vehicle_blend")
-    {
-        return rest.into();
-    }
-    if field.starts_with("wind") {
-        return "wind".into();
-    }
-    if field.starts_with("reference") {
-        return "reference".into();
-    }
-    field.into()
 }
 
 /// A config validation error, told in terms of the option that caused it.
@@ -636,8 +499,16 @@ fn relabel(e: &Error) -> Error {
         | Error::InvalidParameter { field, .. } => Some(field.clone()),
         _ => None,
     };
-    let message = e.to_string();
-    let key = field.map_or_else(|| "options".into(), |f| option_key(&f));
+    let mut message = e.to_string();
+    let key = field
+        .as_deref()
+        .map_or_else(|| "options".into(), option_key);
+    // The config's path is the user's option: say the option (`config `task.max_tilt_rad`` → `max_tilt_rad`).
+    if let Some(field) = field.as_deref()
+        && field != key
+    {
+        message = message.replace(&format!("config `{field}`"), &format!("`{key}`"));
+    }
     let message = if message.contains(&key) {
         message
     } else {
@@ -657,10 +528,27 @@ fn typed<T: for<'de> Deserialize<'de>>(key: &str, value: &Value) -> Result<T> {
             (false, false) => format!("{key}.{path}"),
         };
         Error::InvalidOption {
-            message: format!("invalid {key}: {}", e.inner()),
+            message: format!("invalid {key}: {}", without_aliases(&e.inner().to_string())),
             key,
         }
     })
+}
+
+/// serde's "expected one of `a`, `b`" with the kebab-case aliases of 0.1 left out where their snake_case form is
+/// listed: the error lists what the user should write.
+fn without_aliases(message: &str) -> String {
+    const MARK: &str = "expected one of ";
+    let Some(at) = message.find(MARK) else {
+        return message.to_string();
+    };
+    let (head, list) = message.split_at(at + MARK.len());
+    let items: Vec<&str> = list.split(", ").collect();
+    let kept: Vec<&str> = items
+        .iter()
+        .copied()
+        .filter(|item| !(item.contains('-') && items.contains(&item.replace('-', "_").as_str())))
+        .collect();
+    format!("{head}{}", kept.join(", "))
 }
 
 fn choice_error(key: &str, value: &Value, allowed: &[&str], or: &str) -> Error {
@@ -823,15 +711,14 @@ fn resolve_wind(value: &Value, dryden: Option<DrydenConfig>) -> Result<Vec<WindC
 /// spelling of the `action_mode` option (for the docs of the envs).
 pub fn action_mode_docs() -> Vec<(String, usize, String)> {
     [
-        ActionModeName::ThrustAccel,
-        ActionModeName::RotorSpeeds,
-        ActionModeName::Residual,
-        ActionModeName::Gains,
+        ActionMode::ThrustAccel,
+        ActionMode::RotorSpeeds,
+        ActionMode::Residual,
+        ActionMode::Gains,
     ]
     .into_iter()
-    .map(|name| {
-        let mode = ActionMode::from(name);
-        let spelled = serde_json::to_value(name)
+    .map(|mode| {
+        let spelled = serde_json::to_value(mode)
             .ok()
             .and_then(|v| v.as_str().map(str::to_owned))
             .unwrap_or_default();
@@ -853,6 +740,25 @@ pub fn action_mode_docs() -> Vec<(String, usize, String)> {
 /// [`Error::InvalidOption`] naming the key: unknown, renamed, of the wrong type, out of range, or without
 /// effect.
 pub fn resolve(preset: &str, given: &Map<String, Value>) -> Result<(EnvOptions, EnvConfig)> {
+    resolve_noting(preset, given).map(|r| (r.options, r.config))
+}
+
+/// What [`resolve_noting`] made of the options.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Resolved {
+    /// The preset with the given options over it.
+    pub options: EnvOptions,
+    /// The validated config.
+    pub config: EnvConfig,
+    /// `(old, new)` for every deprecated key that was given (the caller tells the user, once).
+    pub deprecated: Vec<(&'static str, &'static str)>,
+}
+
+/// [`resolve`], telling which deprecated keys were used (they are taken as their new names).
+///
+/// # Errors
+/// As [`resolve`]; also a key given under both its old and its new name.
+pub fn resolve_noting(preset: &str, given: &Map<String, Value>) -> Result<Resolved> {
     let mut options = EnvOptions::preset(preset)?;
     let mut name = preset.to_string();
     let mut given = given.clone();
@@ -884,6 +790,25 @@ pub fn resolve(preset: &str, given: &Map<String, Value>) -> Result<(EnvOptions, 
                     "option {old} was renamed {new}: it spreads the start state, it is not sensor noise"
                 ),
             });
+        }
+    }
+    let mut deprecated = Vec::new();
+    for o in OPTIONS {
+        let Some(old) = o.deprecated_key else {
+            continue;
+        };
+        if let Some(v) = given.remove(old) {
+            if given.contains_key(o.key) {
+                return Err(Error::InvalidOption {
+                    key: old.into(),
+                    message: format!(
+                        "give {new} or its deprecated name {old}, not both",
+                        new = o.key
+                    ),
+                });
+            }
+            given.insert(o.key.into(), v);
+            deprecated.push((old, o.key));
         }
     }
     let mut merged = match serde_json::to_value(&options) {
@@ -922,10 +847,14 @@ pub fn resolve(preset: &str, given: &Map<String, Value>) -> Result<(EnvOptions, 
                 message: format!("invalid max_episode_steps={steps}; expected a positive integer"),
             })?;
         options.episode_secs =
-            n as f64 * options.physics_dt * f64::from(options.control_decimation);
+            n as f64 * options.physics_dt_secs * f64::from(options.control_decimation);
     }
     let config = options.to_config(&name)?;
-    Ok((options, config))
+    Ok(Resolved {
+        options,
+        config,
+        deprecated,
+    })
 }
 
 /// [`resolve`] for options written as a TOML table (`preset = "track"` picks the preset, default `custom`;
@@ -973,17 +902,21 @@ mod tests {
     #[test]
     fn toml_and_json_options_resolve_alike_and_fail_alike() {
         let (_, from_toml) =
-            resolve_toml("preset = \"track\"\nmax_tilt = 0.8\nmass_range = [1.0, 2.0]\n").unwrap();
+            resolve_toml("preset = \"track\"\nmax_tilt_rad = 0.8\nmass_range_kg = [1.0, 2.0]\n")
+                .unwrap();
         let (_, from_json) = resolve(
             "track",
-            &given(r#"{"max_tilt": 0.8, "mass_range": [1.0, 2.0]}"#),
+            &given(r#"{"max_tilt_rad": 0.8, "mass_range_kg": [1.0, 2.0]}"#),
         )
         .unwrap();
         assert_eq!(from_toml, from_json);
         for (toml_text, json) in [
-            ("max_tilt = -1.0", r#"{"max_tilt": -1.0}"#),
+            ("max_tilt_rad = -1.0", r#"{"max_tilt_rad": -1.0}"#),
             ("bogus = 1", r#"{"bogus": 1}"#),
-            ("mass_range = [2.0, 1.0]", r#"{"mass_range": [2.0, 1.0]}"#),
+            (
+                "mass_range_kg = [2.0, 1.0]",
+                r#"{"mass_range_kg": [2.0, 1.0]}"#,
+            ),
             ("action_mode = \"fly\"", r#"{"action_mode": "fly"}"#),
         ] {
             let a = resolve_toml(toml_text).unwrap_err();
@@ -1014,16 +947,100 @@ mod tests {
     }
 
     #[test]
-    fn every_option_is_documented_in_order() {
+    fn every_field_is_declared_once_in_order_with_a_unit_or_a_reason() {
         let Value::Object(fields) = serde_json::to_value(EnvOptions::default()).unwrap() else {
             panic!("options serialise to a table")
         };
-        let documented: Vec<&str> = OPTION_DOCS.iter().map(|(k, _)| *k).collect();
-        let mut keys: Vec<&str> = fields.keys().map(String::as_str).collect();
-        let mut sorted_docs = documented.clone();
-        keys.sort_unstable();
-        sorted_docs.sort_unstable();
-        assert_eq!(keys, sorted_docs);
+        let declared: Vec<&str> = OPTIONS.iter().map(|o| o.key).collect();
+        let keys: Vec<&str> = fields.keys().map(String::as_str).collect();
+        let (mut a, mut b) = (keys.clone(), declared.clone());
+        a.sort_unstable();
+        b.sort_unstable();
+        assert_eq!(a, b);
+        b.dedup();
+        assert_eq!(b.len(), declared.len(), "an option declared twice");
+        for o in OPTIONS {
+            match o.unit {
+                OptionUnit::Si { suffix, .. } => {
+                    assert!(o.key.ends_with(suffix), "{} lacks {suffix}", o.key);
+                }
+                OptionUnit::None(why) => assert!(!why.is_empty(), "{}", o.key),
+            }
+            if let Some(old) = o.deprecated_key {
+                assert!(!declared.contains(&old), "{old} is both old and current");
+            }
+        }
+    }
+
+    #[test]
+    fn a_deprecated_key_is_its_new_key_and_is_reported() {
+        for o in OPTIONS {
+            let Some(old) = o.deprecated_key else {
+                continue;
+            };
+            let value =
+                serde_json::to_value(EnvOptions::preset("hover").unwrap()).unwrap()[o.key].clone();
+            let mut g = Map::new();
+            g.insert(old.into(), value.clone());
+            let r = resolve_noting("hover", &g).unwrap();
+            assert_eq!(r.deprecated, vec![(old, o.key)]);
+            let mut h = Map::new();
+            h.insert(o.key.into(), value.clone());
+            let now = resolve_noting("hover", &h).unwrap();
+            assert!(now.deprecated.is_empty());
+            assert_eq!(r.config, now.config, "{old}");
+            g.insert(o.key.into(), value);
+            let e = resolve_noting("hover", &g).unwrap_err();
+            assert!(e.to_string().contains("not both"), "{e}");
+        }
+    }
+
+    #[test]
+    fn enum_values_are_snake_case_and_the_old_kebab_case_is_an_alias() {
+        let snake = resolve(
+            "custom",
+            &given(r#"{"model": "rigid_body", "action_mode": "rotor_speeds"}"#),
+        )
+        .unwrap();
+        let kebab = resolve(
+            "custom",
+            &given(r#"{"model": "rigid-body", "action_mode": "rotor-speeds"}"#),
+        )
+        .unwrap();
+        assert_eq!(snake, kebab);
+        let text = serde_json::to_string(&snake.1).unwrap();
+        assert!(
+            text.contains(r#""type":"rigid_body""#)
+                && text.contains(r#""action_mode":"rotor_speeds""#),
+            "{text}"
+        );
+        let old = text
+            .replace(r#""type":"rigid_body""#, r#""type":"rigid-body""#)
+            .replace(
+                r#""action_mode":"rotor_speeds""#,
+                r#""action_mode":"rotor-speeds""#,
+            );
+        assert_eq!(serde_json::from_str::<EnvConfig>(&old).unwrap(), snake.1);
+    }
+
+    #[test]
+    fn errors_at_a_config_path_name_the_declared_option() {
+        assert_eq!(
+            option_key("model.motor_time_constant_secs"),
+            "motor_time_constant_secs"
+        );
+        assert_eq!(option_key("task.reward.crash"), "reward_weights.crash");
+        assert_eq!(option_key("params.mass_kg"), "params.mass_kg");
+        assert_eq!(option_key("duration_secs"), "episode_secs");
+        assert_eq!(
+            option_key("randomisation.vehicle_blend.fraction_range"),
+            "vehicle_blend.fraction_range"
+        );
+        assert_eq!(option_key("randomisation.mass_range_kg"), "mass_range_kg");
+        assert_eq!(
+            option_key("task.max_tilt_rad_extra"),
+            "task.max_tilt_rad_extra"
+        );
     }
 
     #[test]
@@ -1031,16 +1048,17 @@ mod tests {
         let cases = [
             (
                 r#"{"bogus": 1}"#,
-                "allowed: action_delay, action_history, action_mode",
+                "allowed: action_delay_steps, action_history, action_mode",
             ),
             (
                 r#"{"position_noise": 0.1}"#,
                 "renamed start_position_spread",
             ),
-            (r#"{"physics_dt": 0.5}"#, "physics_dt"),
+            (r#"{"physics_dt_secs": 0.5}"#, "physics_dt_secs"),
             (r#"{"control_decimation": 2.5}"#, "control_decimation"),
-            (r#"{"max_tilt": 4.0}"#, "max_tilt"),
-            (r#"{"mass_range": [2.0, 1.0]}"#, "mass_range"),
+            (r#"{"max_tilt_rad": 4.0}"#, "max_tilt_rad"),
+            (r#"{"max_tilt": 4.0}"#, "max_tilt_rad"),
+            (r#"{"mass_range_kg": [2.0, 1.0]}"#, "mass_range_kg"),
             (r#"{"params": {"mass_kg": -1.0}}"#, "params.mass_kg"),
             (r#"{"params": {"mas_kg": 1.0}}"#, "mas_kg"),
             (
@@ -1051,9 +1069,13 @@ mod tests {
                 r#"{"wind": "hurricane"}"#,
                 "'none', 'dryden', 'paper-a', 'paper-b'",
             ),
-            (r#"{"motor_time_constant": 0.02}"#, "has no effect"),
+            (r#"{"motor_time_constant_secs": 0.02}"#, "has no effect"),
             (r#"{"dryden": {"altitude_m": 50.0}}"#, "has no effect"),
             (r#"{"scenario": "b"}"#, "PaperArc-v0 only"),
+            (
+                r#"{"model": "quantum"}"#,
+                "expected one of `reduced`, `full`, `rigid_body`",
+            ),
             (
                 r#"{"action_mode": "rotor_speeds"}"#,
                 "allowed with model='reduced': 'thrust_accel', 'residual', 'gains'; or set model='full' or \

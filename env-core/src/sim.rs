@@ -141,7 +141,7 @@ impl Simulator {
             (Model::Reduced(_), Command::RotorSpeeds { .. })
         ) {
             return Err(Error::UnsupportedCommand {
-                command: "rotor-speeds",
+                command: "rotor_speeds",
                 model: "reduced",
             });
         }

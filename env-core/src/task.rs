@@ -167,7 +167,7 @@ pub const OBSERVATION_SEGMENTS: [ObservationSegment; 7] = [
         high: OBS_LIMIT,
     },
     ObservationSegment {
-        content: "look-ahead r(t + kΔ) − p, k = 1..H (H = lookahead_steps, Δ = lookahead_dt), world frame",
+        content: "look-ahead r(t + kΔ) − p, k = 1..H (H = lookahead_steps, Δ = lookahead_dt_secs), world frame",
         unit: "m",
         len: SegmentLen::Lookahead,
         low: -OBS_LIMIT,

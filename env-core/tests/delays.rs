@@ -164,10 +164,16 @@ fn bad_delays_are_named_errors_at_construction() {
     );
     // Through the options every user sets: the key is named.
     for (given, key) in [
-        (r#"{"action_delay": -1}"#, "action_delay"),
-        (r#"{"observation_delay": [4, 2]}"#, "observation_delay"),
-        (r#"{"action_delay": 1.5}"#, "action_delay"),
-        (r#"{"observation_delay": 100000}"#, "observation_delay"),
+        (r#"{"action_delay_steps": -1}"#, "action_delay_steps"),
+        (
+            r#"{"observation_delay_steps": [4, 2]}"#,
+            "observation_delay_steps",
+        ),
+        (r#"{"action_delay_steps": 1.5}"#, "action_delay_steps"),
+        (
+            r#"{"observation_delay_steps": 100000}"#,
+            "observation_delay_steps",
+        ),
     ] {
         let map = serde_json::from_str(given).unwrap();
         let e = options::resolve("hover", &map).unwrap_err();

@@ -70,7 +70,7 @@ fn rotor_speeds_need_the_full_model() {
     let mut c = config(1.0);
     c.action_mode = ActionMode::RotorSpeeds;
     let e = QuadEnv::new(c.clone(), Arc::new(NoExperts)).unwrap_err();
-    assert!(e.to_string().contains("rotor-speeds"), "{e}");
+    assert!(e.to_string().contains("rotor_speeds"), "{e}");
     c.scenario.model = ModelConfig::Full {
         motor_time_constant_secs: 0.0,
     };

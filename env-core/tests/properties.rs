@@ -99,9 +99,10 @@ fn json_value() -> impl Strategy<Value = Value> {
 
 /// Option names (and the keys of their tables), with some that are not.
 fn option_key() -> impl Strategy<Value = String> {
-    let mut known: Vec<String> = options::OPTION_DOCS
+    let mut known: Vec<String> = options::OPTIONS
         .iter()
-        .map(|(k, _)| (*k).to_string())
+        .flat_map(|o| std::iter::once(o.key).chain(o.deprecated_key))
+        .map(str::to_string)
         .collect();
     known.extend(options::EXTRA_KEYS.iter().map(|k| (*k).to_string()));
     known.extend(options::RENAMED.iter().map(|(old, _)| (*old).to_string()));

@@ -149,8 +149,8 @@ fn bad_ranges_are_errors_naming_the_key() {
             "inertia_scale_range",
         ),
         (
-            r#"{"model": "full", "motor_time_constant_range": [0.05, 0.01]}"#,
-            "motor_time_constant_range",
+            r#"{"model": "full", "motor_time_constant_range_secs": [0.05, 0.01]}"#,
+            "motor_time_constant_range_secs",
         ),
     ] {
         let map = serde_json::from_str(given).unwrap();

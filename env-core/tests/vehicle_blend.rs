@@ -142,7 +142,7 @@ fn bad_vehicle_blends_are_errors_naming_the_key() {
     let blend = json!({"toward": "paper", "fraction_range": [0.0, 1.0]});
     for (extra, key) in [
         (json!({"model": "reduced"}), "vehicle_blend"),
-        (json!({"mass_range": [0.1, 0.2]}), "mass_range"),
+        (json!({"mass_range_kg": [0.1, 0.2]}), "mass_range_kg"),
     ] {
         let mut g = given(&base);
         g.insert("vehicle_blend".into(), blend.clone());

@@ -7,12 +7,13 @@ use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use quadgym_baselines::PaperExperts;
-use quadgym_env_core::{EnvConfig, EnvSnapshot, QuadEnv};
+use quadgym_env_core::{EnvSnapshot, QuadEnv};
 
 use crate::errors::{guard, json_error};
+use crate::options::PyEnvSpec;
 use crate::record::{Feed, Targets, warn};
 
-/// One environment. Built from an `EnvConfig` JSON document (see `quadgym/envs.py`). The second field is the
+/// One environment, built from a resolved `EnvSpec` (see `quadgym/envs.py`). The second field is the
 /// recorder attached by `attach_recorder` (`quadgym.wrappers.RecordEpisode`).
 #[pyclass(name = "QuadEnv", module = "quadgym._core")]
 pub struct PyQuadEnv(pub QuadEnv, Mutex<Option<Feed>>);
@@ -29,9 +30,8 @@ impl PyQuadEnv {
 #[pymethods]
 impl PyQuadEnv {
     #[new]
-    fn new(py: Python<'_>, config_json: &str) -> PyResult<Self> {
-        let config: EnvConfig = serde_json::from_str(config_json)
-            .map_err(|e| json_error(py, "environment config", &e))?;
+    fn new(py: Python<'_>, spec: PyRef<'_, PyEnvSpec>) -> PyResult<Self> {
+        let config = spec.config.clone();
         guard(py, || QuadEnv::new(config, Arc::new(PaperExperts)))
             .map(|e| Self(e, Mutex::new(None)))
     }

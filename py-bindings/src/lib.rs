@@ -1,7 +1,8 @@
 //! # quadgym-py: the private compiled module `quadgym._core`
 //!
-//! **Data flow.** Python (`quadgym/envs.py`, `quadgym/vector.py`) hands its keyword arguments over as JSON
-//! (`options.rs` resolves them with `quadgym_env_core::options`) and calls a class here; numpy arrays are
+//! **Data flow.** Python (`quadgym/envs.py`, `quadgym/vector.py`) hands its keyword arguments to
+//! `_core.EnvSpec` (`options.rs`), which resolves and validates them once with `quadgym_env_core::options`;
+//! the envs here (`QuadEnv`, `QuadVecEnv`) take that spec, never config text; numpy arrays are
 //! converted at the edge; the work is done by plain Rust: the environment of `quadgym-env-core` (`QuadEnv`,
 //! `VecQuadEnv`) with the experts of `quadgym-baselines` (`PaperExperts`), the experts and metrics of
 //! `quadgym-baselines`, and the recorder of `quadgym-logs`; results come back as fresh numpy arrays.
@@ -31,13 +32,12 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<env::PyQuadEnv>()?;
     m.add_class::<experts::PyExpert>()?;
     m.add_class::<vector::PyQuadVecEnv>()?;
-    m.add_function(wrap_pyfunction!(options::resolve_options, m)?)?;
-    m.add_function(wrap_pyfunction!(options::option_defaults, m)?)?;
-    m.add_function(wrap_pyfunction!(options::option_docs, m)?)?;
-    m.add_function(wrap_pyfunction!(options::env_spaces, m)?)?;
+    m.add_class::<options::PyEnvSpec>()?;
+    m.add_function(wrap_pyfunction!(options::option_table, m)?)?;
+    m.add_function(wrap_pyfunction!(options::deprecated_options, m)?)?;
+    m.add_function(wrap_pyfunction!(options::registered_ids, m)?)?;
     m.add_function(wrap_pyfunction!(options::action_mode_docs, m)?)?;
     m.add_function(wrap_pyfunction!(options::observation_layout_doc, m)?)?;
-    m.add_function(wrap_pyfunction!(options::observation_layout, m)?)?;
     m.add_function(wrap_pyfunction!(options::resolve_threads, m)?)?;
     m.add_function(wrap_pyfunction!(experts::benchmark_metrics, m)?)?;
     m.add_function(wrap_pyfunction!(experts::episode_metrics, m)?)?;

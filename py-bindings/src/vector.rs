@@ -10,9 +10,10 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use quadgym_baselines::PaperExperts;
 use quadgym_env_core::task::RewardTerms;
-use quadgym_env_core::{AutoresetMode, BatchConfig, EnvConfig, VecOutput, VecQuadEnv};
+use quadgym_env_core::{AutoresetMode, BatchConfig, VecOutput, VecQuadEnv};
 
-use crate::errors::{Kind, guard, guard_detached, json_error, py_error};
+use crate::errors::{Kind, guard, guard_detached, py_error};
+use crate::options::PyEnvSpec;
 use crate::record::{Feed, Targets, warn};
 
 /// Chosen envs of the batch, recorded into one file.
@@ -123,19 +124,18 @@ fn to_python(py: Python<'_>, out: VecOutput, n: usize, obs_size: usize) -> PyRes
 
 #[pymethods]
 impl PyQuadVecEnv {
-    /// From an `EnvConfig` JSON; `threads` follows env-core's `resolve_threads` (None: `$QUADGYM_NUM_THREADS`,
+    /// From a resolved `EnvSpec`; `threads` follows env-core's `resolve_threads` (None: `$QUADGYM_NUM_THREADS`,
     /// else the cores); `same_step` selects stable-baselines3's autoreset (else gymnasium's NEXT_STEP).
     #[new]
-    #[pyo3(signature = (config_json, num_envs, threads=None, same_step=false))]
+    #[pyo3(signature = (spec, num_envs, threads=None, same_step=false))]
     fn new(
         py: Python<'_>,
-        config_json: &str,
+        spec: PyRef<'_, PyEnvSpec>,
         num_envs: usize,
         threads: Option<usize>,
         same_step: bool,
     ) -> PyResult<Self> {
-        let config: EnvConfig = serde_json::from_str(config_json)
-            .map_err(|e| json_error(py, "environment config", &e))?;
+        let config = &spec.config;
         let mode = if same_step {
             AutoresetMode::SameStep
         } else {
@@ -146,7 +146,7 @@ impl PyQuadVecEnv {
             max_simd: None,
         };
         guard(py, || {
-            VecQuadEnv::new(&config, Arc::new(PaperExperts), num_envs, batch, mode)
+            VecQuadEnv::new(config, Arc::new(PaperExperts), num_envs, batch, mode)
         })
         .map(|v| Self(v, same_step, Mutex::new(None)))
     }

@@ -30,7 +30,7 @@ import numpy as np
 import quadgym
 from quadgym import _core
 
-FAST = {"physics_dt": 0.001, "control_decimation": 1, "action_mode": "thrust_accel", "episode_secs": 10.0}
+FAST = {"physics_dt_secs": 0.001, "control_decimation": 1, "action_mode": "thrust_accel", "episode_secs": 10.0}
 
 
 def bench_single(steps: int) -> float:

@@ -1,6 +1,6 @@
 """The fast backend's hyperparameter sweep: ``OPENBLAS_NUM_THREADS=1 python tests/bench/fast_sweep.py``.
 
-Varies one setting at a time around :class:`quadgym.fast.FastPPO`'s defaults (and the batch size around 256
+Varies one setting at a time around :class:`quadgym.train.fast.FastPPO`'s defaults (and the batch size around 256
 envs), trains PPO on ``quadgym/Track-v0`` (``action_mode="thrust_accel"``, seed 0, CPU only) for a fixed budget of
 env steps, and evaluates each policy on the 10 held-out references of the comparison (seeds 10000-10009).
 Printed per configuration: the training wall time, the training throughput, the held-out successes and the mean
@@ -17,8 +17,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import quadgym  # noqa: F401  (registers the ids)
-from quadgym import compare
-from quadgym.fast import FastPPO, train_ppo
+from quadgym.train import compare
+from quadgym.train.fast import FastPPO, train_ppo
 
 EVAL_SEEDS = [10_000 + i for i in range(10)]
 

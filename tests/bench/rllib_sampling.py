@@ -5,7 +5,7 @@
 On ``quadgym/Track-v0`` (``action_mode="thrust_accel"``), each case collects env steps with a fresh (untrained)
 policy and reports env-steps/s (the best of ``--repeats`` timed rounds after one warm-up round):
 
-- ``rllib K×N``: PPO's ``K`` EnvRunners (one CPU each, ``N`` native envs each, ``quadgym.rllib``), all sampling
+- ``rllib K×N``: PPO's ``K`` EnvRunners (one CPU each, ``N`` native envs each, ``quadgym.train.rllib``), all sampling
   at once (``EnvRunner.sample``, exploration on; module inference in torch, RLlib's connectors, episode
   bookkeeping);
 - ``sb3 8``: stable-baselines3 PPO's policy (``predict``) and ``QuadgymVecEnv`` with 8 envs, the loop that its
@@ -39,7 +39,7 @@ def best_rate(run: Any, steps: int, repeats: int) -> float:
 
 def rllib_rate(runners: int, envs: int, steps_per_runner: int, repeats: int) -> float:
     import ray
-    from quadgym.rllib import algorithm_config
+    from quadgym.train.rllib import algorithm_config
 
     ray.init(num_cpus=max(2, runners), include_dashboard=False, log_to_driver=False)
     try:

@@ -24,7 +24,7 @@ CASES: dict[str, tuple[str, dict[str, Any]]] = {
     "Track-v0, rigid body, rotor_speeds": ("quadgym/Track-v0", {"model": "rigid_body", "action_mode": "rotor_speeds"}),
     "Robust-v0 without delays and sensor": (
         "quadgym/Robust-v0",
-        {"action_delay": 0, "observation_delay": 0, "sensor": {}},
+        {"action_delay_steps": 0, "observation_delay_steps": 0, "sensor": {}},
     ),
 }
 

@@ -16,7 +16,7 @@ import quadgym  # noqa: F401  (registers the ids)
 
 def main() -> None:
     steps = int(sys.argv[1]) if len(sys.argv) > 1 else 20_000
-    env = gym.make("quadgym/Hover-v0", physics_dt=0.001, control_decimation=1, episode_secs=1000.0)
+    env = gym.make("quadgym/Hover-v0", physics_dt_secs=0.001, control_decimation=1, episode_secs=1000.0)
     env.reset(seed=0)
     action = np.zeros(4, dtype=np.float32)
     for _ in range(steps):

@@ -2,14 +2,14 @@
 
 Trains PPO on growing budgets and reports, per milestone, the first budget whose policy meets it and that
 training's wall time (training only, from its start; evaluation is not counted). ``--backend fast`` (the default)
-is skrl's PPO (``quadgym.fast.train_ppo``, its default settings, 256 envs); ``--backend sb3`` is
-stable-baselines3's PPO as ``quadgym-compare`` trains it (``quadgym.compare.train``, 8 envs). Seed 0, CPU only.
+is skrl's PPO (``quadgym.train.fast.train_ppo``, its default settings, 256 envs); ``--backend sb3`` is
+stable-baselines3's PPO as ``quadgym-compare`` trains it (``quadgym.train.compare.train``, 8 envs). Seed 0, CPU only.
 The milestones:
 
 - ``Hover-v0``: the policy holds within 5 cm of the target for the last 5 s of every one of 10 evaluation
   episodes (seeds 10000-10009);
 - ``Track-v0``: at least 9 of the 10 held-out references (seeds 10000-10009) succeed, with the comparison's
-  success definition (``quadgym.compare``: the episode runs to its end without a termination and stays within
+  success definition (``quadgym.train.compare``: the episode runs to its end without a termination and stays within
   0.5 m of the reference).
 
 Each budget is a separate training from scratch, so a milestone's time is that of the smallest budget tried that
@@ -31,8 +31,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import quadgym  # noqa: F401  (registers the ids)
-from quadgym import compare
-from quadgym.fast import train_ppo
+from quadgym.train import compare
+from quadgym.train.fast import train_ppo
 
 HOVER_TOLERANCE_M = 0.05
 HOVER_WINDOW_SECS = 5.0

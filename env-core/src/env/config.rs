@@ -12,12 +12,14 @@ use crate::task::{self, TaskConfig};
 
 /// How actions drive the plant.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
+#[serde(rename_all = "snake_case")]
 pub enum ActionMode {
     /// Normalised thrust and angular accelerations (default).
     #[default]
+    #[serde(alias = "thrust-accel")]
     ThrustAccel,
-    /// Normalised rotor speeds (full model only).
+    /// Normalised rotor speeds (models with rotors only).
+    #[serde(alias = "rotor-speeds")]
     RotorSpeeds,
     /// A correction on top of AF-PD-SMC.
     Residual,
@@ -340,7 +342,7 @@ pub struct EnvConfig {
     /// Observation, reward and termination settings.
     #[serde(default)]
     pub task: TaskConfig,
-    /// Action mode. Default `thrust-accel`.
+    /// Action mode. Default `thrust_accel`.
     #[serde(default)]
     pub action_mode: ActionMode,
     /// Action scales.
@@ -412,11 +414,10 @@ impl EnvConfig {
         {
             return Err(Error::InvalidMode {
                 field: "action_mode".into(),
-                value: "rotor-speeds".into(),
-                // The scenario files' spelling (kebab-case); the Python keywords get theirs from `options`.
+                value: "rotor_speeds".into(),
                 allowed:
-                    "thrust-accel, residual, gains (rotor-speeds needs model type \"full\" or \
-                          \"rigid-body\")"
+                    "thrust_accel, residual, gains (rotor_speeds needs model type \"full\" or \
+                          \"rigid_body\")"
                         .into(),
             });
         }

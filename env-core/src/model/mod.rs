@@ -47,7 +47,7 @@ pub fn integrate<D: Dynamics>(
 
 /// Which plant a scenario simulates.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "type", rename_all = "kebab-case", deny_unknown_fields)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub enum ModelConfig {
     /// The paper's reduced model (Eq. 2-3). Default.
     #[default]
@@ -59,6 +59,7 @@ pub enum ModelConfig {
         motor_time_constant_secs: f64,
     },
     /// The true rigid-body model (quaternion attitude, body rates) on the full model's rotors.
+    #[serde(alias = "rigid-body")]
     RigidBody {
         /// First-order motor time constant in s; 0 means rotor speeds follow their commands at once. Default 0.
         #[serde(default)]
@@ -67,12 +68,12 @@ pub enum ModelConfig {
 }
 
 impl ModelConfig {
-    /// Short name: `reduced`, `full` or `rigid-body`.
+    /// Short name: `reduced`, `full` or `rigid_body`.
     pub fn name(&self) -> &'static str {
         match self {
             Self::Reduced => "reduced",
             Self::Full { .. } => "full",
-            Self::RigidBody { .. } => "rigid-body",
+            Self::RigidBody { .. } => "rigid_body",
         }
     }
 
@@ -214,7 +215,7 @@ impl Model {
         match self {
             Self::Reduced(_) => "reduced",
             Self::Rotors(RotorPlant::Full(_)) => "full",
-            Self::Rotors(RotorPlant::RigidBody(_)) => "rigid-body",
+            Self::Rotors(RotorPlant::RigidBody(_)) => "rigid_body",
         }
     }
 
@@ -235,7 +236,7 @@ impl Model {
                 Ok(m.step(integrator, state, u, force_in_world_n, dt_secs))
             }
             (Self::Reduced(_), Command::RotorSpeeds { .. }) => Err(Error::UnsupportedCommand {
-                command: "rotor-speeds",
+                command: "rotor_speeds",
                 model: "reduced",
             }),
             (Self::Rotors(m), Command::Virtual(u)) => {

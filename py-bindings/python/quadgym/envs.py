@@ -1,16 +1,17 @@
 """Gymnasium environments over the Rust core (``quadgym._core.QuadEnv``).
 
 Every option is a keyword argument. The options, their defaults, the presets of the registered ids and their
-validation all live in Rust (``quadgym_env_core::options``): this module hands the keyword arguments over as
-JSON, and builds only the spaces and the arrays. The physics, the task (observation, reward, termination) and the
-experts run in Rust too.
+validation all live in Rust (``quadgym_env_core::options``): this module hands the keyword arguments to
+``_core.EnvSpec``, which resolves them once, and builds only the spaces and the arrays. The physics, the task
+(observation, reward, termination) and the experts run in Rust too.
 """
 
 from __future__ import annotations
 
 import json
-import math
 import sys
+import warnings
+from pathlib import Path
 from typing import Any, ClassVar
 
 import gymnasium as gym
@@ -27,44 +28,41 @@ __all__ = [
     "QuadgymEnv",
     "RobustEnv",
     "TrackEnv",
-    "options_json",
-    "resolve",
+    "make_spec",
+    "options_markdown",
     "spaces",
 ]
 
 
-def _plain(key: str, value: Any) -> Any:
-    """A keyword argument as plain JSON data (numpy scalars and arrays, tuples → lists); a ConfigError naming the
-    key for a value JSON cannot carry (an object, NaN or infinity)."""
-    if isinstance(value, np.ndarray):
-        value = value.tolist()
-    elif isinstance(value, np.generic):
-        value = value.item()
-    if isinstance(value, dict):
-        return {str(k): _plain(f"{key}.{k}", v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_plain(f"{key}[{i}]", v) for i, v in enumerate(value)]
-    if isinstance(value, float) and not math.isfinite(value):
-        raise ConfigError(f"invalid {key}={value!r}; expected a finite number")
-    if value is None or isinstance(value, (bool, int, float, str)):
-        return value
-    raise ConfigError(f"invalid {key}={value!r}; expected a number, string, bool, None, list or dict")
+def _user_stacklevel() -> int:
+    """The ``stacklevel`` of ``warnings.warn`` that points at the first caller outside quadgym and gymnasium."""
+    inner = (str(Path(__file__).resolve().parent), str(Path(gym.__file__).resolve().parent))
+    frame, level = sys._getframe(1), 1
+    while frame is not None and str(Path(frame.f_code.co_filename).resolve()).startswith(inner):
+        frame, level = frame.f_back, level + 1
+    return level
 
 
-def options_json(kwargs: dict[str, Any]) -> str:
-    """The keyword arguments as the JSON object that ``_core.resolve_options`` reads."""
-    return json.dumps({str(k): _plain(str(k), v) for k, v in kwargs.items()})
+def make_spec(preset: str, kwargs: dict[str, Any], *, warn: bool = True) -> _core.EnvSpec:
+    """The resolved, validated options of ``preset`` with ``kwargs`` over it (``_core.EnvSpec``); a ConfigError
+    names a bad key. A deprecated option name (one without its unit, such as ``max_tilt_rad``) is taken as its new
+    name with one ``DeprecationWarning`` that names the new key."""
+    spec = _core.EnvSpec(preset, kwargs)
+    if warn:
+        for old, new in spec.deprecated:
+            warnings.warn(
+                f"option {old!r} is deprecated and will be removed in quadgym 0.3; write {new!r} (the same value "
+                "in the unit its name says)",
+                DeprecationWarning,
+                stacklevel=_user_stacklevel(),
+            )
+    return spec
 
 
-def resolve(preset: str, kwargs: dict[str, Any]) -> tuple[dict[str, Any], str]:
-    """(resolved options, Rust ``EnvConfig`` JSON) of ``preset`` with ``kwargs`` over it; ConfigError otherwise."""
-    options, config = _core.resolve_options(preset, options_json(kwargs))
-    return json.loads(options), config
-
-
-def spaces(config_json: str) -> tuple[gym.spaces.Box, gym.spaces.Box]:
-    """(observation space, action space) of one env of a config, with the sizes and bounds Rust reports."""
-    n, low, high = _core.env_spaces(config_json)
+def spaces(spec: _core.EnvSpec) -> tuple[gym.spaces.Box, gym.spaces.Box]:
+    """(observation space, action space) of one env of a spec, with the sizes and bounds Rust reports."""
+    low, high = spec.observation_bounds()
+    n = spec.action_size
     return gym.spaces.Box(low, high, dtype=np.float32), gym.spaces.Box(-1.0, 1.0, shape=(n,), dtype=np.float32)
 
 
@@ -81,11 +79,46 @@ def _observation_doc() -> str:
 
 
 def _arguments_doc() -> str:
-    """The "Arguments" section of the env docstrings: every option with its default, from Rust."""
-    defaults = json.loads(_core.option_defaults("custom"))
-    lines = []
-    for key, doc in _core.option_docs():
-        lines.append(f"    - ``{key}`` (default ``{defaults[key]!r}``): {doc}.")
+    """The "Arguments" section of the env docstrings: every option with its default and unit, from Rust."""
+    lines = [
+        f"    - ``{key}`` (default ``{default!r}``, {unit}): {doc}." for key, default, doc, unit in _core.option_table()
+    ]
+    renamed = ", ".join(f"``{old}`` → ``{new}``" for old, new in _core.deprecated_options())
+    lines.append(f"\n    Deprecated names, accepted with a ``DeprecationWarning`` until quadgym 0.3: {renamed}.")
+    return "\n".join(lines) + "\n"
+
+
+def options_markdown() -> str:
+    """``docs/options.md``: every option with its default, unit and doc line, from the Rust declaration."""
+    lines = [
+        "# Environment options",
+        "",
+        "Generated from the one declaration of the options (`env-core/src/options.rs`, `declare_options!`) by",
+        "`quadgym.envs.options_markdown()`; `tests/test_options.py` checks that this file is its output. Each is a",
+        "keyword argument of `gymnasium.make` and the env classes, and a key of an options TOML table. Defaults are",
+        "those of `QuadgymEnv` (preset `custom`); the registered ids change some (see `help(quadgym.HoverEnv)`).",
+        "",
+        "| option | default | unit | what it does |",
+        "|---|---|---|---|",
+    ]
+    for key, default, doc, unit in _core.option_table():
+        shown = json.dumps(default, ensure_ascii=False)
+        cell = doc.replace("|", "\\|")
+        lines.append(f"| `{key}` | `{shown}` | {unit} | {cell} |")
+    lines += [
+        "",
+        "Also `max_episode_steps` (the episode length in control steps, instead of `episode_secs`) and, for",
+        '`quadgym/PaperArc-v0`, `scenario` (`"a"` or `"b"`).',
+        "",
+        "## Deprecated names",
+        "",
+        "The names of 0.1 without their unit are taken as the new ones until quadgym 0.3, with one",
+        "`DeprecationWarning` that names the new key:",
+        "",
+        "| old | new |",
+        "|---|---|",
+    ]
+    lines += [f"| `{old}` | `{new}` |" for old, new in _core.deprecated_options()]
     return "\n".join(lines) + "\n"
 
 
@@ -133,7 +166,7 @@ class QuadgymEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     A quadrotor follows a reference trajectory under optional wind. The plant is the paper's reduced model
     (``model="reduced"``, the default: thrust and angular accelerations act directly), the paper's full model
     with rotors (``model="full"``, Eq. 1) or a quaternion rigid body on the same rotors (``model="rigid_body"``).
-    Physics runs at ``physics_dt`` (RK4); the agent acts every ``control_decimation`` physics steps.
+    Physics runs at ``physics_dt_secs`` (RK4); the agent acts every ``control_decimation`` physics steps.
 
     ## Action Space
 
@@ -147,7 +180,7 @@ class QuadgymEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     ``Box(low, high, (N,), float32)``; ``N`` is the sum of the segments below (H = ``lookahead_steps``,
     k = ``action_history``, A = the action size ``n``); values are clipped to the bounds. The table is generated
     from the Rust observation definition. With a ``sensor`` model the state terms come from the sensed
-    (noisy, biased) state, and with an ``observation_delay`` the whole observation is that many steps old.
+    (noisy, biased) state, and with an ``observation_delay_steps`` the whole observation is that many steps old.
 
     {observation}
 
@@ -160,12 +193,12 @@ class QuadgymEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     ## Starting State
 
     On the reference at t = 0 (position, velocity, yaw) when ``start_at_reference``, else at rest at the origin;
-    plus a uniform spread of ``start_position_spread`` m, ``start_velocity_spread`` m/s and
-    ``start_attitude_spread`` rad (a perturbed start; measurement noise is the separate ``sensor`` option).
+    plus a uniform spread of ``start_position_spread_m`` m, ``start_velocity_spread_mps`` m/s and
+    ``start_attitude_spread_rad`` rad (a perturbed start; measurement noise is the separate ``sensor`` option).
 
     ## Episode End
 
-    ``terminated``: z < −0.05 m, |θ| or |φ| > ``max_tilt``, |e_p| > ``max_position_error``, or a non-finite
+    ``terminated``: z < −0.05 m, |θ| or |φ| > ``max_tilt_rad``, |e_p| > ``max_position_error_m``, or a non-finite
     state (``info["termination_reason"]`` says which). ``truncated``: after ``episode_secs``, or after
     ``max_episode_steps`` control steps when that is given instead (``gymnasium.make(id, max_episode_steps=N)``
     sets it too).
@@ -193,12 +226,17 @@ class QuadgymEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self._build(self._kwargs)
         self.render_mode = None
 
-    def _build(self, kwargs: dict[str, Any]) -> None:
-        self._options, config_json = resolve(self._preset, kwargs)
-        self._config = json.loads(config_json)
-        self._internal = _core.QuadEnv(config_json)
-        self.observation_space, self.action_space = spaces(config_json)
+    def _build(self, kwargs: dict[str, Any], *, warn: bool = True) -> None:
+        self._core_spec = make_spec(self._preset, kwargs, warn=warn)
+        self._options = self._core_spec.options()
+        self._internal = _core.QuadEnv(self._core_spec)
+        self.observation_space, self.action_space = spaces(self._core_spec)
         self._n = self._internal.action_size
+
+    @property
+    def core_spec(self) -> _core.EnvSpec:
+        """The resolved options (``_core.EnvSpec``): spaces, control step, episode length, the config as JSON."""
+        return self._core_spec
 
     @property
     def spec(self) -> gym.envs.registration.EnvSpec | None:  # type: ignore[override]
@@ -220,7 +258,7 @@ class QuadgymEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
                     f"and episode_secs={self._kwargs['episode_secs']!r})"
                 )
             self._kwargs["max_episode_steps"] = steps
-            self._build(self._kwargs)
+            self._build(self._kwargs, warn=False)  # the first build told of any deprecated name
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -336,10 +374,10 @@ QuadgymEnv.__doc__ = (QuadgymEnv.__doc__ or "").format(actions=_actions_doc(), o
     "\n" + _arguments_doc()
 )
 
-#: The registered ids and their env classes.
+_CLASS_OF_PRESET: dict[str, type[QuadgymEnv]] = {
+    cls._preset: cls for cls in (HoverEnv, TrackEnv, PaperArcEnv, RobustEnv)
+}
+#: The registered ids and their env classes (the ids and their presets are Rust's ``REGISTERED_IDS``).
 ENV_CLASSES: dict[str, type[QuadgymEnv]] = {
-    "quadgym/Hover-v0": HoverEnv,
-    "quadgym/Track-v0": TrackEnv,
-    "quadgym/PaperArc-v0": PaperArcEnv,
-    "quadgym/Robust-v0": RobustEnv,
+    env_id: _CLASS_OF_PRESET[preset] for env_id, preset in _core.registered_ids()
 }

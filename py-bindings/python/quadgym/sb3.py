@@ -38,7 +38,7 @@ __all__ = ["QuadgymVecEnv"]
 _ENV_CLASSES = ENV_CLASSES
 
 #: Attributes that every env of the batch shares (they come from the one configuration).
-SHARED_ATTRIBUTES = ("observation_space", "action_space", "metadata", "render_mode", "spec")
+SHARED_ATTRIBUTES = ("observation_space", "action_space", "metadata", "render_mode", "spec", "core_spec")
 #: The scalar env's own attributes that ``get_attr`` reads per env from the batch.
 ENV_ATTRIBUTES = ("state", "reference", "last_input", "time", "wind_force")
 #: Methods that ``env_method`` runs on the chosen envs.
@@ -54,14 +54,15 @@ class QuadgymVecEnv(VecEnv):
         if not isinstance(num_envs, int) or num_envs < 1:
             raise ConfigError(f"invalid num_envs={num_envs!r}; expected a positive integer")
         env_class = _ENV_CLASSES[env_id]
-        config_json, observation_space, action_space = batch_config(env_class, None, kwargs)
-        self._internal = _core.QuadVecEnv(config_json, num_envs, _thread_count(threads), True)
+        spec, observation_space, action_space = batch_config(env_class, None, kwargs)
+        self._internal = _core.QuadVecEnv(spec, num_envs, _thread_count(threads), True)
         self._shared: dict[str, Any] = {
             "observation_space": observation_space,
             "action_space": action_space,
             "metadata": env_class.metadata,
             "render_mode": None,
             "spec": gym.spec(env_id),
+            "core_spec": spec,
         }
         self._attributes: list[dict[str, Any]] = [{} for _ in range(num_envs)]
         self.env_id = env_id

@@ -24,7 +24,7 @@ from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
 from quadgym import _core
-from quadgym.envs import HoverEnv, PaperArcEnv, QuadgymEnv, RobustEnv, TrackEnv, resolve, spaces
+from quadgym.envs import HoverEnv, PaperArcEnv, QuadgymEnv, RobustEnv, TrackEnv, make_spec, spaces
 from quadgym.errors import ActionError, ConfigError, NotPicklableError
 from quadgym.wrappers import rate, ws_address
 
@@ -50,15 +50,15 @@ def _thread_count(threads: Any) -> int | None:
 
 def batch_config(
     env_class: type[QuadgymEnv], max_episode_steps: int | None, kwargs: dict[str, Any]
-) -> tuple[str, gym.spaces.Box, gym.spaces.Box]:
-    """(Rust ``EnvConfig`` JSON, single observation space, single action space) of ``env_class``'s preset with
+) -> tuple[_core.EnvSpec, gym.spaces.Box, gym.spaces.Box]:
+    """(resolved ``_core.EnvSpec``, single observation space, single action space) of ``env_class``'s preset with
     ``kwargs``; ``max_episode_steps`` (gymnasium's vector entry point passes it) sets the episode length in control
     steps. No env is built for it: Rust resolves the options and reports the spaces' sizes."""
     given = dict(kwargs)
     if max_episode_steps is not None:
         given["max_episode_steps"] = max_episode_steps
-    _, config_json = resolve(env_class._preset, given)
-    return (config_json, *spaces(config_json))
+    spec = make_spec(env_class._preset, given)
+    return (spec, *spaces(spec))
 
 
 def not_picklable(env: object, num_envs: int, rebuild: str) -> NotPicklableError:
@@ -102,14 +102,14 @@ class QuadgymVectorEnv(gym.vector.VectorEnv[NDArray[np.float32], NDArray[np.floa
     ) -> None:
         if not isinstance(num_envs, int) or num_envs < 1:
             raise ConfigError(f"invalid num_envs={num_envs!r}; expected a positive integer")
-        config_json, self.single_observation_space, self.single_action_space = batch_config(
+        self.core_spec, self.single_observation_space, self.single_action_space = batch_config(
             self.env_class, max_episode_steps, kwargs
         )
         self.num_envs = num_envs
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
         self.render_mode = None
-        self._internal = _core.QuadVecEnv(config_json, num_envs, _thread_count(threads), _same_step)
+        self._internal = _core.QuadVecEnv(self.core_spec, num_envs, _thread_count(threads), _same_step)
         self._action_shape = (num_envs, *self.single_action_space.shape)
         self._no_reasons = np.full(num_envs, "", dtype=object)
         # The envs whose episode ended on the last step: NEXT_STEP autoreset resets them on the next one.

@@ -1,0 +1,1033 @@
+"""``quadgym-compare``: train RL agents on ``quadgym/Track-v0`` and compare them with the experts.
+
+Trains PPO and/or SAC through :class:`quadgym.sb3.QuadgymVecEnv` (``--backend sb3``, the default), PPO with the
+fast backend on a large native batch (``--backend fast``: skrl, :mod:`quadgym.train.fast`), or PPO and/or SAC with Ray
+RLlib on native batches in ``--env-runners`` EnvRunners (``--backend rllib``: :mod:`quadgym.train.rllib`, locally or on
+the cluster at ``--address``), then evaluates every trained policy and the four experts on the same episodes:
+
+- ``heldout``: seeded references of ``quadgym/Track-v0`` (random smooth paths, Dryden wind, plant mass and drag
+  drawn per episode) with seeds ``10_000 + i``, never used in training (training seeds start at ``--seed``);
+- ``paper-a`` and ``paper-b``: the paper's scenarios. The expert rows are the benchmark's own
+  (``quadgym._core.benchmark_metrics``, the code behind ``quadgym-bench``); the policies fly
+  ``quadgym/PaperArc-v0`` and their metrics come from the same Rust implementation
+  (``quadgym._core.episode_metrics``).
+
+On the held-out set the experts act through the env (``expert_action``) in ``thrust_accel`` mode, so their
+angular commands are clipped at the action scale (±20 rad/s²). In ``--mode residual`` the rows
+``af-pd-smc (residual, a=0)`` are AF-PD-SMC exactly as the residual policy's base flies it: the same env,
+control rate (100 Hz) and seeds, with a zero correction; on the paper sets they differ from the benchmark's
+``af-pd-smc`` rows, which control at 1 kHz.
+
+Outputs under ``--out``: ``results.csv`` / ``results.json`` (one row per method and set, means over episodes),
+``episodes.csv`` (one row per episode), ``table.txt`` (printed too), ``curves/<method>.csv`` (timesteps, episode
+return, length, wall seconds; rllib: one row per training iteration), ``models/<method>.zip`` (fast backend:
+``.pt``; rllib: an RLlib checkpoint folder), TensorBoard logs in ``tb/``
+when ``tensorboard`` is installed, and PNGs in ``plots/`` (learning curves; tracking error over time per method,
+per set).
+
+    quadgym-compare --algos ppo sac --steps 100000 --n-envs 8 --seed 0 --out runs/compare
+    quadgym-compare --backend fast --steps 2000000 --out runs/compare-fast
+    quadgym-compare --backend rllib --algos ppo --env-runners 2 --envs-per-runner 64 --out runs/compare-rllib
+
+``--env robust`` (stable-baselines3 only) trains on ``quadgym/Robust-v0`` instead (rotor speeds; vehicles from the
+Crazyflie to the paper's, perturbed; delays 0-3 steps; sensor noise; Dryden wind) and evaluates every policy and
+the experts, in the same env and action mode (the experts through ``expert_action``: rotor speeds computed for the
+vehicle as designed, from the delayed, noisy observation), on three sets of seeds ``10_000 + i``:
+
+- ``heldout``: ``Robust-v0`` as trained, on seeds never used in training;
+- ``crazyflie`` and ``paper-vehicle``: the fixed Crazyflie 2.0 and paper presets (no vehicle draw and no
+  perturbation; motor time constant 0.02 s), with the same delays, sensor model and wind.
+
+    quadgym-compare --env robust --algos ppo --steps 300000 --out runs/compare-robust
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from numpy.typing import NDArray
+
+from quadgym import _core
+from quadgym.errors import ConfigError, positive_int
+
+__all__ = ["EXPERTS", "METRICS", "Comparison", "main", "run"]
+
+EXPERTS = ("smc", "a-pd-smc", "af-pd-smc", "pid")
+ALGOS = ("ppo", "sac")
+#: Training backends: stable-baselines3 (the default, ``quadgym[sb3]``), the fast one (skrl, ``quadgym[fast]``) or
+#: Ray RLlib (``quadgym[rllib]``, on a local or remote Ray cluster).
+BACKENDS = ("sb3", "fast", "rllib")
+#: The algorithms each backend trains.
+BACKEND_ALGOS = {"sb3": ALGOS, "fast": ("ppo",), "rllib": ALGOS}
+FAST_ALGOS = BACKEND_ALGOS["fast"]
+#: Default batch sizes per backend (rllib: envs per EnvRunner).
+DEFAULT_N_ENVS = {"sb3": 8, "fast": 256, "rllib": 64}
+#: Default env steps per backend: the smallest budgets at which PPO flies every held-out reference in the docs'
+#: comparison tables (about 70 s, 13 s and 2 min of training on the 2-core reference machine).
+DEFAULT_STEPS = {"sb3": 500_000, "fast": 1_000_000, "rllib": 500_000}
+HELDOUT_SEED = 10_000
+#: The training tasks of ``--env``: the registered id, and the evaluation sets (name → env keyword arguments).
+TASKS = ("track", "robust")
+#: ``--env robust``'s fixed vehicles: the preset, with no vehicle draw and no perturbation of it.
+ROBUST_FIXED: dict[str, Any] = {
+    "vehicle_blend": None,
+    "inertia_scale_range": None,
+    "thrust_factor_scale_range": None,
+    "torque_factor_scale_range": None,
+    "drag_scale_range": None,
+    "motor_time_constant_range_secs": None,
+    "motor_time_constant_secs": 0.02,
+}
+ROBUST_SETS: dict[str, dict[str, Any]] = {
+    "heldout": {},
+    "crazyflie": {"params": "crazyflie", **ROBUST_FIXED},
+    "paper-vehicle": {"params": "paper", **ROBUST_FIXED},
+}
+#: A successful episode ran to its end without a termination and stayed within this distance of the reference.
+SUCCESS_MAX_ERROR_M = 0.5
+#: docs/paper.md §4 metrics are taken from 5 s on; an episode that ended earlier has none (NaN), only its length,
+#: return and success.
+METRIC_WINDOW_START_SECS = 5.0
+#: The table's columns: docs/paper.md §4 metrics (flattened), episode return and success.
+METRICS = (
+    "rmse_x_m",
+    "rmse_y_m",
+    "rmse_z_m",
+    "iae_x_m_s",
+    "iae_y_m_s",
+    "iae_z_m_s",
+    "itae_x_m_s2",
+    "itae_y_m_s2",
+    "itae_z_m_s2",
+    "max_error_m",
+    "yaw_settling_secs",
+    "yaw_overshoot_pct",
+    "peak_error_m",
+    "residual_error_m",
+    "tv_u3",
+    "tv_u4",
+    "tv_u5",
+    "tv_u6",
+    "thrust_effort_n2_s",
+    "angular_effort",
+    "flown_secs",
+    "return",
+    "success",
+)
+
+
+@dataclass
+class Episode:
+    """One evaluated episode."""
+
+    method: str
+    set: str
+    seed: int
+    metrics: dict[str, float]
+    time_secs: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
+    error_m: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
+
+
+def _flatten(m: dict[str, Any], ret: float, terminated: bool, flown_secs: float = float("nan")) -> dict[str, float]:
+    def num(v: Any) -> float:
+        return float("nan") if v is None else float(v)
+
+    out: dict[str, float] = {}
+    for i, axis in enumerate("xyz"):
+        out[f"rmse_{axis}_m"] = num(m["rmse_m"][i])
+        out[f"iae_{axis}_m_s"] = num(m["iae_m_s"][i])
+        out[f"itae_{axis}_m_s2"] = num(m["itae_m_s2"][i])
+    out["max_error_m"] = num(m["max_error_m"])
+    out["yaw_settling_secs"] = num(m["yaw_settling_secs"])
+    out["yaw_overshoot_pct"] = num(m["yaw_overshoot_pct"])
+    dist = m["disturbances"]
+    out["peak_error_m"] = float(np.mean([d["peak_error_m"] for d in dist])) if dist else float("nan")
+    out["residual_error_m"] = float(np.mean([d["residual_error_m"] for d in dist])) if dist else float("nan")
+    for i in range(4):
+        out[f"tv_u{i + 3}"] = num(m["tv_inputs"][i])
+    out["thrust_effort_n2_s"] = num(m["thrust_effort_n2_s"])
+    out["angular_effort"] = num(m["angular_effort"])
+    out["flown_secs"] = flown_secs
+    out["return"] = ret
+    out["success"] = float(not terminated and out["max_error_m"] < SUCCESS_MAX_ERROR_M)
+    return out
+
+
+def rollout(env: gym.Env, act: Callable[[NDArray[np.float32]], Any], seed: int) -> tuple[dict[str, Any], float, bool]:
+    """Runs one episode of ``env`` (reset with ``seed``) under ``act``; returns (metrics, return, terminated).
+
+    Row k holds the state and reference before action k and the plant input applied during step k; the metrics
+    are computed by the benchmark's Rust code.
+    """
+    base = env.unwrapped
+    obs, _ = env.reset(seed=seed)
+    times, states, refs, inputs = [], [], [], []
+    ret, terminated, truncated = 0.0, False, False
+    while not (terminated or truncated):
+        times.append(base.time)
+        states.append(base.state)
+        refs.append(base.reference)
+        obs, reward, terminated, truncated, _ = env.step(act(obs))
+        inputs.append(base.last_input)
+        ret += float(reward)
+    config = json.loads(base._internal.config_json())
+    scenario = config["scenario"]
+    control_dt = scenario["physics_dt_secs"] * scenario["control_decimation"]
+    metrics = _core.episode_metrics(
+        json.dumps(scenario), np.asarray(times), np.asarray(states), np.asarray(refs), np.asarray(inputs), control_dt
+    )
+    metrics["_time"] = np.asarray(times)
+    metrics["_dt"] = control_dt
+    metrics["_error"] = np.linalg.norm(np.asarray(refs)[:, :3] - np.asarray(states)[:, :3], axis=1)
+    return metrics, ret, terminated
+
+
+def _episode(method: str, set_name: str, seed: int, result: tuple[dict[str, Any], float, bool]) -> Episode:
+    m, ret, terminated = result
+    flown = float(m["_time"][-1] + m["_dt"]) if len(m["_time"]) else 0.0
+    row = _flatten(m, ret, terminated, flown)
+    if flown <= METRIC_WINDOW_START_SECS:
+        row.update(dict.fromkeys(METRICS[: METRICS.index("flown_secs")], float("nan")))
+    return Episode(method, set_name, seed, row, m["_time"], m["_error"])
+
+
+def benchmark_row(scenario: str, expert: str, gain_spread: float, seed: int = 0) -> dict[str, float]:
+    """The benchmark's metrics for an expert on a paper scenario (``quadgym-bench``'s own code), flattened."""
+    # As `quadgym-bench --gain-spread`: the spread applies to the PD-SMC family only.
+    config: dict[str, Any] = {"type": expert}
+    if expert in ("a-pd-smc", "af-pd-smc"):
+        config["gain_spread"] = gain_spread
+    letter = scenario.removeprefix("paper-")
+    duration = gym.make("quadgym/PaperArc-v0", scenario=letter).unwrapped.core_spec.episode_secs
+    m = _core.benchmark_metrics(scenario, json.dumps(config), seed)
+    return _flatten(m, float("nan"), False, float(duration))
+
+
+class _Progress:
+    """A one-line progress bar on stderr, plus the learning curve (SB3: from VecMonitor's episode infos)."""
+
+    def __init__(self, name: str, total: int) -> None:
+        self.name, self.total = name, total
+        self.curve: list[tuple[int, float, int, float]] = []
+        self.start = time.perf_counter()
+        self.last_shown = -1
+
+    def sb3_callback(self) -> Any:
+        """The stable-baselines3 callback that feeds this bar."""
+        from stable_baselines3.common.callbacks import BaseCallback
+
+        progress = self
+
+        class Callback(BaseCallback):
+            def _on_step(self) -> bool:
+                for info in self.locals.get("infos", []):
+                    ep = info.get("episode")
+                    if ep is not None:
+                        progress.curve.append(
+                            (self.num_timesteps, float(ep["r"]), int(ep["l"]), time.perf_counter() - progress.start)
+                        )
+                progress.show(self.num_timesteps)
+                return True
+
+        return Callback()
+
+    def show(self, done: int, final: bool = False) -> None:
+        """Redraws the bar in place on a terminal; elsewhere (logs, CI) prints a line every 10 %."""
+        tty = sys.stderr.isatty()
+        pct = min(100, int(100 * done / max(self.total, 1)))
+        step = 1 if tty else 10
+        if not final and (pct // step == self.last_shown // step if self.last_shown >= 0 else pct > 0 and not tty):
+            return
+        if final and not tty and self.last_shown == 100:
+            return
+        self.last_shown = pct
+        bar = "#" * (pct // 4) + "." * (25 - pct // 4)
+        mean = np.mean([c[1] for c in self.curve[-20:]]) if self.curve else float("nan")
+        print(
+            f"{self.name:>14} [{bar}] {pct:3d}% {done}/{self.total} steps, {time.perf_counter() - self.start:6.1f} s,"
+            f" mean return (last 20 episodes) {mean:8.2f}",
+            end="\n" if final or not tty else "\r",
+            file=sys.stderr,
+            flush=True,
+        )
+
+
+def _bc_pretrain(model: Any, demos: dict[str, np.ndarray], epochs: int, seed: int) -> float:
+    """Behaviour cloning: fits the policy's deterministic action to the expert's (MSE); returns the last loss."""
+    import torch
+
+    torch.manual_seed(seed)
+    obs = torch.as_tensor(demos["observations"], dtype=torch.float32)
+    act = torch.as_tensor(demos["actions"], dtype=torch.float32)
+    policy = model.policy
+    params = list(policy.actor.parameters()) if hasattr(policy, "actor") else list(policy.parameters())
+    optimizer = torch.optim.Adam(params, lr=1e-3)
+    rng = np.random.default_rng(seed)
+    loss_value = float("nan")
+    for _ in range(epochs):
+        order = rng.permutation(len(obs))
+        for start in range(0, len(obs), 256):
+            idx = torch.as_tensor(order[start : start + 256])
+            if hasattr(policy, "actor"):  # SAC: the squashed mean action
+                pred = policy.actor(obs[idx], deterministic=True)
+            else:  # PPO: the Gaussian's mean
+                pred = policy.get_distribution(obs[idx]).get_actions(deterministic=True)
+            loss = torch.nn.functional.mse_loss(pred, act[idx])
+            optimizer.zero_grad()
+            loss.backward()
+            optimizer.step()
+            loss_value = float(loss.detach())
+    return loss_value
+
+
+@dataclass
+class Trained:
+    """A trained policy and how it was made."""
+
+    name: str
+    algo: str
+    env_kwargs: dict[str, Any]
+    model: Any
+    curve: list[tuple[int, float, int, float]]
+    wall_secs: float
+    bc_loss: float | None = None
+
+
+def train(
+    algo: str,
+    steps: int,
+    n_envs: int,
+    seed: int,
+    env_kwargs: dict[str, Any],
+    out: Path,
+    warm_start: bool = False,
+    bc_steps: int = 20_000,
+    name: str | None = None,
+    env_id: str = "quadgym/Track-v0",
+) -> Trained:
+    """Trains ``algo`` ("ppo" or "sac") on ``env_id`` for ``steps`` env steps; saves the model."""
+    try:
+        from stable_baselines3 import PPO, SAC
+        from stable_baselines3.common.vec_env import VecMonitor
+    except ImportError as e:  # pragma: no cover - depends on the environment
+        raise ConfigError("quadgym-compare needs stable-baselines3: pip install 'quadgym[sb3]'") from e
+    from quadgym.sb3 import QuadgymVecEnv
+
+    name = name or (algo + ("+bc" if warm_start else ""))
+    venv = VecMonitor(QuadgymVecEnv(env_id, num_envs=n_envs, seed=seed, **env_kwargs))
+    tb: str | None = None
+    try:
+        import tensorboard  # noqa: F401
+
+        tb = str(out / "tb")
+    except ImportError:
+        pass
+    common: dict[str, Any] = {"seed": seed, "device": "cpu", "verbose": 0, "tensorboard_log": tb}
+    if algo == "ppo":
+        model = PPO("MlpPolicy", venv, n_steps=max(16, 1024 // n_envs), batch_size=256, **common)
+    elif algo == "sac":
+        model = SAC("MlpPolicy", venv, learning_starts=min(1000, steps // 4), **common)
+    else:
+        raise ConfigError(f"unknown algorithm {algo!r}; allowed: {', '.join(map(repr, ALGOS))}")
+    start = time.perf_counter()
+    bc_loss = None
+    if warm_start:
+        from quadgym import collect_demonstrations
+
+        demos = collect_demonstrations(env_id, bc_steps, expert="af-pd-smc", seed=seed, **env_kwargs)
+        bc_loss = _bc_pretrain(model, demos, epochs=5, seed=seed)
+    progress = _Progress(name, steps)
+    (out / "models").mkdir(parents=True, exist_ok=True)
+    try:
+        model.learn(total_timesteps=steps, callback=progress.sb3_callback(), tb_log_name=name)
+    except KeyboardInterrupt:
+        # What was learnt so far is kept, under a name that says it is unfinished.
+        model.save(out / "models" / f"{name}-interrupted.zip")
+        venv.close()
+        raise
+    progress.show(steps, final=True)
+    wall = time.perf_counter() - start
+    model.save(out / "models" / f"{name}.zip")
+    venv.close()
+    return Trained(name, algo, env_kwargs, model, progress.curve, wall, bc_loss)
+
+
+def train_fast(steps: int, n_envs: int, seed: int, env_kwargs: dict[str, Any], out: Path, name: str) -> Trained:
+    """Trains PPO with the fast backend (:mod:`quadgym.train.fast`, skrl) on ``quadgym/Track-v0``; saves a
+    checkpoint."""
+    from quadgym.train.fast import train_ppo
+
+    progress = _Progress(name, steps)
+
+    def show(done: int, curve: list[tuple[int, float, int, float]]) -> None:
+        progress.curve = curve
+        progress.show(done)
+
+    fast = train_ppo(
+        "quadgym/Track-v0",
+        steps,
+        n_envs,
+        seed,
+        env_kwargs,
+        checkpoint=out / "models" / f"{name}.pt",
+        on_progress=show,
+    )
+    progress.show(steps, final=True)
+    return Trained(name, "ppo", env_kwargs, fast, fast.curve, fast.wall_secs)
+
+
+def train_rllib(
+    algo: str,
+    steps: int,
+    env_runners: int,
+    envs_per_runner: int,
+    seed: int,
+    env_kwargs: dict[str, Any],
+    out: Path,
+    name: str,
+    address: str | None = None,
+) -> Trained:
+    """Trains ``algo`` with Ray RLlib (:mod:`quadgym.train.rllib`) on ``quadgym/Track-v0``; saves a checkpoint folder.
+
+    Joins the Ray cluster at ``address`` (``auto``, ``ray://host:port`` or ``host:port``) or, without one, starts
+    a local Ray instance for the run (and shuts it down afterwards). The learning curve holds one row per
+    training iteration: the runners' mean episode return and length over their recent episodes.
+    """
+    from quadgym.train import rllib
+
+    r = rllib._ray()
+    rllib.check_address(address)
+    config = rllib.algorithm_config(
+        algo,
+        "quadgym/Track-v0",
+        env_runners=env_runners,
+        envs_per_runner=envs_per_runner,
+        seed=seed,
+        env_kwargs=env_kwargs,
+    )
+    own_ray = not r.ray.is_initialized()
+    if own_ray:
+        r.ray.init(address=address, include_dashboard=False, log_to_driver=False)
+    try:
+        cpus = r.ray.cluster_resources().get("CPU", 0.0)
+        if env_runners > cpus:
+            raise ConfigError(f"--env-runners {env_runners} needs {env_runners} CPUs; the Ray cluster has {cpus:g}")
+        algorithm = config.build_algo()
+        progress = _Progress(name, steps)
+        done = 0
+        while done < steps:
+            result = algorithm.train()
+            runners = result.get("env_runners", {})
+            done = int(runners.get("num_env_steps_sampled_lifetime", done))
+            mean = runners.get("episode_return_mean")
+            if mean is not None and np.isfinite(mean):
+                length = int(runners.get("episode_len_mean", 0))
+                progress.curve.append((done, float(mean), length, time.perf_counter() - progress.start))
+            progress.show(min(done, steps))
+        progress.show(steps, final=True)
+        wall = time.perf_counter() - progress.start
+        (out / "models").mkdir(parents=True, exist_ok=True)
+        algorithm.save_to_path(str((out / "models" / name).resolve()))
+        policy = rllib.RllibPolicy(algorithm.get_module())
+        algorithm.stop()
+    finally:
+        if own_ray:
+            r.ray.shutdown()
+    return Trained(name, algo, env_kwargs, policy, progress.curve, wall)
+
+
+def tune_sweep(
+    trials: int,
+    steps: int,
+    env_runners: int,
+    envs_per_runner: int,
+    seed: int,
+    mode: str,
+    out: str | Path,
+    address: str | None = None,
+) -> list[dict[str, Any]]:
+    """``quadgym-compare --backend rllib --tune K``: :func:`quadgym.train.rllib.sweep` on ``Track-v0`` on the cluster at
+    ``address`` (None: a local Ray instance for the run); prints the trials, best first, and writes ``tune.csv``."""
+    from quadgym.train import rllib
+
+    r = rllib._ray()
+    if mode not in ("direct", "residual"):
+        raise ConfigError(f"invalid mode={mode!r}; allowed values: 'direct', 'residual'")
+    rllib.check_address(address)
+    own_ray = not r.ray.is_initialized()
+    if own_ray:
+        r.ray.init(address=address, include_dashboard=False, log_to_driver=False)
+    try:
+        env_kwargs = {"action_mode": "residual" if mode == "residual" else "thrust_accel"}
+        rows = rllib.sweep(
+            trials,
+            steps,
+            out,
+            env_runners=env_runners,
+            envs_per_runner=envs_per_runner,
+            seed=seed,
+            env_kwargs=env_kwargs,
+        )
+    finally:
+        if own_ray:
+            r.ray.shutdown()
+    print(f"{'lr':>10} {'epochs':>6} {'iterations':>10} {'env steps':>10} {'return':>10}")
+    for row in rows:
+        print(
+            f"{row['lr']:10.2e} {row['num_epochs']:6d} {row['iterations']:10d} {row['env_steps']:10.0f}"
+            f" {row['episode_return_mean']:10.2f}"
+        )
+    print(f"wrote {Path(out) / 'tune.csv'}", file=sys.stderr)
+    return rows
+
+
+def evaluate_robust(
+    trained: Sequence[Trained], eval_refs: int, gain_spread: float = 0.02, into: list[Episode] | None = None
+) -> list[Episode]:
+    """``--env robust``: the policies and the experts on :data:`ROBUST_SETS`, each in ``quadgym/Robust-v0``.
+
+    The episodes are appended to ``into`` (a new list by default) as they are flown, and returned."""
+    seeds = [HELDOUT_SEED + i for i in range(eval_refs)]
+    episodes: list[Episode] = [] if into is None else into
+    for set_name, kwargs in ROBUST_SETS.items():
+        for t in trained:
+            policy = t.model
+            with gym.make("quadgym/Robust-v0", **{**t.env_kwargs, **kwargs}) as env:
+                for s in seeds:
+                    act = lambda o, p=policy: p.predict(o, deterministic=True)[0]  # noqa: E731
+                    episodes.append(_episode(t.name, set_name, s, rollout(env, act, s)))
+        for expert in EXPERTS:
+            with gym.make("quadgym/Robust-v0", gain_spread=gain_spread, **kwargs) as env:
+                base = env.unwrapped
+                for s in seeds:
+                    result = rollout(env, lambda _o, e=expert, b=base: b.expert_action(e), s)
+                    episodes.append(_episode(expert, set_name, s, result))
+    return episodes
+
+
+def evaluate(
+    trained: Sequence[Trained],
+    eval_refs: int,
+    mode: str,
+    gain_spread: float = 0.02,
+    paper: bool = True,
+    record: dict[str, str] | None = None,
+    into: list[Episode] | None = None,
+) -> list[Episode]:
+    """Evaluates the policies and the experts on the held-out references and the paper scenarios.
+
+    With ``record`` (``{"rrd": path, "mcap": path}``) every env-evaluated episode is recorded, one file per method
+    and set (``eval.mcap`` → ``eval-<method>-<set>.mcap``). The episodes are appended to ``into`` (a new list by
+    default) as they are flown, and returned.
+    """
+    from quadgym.wrappers import RecordEpisode
+
+    seeds = [HELDOUT_SEED + i for i in range(eval_refs)]
+    episodes: list[Episode] = [] if into is None else into
+
+    def make(env_id: str, method: str, set_name: str, **kwargs: Any) -> gym.Env:
+        env = gym.make(env_id, **kwargs)
+        if record:
+            slug = "".join(c if c.isalnum() or c in "-+" else "_" for c in f"{method}-{set_name}")
+            paths = {k: str(Path(v).with_name(f"{Path(v).stem}-{slug}{Path(v).suffix}")) for k, v in record.items()}
+            env = RecordEpisode(env, label=method, **paths)
+        return env
+
+    def fly(method: str, set_name: str, env: gym.Env, act: Callable[[Any], Any], seed: int) -> None:
+        episodes.append(_episode(method, set_name, seed, rollout(env, act, seed)))
+
+    for t in trained:
+        policy = t.model
+
+        def act(o: Any, p: Any = policy) -> Any:
+            return p.predict(o, deterministic=True)[0]
+
+        with make("quadgym/Track-v0", t.name, "heldout", **t.env_kwargs) as env:
+            for s in seeds:
+                fly(t.name, "heldout", env, act, s)
+        if paper:
+            for letter in "ab":
+                with make("quadgym/PaperArc-v0", t.name, f"paper-{letter}", scenario=letter, **t.env_kwargs) as env:
+                    fly(t.name, f"paper-{letter}", env, act, 0)
+    for expert in EXPERTS:
+        with make("quadgym/Track-v0", expert, "heldout", action_mode="thrust_accel", gain_spread=gain_spread) as env:
+            base = env.unwrapped
+            for s in seeds:
+                fly(expert, "heldout", env, lambda _o, e=expert, b=base: b.expert_action(e), s)
+        if paper:
+            for letter in "ab":
+                episodes.append(
+                    Episode(expert, f"paper-{letter}", 0, benchmark_row(f"paper-{letter}", expert, gain_spread))
+                )
+    if mode == "residual":
+        # The residual policies' own baseline: AF-PD-SMC inside the same env (100 Hz control), zero correction.
+        name = "af-pd-smc (residual, a=0)"
+        with make("quadgym/Track-v0", name, "heldout", action_mode="residual", gain_spread=gain_spread) as env:
+            zero = np.zeros(env.action_space.shape, dtype=np.float32)
+            for s in seeds:
+                fly(name, "heldout", env, lambda _o: zero, s)
+        if paper:
+            for letter in "ab":
+                kwargs = {"scenario": letter, "action_mode": "residual", "gain_spread": gain_spread}
+                with make("quadgym/PaperArc-v0", name, f"paper-{letter}", **kwargs) as env:
+                    fly(name, f"paper-{letter}", env, lambda _o: zero, 0)
+    return episodes
+
+
+def summarise(episodes: Sequence[Episode]) -> list[dict[str, Any]]:
+    """One row per (method, set): the mean of each metric over the set's episodes (NaN-aware), and the count."""
+    keys: dict[tuple[str, str], list[Episode]] = {}
+    for e in episodes:
+        keys.setdefault((e.method, e.set), []).append(e)
+    rows = []
+    for (method, set_name), eps in keys.items():
+        row: dict[str, Any] = {"method": method, "set": set_name, "episodes": len(eps)}
+        for k in METRICS:
+            values = [e.metrics[k] for e in eps if not math.isnan(e.metrics[k])]
+            row[k] = float(np.mean(values)) if values else float("nan")
+        rows.append(row)
+    return rows
+
+
+def _table(rows: Sequence[dict[str, Any]]) -> str:
+    cols = (
+        "rmse_x_m",
+        "rmse_y_m",
+        "rmse_z_m",
+        "max_error_m",
+        "tv_u4",
+        "angular_effort",
+        "flown_secs",
+        "return",
+        "success",
+    )
+    w = max([8, *(len(r["set"]) for r in rows)])
+    head = f"{'method':<28} {'set':<{w}} {'n':>3} " + " ".join(f"{c:>14}" for c in cols)
+    lines = [head, "-" * len(head)]
+    for r in rows:
+        vals = " ".join(f"{r[c]:>14.4g}" for c in cols)
+        lines.append(f"{r['method']:<28} {r['set']:<{w}} {r['episodes']:>3} {vals}")
+    return "\n".join(lines)
+
+
+def _plots(out: Path, trained: Sequence[Trained], episodes: Sequence[Episode]) -> list[Path]:
+    plots = out / "plots"
+    plots.mkdir(parents=True, exist_ok=True)
+    written = []
+    if trained:
+        series = []
+        for t in trained:
+            if t.curve:
+                x = np.array([c[0] for c in t.curve], dtype=float)
+                y = np.array([c[1] for c in t.curve], dtype=float)
+                k = max(1, min(20, len(y) // 5))
+                smooth = np.convolve(y, np.ones(k) / k, mode="valid")
+                series.append((t.name, x[k - 1 :], smooth))
+        if series:
+            path = plots / "learning_curves.png"
+            _core.plot_lines(str(path), "learning curves (episode return, moving mean)", "env steps", "return", series)
+            written.append(path)
+    for set_name in sorted({e.set for e in episodes}):
+        series = [(e.method, e.time_secs, e.error_m) for e in episodes if e.set == set_name and len(e.time_secs)]
+        seen: set[str] = set()
+        first = []
+        for s in series:
+            if s[0] not in seen:
+                seen.add(s[0])
+                first.append(s)
+        if first:
+            path = plots / f"tracking_error_{set_name}.png"
+            _core.plot_lines(str(path), f"tracking error |r - p|, {set_name} (first episode)", "t [s]", "m", first)
+            written.append(path)
+    return written
+
+
+def _write(
+    out: Path,
+    rows: Sequence[dict[str, Any]],
+    episodes: Sequence[Episode],
+    trained: Sequence[Trained],
+    meta: dict[str, Any],
+) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    with (out / "results.csv").open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=["method", "set", "episodes", *METRICS])
+        w.writeheader()
+        w.writerows(rows)
+    with (out / "episodes.csv").open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=["method", "set", "seed", *METRICS])
+        w.writeheader()
+        for e in episodes:
+            w.writerow({"method": e.method, "set": e.set, "seed": e.seed, **e.metrics})
+    (out / "curves").mkdir(exist_ok=True)
+    for t in trained:
+        with (out / "curves" / f"{t.name}.csv").open("w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(["timesteps", "episode_return", "episode_length", "wall_secs"])
+            w.writerows(t.curve)
+
+    def clean(v: Any) -> Any:
+        return None if isinstance(v, float) and math.isnan(v) else v
+
+    doc = {
+        **meta,
+        "training": [
+            {"method": t.name, "algo": t.algo, "env": t.env_kwargs, "wall_secs": t.wall_secs, "bc_loss": t.bc_loss}
+            for t in trained
+        ],
+        "results": [{k: clean(v) for k, v in r.items()} for r in rows],
+    }
+    (out / "results.json").write_text(json.dumps(doc, indent=2))
+
+
+@dataclass
+class Comparison:
+    """What :func:`run` produced: the summary rows, the trained policies and every evaluated episode."""
+
+    rows: list[dict[str, Any]]
+    trained: list[Trained]
+    episodes: list[Episode]
+    table: str
+
+
+class Interrupted(KeyboardInterrupt):
+    """Ctrl-C during :func:`run`, after it wrote what it had: ``summary`` says what and where."""
+
+    def __init__(self, summary: str) -> None:
+        super().__init__(summary)
+        self.summary = summary
+
+
+def _writable(out: Path) -> None:
+    """A ConfigError naming ``out`` unless a file can be created in it (checked before any training)."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / ".quadgym-compare-write-check"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as e:
+        raise ConfigError(f"--out {str(out)!r} is not a writable folder: {e.strerror or e}") from e
+
+
+def run(
+    algos: Sequence[str] = ("ppo",),
+    steps: int | None = None,
+    n_envs: int = 8,
+    seed: int = 0,
+    mode: str = "direct",
+    warm_start: str = "none",
+    bc_steps: int = 20_000,
+    eval_refs: int = 5,
+    out: str | Path = "runs/compare",
+    rrd: str | None = None,
+    mcap: str | None = None,
+    plots: bool = True,
+    paper: bool = True,
+    backend: str = "sb3",
+    env_runners: int = 1,
+    address: str | None = None,
+    task: str = "track",
+) -> Comparison:
+    """Trains, evaluates and writes everything (see the module docstring).
+
+    ``steps`` defaults to the backend's :data:`DEFAULT_STEPS`. For ``backend="rllib"``, ``n_envs`` is the number of
+    envs per EnvRunner, ``env_runners`` the number of EnvRunners and ``address`` the Ray cluster to join (None: a
+    local one for the run).
+
+    On Ctrl-C it stops, writes the rows of the episodes evaluated so far (``results.json`` says
+    ``"interrupted": true``; models already trained stay in ``models/``, an SB3 model cut short is saved as
+    ``<name>-interrupted.zip``) and raises :class:`Interrupted`.
+    """
+    if steps is None:
+        steps = DEFAULT_STEPS.get(backend, DEFAULT_STEPS["sb3"])
+    if task not in TASKS:
+        raise ConfigError(f"invalid env={task!r}; allowed values: {', '.join(map(repr, TASKS))}")
+    if task == "robust" and (backend != "sb3" or warm_start != "none" or mode != "direct"):
+        raise ConfigError(
+            "--env robust trains with stable-baselines3 in direct mode (rotor speeds), without --warm-start"
+        )
+    if backend not in BACKENDS:
+        raise ConfigError(f"invalid backend={backend!r}; allowed values: {', '.join(map(repr, BACKENDS))}")
+    for a in algos:
+        allowed = BACKEND_ALGOS[backend]
+        if a not in allowed:
+            raise ConfigError(
+                f"unknown algorithm {a!r} for backend {backend!r}; allowed: {', '.join(map(repr, allowed))}"
+            )
+    if backend != "sb3" and warm_start != "none":
+        raise ConfigError(f"--warm-start bc is a stable-baselines3 option; the {backend} backend starts cold")
+    positive_int("env_runners", env_runners)
+    if mode not in ("direct", "residual"):
+        raise ConfigError(f"invalid mode={mode!r}; allowed values: 'direct', 'residual'")
+    if warm_start not in ("none", "bc"):
+        raise ConfigError(f"invalid warm_start={warm_start!r}; allowed values: 'none', 'bc'")
+    for key, value in (("steps", steps), ("n_envs", n_envs), ("eval_refs", eval_refs), ("bc_steps", bc_steps)):
+        positive_int(key, value)
+    out = Path(out)
+    _writable(out)
+    env_kwargs: dict[str, Any] = (
+        {} if task == "robust" else {"action_mode": "residual" if mode == "residual" else "thrust_accel"}
+    )
+    env_id = "quadgym/Robust-v0" if task == "robust" else "quadgym/Track-v0"
+    started = time.perf_counter()
+    trained: list[Trained] = []
+    episodes: list[Episode] = []
+    meta = {
+        "command": " ".join(sys.argv) if sys.argv else "",
+        "backend": backend,
+        "env": env_id,
+        "algos": list(algos),
+        "steps": steps,
+        "n_envs": n_envs,
+        **({"env_runners": env_runners, "address": address} if backend == "rllib" else {}),
+        "seed": seed,
+        "mode": mode,
+        "warm_start": warm_start,
+        "bc_steps": bc_steps if warm_start == "bc" else 0,
+        "eval_refs": eval_refs,
+        "heldout_seeds": [HELDOUT_SEED + i for i in range(eval_refs)],
+    }
+    stage = {"now": "training"}
+    try:
+        _train_and_evaluate(
+            trained, episodes, stage, algos, steps, n_envs, seed, mode, warm_start, bc_steps, eval_refs, out,
+            rrd, mcap, paper, backend, env_runners, address, task, env_kwargs, env_id,
+        )  # fmt: skip
+    except KeyboardInterrupt as e:
+        rows = summarise(episodes)
+        _write(out, rows, episodes, trained, {**meta, "interrupted": True, "wall_secs": time.perf_counter() - started})
+        done = ", ".join(t.name for t in trained) or "none"
+        raise Interrupted(
+            f"interrupted during {stage['now']}; trained: {done}; wrote the {len(rows)} result rows of the "
+            f"{len(episodes)} episodes evaluated so far to {out / 'results.csv'}"
+        ) from e
+    rows = summarise(episodes)
+    meta["wall_secs"] = time.perf_counter() - started
+    _write(out, rows, episodes, trained, meta)
+    table = _table(rows)
+    (out / "table.txt").write_text(table + "\n")
+    print(table)
+    if plots:
+        _plots(out, trained, episodes)
+    print(
+        f"wrote {out} (results.csv, results.json, episodes.csv, table.txt, curves/, models/, plots/)", file=sys.stderr
+    )
+    return Comparison(rows, trained, episodes, table)
+
+
+def _train_and_evaluate(
+    trained: list[Trained],
+    episodes: list[Episode],
+    stage: dict[str, str],
+    algos: Sequence[str],
+    steps: int,
+    n_envs: int,
+    seed: int,
+    mode: str,
+    warm_start: str,
+    bc_steps: int,
+    eval_refs: int,
+    out: Path,
+    rrd: str | None,
+    mcap: str | None,
+    paper: bool,
+    backend: str,
+    env_runners: int,
+    address: str | None,
+    task: str,
+    env_kwargs: dict[str, Any],
+    env_id: str,
+) -> None:
+    """:func:`run`'s work, filling ``trained`` and ``episodes`` as it goes (so that an interruption keeps them)."""
+    for algo in algos:
+        stage["now"] = f"the training of {algo} ({backend})"
+        if backend == "fast":
+            trained.append(train_fast(steps, n_envs, seed, env_kwargs, out, name=f"{algo}-fast-{mode}"))
+            continue
+        if backend == "rllib":
+            name = f"{algo}-rllib-{mode}"
+            trained.append(train_rllib(algo, steps, env_runners, n_envs, seed, env_kwargs, out, name, address))
+            continue
+        name = f"{algo}-robust" if task == "robust" else f"{algo}-{mode}"
+        trained.append(train(algo, steps, n_envs, seed, env_kwargs, out, name=name, env_id=env_id))
+        if warm_start == "bc":
+            trained.append(
+                train(
+                    algo,
+                    steps,
+                    n_envs,
+                    seed,
+                    env_kwargs,
+                    out,
+                    warm_start=True,
+                    bc_steps=bc_steps,
+                    name=f"{algo}-{mode}+bc",
+                )
+            )
+    record = {k: v for k, v in (("rrd", rrd), ("mcap", mcap)) if v is not None}
+    stage["now"] = "the evaluation"
+    if task == "robust":
+        if record:
+            raise ConfigError("--rrd and --mcap record the track evaluation only")
+        evaluate_robust(trained, eval_refs, into=episodes)
+    else:
+        evaluate(trained, eval_refs, mode, paper=paper, record=record or None, into=episodes)
+
+
+_DESCRIPTION = """\
+Train RL agents on quadgym/Track-v0 (or Robust-v0 with --env robust) and compare them with the four experts
+(SMC, A-PD-SMC, AF-PD-SMC, PID) on held-out references and the paper's scenarios A and B. Writes results.csv,
+results.json, episodes.csv, table.txt, curves/, models/ and plots/ under --out."""
+
+_EPILOG = """\
+examples:
+  quadgym-compare --backend fast --out runs/compare-fast        # PPO, 10^6 steps, about 15 s of training
+  quadgym-compare --algos ppo sac --steps 100000 --out runs/compare
+  quadgym-compare --backend rllib --env-runners 2 --out runs/compare-rllib
+
+Defaults train PPO for 500,000 env steps (sb3, rllib) or 1,000,000 (fast): the smallest budgets at which PPO
+flies every held-out reference in the docs' comparison tables; about 70 s (sb3), 15 s (fast) and 2 min (rllib)
+of training on a 2-core machine, plus about a minute of evaluation. Exit status: 0 done, 2 bad input or a
+failed run (one line on stderr; --traceback shows the Python traceback), 130 interrupted (Ctrl-C writes the
+rows evaluated so far)."""
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """The ``quadgym-compare`` console script."""
+    from quadgym import __version__
+
+    p = argparse.ArgumentParser(
+        prog="quadgym-compare",
+        description=_DESCRIPTION,
+        epilog=_EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--version", action="version", version=f"quadgym-compare (quadgym) {__version__}")
+    p.add_argument(
+        "--backend",
+        choices=BACKENDS,
+        default="sb3",
+        help="sb3: stable-baselines3 (PPO, SAC); fast: skrl's PPO on a large native batch (quadgym[fast]); "
+        "rllib: Ray RLlib's PPO and SAC on native batches in Ray EnvRunners (quadgym[rllib])",
+    )
+    p.add_argument(
+        "--algos", nargs="+", default=["ppo"], choices=ALGOS, help="algorithms to train (default: ppo; fast: ppo only)"
+    )
+    p.add_argument(
+        "--env",
+        choices=TASKS,
+        default="track",
+        help="track: quadgym/Track-v0 (default); robust: quadgym/Robust-v0, evaluated on held-out, Crazyflie and "
+        "paper vehicles (sb3, direct)",
+    )
+    p.add_argument("--env-runners", type=int, default=1, help="rllib: EnvRunner actors (one CPU each)")
+    p.add_argument(
+        "--tune",
+        type=int,
+        default=0,
+        metavar="K",
+        help="rllib: instead of training once, a Tune sweep of K PPO trials (learning rate, epochs; ASHA)",
+    )
+    p.add_argument(
+        "--address", default=None, help="rllib: the Ray cluster to join (auto, ray://host:port or host:port)"
+    )
+    p.add_argument(
+        "--steps",
+        type=int,
+        default=None,
+        help="env steps per algorithm (default: 500000 for sb3 and rllib, 1000000 for fast)",
+    )
+    p.add_argument(
+        "--n-envs",
+        "--envs-per-runner",
+        dest="n_envs",
+        type=int,
+        default=None,
+        help="environments stepped together (default 8 for sb3, 256 for fast; rllib: per EnvRunner, default 64)",
+    )
+    p.add_argument("--seed", type=int, default=0, help="training seed (env i gets seed + i)")
+    p.add_argument(
+        "--mode",
+        choices=("direct", "residual"),
+        default="direct",
+        help="direct: thrust_accel actions; residual: corrections on top of AF-PD-SMC",
+    )
+    p.add_argument(
+        "--warm-start",
+        choices=("none", "bc"),
+        default="none",
+        help="bc: also train a copy pre-trained by behaviour cloning of AF-PD-SMC",
+    )
+    p.add_argument("--bc-steps", type=int, default=20_000, help="demonstration steps for --warm-start bc")
+    p.add_argument("--eval-refs", type=int, default=5, help="held-out references (seeds 10000, 10001, ...)")
+    p.add_argument("--no-paper", action="store_true", help="skip the paper scenarios A and B")
+    p.add_argument("--out", default="runs/compare", help="output folder")
+    p.add_argument("--rrd", help="record the evaluation episodes (eval.rrd -> eval-<method>-<set>.rrd)")
+    p.add_argument("--mcap", help="record the evaluation episodes (eval.mcap -> eval-<method>-<set>.mcap)")
+    p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    p.add_argument("--traceback", action="store_true", help="on an unexpected error, show the Python traceback")
+    a = p.parse_args(argv)
+    steps = a.steps if a.steps is not None else DEFAULT_STEPS[a.backend]
+    try:
+        if a.tune:
+            if a.backend != "rllib" or a.tune < 0:
+                raise ConfigError(f"--tune {a.tune} needs --backend rllib and a positive number of trials")
+            envs = a.n_envs if a.n_envs is not None else DEFAULT_N_ENVS["rllib"]
+            _writable(Path(a.out))
+            tune_sweep(a.tune, steps, a.env_runners, envs, a.seed, a.mode, a.out, a.address)
+            return 0
+        run(
+            a.algos,
+            steps,
+            a.n_envs if a.n_envs is not None else DEFAULT_N_ENVS[a.backend],
+            a.seed,
+            a.mode,
+            a.warm_start,
+            a.bc_steps,
+            a.eval_refs,
+            a.out,
+            a.rrd,
+            a.mcap,
+            plots=not a.no_plots,
+            paper=not a.no_paper,
+            backend=a.backend,
+            env_runners=a.env_runners,
+            address=a.address,
+            task=a.env,
+        )
+    except ConfigError as e:
+        print(f"quadgym-compare: error: {e}", file=sys.stderr)
+        return 2
+    except Interrupted as e:
+        print(f"quadgym-compare: {e.summary}", file=sys.stderr)
+        return 130
+    except KeyboardInterrupt:
+        print("quadgym-compare: interrupted before anything was written", file=sys.stderr)
+        return 130
+    except OSError as e:
+        if a.traceback:
+            raise
+        where = f": {e.filename}" if e.filename else ""
+        print(f"quadgym-compare: error: {e.strerror or e}{where}", file=sys.stderr)
+        return 2
+    except Exception as e:  # a Ray, torch or SB3 error: one line, the traceback on request
+        if a.traceback:
+            raise
+        print(f"quadgym-compare: error: {type(e).__name__}: {e} (--traceback shows where)", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,414 @@
+"""The fast PPO backend: skrl's PPO on quadgym's native batch (optional extra ``quadgym[fast]``).
+
+skrl was chosen by measurement (``tests/bench/fast_ppo_libs.py``; the README's comparison section): driving the
+native batch directly it trained about twice as fast as torchrl here. The batch runs in stable-baselines3's
+SAME_STEP autoreset (a finished env is reset inside the step that ends it), which is what skrl's trainers expect,
+and its numpy outputs reach torch through ``torch.from_numpy`` without copies.
+
+``import quadgym`` never imports this module, skrl or torch.
+
+    from quadgym.train.fast import FastPPO, train_ppo
+    trained = train_ppo("quadgym/Hover-v0", steps=500_000, n_envs=256, seed=0)
+    action = trained.predict(observation)[0]
+"""
+
+from __future__ import annotations
+
+import pickle
+import time
+import types
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from quadgym import _core
+from quadgym.envs import ENV_CLASSES, make_spec
+from quadgym.errors import ConfigError, positive_int
+from quadgym.vector import _thread_count, batch_config
+
+__all__ = ["FastPPO", "FastPolicy", "FastTrained", "load_policy", "train_ppo"]
+
+
+@dataclass(frozen=True)
+class FastPPO:
+    """PPO settings for large batches.
+
+    The defaults are the fastest settings of the README's sweep (``tests/bench/fast_sweep.py``) that fly all
+    held-out references after 10⁶ env steps on 256 envs; fewer envs or more epochs track better per step.
+    """
+
+    #: Steps per env between updates (the rollout is ``n_envs × rollout_steps`` transitions).
+    rollout_steps: int = 32
+    #: Passes over each rollout.
+    epochs: int = 4
+    #: Minibatches per pass.
+    minibatches: int = 4
+    #: Adam's learning rate, adapted by skrl's KL schedule towards ``target_kl``.
+    learning_rate: float = 1e-3
+    #: The KL divergence per update the learning-rate schedule aims at.
+    target_kl: float = 0.008
+    #: Discount.
+    gamma: float = 0.99
+    #: GAE's λ.
+    gae_lambda: float = 0.95
+    #: PPO's ratio clip.
+    clip: float = 0.2
+    #: Hidden layer widths of the policy and value networks (tanh).
+    hidden: tuple[int, ...] = (64, 64)
+
+    def check(self) -> None:
+        """A ConfigError naming the first bad setting."""
+        for name in ("rollout_steps", "epochs", "minibatches"):
+            positive_int(f"FastPPO.{name}", getattr(self, name))
+        for name in ("learning_rate", "target_kl", "clip"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and v > 0 and np.isfinite(v)):
+                raise ConfigError(f"invalid FastPPO.{name}={v!r}; expected a finite number > 0")
+        for name in ("gamma", "gae_lambda"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and 0 <= v <= 1):
+                raise ConfigError(f"invalid FastPPO.{name}={v!r}; expected a number in [0, 1]")
+        if not self.hidden or any(not isinstance(h, int) or h < 1 for h in self.hidden):
+            raise ConfigError(f"invalid FastPPO.hidden={self.hidden!r}; expected positive integer widths")
+
+
+def _skrl() -> types.SimpleNamespace:
+    try:
+        import torch
+        from skrl.agents.torch.ppo import PPO, PPO_CFG
+        from skrl.envs.wrappers.torch.base import Wrapper
+        from skrl.memories.torch import RandomMemory
+        from skrl.models.torch import DeterministicMixin, GaussianMixin, Model
+        from skrl.resources.preprocessors.torch import RunningStandardScaler
+        from skrl.resources.schedulers.torch import KLAdaptiveLR
+        from skrl.trainers.torch import SequentialTrainer
+    except ImportError as e:
+        raise ConfigError("the fast backend needs skrl and torch: pip install 'quadgym[fast]'") from e
+    return types.SimpleNamespace(
+        torch=torch,
+        PPO=PPO,
+        PPO_CFG=PPO_CFG,
+        Wrapper=Wrapper,
+        RandomMemory=RandomMemory,
+        DeterministicMixin=DeterministicMixin,
+        GaussianMixin=GaussianMixin,
+        Model=Model,
+        RunningStandardScaler=RunningStandardScaler,
+        KLAdaptiveLR=KLAdaptiveLR,
+        SequentialTrainer=SequentialTrainer,
+    )
+
+
+@dataclass
+class FastPolicy:
+    """A trained policy: ``predict(obs)`` gives the deterministic (mean) action, like stable-baselines3's."""
+
+    agent: Any
+    torch: Any
+
+    def predict(self, observation: Any, deterministic: bool = True) -> tuple[NDArray[np.float32], None]:
+        torch = self.torch
+        obs = torch.as_tensor(np.asarray(observation, dtype=np.float32))
+        single = obs.dim() == 1
+        with torch.no_grad():
+            inputs = {"observations": self.agent._observation_preprocessor(obs.view(1, -1) if single else obs)}
+            action, outputs = self.agent.policy.act(inputs, role="policy")
+            if deterministic:
+                action = outputs["mean_actions"]
+        out = action.clamp(-1.0, 1.0).numpy().astype(np.float32)
+        return (out[0] if single else out), None
+
+
+@dataclass
+class FastTrained:
+    """What :func:`train_ppo` returns: the policy, its learning curve and where its checkpoint is."""
+
+    policy: FastPolicy
+    curve: list[tuple[int, float, int, float]]
+    wall_secs: float
+    env_secs: float
+    checkpoint: Path | None
+    settings: FastPPO
+
+    def predict(self, observation: Any, deterministic: bool = True) -> tuple[NDArray[np.float32], None]:
+        return self.policy.predict(observation, deterministic)
+
+
+def train_ppo(
+    env_id: str,
+    steps: int,
+    n_envs: int = 256,
+    seed: int = 0,
+    env_kwargs: dict[str, Any] | None = None,
+    settings: FastPPO | None = None,
+    checkpoint: str | Path | None = None,
+    threads: int = 1,
+    torch_threads: int = 1,
+    on_progress: Callable[[int, list[tuple[int, float, int, float]]], None] | None = None,
+    resume: str | Path | None = None,
+) -> FastTrained:
+    """Trains skrl's PPO on ``n_envs`` envs of ``env_id`` for about ``steps`` env steps (whole updates).
+
+    The curve holds ``(timesteps, episode return, episode length, wall secs)`` per finished episode; the
+    checkpoint (``torch.save``: tensors and plain data only, read back with ``weights_only=True``) holds the
+    agent's modules (policy, value, observation scaler, optimizer with its adapted learning rate), torch's random
+    state, the settings and the env steps done. ``on_progress(done_steps, curve)`` is called after every step of
+    the batch.
+
+    ``resume`` continues from such a checkpoint for ``steps`` more env steps; the curve's timesteps go on from
+    the checkpoint's. The batch starts fresh episodes, reset with ``seed + steps done``: the episodes in flight
+    and skrl's rollout memory are not in the checkpoint, so a resumed run is reproducible (the same checkpoint
+    and seed give the same curve) but not bit-identical to an uninterrupted one.
+
+    ``threads`` (the env's) and ``torch_threads`` default to 1: on this project's 2-core reference machine torch's
+    intra-op threads made PPO's small matrix products about ten times slower, and a second env thread spins
+    while torch runs (the README's comparison section has the measurement). torch's thread count is restored
+    afterwards.
+    """
+    settings = settings or FastPPO()
+    settings.check()
+    if env_id not in ENV_CLASSES:
+        raise ConfigError(f"unknown env id {env_id!r}; allowed: {', '.join(map(repr, ENV_CLASSES))}")
+    positive_int("steps", steps)
+    positive_int("n_envs", n_envs)
+    if not isinstance(seed, int) or seed < 0:
+        raise ConfigError(f"invalid seed={seed!r}; expected a non-negative integer")
+    s = _skrl()
+    torch = s.torch
+    positive_int("torch_threads", torch_threads)
+    state = _load_checkpoint(torch, resume, env_id, dict(env_kwargs or {}), settings) if resume is not None else None
+    previous_threads = torch.get_num_threads()
+    torch.set_num_threads(torch_threads)
+    try:
+        return _train(s, env_id, steps, n_envs, seed, env_kwargs, settings, checkpoint, threads, on_progress, state)
+    finally:
+        torch.set_num_threads(previous_threads)
+
+
+def _agent(s: types.SimpleNamespace, obs_space: Any, act_space: Any, settings: FastPPO, n_envs: int) -> Any:
+    """skrl's PPO agent with quadgym's networks and ``settings``, its rollout memory sized for ``n_envs``."""
+    torch = s.torch
+    n_obs, n_act = obs_space.shape[0], act_space.shape[0]
+
+    def mlp(out: int) -> Any:
+        layers: list[Any] = []
+        width = n_obs
+        for h in settings.hidden:
+            layers += [torch.nn.Linear(width, h), torch.nn.Tanh()]
+            width = h
+        layers.append(torch.nn.Linear(width, out))
+        return torch.nn.Sequential(*layers)
+
+    class Policy(s.GaussianMixin, s.Model):  # type: ignore[misc, name-defined]
+        def __init__(self) -> None:
+            s.Model.__init__(self, observation_space=obs_space, action_space=act_space, device="cpu")
+            s.GaussianMixin.__init__(self, clip_actions=False)
+            self.mean = mlp(n_act)
+            self.log_std = torch.nn.Parameter(torch.full((n_act,), -0.5))
+
+        def compute(self, inputs: dict[str, Any], role: str = "") -> tuple[Any, dict[str, Any]]:
+            return self.mean(inputs["observations"]), {"log_std": self.log_std}
+
+    class Value(s.DeterministicMixin, s.Model):  # type: ignore[misc, name-defined]
+        def __init__(self) -> None:
+            s.Model.__init__(self, observation_space=obs_space, action_space=act_space, device="cpu")
+            s.DeterministicMixin.__init__(self)
+            self.net = mlp(1)
+
+        def compute(self, inputs: dict[str, Any], role: str = "") -> tuple[Any, dict[str, Any]]:
+            return self.net(inputs["observations"]), {}
+
+    cfg = s.PPO_CFG(
+        rollouts=settings.rollout_steps,
+        learning_epochs=settings.epochs,
+        mini_batches=settings.minibatches,
+        learning_rate=settings.learning_rate,
+        learning_rate_scheduler=s.KLAdaptiveLR,
+        learning_rate_scheduler_kwargs={"kl_threshold": settings.target_kl},
+        discount_factor=settings.gamma,
+        gae_lambda=settings.gae_lambda,
+        ratio_clip=settings.clip,
+        value_clip=settings.clip,
+        grad_norm_clip=1.0,
+        value_loss_scale=1.0,
+        observation_preprocessor=s.RunningStandardScaler,
+        observation_preprocessor_kwargs={"size": obs_space, "device": "cpu"},
+    )
+    cfg.experiment.write_interval = 0
+    cfg.experiment.checkpoint_interval = 0
+    agent = s.PPO(
+        models={"policy": Policy(), "value": Value()},
+        memory=s.RandomMemory(memory_size=settings.rollout_steps, num_envs=n_envs, device="cpu"),
+        observation_space=obs_space,
+        action_space=act_space,
+        device="cpu",
+        cfg=cfg,
+    )
+    return agent
+
+
+def _read_checkpoint(torch: Any, path: str | Path) -> dict[str, Any]:
+    """A checkpoint of :func:`train_ppo`, read with ``torch.load(weights_only=True)``: tensors and plain data only,
+    so a file from elsewhere cannot run code when it is loaded (a pickle that would is refused)."""
+    path = Path(path)
+    try:
+        state = torch.load(path, weights_only=True)
+    except pickle.UnpicklingError as e:
+        if "weights only" not in str(e).lower():  # not a pickle at all
+            raise ConfigError(f"cannot read the checkpoint {str(path)!r}: {e}") from e
+        raise ConfigError(
+            f"cannot read the checkpoint {str(path)!r}: it holds more than tensors and plain data (a pickled object "
+            f"that could run code when loaded), so quadgym refuses it; checkpoints written by quadgym.train.fast hold "
+            f"none. torch said: {str(e).splitlines()[0]}"
+        ) from e
+    except (OSError, RuntimeError, EOFError, ValueError) as e:
+        raise ConfigError(f"cannot read the checkpoint {str(path)!r}: {e}") from e
+    keys = {"modules", "settings", "env_id", "env_kwargs", "steps_done", "torch_rng"}
+    if not isinstance(state, dict) or not keys <= set(state):
+        raise ConfigError(f"cannot read the checkpoint {str(path)!r}: not a quadgym.train.fast checkpoint")
+    return state
+
+
+def load_policy(path: str | Path) -> FastPolicy:
+    """The policy of a checkpoint written by :func:`train_ppo` (``models/<method>.pt`` of the comparison)."""
+    s = _skrl()
+    state = _read_checkpoint(s.torch, path)
+    _, obs_space, act_space = batch_config(ENV_CLASSES[state["env_id"]], None, dict(state["env_kwargs"]))
+    settings = FastPPO(**{**state["settings"], "hidden": tuple(state["settings"]["hidden"])})
+    agent = _agent(s, obs_space, act_space, settings, 1)
+    _load_modules(agent, state)
+    return FastPolicy(agent, s.torch)
+
+
+def _load_modules(agent: Any, state: dict[str, Any]) -> None:
+    for key, module in agent.checkpoint_modules.items():
+        if key in state["modules"] and hasattr(module, "load_state_dict"):
+            module.load_state_dict(state["modules"][key])
+
+
+def _load_checkpoint(
+    torch: Any, path: str | Path, env_id: str, env_kwargs: dict[str, Any], settings: FastPPO
+) -> dict[str, Any]:
+    """A checkpoint written by :func:`train_ppo`, checked against the run that resumes it."""
+    state = _read_checkpoint(torch, path)
+    if state["env_id"] != env_id:
+        raise ConfigError(f"cannot resume from {str(path)!r}: it trained {state['env_id']!r}, not {env_id!r}")
+    # Compared as Rust resolves them: a checkpoint holds the resolved options (older ones the keywords as given).
+    preset = ENV_CLASSES[env_id]._preset
+    trained = make_spec(preset, dict(state["env_kwargs"]), warn=False).options()
+    now = make_spec(preset, env_kwargs, warn=False).options()
+    differ = sorted(k for k in now if trained.get(k) != now[k])
+    if differ:
+        changes = ", ".join(f"{k}={trained.get(k)!r} there, {now[k]!r} here" for k in differ)
+        raise ConfigError(f"cannot resume from {str(path)!r}: it trained with other options: {changes}")
+    if state["settings"] != asdict(settings):
+        raise ConfigError(f"cannot resume from {str(path)!r}: its settings {state['settings']} differ from {settings}")
+    return state
+
+
+def _train(
+    s: types.SimpleNamespace,
+    env_id: str,
+    steps: int,
+    n_envs: int,
+    seed: int,
+    env_kwargs: dict[str, Any] | None,
+    settings: FastPPO,
+    checkpoint: str | Path | None,
+    threads: int,
+    on_progress: Callable[[int, list[tuple[int, float, int, float]]], None] | None,
+    resumed: dict[str, Any] | None,
+) -> FastTrained:
+    torch = s.torch
+    torch.manual_seed(seed)
+    steps_before = int(resumed["steps_done"]) if resumed is not None else 0
+    reset_seed = seed + steps_before
+    spec, obs_space, act_space = batch_config(ENV_CLASSES[env_id], None, dict(env_kwargs or {}))
+    core = _core.QuadVecEnv(spec, n_envs, _thread_count(threads), True)
+    curve: list[tuple[int, float, int, float]] = []
+    returns = np.zeros(n_envs)
+    lengths = np.zeros(n_envs, dtype=np.int64)
+    clock = {"start": time.perf_counter(), "env": 0.0, "done": steps_before}
+
+    class Batch(s.Wrapper):  # type: ignore[misc, name-defined]
+        def __init__(self) -> None:
+            self._env = core
+            self._unwrapped = types.SimpleNamespace(
+                num_envs=n_envs, observation_space=obs_space, action_space=act_space
+            )
+            self._device = torch.device("cpu")
+
+        def reset(self) -> tuple[Any, dict[str, Any]]:
+            obs, *_ = core.reset(reset_seed, None)
+            return torch.from_numpy(obs), {}
+
+        def step(self, actions: Any) -> tuple[Any, ...]:
+            t0 = time.perf_counter()
+            obs, rew, term, trunc, *_ = core.step(actions.detach().double().clamp(-1.0, 1.0).numpy())
+            clock["env"] += time.perf_counter() - t0
+            returns[:] += rew
+            lengths[:] += 1
+            clock["done"] += n_envs
+            for i in np.flatnonzero(term | trunc):
+                curve.append((clock["done"], float(returns[i]), int(lengths[i]), time.perf_counter() - clock["start"]))
+                returns[i], lengths[i] = 0.0, 0
+            if on_progress is not None:
+                on_progress(clock["done"], curve)
+            return (
+                torch.from_numpy(obs),
+                torch.from_numpy(rew).float().view(-1, 1),
+                torch.from_numpy(term).view(-1, 1),
+                torch.from_numpy(trunc).view(-1, 1),
+                {},
+            )
+
+        def state(self) -> None:
+            return None
+
+        def render(self, *args: Any, **kwargs: Any) -> None:
+            return None
+
+        def close(self) -> None:
+            return None
+
+    agent = _agent(s, obs_space, act_space, settings, n_envs)
+    if resumed is not None:
+        _load_modules(agent, resumed)
+        torch.set_rng_state(resumed["torch_rng"])
+    updates = max(1, steps // (n_envs * settings.rollout_steps))
+    trainer = s.SequentialTrainer(
+        env=Batch(),
+        agents=agent,
+        cfg={
+            "timesteps": updates * settings.rollout_steps,
+            "disable_progressbar": True,
+            # Its exit hook would log after the streams closed; the batch is released with the trainer.
+            "close_environment_at_exit": False,
+        },
+    )
+    clock["start"] = time.perf_counter()
+    trainer.train()
+    wall = time.perf_counter() - clock["start"]
+    path = None
+    if checkpoint is not None:
+        path = Path(checkpoint)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        modules = {k: m.state_dict() for k, m in agent.checkpoint_modules.items() if hasattr(m, "state_dict")}
+        torch.save(
+            {
+                "modules": modules,
+                "settings": asdict(settings),
+                "env_id": env_id,
+                # The options as Rust resolved them: plain data, so that weights_only loading reads them back.
+                "env_kwargs": spec.options(),
+                "seed": seed,
+                "steps_done": clock["done"],
+                "torch_rng": torch.get_rng_state(),
+            },
+            path,
+        )
+    return FastTrained(FastPolicy(agent, torch), curve, wall, clock["env"], path, settings)

@@ -1,0 +1,307 @@
+"""Ray RLlib for quadgym (optional extra ``quadgym[rllib]``): every EnvRunner on every node steps the native batch.
+
+``import quadgym`` never imports this module or ray.
+
+    import ray
+    from quadgym.train.rllib import algorithm_config
+    ray.init()                                  # or ray.init(address="auto") on a cluster
+    algo = algorithm_config("ppo", "quadgym/Track-v0", env_runners=2, envs_per_runner=64).build_algo()
+    algo.train()
+
+How the env reaches RLlib (ray 2.60, new API stack):
+
+- :func:`register_envs` registers every quadgym id with ``tune.register_env`` under its own name. The registry
+  lives in the cluster, so EnvRunners on other nodes find it.
+- :func:`algorithm_config` sets ``gym_env_vectorize_mode=VECTOR_ENTRY_POINT``: each EnvRunner calls the creator
+  once with ``num_envs = num_envs_per_env_runner`` and gets quadgym's native vector env, one Rust call per step
+  for all its envs (RLlib's default, SYNC, would wrap that many scalar envs). The Rust thread count is
+  ``num_cpus_per_env_runner``. The batch truncates its own episodes (RLlib adds no TimeLimit) and autoresets
+  NEXT_STEP, as RLlib expects.
+- Seeds. RLlib seeds the first reset of EnvRunner ``w`` with ``seed + w`` and never again; the vector entry point
+  does not receive the worker index. So the batch built here maps ``reset(seed=s)`` to env ``i`` getting episode
+  seed stream ``s · num_envs + i``: runners never share a stream, and the same config gives the same episodes.
+"""
+
+from __future__ import annotations
+
+import csv
+import functools
+import json
+import math
+import os
+import socket
+import types
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from numpy.typing import NDArray
+
+from quadgym.envs import ENV_CLASSES
+from quadgym.errors import ConfigError, positive_int
+
+__all__ = ["RllibPolicy", "SeededBatch", "algorithm_config", "check_address", "register_envs", "sweep"]
+
+ALGOS = ("ppo", "sac")
+
+
+def _ray() -> types.SimpleNamespace:
+    try:
+        import ray
+        from ray import tune
+        from ray.rllib.algorithms.ppo import PPOConfig
+        from ray.rllib.algorithms.sac import SACConfig
+    except ImportError as e:
+        raise ConfigError("the rllib backend needs ray: pip install 'quadgym[rllib]'") from e
+    return types.SimpleNamespace(ray=ray, tune=tune, PPOConfig=PPOConfig, SACConfig=SACConfig)
+
+
+class SeededBatch(gym.vector.VectorWrapper):
+    """The native vector env with ``reset(seed=s)`` giving env ``i`` the seed ``s · num_envs + i``."""
+
+    def reset(
+        self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[Any, dict[str, Any]]:
+        if isinstance(seed, (int, np.integer)) and seed >= 0:
+            seed = int(seed) * self.num_envs
+        return self.env.reset(seed=seed, options=options)
+
+
+def make_env(env_id: str, config: dict[str, Any]) -> gym.Env | gym.vector.VectorEnv:
+    """The ``tune.register_env`` creator: a native batch for ``config["num_envs"]``, else one scalar env.
+
+    ``config`` is the algorithm's ``env_config`` (the env's keyword arguments, plus ``threads`` for the batch).
+    """
+    import quadgym.vector
+
+    kwargs = dict(config)
+    num_envs = kwargs.pop("num_envs", None)
+    threads = kwargs.pop("threads", None)
+    if env_id not in ENV_CLASSES:
+        raise ConfigError(f"unknown env id {env_id!r}; allowed: {', '.join(map(repr, ENV_CLASSES))}")
+    if num_envs is None:
+        return ENV_CLASSES[env_id](**kwargs)
+    name = ENV_CLASSES[env_id].__name__.removesuffix("Env") + "VectorEnv"
+    return SeededBatch(getattr(quadgym.vector, name)(num_envs, threads=threads, **kwargs))
+
+
+def register_envs() -> tuple[str, ...]:
+    """Registers every quadgym id with ``tune.register_env`` (call it on the driver; returns the ids)."""
+    tune = _ray().tune
+    for env_id in ENV_CLASSES:
+        tune.register_env(env_id, functools.partial(make_env, env_id))
+    return tuple(ENV_CLASSES)
+
+
+def algorithm_config(
+    algo: str = "ppo",
+    env_id: str = "quadgym/Track-v0",
+    *,
+    env_runners: int = 1,
+    envs_per_runner: int = 64,
+    cpus_per_runner: int = 1,
+    seed: int = 0,
+    env_kwargs: dict[str, Any] | None = None,
+    rollout_steps: int = 16,
+) -> Any:
+    """An RLlib ``AlgorithmConfig`` (new API stack, torch) that trains ``algo`` on quadgym's native batches.
+
+    ``env_runners`` EnvRunner actors each step ``envs_per_runner`` envs on ``cpus_per_runner`` Rust threads.
+    PPO collects ``rollout_steps`` steps per env per update (the batch is ``env_runners · envs_per_runner ·
+    rollout_steps`` transitions) and takes stable-baselines3's PPO defaults otherwise, which fly ``Track-v0`` in
+    the README's comparison where RLlib's own did not: minibatches of 256, 10 epochs, Adam 3e-4, GAE λ 0.95, value
+    loss weight 0.5 without value clipping, 64×64 tanh networks. SAC keeps RLlib's defaults. The env's own
+    defaults apply unless ``env_kwargs`` says otherwise.
+    """
+    r = _ray()
+    if algo not in ALGOS:
+        raise ConfigError(f"unknown algorithm {algo!r} for the rllib backend; allowed: {', '.join(map(repr, ALGOS))}")
+    if env_id not in ENV_CLASSES:
+        raise ConfigError(f"unknown env id {env_id!r}; allowed: {', '.join(map(repr, ENV_CLASSES))}")
+    for name, value in (
+        ("env_runners", env_runners),
+        ("envs_per_runner", envs_per_runner),
+        ("cpus_per_runner", cpus_per_runner),
+        ("rollout_steps", rollout_steps),
+    ):
+        positive_int(name, value)
+    if not isinstance(seed, int) or seed < 0:
+        raise ConfigError(f"invalid seed={seed!r}; expected a non-negative integer")
+    # Fail here, with the env's own error, rather than in a remote actor.
+    ENV_CLASSES[env_id](**dict(env_kwargs or {})).close()
+    register_envs()
+    config = r.PPOConfig() if algo == "ppo" else r.SACConfig()
+    config = (
+        # Every action mode clips to [-1, 1] in Rust, so RLlib's per-env Python unsquash/clip (about 30 % of its
+        # sampling time in the README's profile) is switched off.
+        config.environment(
+            env_id,
+            env_config={**dict(env_kwargs or {}), "threads": cpus_per_runner},
+            normalize_actions=False,
+            clip_actions=False,
+        )
+        .framework("torch")
+        .env_runners(
+            num_env_runners=env_runners,
+            num_envs_per_env_runner=envs_per_runner,
+            num_cpus_per_env_runner=cpus_per_runner,
+            gym_env_vectorize_mode=gym.VectorizeMode.VECTOR_ENTRY_POINT,
+            rollout_fragment_length="auto",
+        )
+        .fault_tolerance(restart_failed_env_runners=True)
+        .debugging(seed=seed)
+    )
+    if algo == "ppo":
+        batch = env_runners * envs_per_runner * rollout_steps
+        config = config.training(
+            train_batch_size_per_learner=batch,
+            minibatch_size=min(256, batch),
+            num_epochs=10,
+            lr=3e-4,
+            lambda_=0.95,
+            vf_loss_coeff=0.5,
+            vf_clip_param=1e9,
+        ).rl_module(model_config={"fcnet_hiddens": [64, 64], "fcnet_activation": "tanh"})
+    return config
+
+
+def check_address(address: str | None) -> str | None:
+    """``address`` (None, ``auto``, ``ray://host:port`` or ``host:port``) checked: a ConfigError if unreachable."""
+    if address is None or address == "auto":
+        return address
+    host_port = address.removeprefix("ray://")
+    host, sep, port = host_port.rpartition(":")
+    if not sep or not host or not port.isdigit():
+        raise ConfigError(f"invalid Ray address {address!r}; expected 'auto', 'ray://host:port' or 'host:port'")
+    try:
+        with socket.create_connection((host, int(port)), timeout=3.0):
+            pass
+    except OSError as e:
+        raise ConfigError(f"cannot reach the Ray cluster at {address!r}: {e}") from e
+    return address
+
+
+class RllibPolicy:
+    """A trained RLlib module's deterministic action: ``predict(obs)`` as stable-baselines3's."""
+
+    def __init__(self, module: Any) -> None:
+        import torch
+
+        self.module, self.torch = module, torch
+        self.dist_cls = module.get_inference_action_dist_cls()
+
+    def predict(self, observation: Any, deterministic: bool = True) -> tuple[NDArray[np.float32], None]:
+        torch = self.torch
+        obs = torch.as_tensor(np.asarray(observation, dtype=np.float32))
+        single = obs.dim() == 1
+        with torch.no_grad():
+            out = self.module.forward_inference({"obs": obs.view(1, -1) if single else obs})
+            dist = self.dist_cls.from_logits(out["action_dist_inputs"])
+            action = (dist.to_deterministic() if deterministic else dist).sample()
+        act = action.clamp(-1.0, 1.0).numpy().astype(np.float32)
+        return (act[0] if single else act), None
+
+
+#: The Tune search space of :func:`sweep` (PPO): Adam's learning rate and the number of epochs per batch.
+SEARCH_SPACE = {"lr": ("loguniform", 1e-4, 3e-3), "num_epochs": ("choice", [5, 10])}
+#: The metric :func:`sweep` ranks and stops trials by (higher is better).
+SWEEP_METRIC = "env_runners/episode_return_mean"
+
+
+def sweep(
+    trials: int,
+    steps: int,
+    out: str | Path,
+    *,
+    env_id: str = "quadgym/Track-v0",
+    env_runners: int = 1,
+    envs_per_runner: int = 64,
+    seed: int = 0,
+    env_kwargs: dict[str, Any] | None = None,
+    rollout_steps: int | None = None,
+) -> list[dict[str, Any]]:
+    """Runs ``trials`` PPO trials of about ``steps`` env steps each with Tune on the connected Ray cluster.
+
+    The trials sample :data:`SEARCH_SPACE` (seeded by ``seed``), and ASHA stops the weak ones early on
+    :data:`SWEEP_METRIC` (a grace period of a quarter of the iterations, reduction factor 2). RLlib 2.60 reports
+    that metric per training iteration, over the episodes that ended in it (none: no value, which ASHA skips), so
+    ``rollout_steps`` defaults to one episode length: every iteration then ends an episode in every env (on
+    ``Track-v0``, 2,000 steps × ``env_runners · envs_per_runner`` transitions per iteration). Writes
+    ``out/tune.csv`` (one row per trial: its settings, iterations, env steps and last metric) and returns the rows,
+    best first. Call ``ray.init(...)`` first; the trials run wherever Ray is connected.
+    """
+    r = _ray()
+    from ray.tune.schedulers import ASHAScheduler
+    from ray.tune.search import BasicVariantGenerator
+
+    positive_int("trials", trials)
+    positive_int("steps", steps)
+    # RLlib reports no episode return before the first episode ends; ASHA skips such results, Tune's strict
+    # check would fail the trial on them.
+    os.environ.setdefault("TUNE_DISABLE_STRICT_METRIC_CHECKING", "1")
+    if rollout_steps is None:
+        with ENV_CLASSES[env_id](**dict(env_kwargs or {})) as env:
+            scenario = json.loads(env._internal.config_json())["scenario"]
+        rollout_steps = max(
+            1, round(scenario["duration_secs"] / (scenario["physics_dt_secs"] * scenario["control_decimation"]))
+        )
+    config = algorithm_config(
+        "ppo",
+        env_id,
+        env_runners=env_runners,
+        envs_per_runner=envs_per_runner,
+        seed=seed,
+        env_kwargs=env_kwargs,
+        rollout_steps=rollout_steps,
+    )
+    space = {
+        "lr": r.tune.loguniform(*SEARCH_SPACE["lr"][1:]),
+        "num_epochs": r.tune.choice(SEARCH_SPACE["num_epochs"][1]),
+    }
+    config = config.training(**space)
+    iterations = max(1, math.ceil(steps / config.train_batch_size_per_learner))
+    out = Path(out).resolve()
+    out.mkdir(parents=True, exist_ok=True)
+    tuner = r.tune.Tuner(
+        # The class, not the name "PPO": looking a name up imports every RLlib algorithm (DreamerV3's import
+        # makes a gymnasium env and warns).
+        config.algo_class,
+        param_space=config,
+        tune_config=r.tune.TuneConfig(
+            num_samples=trials,
+            metric=SWEEP_METRIC,
+            mode="max",
+            scheduler=ASHAScheduler(max_t=iterations, grace_period=max(1, iterations // 4), reduction_factor=2),
+            search_alg=BasicVariantGenerator(random_state=seed),
+        ),
+        run_config=r.tune.RunConfig(
+            name="quadgym-sweep",
+            storage_path=str(out / "tune"),
+            stop={"training_iteration": iterations},
+            verbose=0,
+        ),
+    )
+    grid = tuner.fit()
+    rows = []
+    for result in grid:
+        if result.error is not None:
+            raise ConfigError(f"a Tune trial failed: {result.error}")
+        metrics = result.metrics or {}
+        runners = metrics.get("env_runners", {})
+        rows.append(
+            {
+                "trial": Path(result.path).name,
+                "lr": result.config["lr"],
+                "num_epochs": result.config["num_epochs"],
+                "iterations": metrics.get("training_iteration", 0),
+                "env_steps": runners.get("num_env_steps_sampled_lifetime", 0),
+                "episode_return_mean": runners.get("episode_return_mean", float("nan")),
+            }
+        )
+    rows.sort(key=lambda row: -row["episode_return_mean"] if math.isfinite(row["episode_return_mean"]) else math.inf)
+    with (out / "tune.csv").open("w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=list(rows[0]) if rows else ["trial"])
+        writer.writeheader()
+        writer.writerows(rows)
+    return rows
