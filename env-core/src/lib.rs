@@ -80,7 +80,8 @@ pub use batch::{
 };
 pub use env::{
     ActionMode, ActionScaling, AutoresetMode, DelaySteps, Delays, EnvConfig, EnvProbe, EnvSnapshot,
-    QuadEnv, Randomisation, SensorModel, StepResult, VecOutput, VecQuadEnv, VehicleBlend,
+    QuadEnv, Randomisation, SensorModel, StepResult, ValidConfig, VecOutput, VecQuadEnv,
+    VehicleBlend,
 };
 pub use error::{Error, Result};
 pub use expert::{Expert, ExpertRole, ExpertSettings, ExpertSource, NoExperts};

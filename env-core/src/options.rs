@@ -35,7 +35,7 @@
 use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
 
-use crate::env::{ActionMode, ActionScaling, DelaySteps, EnvConfig, SensorModel};
+use crate::env::{ActionMode, ActionScaling, DelaySteps, EnvConfig, SensorModel, ValidConfig};
 use crate::error::{Error, Result};
 use crate::reference::RandomSmoothConfig;
 use crate::task::RewardWeights;
@@ -412,6 +412,14 @@ impl EnvOptions {
     /// # Errors
     /// [`Error::InvalidOption`] naming the option.
     pub fn to_config(&self, name: &str) -> Result<EnvConfig> {
+        self.to_valid_config(name).map(ValidConfig::into_inner)
+    }
+
+    /// [`Self::to_config`], marked as validated (so that an env built from it does not check it again).
+    ///
+    /// # Errors
+    /// [`Error::InvalidOption`] naming the option.
+    pub fn to_valid_config(&self, name: &str) -> Result<ValidConfig> {
         let tau = self.motor_time_constant_secs;
         let model = match self.model {
             ModelName::Full => ModelConfig::Full {
@@ -467,8 +475,7 @@ impl EnvOptions {
         self.apply(&mut config);
         config.randomisation.resample_seeds = resample_seeds;
         config.randomisation.vehicle_blend = vehicle_blend;
-        config.validate().map_err(|e| relabel(&e))?;
-        Ok(config)
+        config.validated().map_err(|e| relabel(&e))
     }
 }
 
@@ -740,7 +747,7 @@ pub fn action_mode_docs() -> Vec<(String, usize, String)> {
 /// [`Error::InvalidOption`] naming the key: unknown, renamed, of the wrong type, out of range, or without
 /// effect.
 pub fn resolve(preset: &str, given: &Map<String, Value>) -> Result<(EnvOptions, EnvConfig)> {
-    resolve_noting(preset, given).map(|r| (r.options, r.config))
+    resolve_noting(preset, given).map(|r| (r.options, r.config.into_inner()))
 }
 
 /// What [`resolve_noting`] made of the options.
@@ -748,8 +755,8 @@ pub fn resolve(preset: &str, given: &Map<String, Value>) -> Result<(EnvOptions, 
 pub struct Resolved {
     /// The preset with the given options over it.
     pub options: EnvOptions,
-    /// The validated config.
-    pub config: EnvConfig,
+    /// The validated config (validated here, once: an env built from it does not check it again).
+    pub config: ValidConfig,
     /// `(old, new)` for every deprecated key that was given (the caller tells the user, once).
     pub deprecated: Vec<(&'static str, &'static str)>,
 }
@@ -849,7 +856,7 @@ pub fn resolve_noting(preset: &str, given: &Map<String, Value>) -> Result<Resolv
         options.episode_secs =
             n as f64 * options.physics_dt_secs * f64::from(options.control_decimation);
     }
-    let config = options.to_config(&name)?;
+    let config = options.to_valid_config(&name)?;
     Ok(Resolved {
         options,
         config,

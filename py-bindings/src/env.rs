@@ -32,7 +32,7 @@ impl PyQuadEnv {
     #[new]
     fn new(py: Python<'_>, spec: PyRef<'_, PyEnvSpec>) -> PyResult<Self> {
         let config = spec.config.clone();
-        guard(py, || QuadEnv::new(config, Arc::new(PaperExperts)))
+        guard(py, || QuadEnv::from_valid(config, Arc::new(PaperExperts)))
             .map(|e| Self(e, Mutex::new(None)))
     }
 

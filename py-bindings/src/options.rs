@@ -8,8 +8,8 @@ use numpy::PyArray1;
 use pyo3::IntoPyObjectExt;
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
-use quadgym_env_core::EnvConfig;
 use quadgym_env_core::options::{self, EnvOptions, OPTIONS, OptionUnit, REGISTERED_IDS};
+use quadgym_env_core::{EnvConfig, ValidConfig};
 use serde::{Deserialize, Serialize};
 use serde_json::{Map, Number, Value};
 
@@ -22,8 +22,8 @@ use crate::errors::{Kind, guard, json_error, py_error};
 pub struct PyEnvSpec {
     preset: String,
     options: EnvOptions,
-    /// The resolved config.
-    pub config: EnvConfig,
+    /// The resolved config, validated once (the envs built from it do not check it again).
+    pub config: ValidConfig,
     /// `(old, new)` of each deprecated key that was given.
     deprecated: Vec<(String, String)>,
 }
@@ -243,7 +243,7 @@ impl PyEnvSpec {
     /// The resolved `EnvConfig` as JSON (for metadata such as Minari's and the recorder's; not for rebuilding:
     /// pickle the spec instead).
     fn config_json(&self, py: Python<'_>) -> PyResult<String> {
-        serde_json::to_string(&self.config).map_err(|e| serialise_error(py, &e))
+        serde_json::to_string(self.config.config()).map_err(|e| serialise_error(py, &e))
     }
 
     /// Rebuilds a spec from its pickled form (the output of `__reduce__`).
@@ -251,11 +251,11 @@ impl PyEnvSpec {
     fn _from_pickle(py: Python<'_>, text: &str) -> PyResult<Self> {
         let p: Pickled =
             serde_json::from_str(text).map_err(|e| json_error(py, "pickled EnvSpec", &e))?;
-        guard(py, || p.config.validate())?;
+        let config = guard(py, || p.config.validated())?;
         Ok(Self {
             preset: p.preset,
             options: p.options,
-            config: p.config,
+            config,
             deprecated: Vec::new(),
         })
     }
@@ -264,7 +264,7 @@ impl PyEnvSpec {
         let pickled = Pickled {
             preset: self.preset.clone(),
             options: self.options.clone(),
-            config: self.config.clone(),
+            config: self.config.config().clone(),
         };
         let text = serde_json::to_string(&pickled).map_err(|e| serialise_error(py, &e))?;
         let rebuild = py.get_type::<Self>().getattr("_from_pickle")?;

@@ -135,7 +135,7 @@ impl PyQuadVecEnv {
         threads: Option<usize>,
         same_step: bool,
     ) -> PyResult<Self> {
-        let config = &spec.config;
+        let config = spec.config.clone();
         let mode = if same_step {
             AutoresetMode::SameStep
         } else {
@@ -146,7 +146,7 @@ impl PyQuadVecEnv {
             max_simd: None,
         };
         guard(py, || {
-            VecQuadEnv::new(config, Arc::new(PaperExperts), num_envs, batch, mode)
+            VecQuadEnv::from_valid(config, Arc::new(PaperExperts), num_envs, batch, mode)
         })
         .map(|v| Self(v, same_step, Mutex::new(None)))
     }

@@ -366,6 +366,33 @@ pub struct EnvConfig {
     pub sensor: SensorModel,
 }
 
+/// An [`EnvConfig`] that has passed [`EnvConfig::validate`]. Only [`EnvConfig::validated`] makes one, so an env
+/// built from it ([`QuadEnv::from_valid`](crate::QuadEnv::from_valid),
+/// [`VecQuadEnv::from_valid`](crate::VecQuadEnv::from_valid)) does not check it again: the options layer
+/// validates once, with its errors in the user's option names, and hands this on.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ValidConfig(EnvConfig);
+
+impl ValidConfig {
+    /// The config.
+    pub fn config(&self) -> &EnvConfig {
+        &self.0
+    }
+
+    /// The config, given back.
+    pub fn into_inner(self) -> EnvConfig {
+        self.0
+    }
+}
+
+impl std::ops::Deref for ValidConfig {
+    type Target = EnvConfig;
+
+    fn deref(&self) -> &EnvConfig {
+        &self.0
+    }
+}
+
 fn check(field: &str, value: f64, ok: bool, reason: &str) -> Result<()> {
     if value.is_finite() && ok {
         Ok(())
@@ -401,6 +428,15 @@ impl EnvConfig {
     /// Observation dimension.
     pub fn observation_size(&self) -> usize {
         self.task.observation_size(self.action_size())
+    }
+
+    /// This config, checked ([`Self::validate`]) and marked as such.
+    ///
+    /// # Errors
+    /// As [`Self::validate`].
+    pub fn validated(self) -> Result<ValidConfig> {
+        self.validate()?;
+        Ok(ValidConfig(self))
     }
 
     /// Checks the whole config.

@@ -53,7 +53,7 @@ mod vector;
 
 pub use config::{
     ActionMode, ActionScaling, DelaySteps, Delays, EnvConfig, Randomisation, SensorModel,
-    VehicleBlend,
+    ValidConfig, VehicleBlend,
 };
 pub use lanes::{AutoresetMode, EnvProbe};
 pub use scalar::{EnvSnapshot, QuadEnv, StepResult};

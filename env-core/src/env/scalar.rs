@@ -4,7 +4,7 @@ use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
-use crate::env::config::EnvConfig;
+use crate::env::config::{EnvConfig, ValidConfig};
 use crate::env::lanes::{AutoresetMode, Block, EnvProbe, Shared};
 use crate::error::{Error, Result};
 use crate::expert::{ExpertSource, Internals};
@@ -67,6 +67,14 @@ impl QuadEnv {
     /// # Errors
     /// The config's first validation error, or the source's error for the expert of the action mode.
     pub fn new(config: EnvConfig, source: Arc<dyn ExpertSource>) -> Result<Self> {
+        Self::from_valid(config.validated()?, source)
+    }
+
+    /// [`Self::new`] for a config validated already (by the options layer): it is not checked again.
+    ///
+    /// # Errors
+    /// The source's error for the expert of the action mode.
+    pub fn from_valid(config: ValidConfig, source: Arc<dyn ExpertSource>) -> Result<Self> {
         let shared = Shared::new(config, source, SimdLevel::Baseline)?;
         let block = Block::new(&shared, 1)?;
         Ok(Self {

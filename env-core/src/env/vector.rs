@@ -7,7 +7,7 @@
 use std::sync::Arc;
 
 use crate::batch::{BatchConfig, LANES};
-use crate::env::config::EnvConfig;
+use crate::env::config::{EnvConfig, ValidConfig};
 use crate::env::lanes::{AutoresetMode, Block, EnvProbe, Shared};
 use crate::error::{Error, Result};
 use crate::expert::ExpertSource;
@@ -167,6 +167,20 @@ impl VecQuadEnv {
         batch: BatchConfig,
         mode: AutoresetMode,
     ) -> Result<Self> {
+        Self::from_valid(config.clone().validated()?, source, num_envs, batch, mode)
+    }
+
+    /// [`Self::new`] for a config validated already (by the options layer): it is not checked again.
+    ///
+    /// # Errors
+    /// A bad env or thread count, or a thread that cannot be spawned.
+    pub fn from_valid(
+        config: ValidConfig,
+        source: Arc<dyn ExpertSource>,
+        num_envs: usize,
+        batch: BatchConfig,
+        mode: AutoresetMode,
+    ) -> Result<Self> {
         if num_envs == 0 {
             return Err(Error::InvalidConfig {
                 field: "num_envs".into(),
@@ -175,7 +189,7 @@ impl VecQuadEnv {
         }
         let widest = SimdLevel::detect();
         let simd = batch.max_simd.map_or(widest, |cap| cap.min(widest));
-        let shared = Arc::new(Shared::new(config.clone(), source, simd)?);
+        let shared = Arc::new(Shared::new(config, source, simd)?);
         let blocks = (0..num_envs.div_ceil(LANES))
             .map(|b| Block::new(&shared, LANES.min(num_envs - b * LANES)))
             .collect::<Result<Vec<_>>>()?;

@@ -29,7 +29,7 @@ use std::sync::Arc;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-use crate::env::config::{ActionMode, EnvConfig};
+use crate::env::config::{ActionMode, EnvConfig, ValidConfig};
 use crate::error::{Error, Result};
 use crate::expert::{Expert, ExpertRole, ExpertSource, Internals};
 use crate::model::RotorPlant;
@@ -80,13 +80,17 @@ pub struct Shared {
 }
 
 impl Shared {
-    /// Validates `config` and precomputes what its envs share. An expert mode builds its expert once here, so
-    /// that an expert the source cannot build is an error now rather than at the first reset.
+    /// Precomputes what the envs of a validated `config` share. An expert mode builds its expert once here,
+    /// so that an expert the source cannot build is an error now rather than at the first reset.
     ///
     /// # Errors
-    /// The config's first validation error, or the expert source's error.
-    pub fn new(config: EnvConfig, source: Arc<dyn ExpertSource>, simd: SimdLevel) -> Result<Self> {
-        config.validate()?;
+    /// The reference's or the expert source's error.
+    pub fn new(
+        config: ValidConfig,
+        source: Arc<dyn ExpertSource>,
+        simd: SimdLevel,
+    ) -> Result<Self> {
+        let config = config.into_inner();
         let p = &config.scenario.params;
         let shared = Self {
             nominal_hover_thrust_n: p.mass_kg * p.gravity_mps2,
