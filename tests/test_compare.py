@@ -50,8 +50,9 @@ def test_the_table_has_every_method_set_and_metric(smoke) -> None:  # type: igno
     assert doc["training"][0]["wall_secs"] > 0
     for name in ("results.csv", "episodes.csv", "table.txt", "curves/ppo-direct.csv", "models/ppo-direct.zip"):
         assert (out / name).is_file(), name
-    for name in ("learning_curves.png", "tracking_error_heldout.png", "tracking_error_paper-a.png"):
-        assert (out / "plots" / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
+    for name in ("learning_curves.svg", "tracking_error_heldout.svg", "tracking_error_paper-a.svg"):
+        text = (out / "plots" / name).read_text(encoding="utf-8")
+        assert text.startswith("<svg ") and "<polyline" in text and text.endswith("</svg>\n"), name
     curve = np.loadtxt(out / "curves" / "ppo-direct.csv", delimiter=",", skiprows=1, ndmin=2)
     assert len(curve) > 0 and np.all(np.diff(curve[:, 0]) >= 0), "episode returns by increasing timestep"
 

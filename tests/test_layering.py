@@ -106,10 +106,32 @@ def test_the_python_extension_links_no_command_dependencies() -> None:
     ).stdout
     crates = {line.split()[0] for line in out.splitlines() if line.strip()}
     assert "quadgym-baselines" in crates
-    assert "clap" not in crates
+    assert not {"clap", "plotters", "dejavu"} & crates, sorted({"clap", "plotters", "dejavu"} & crates)
+    # indicatif comes in through rerun's own `sdk` feature only.
+    why = subprocess.run(
+        [
+            _cargo(),
+            "tree",
+            "--offline",
+            "--locked",
+            "-e",
+            "normal",
+            "-p",
+            "quadgym-py",
+            "-i",
+            "indicatif",
+            "--depth",
+            "1",
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        check=False,
+    ).stdout
+    assert [line.split()[-2] for line in why.splitlines()[1:]] in ([], ["rerun"]), why
 
 
-def test_no_quadgym_crate_declares_indicatif_or_clap_outside_the_command_feature() -> None:
+def test_no_quadgym_crate_declares_the_command_dependencies_outside_its_features() -> None:
     meta = json.loads(
         subprocess.run(
             [_cargo(), "metadata", "--offline", "--locked", "--no-deps", "--format-version", "1"],
@@ -120,10 +142,14 @@ def test_no_quadgym_crate_declares_indicatif_or_clap_outside_the_command_feature
         ).stdout
     )
     for package in meta["packages"]:
+        features = package["features"]
+        command = set(features.get("cli", [])) | set(
+            features.get("plots", []) if "plots" in features.get("cli", []) else []
+        )
         for dep in package["dependencies"]:
-            if dep["name"] in ("clap", "indicatif") and dep["kind"] is None:
+            if dep["name"] in ("clap", "indicatif", "plotters", "dejavu") and dep["kind"] is None:
                 assert dep["optional"], f"{package['name']} declares {dep['name']} as a plain dependency"
-                assert f"dep:{dep['name']}" in package["features"].get("cli", []), package["name"]
+                assert f"dep:{dep['name']}" in command, package["name"]
 
 
 def test_crates_point_one_way() -> None:

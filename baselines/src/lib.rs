@@ -38,9 +38,11 @@ pub mod controllers;
 pub mod experts;
 pub mod fuzzy;
 pub mod metrics;
+#[cfg(feature = "plots")]
 pub mod plots;
 pub mod report;
 pub mod run;
+pub mod svg;
 
 // Public items
 pub use controllers::{

@@ -292,8 +292,9 @@ pub fn _bench_raw_batch(
     })
 }
 
-/// Draws named lines `[(name, x, y), ...]` into a PNG at `path` (the compare command's learning curves and
-/// error traces), with the benchmark's plotting code. Non-finite points are skipped.
+/// Draws named lines `[(name, x, y), ...]` into an SVG file at `path` (the compare command's learning curves and
+/// error traces; `quadgym_baselines::svg`, so that the extension links no plotting crate). Non-finite points are
+/// skipped.
 #[pyfunction]
 #[pyo3(signature = (path, title, x_label, y_label, series))]
 pub fn plot_lines<'py>(
@@ -332,7 +333,7 @@ pub fn plot_lines<'py>(
     }
     let path = std::path::PathBuf::from(path);
     guard(py, || {
-        quadgym_baselines::plots::draw_lines(&path, title, x_label, y_label, &lines)
+        quadgym_baselines::svg::write_lines_svg(&path, title, x_label, y_label, &lines)
     })
 }
 

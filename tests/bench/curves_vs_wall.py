@@ -1,6 +1,6 @@
 """Learning curves against wall time, several trainings in one plot.
 
-    python tests/bench/curves_vs_wall.py OUT.png LABEL=CURVE.csv [LABEL=CURVE.csv ...]
+    python tests/bench/curves_vs_wall.py OUT.svg LABEL=CURVE.csv [LABEL=CURVE.csv ...]
 
 Each CSV is a learning curve as ``quadgym-compare`` (``curves/``) or ``tests/bench/time_to_fly.py --curves``
 write it (``timesteps, episode_return, episode_length, wall_secs`` per finished training episode). The plot draws

@@ -635,7 +635,7 @@ def _plots(out: Path, trained: Sequence[Trained], episodes: Sequence[Episode]) -
                 smooth = np.convolve(y, np.ones(k) / k, mode="valid")
                 series.append((t.name, x[k - 1 :], smooth))
         if series:
-            path = plots / "learning_curves.png"
+            path = plots / "learning_curves.svg"
             _core.plot_lines(str(path), "learning curves (episode return, moving mean)", "env steps", "return", series)
             written.append(path)
     for set_name in sorted({e.set for e in episodes}):
@@ -647,7 +647,7 @@ def _plots(out: Path, trained: Sequence[Trained], episodes: Sequence[Episode]) -
                 seen.add(s[0])
                 first.append(s)
         if first:
-            path = plots / f"tracking_error_{set_name}.png"
+            path = plots / f"tracking_error_{set_name}.svg"
             _core.plot_lines(str(path), f"tracking error |r - p|, {set_name} (first episode)", "t [s]", "m", first)
             written.append(path)
     return written
