@@ -185,9 +185,11 @@ mod tests {
                 .all(|(a, b)| (a - b).abs() < 1e-12),
             "{t:?}"
         );
+        // (12.2 + 3.7) / 6 = 2.65 rounds up to a step of 5: 0, 5, 10.
         let t = ticks(-3.7, 12.2, 6);
+        assert_eq!(t.len(), 3, "{t:?}");
         assert!(
-            t.windows(2).all(|w| (w[1] - w[0] - 2.0).abs() < 1e-12),
+            t.windows(2).all(|w| (w[1] - w[0] - 5.0).abs() < 1e-12),
             "{t:?}"
         );
         assert!(t[0] >= -3.7 && *t.last().unwrap() <= 12.2);
