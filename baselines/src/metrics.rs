@@ -16,6 +16,22 @@ use crate::run::Trace;
 
 /// Start of the metric window, s.
 pub const WINDOW_START_SECS: f64 = 5.0;
+/// The names of the tracking metrics in the order the tables write them (the CSV columns of `quadgym-bench`
+/// after the run's keys, and `quadgym-compare`'s first columns).
+pub const TRACKING_COLUMNS: [&str; 12] = [
+    "rmse_x_m",
+    "rmse_y_m",
+    "rmse_z_m",
+    "iae_x_m_s",
+    "iae_y_m_s",
+    "iae_z_m_s",
+    "itae_x_m_s2",
+    "itae_y_m_s2",
+    "itae_z_m_s2",
+    "max_error_m",
+    "yaw_settling_secs",
+    "yaw_overshoot_pct",
+];
 /// Recovery threshold on |e|, m.
 pub const RECOVERY_THRESHOLD_M: f64 = 0.005;
 /// Length of a disturbance window, s.

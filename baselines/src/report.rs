@@ -40,26 +40,15 @@ pub fn to_csv(rows: &[ResultRow]) -> Result<String> {
         .map(|r| r.metrics.disturbances.len())
         .max()
         .unwrap_or(0);
-    let mut header = vec![
+    let mut header = [
         "scenario",
         "controller",
         "gain_spread",
         "plant_mass_kg",
         "seed",
-        "rmse_x_m",
-        "rmse_y_m",
-        "rmse_z_m",
-        "iae_x_m_s",
-        "iae_y_m_s",
-        "iae_z_m_s",
-        "itae_x_m_s2",
-        "itae_y_m_s2",
-        "itae_z_m_s2",
-        "max_error_m",
-        "yaw_settling_secs",
-        "yaw_overshoot_pct",
     ]
     .into_iter()
+    .chain(crate::metrics::TRACKING_COLUMNS)
     .map(String::from)
     .collect::<Vec<_>>();
     for i in 0..max_dist {

@@ -318,6 +318,32 @@ pub struct RewardTerms {
 }
 
 impl RewardTerms {
+    /// The terms' names in declaration order: the order of [`Self::named`], of [`Self::from_array`], of the
+    /// batch output's columns ([`crate::VecOutput::terms`]) and of the logs' reward series.
+    pub const NAMES: [&'static str; 5] = ["tracking", "effort", "smoothness", "alive", "crash"];
+
+    /// The terms from their values in [`Self::NAMES`] order.
+    pub fn from_array([tracking, effort, smoothness, alive, crash]: [f64; 5]) -> Self {
+        Self {
+            tracking,
+            effort,
+            smoothness,
+            alive,
+            crash,
+        }
+    }
+
+    /// The values in [`Self::NAMES`] order.
+    pub fn to_array(&self) -> [f64; 5] {
+        [
+            self.tracking,
+            self.effort,
+            self.smoothness,
+            self.alive,
+            self.crash,
+        ]
+    }
+
     /// The reward: the terms added in declaration order (`0 + tracking + effort + …`).
     pub fn total(&self) -> f64 {
         0.0 + self.tracking + self.effort + self.smoothness + self.alive + self.crash
@@ -325,13 +351,8 @@ impl RewardTerms {
 
     /// `(name, value)` in declaration order.
     pub fn named(&self) -> [(&'static str, f64); 5] {
-        [
-            ("tracking", self.tracking),
-            ("effort", self.effort),
-            ("smoothness", self.smoothness),
-            ("alive", self.alive),
-            ("crash", self.crash),
-        ]
+        let values = self.to_array();
+        std::array::from_fn(|i| (Self::NAMES[i], values[i]))
     }
 }
 

@@ -38,6 +38,14 @@ pub enum Error {
         /// What is wrong with it.
         message: String,
     },
+    /// A recorder setting is out of range or no target is given.
+    #[error("invalid recorder setting `{field}`: {message}")]
+    InvalidConfig {
+        /// The setting (`rate_hz`, `foxglove_ws`, `targets`).
+        field: &'static str,
+        /// What is wrong and what to write instead.
+        message: String,
+    },
     /// A target was configured whose sink this build leaves out.
     #[error("cannot record to `{path}`: quadgym-logs was built without its `{feature}` feature")]
     FeatureOff {
@@ -57,6 +65,7 @@ impl Error {
             | Self::Unreadable { path, .. }
             | Self::FeatureOff { path, .. } => path,
             Self::Viewer { target, .. } => target,
+            Self::InvalidConfig { field, .. } => field,
         }
     }
 }

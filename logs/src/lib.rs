@@ -38,6 +38,7 @@
 #![cfg_attr(not(any(feature = "foxglove", feature = "rerun")), allow(dead_code))]
 
 // Private modules
+mod env_recorder;
 mod error;
 #[cfg(feature = "foxglove")]
 mod foxglove_sink;
@@ -48,6 +49,7 @@ mod rerun_sink;
 mod rrd_read;
 
 // Public items
+pub use env_recorder::EnvRecorder;
 pub use error::{Error, Result};
 #[cfg(feature = "foxglove")]
 pub use foxglove_sink::{

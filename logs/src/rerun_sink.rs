@@ -331,8 +331,7 @@ impl Columns {
         self.wind.extend_from_slice(&r.wind_force_in_world_n);
         let t = r.reward_terms.unwrap_or_default();
         self.any_reward |= r.reward_terms.is_some();
-        self.reward
-            .extend_from_slice(&[t.tracking, t.effort, t.smoothness, t.alive, t.crash]);
+        self.reward.extend_from_slice(&t.to_array());
     }
 }
 
@@ -639,7 +638,7 @@ fn log_static_parts(rec: &RecordingStream, meta: &EpisodeMeta) -> rerun::Recordi
     rec.log_static("wind", &names(&["F_x", "F_y", "F_z"]))?;
     rec.log_static(
         "reward",
-        &names(&["tracking", "effort", "smoothness", "alive", "crash"]),
+        &names(&quadgym_env_core::task::RewardTerms::NAMES),
     )?;
     rec.log_static(
         "episode/scenario",

@@ -184,7 +184,7 @@ impl PyQuadEnv {
             run_id: run_id.to_string(),
         };
         let dt = self.0.config().scenario.control_dt_secs();
-        let feed = Feed::open(py, targets, dt, label, true)?;
+        let feed = crate::record::open(py, targets, dt, label, true)?;
         let old = self.feed().replace(feed);
         finish(py, old)
     }
@@ -273,9 +273,9 @@ impl PyQuadEnv {
 /// Finishes a detached feed, reporting its error.
 pub fn finish(py: Python<'_>, feed: Option<Feed>) -> PyResult<()> {
     match feed {
-        Some(mut feed) => feed
-            .finish()
-            .map_err(|m| crate::errors::py_error(py, crate::errors::Kind::Recording, m)),
+        Some(mut feed) => feed.finish().map_err(|e| {
+            crate::errors::py_error(py, crate::errors::Kind::Recording, e.to_string())
+        }),
         None => Ok(()),
     }
 }

@@ -29,6 +29,18 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("RRD_ENTITY_PATHS", quadgym_logs::ENTITY_PATHS.to_vec())?;
     m.add("THREADS_ENV_VAR", quadgym_env_core::THREADS_ENV_VAR)?;
+    m.add(
+        "EXPERT_NAMES",
+        quadgym_baselines::controllers::CONTROLLER_NAMES.to_vec(),
+    )?;
+    m.add(
+        "METRIC_WINDOW_START_SECS",
+        quadgym_baselines::metrics::WINDOW_START_SECS,
+    )?;
+    m.add(
+        "TRACKING_METRIC_COLUMNS",
+        quadgym_baselines::metrics::TRACKING_COLUMNS.to_vec(),
+    )?;
     m.add_class::<env::PyQuadEnv>()?;
     m.add_class::<experts::PyExpert>()?;
     m.add_class::<vector::PyQuadVecEnv>()?;

@@ -66,14 +66,7 @@ impl PyQuadVecEnv {
             if begins {
                 feed.begin(i, env.config(), probe.as_ref(), Some(i));
             } else if stepped {
-                let terms = RewardTerms {
-                    tracking: out.terms[0][i],
-                    effort: out.terms[1][i],
-                    smoothness: out.terms[2][i],
-                    alive: out.terms[3][i],
-                    crash: out.terms[4][i],
-                };
-                feed.step(i, probe.as_ref(), terms, done);
+                feed.step(i, probe.as_ref(), out.terms_of(i), done);
             }
         }
         warn(py, &mut vf.feed)
@@ -94,11 +87,8 @@ fn to_python(py: Python<'_>, out: VecOutput, n: usize, obs_size: usize) -> PyRes
     // Every buffer is handed over to numpy as it is (no copy).
     let obs = PyArray1::from_vec(py, out.observations).reshape([n, obs_size])?;
     let terms = PyDict::new(py);
-    for (name, column) in ["tracking", "effort", "smoothness", "alive", "crash"]
-        .iter()
-        .zip(out.terms)
-    {
-        terms.set_item(*name, PyArray1::from_vec(py, column))?;
+    for (name, column) in RewardTerms::NAMES.into_iter().zip(out.terms) {
+        terms.set_item(name, PyArray1::from_vec(py, column))?;
     }
     // Only the terminated envs: (index, reason).
     let reasons = PyList::empty(py);
@@ -272,7 +262,7 @@ impl PyQuadVecEnv {
             rate_hz,
             run_id: run_id.to_string(),
         };
-        let feed = Feed::open(py, targets, dt, label, envs.len() == 1)?;
+        let feed = crate::record::open(py, targets, dt, label, envs.len() == 1)?;
         let resets_next = vec![false; envs.len()];
         let old = self.feed().replace(VecFeed {
             feed,

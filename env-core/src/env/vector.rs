@@ -88,7 +88,7 @@ impl OutputTarget {
             for (k, &p) in self.terms.iter().enumerate() {
                 let column = rows(p);
                 for l in 0..n {
-                    column[l] = r.terms[l].named()[k].1;
+                    column[l] = r.terms[l].to_array()[k];
                 }
             }
             std::slice::from_raw_parts_mut(self.terminated.add(first), n)
@@ -137,12 +137,20 @@ pub struct VecOutput {
     pub terminated: Vec<bool>,
     /// Truncated flags.
     pub truncated: Vec<bool>,
-    /// Reward terms: tracking, effort, smoothness, alive, crash, each `num_envs` long.
+    /// Reward terms, one column each in [`RewardTerms::NAMES`](crate::task::RewardTerms::NAMES) order, each
+    /// `num_envs` long (see [`Self::terms_of`]).
     pub terms: [Vec<f64>; 5],
     /// Termination reasons (`None` where not terminated).
     pub reasons: Vec<Option<TerminationReason>>,
     /// `SameStep` only: (env index, last observation) of the envs that were reset in this call.
     pub final_observations: Vec<(usize, Vec<f32>)>,
+}
+
+impl VecOutput {
+    /// The reward terms of env `i`.
+    pub fn terms_of(&self, i: usize) -> crate::task::RewardTerms {
+        crate::task::RewardTerms::from_array(std::array::from_fn(|k| self.terms[k][i]))
+    }
 }
 
 /// A batch of environments.

@@ -6,8 +6,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 __all__ = [
+    "EXPERT_NAMES",
+    "METRIC_WINDOW_START_SECS",
     "RRD_ENTITY_PATHS",
     "THREADS_ENV_VAR",
+    "TRACKING_METRIC_COLUMNS",
     "EnvSpec",
     "Expert",
     "QuadEnv",
@@ -32,6 +35,9 @@ __all__ = [
 __version__: str
 RRD_ENTITY_PATHS: list[str]
 THREADS_ENV_VAR: str
+EXPERT_NAMES: list[str]
+METRIC_WINDOW_START_SECS: float
+TRACKING_METRIC_COLUMNS: list[str]
 
 def option_table(preset: str = "custom") -> list[tuple[str, Any, str, str]]: ...
 def deprecated_options() -> list[tuple[str, str]]: ...

@@ -63,7 +63,7 @@ from quadgym.errors import ConfigError, positive_int
 
 __all__ = ["EXPERTS", "METRICS", "Comparison", "main", "run"]
 
-EXPERTS = ("smc", "a-pd-smc", "af-pd-smc", "pid")
+EXPERTS = tuple(_core.EXPERT_NAMES)
 ALGOS = ("ppo", "sac")
 #: Training backends: stable-baselines3 (the default, ``quadgym[sb3]``), the fast one (skrl, ``quadgym[fast]``) or
 #: Ray RLlib (``quadgym[rllib]``, on a local or remote Ray cluster).
@@ -98,21 +98,10 @@ ROBUST_SETS: dict[str, dict[str, Any]] = {
 SUCCESS_MAX_ERROR_M = 0.5
 #: docs/paper.md §4 metrics are taken from 5 s on; an episode that ended earlier has none (NaN), only its length,
 #: return and success.
-METRIC_WINDOW_START_SECS = 5.0
+METRIC_WINDOW_START_SECS = _core.METRIC_WINDOW_START_SECS
 #: The table's columns: docs/paper.md §4 metrics (flattened), episode return and success.
 METRICS = (
-    "rmse_x_m",
-    "rmse_y_m",
-    "rmse_z_m",
-    "iae_x_m_s",
-    "iae_y_m_s",
-    "iae_z_m_s",
-    "itae_x_m_s2",
-    "itae_y_m_s2",
-    "itae_z_m_s2",
-    "max_error_m",
-    "yaw_settling_secs",
-    "yaw_overshoot_pct",
+    *_core.TRACKING_METRIC_COLUMNS,
     "peak_error_m",
     "residual_error_m",
     "tv_u3",
