@@ -20,8 +20,6 @@ use crate::record::{Feed, Targets, warn};
 struct VecFeed {
     feed: Feed,
     envs: Vec<usize>,
-    /// Env i ended its episode in the last call: the next step resets it (NEXT_STEP autoreset).
-    resets_next: Vec<bool>,
 }
 
 /// What the recorded envs just went through.
@@ -57,10 +55,9 @@ impl PyQuadVecEnv {
             let stepped = matches!(event, Event::Step);
             let begins = match event {
                 Event::Reset(mask) => mask.is_none_or(|m| m.get(i).copied().unwrap_or(false)),
-                Event::Step => vf.resets_next[k],
+                Event::Step => out.autoreset[i],
             };
             let done = stepped && (out.terminated[i] || out.truncated[i]);
-            vf.resets_next[k] = done;
             let feed = &mut vf.feed;
             let probe = env.probe(i);
             if begins {
@@ -81,6 +78,7 @@ type StepTuple<'py> = (
     Bound<'py, PyDict>,
     Bound<'py, PyList>,
     Bound<'py, PyList>,
+    Bound<'py, PyArray1<bool>>,
 );
 
 fn to_python(py: Python<'_>, out: VecOutput, n: usize, obs_size: usize) -> PyResult<StepTuple<'_>> {
@@ -109,6 +107,7 @@ fn to_python(py: Python<'_>, out: VecOutput, n: usize, obs_size: usize) -> PyRes
         terms,
         reasons,
         finals,
+        PyArray1::from_vec(py, out.autoreset),
     ))
 }
 
@@ -263,12 +262,8 @@ impl PyQuadVecEnv {
             run_id: run_id.to_string(),
         };
         let feed = crate::record::open(py, targets, dt, label, envs.len() == 1)?;
-        let resets_next = vec![false; envs.len()];
-        let old = self.feed().replace(VecFeed {
-            feed,
-            envs,
-            resets_next,
-        });
+
+        let old = self.feed().replace(VecFeed { feed, envs });
         crate::env::finish(py, old.map(|v| v.feed))
     }
 

@@ -42,6 +42,7 @@ struct OutputTarget {
     rewards: *mut f64,
     terminated: *mut bool,
     truncated: *mut bool,
+    autoreset: *mut bool,
     terms: [*mut f64; 5],
     reasons: *mut Option<TerminationReason>,
 }
@@ -62,6 +63,7 @@ impl OutputTarget {
             rewards: out.rewards.as_mut_ptr(),
             terminated: out.terminated.as_mut_ptr(),
             truncated: out.truncated.as_mut_ptr(),
+            autoreset: out.autoreset.as_mut_ptr(),
             terms: std::array::from_fn(|k| out.terms[k].as_mut_ptr()),
             reasons: out.reasons.as_mut_ptr(),
         }
@@ -95,6 +97,8 @@ impl OutputTarget {
                 .copy_from_slice(&r.terminated[..n]);
             std::slice::from_raw_parts_mut(self.truncated.add(first), n)
                 .copy_from_slice(&r.truncated[..n]);
+            std::slice::from_raw_parts_mut(self.autoreset.add(first), n)
+                .copy_from_slice(&r.autoreset[..n]);
             std::slice::from_raw_parts_mut(self.reasons.add(first), n)
                 .copy_from_slice(&r.reasons[..n]);
         }
@@ -140,6 +144,9 @@ pub struct VecOutput {
     /// Reward terms, one column each in [`RewardTerms::NAMES`](crate::task::RewardTerms::NAMES) order, each
     /// `num_envs` long (see [`Self::terms_of`]).
     pub terms: [Vec<f64>; 5],
+    /// The envs this step reset by autoreset (see [`AutoresetMode`]): with `NextStep`, those whose episode ended
+    /// on the previous step, whose row here is their new episode's first observation (all false after `reset`).
+    pub autoreset: Vec<bool>,
     /// Termination reasons (`None` where not terminated).
     pub reasons: Vec<Option<TerminationReason>>,
     /// `SameStep` only: (env index, last observation) of the envs that were reset in this call.
@@ -269,6 +276,7 @@ impl VecQuadEnv {
         out.rewards.resize(n, 0.0);
         out.terminated.resize(n, false);
         out.truncated.resize(n, false);
+        out.autoreset.resize(n, false);
         for t in &mut out.terms {
             t.resize(n, 0.0);
         }

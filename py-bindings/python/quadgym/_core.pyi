@@ -164,6 +164,7 @@ _BatchResult: TypeAlias = tuple[
     dict[str, NDArray[np.float64]],
     list[tuple[int, str]],
     list[tuple[int, NDArray[np.float32]]],
+    NDArray[np.bool_],
 ]
 
 @final

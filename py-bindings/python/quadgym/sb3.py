@@ -94,7 +94,7 @@ class QuadgymVecEnv(VecEnv):
         actions, self._actions = self._actions, None
         if isinstance(actions, np.ndarray) and actions.ndim != 2 and actions.size == np.prod(self._action_shape):
             actions = actions.reshape(self._action_shape)  # a flat batch, as some SB3 callers pass it
-        obs, rewards, terminated, truncated, _, _, finals = self._internal.step(
+        obs, rewards, terminated, truncated, _, _, finals, _ = self._internal.step(
             validated_actions(actions, self._action_shape)
         )
         dones = terminated | truncated

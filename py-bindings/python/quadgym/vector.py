@@ -112,8 +112,6 @@ class QuadgymVectorEnv(gym.vector.VectorEnv[NDArray[np.float32], NDArray[np.floa
         self._internal = _core.QuadVecEnv(self.core_spec, num_envs, _thread_count(threads), _same_step)
         self._action_shape = (num_envs, *self.single_action_space.shape)
         self._no_reasons = np.full(num_envs, "", dtype=object)
-        # The envs whose episode ended on the last step: NEXT_STEP autoreset resets them on the next one.
-        self._autoreset = np.zeros(num_envs, dtype=bool)
         if record is not None:
             self._attach(record)
 
@@ -189,7 +187,6 @@ class QuadgymVectorEnv(gym.vector.VectorEnv[NDArray[np.float32], NDArray[np.floa
                 )
         obs, *_ = self._internal.reset(None if seed is None else int(seed), mask)
         reset = np.ones(self.num_envs, dtype=bool) if mask is None else mask.copy()
-        self._autoreset &= ~reset
         info: dict[str, Any] = {}
         self._add_reset_info(info, reset)
         return obs, info
@@ -208,14 +205,13 @@ class QuadgymVectorEnv(gym.vector.VectorEnv[NDArray[np.float32], NDArray[np.floa
     def step(
         self, actions: Any
     ) -> tuple[NDArray[np.float32], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]]:
-        obs, rewards, terminated, truncated, terms, reasons, _ = self._internal.step(
+        obs, rewards, terminated, truncated, terms, reasons, _, autoreset = self._internal.step(
             validated_actions(actions, self._action_shape)
         )
         info = self._info(terms, reasons, terminated)
-        if self._autoreset.any():
-            # This step reset these envs (NEXT_STEP): their new episode's reset info, as reset() gives it.
-            self._add_reset_info(info, self._autoreset.copy())
-        self._autoreset = terminated | truncated
+        if autoreset.any():
+            # This step reset these envs (NEXT_STEP, Rust's mask): their new episode's reset info, as reset() gives.
+            self._add_reset_info(info, autoreset)
         return obs, rewards, terminated, truncated, info
 
     def expert_actions(self, name: str = "af-pd-smc") -> NDArray[np.float32]:

@@ -215,6 +215,7 @@ impl<const L: usize> Block<L> {
     pub fn reset(&mut self, shared: &Shared, mask: &[bool], seeds: impl Fn(usize) -> Option<u64>) {
         self.out.error = None;
         self.out.final_observations.clear();
+        self.out.autoreset = [false; L];
         let mut write = [false; L];
         for l in 0..self.lanes.len() {
             if !mask.get(l).copied().unwrap_or(false) {

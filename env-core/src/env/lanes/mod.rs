@@ -264,6 +264,9 @@ pub struct BlockOutput<const L: usize> {
     pub reasons: [Option<TerminationReason>; L],
     /// `SameStep`: the final observation of lanes that were reset in this call.
     pub final_observations: Vec<(usize, Vec<f32>)>,
+    /// The lanes this step call reset by autoreset: `NextStep`, those whose episode ended on the previous step
+    /// (their row is the new episode's first observation); `SameStep`, those whose episode ended in this call.
+    pub autoreset: [bool; L],
     /// The first error of the call: (lane, error).
     pub error: Option<(usize, Error)>,
 }
@@ -333,6 +336,7 @@ impl<const L: usize> Block<L> {
                 truncated: [false; L],
                 reasons: [None; L],
                 final_observations: Vec::new(),
+                autoreset: [false; L],
                 error: None,
             },
         })
@@ -627,6 +631,7 @@ impl<const L: usize> Block<L> {
     fn step_impl(&mut self, shared: &Shared, actions: &[f64], mode: AutoresetMode) {
         self.out.error = None;
         self.out.final_observations.clear();
+        self.out.autoreset = [false; L];
         let n_act = shared.action_size();
         let mut stepping = [false; L];
         let mut write = [false; L];
@@ -646,6 +651,7 @@ impl<const L: usize> Block<L> {
                 match self.reset_lane(shared, l, None) {
                     Ok(_) => {
                         self.clear_result(l);
+                        self.out.autoreset[l] = true;
                         write[l] = true;
                     }
                     Err(e) => {
@@ -786,6 +792,7 @@ impl<const L: usize> Block<L> {
                             continue;
                         }
                         self.out.final_observations.push((l, last));
+                        self.out.autoreset[l] = true;
                         again[l] = true;
                     }
                     self.observe(shared, &again);
