@@ -3,6 +3,7 @@ chosen configuration is an error: both raise a ConfigError that names the key.""
 
 from __future__ import annotations
 
+import importlib.util
 import math
 from typing import Any
 
@@ -127,3 +128,32 @@ def test_registered_ids_are_the_rust_presets(cls: type, preset: str) -> None:
     assert isinstance(env, cls)
     assert env._options == _core.EnvSpec(preset).options()
     assert (env.spec.id, preset) in _core.registered_ids()
+
+
+@pytest.mark.parametrize("bad", [-1, 2**64, 1.5, "3", True, np.float64(2.0)])
+def test_a_bad_seed_is_one_config_error_from_every_env(bad: Any) -> None:
+    # Checked once, in the Rust signatures; the scalar and the vector env say the same.
+    with pytest.raises(ConfigError, match=r"invalid seed=.*expected an integer in \[0, 2\*\*64\)"):
+        gym.make("quadgym/Hover-v0").reset(seed=bad)
+    with pytest.raises(ConfigError, match=r"invalid seed=.*expected an integer in \[0, 2\*\*64\) \(env i gets seed"):
+        gym.make_vec("quadgym/Hover-v0", num_envs=2).reset(seed=bad)
+
+
+@pytest.mark.parametrize("bad", [0, -2, 1.5, "4", True])
+def test_a_bad_num_envs_is_one_config_error_from_every_batch(bad: Any) -> None:
+    with pytest.raises(ConfigError, match=r"invalid num_envs=.*expected a positive integer"):
+        gym.make_vec("quadgym/Hover-v0", num_envs=bad)
+    if importlib.util.find_spec("stable_baselines3") is not None:
+        from quadgym.sb3 import QuadgymVecEnv
+
+        with pytest.raises(ConfigError, match=r"invalid num_envs=.*expected a positive integer"):
+            QuadgymVecEnv("quadgym/Hover-v0", num_envs=bad)
+
+
+def test_numpy_integers_are_seeds_and_counts() -> None:
+    env = gym.make_vec("quadgym/Hover-v0", num_envs=np.int64(3))
+    _, info = env.reset(seed=np.uint64(2**64 - 3))
+    assert env.num_envs == 3
+    for i in range(3):
+        _, single = gym.make("quadgym/Hover-v0").reset(seed=np.uint64(2**64 - 3 + i))
+        assert single["episode_seed"] == info["episode_seed"][i]

@@ -85,8 +85,9 @@ impl PyQuadEnv {
     fn reset<'py>(
         &mut self,
         py: Python<'py>,
-        seed: Option<u64>,
+        seed: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray1<f32>>> {
+        let seed = crate::errors::args::seed(py, seed, "")?;
         let obs = guard(py, || self.0.reset(seed))?;
         if let Some(feed) = self.feed().as_mut() {
             feed.begin(0, self.0.config(), self.0.probe().as_ref(), None);

@@ -151,3 +151,122 @@ fn convert<T>(
 pub fn json_error(py: Python<'_>, what: &str, e: &serde_json::Error) -> PyErr {
     py_error(py, Kind::Config, format!("invalid {what}: {e}"))
 }
+
+/// The call-level arguments of the envs, checked once, here: Python hands them over as it got them.
+pub mod args {
+    use numpy::{PyArray1, PyArrayMethods, PyUntypedArrayMethods};
+    use pyo3::prelude::*;
+    use pyo3::types::PyBool;
+
+    use super::{Kind, py_error};
+
+    fn shown(obj: &Bound<'_, PyAny>) -> String {
+        obj.repr()
+            .map_or_else(|_| "<unprintable>".into(), |r| r.to_string())
+    }
+
+    /// A non-negative integer (Python or numpy), not a bool.
+    fn natural(obj: &Bound<'_, PyAny>) -> Option<u64> {
+        if obj.is_instance_of::<PyBool>() {
+            return None;
+        }
+        obj.extract::<u64>().ok()
+    }
+
+    /// A seed in [0, 2**64), or None; `note` ends the error (what the seed does).
+    ///
+    /// # Errors
+    /// `ConfigError` naming the value.
+    pub fn seed(
+        py: Python<'_>,
+        obj: Option<&Bound<'_, PyAny>>,
+        note: &str,
+    ) -> PyResult<Option<u64>> {
+        match obj {
+            None => Ok(None),
+            Some(o) if o.is_none() => Ok(None),
+            Some(o) => natural(o).map(Some).ok_or_else(|| {
+                py_error(
+                    py,
+                    Kind::Config,
+                    format!(
+                        "invalid seed={}; expected an integer in [0, 2**64){note}",
+                        shown(o)
+                    ),
+                )
+            }),
+        }
+    }
+
+    /// A positive count (`num_envs`).
+    ///
+    /// # Errors
+    /// `ConfigError` naming `name` and the value.
+    pub fn count(py: Python<'_>, name: &str, obj: &Bound<'_, PyAny>) -> PyResult<usize> {
+        natural(obj)
+            .filter(|n| *n >= 1)
+            .and_then(|n| usize::try_from(n).ok())
+            .ok_or_else(|| {
+                py_error(
+                    py,
+                    Kind::Config,
+                    format!("invalid {name}={}; expected a positive integer", shown(obj)),
+                )
+            })
+    }
+
+    /// A thread count, or None (env-core's convention then picks it; env-core refuses 0 with its own message).
+    ///
+    /// # Errors
+    /// `ConfigError` naming the value.
+    pub fn threads(py: Python<'_>, obj: Option<&Bound<'_, PyAny>>) -> PyResult<Option<usize>> {
+        match obj {
+            None => Ok(None),
+            Some(o) if o.is_none() => Ok(None),
+            Some(o) => natural(o)
+                .and_then(|n| usize::try_from(n).ok())
+                .map(Some)
+                .ok_or_else(|| {
+                    py_error(
+                        py,
+                        Kind::Config,
+                        format!("invalid threads={}; expected a positive integer", shown(o)),
+                    )
+                }),
+        }
+    }
+
+    /// A `reset_mask`: a bool array of shape `(n,)`, or None.
+    ///
+    /// # Errors
+    /// `ConfigError` with the shape and dtype expected and given.
+    pub fn mask(
+        py: Python<'_>,
+        obj: Option<&Bound<'_, PyAny>>,
+        n: usize,
+    ) -> PyResult<Option<Vec<bool>>> {
+        let Some(o) = obj.filter(|o| !o.is_none()) else {
+            return Ok(None);
+        };
+        let bad = |got: String| {
+            py_error(
+                py,
+                Kind::Config,
+                format!("reset_mask must be a bool array of shape ({n},), got {got}"),
+            )
+        };
+        let array = o.cast::<PyArray1<bool>>().map_err(|_| {
+            let dtype = o
+                .getattr("dtype")
+                .map_or_else(|_| shown(o), |d| d.to_string());
+            let shape = o
+                .getattr("shape")
+                .map_or_else(|_| String::new(), |s| format!(" {s}"));
+            bad(format!("{dtype}{shape}"))
+        })?;
+        if array.len() != n {
+            return Err(bad(format!("bool ({},)", array.len())));
+        }
+        Ok(Some(array.readonly().as_array().to_vec()))
+    }
+}

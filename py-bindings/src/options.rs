@@ -341,9 +341,14 @@ pub fn observation_layout_doc() -> Vec<(String, &'static str, &'static str, Stri
 #[pyo3(signature = (threads=None, num_envs=None))]
 pub fn resolve_threads(
     py: Python<'_>,
-    threads: Option<usize>,
-    num_envs: Option<usize>,
+    threads: Option<&Bound<'_, PyAny>>,
+    num_envs: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<usize> {
+    let threads = crate::errors::args::threads(py, threads)?;
+    let num_envs = num_envs
+        .filter(|n| !n.is_none())
+        .map(|n| crate::errors::args::count(py, "num_envs", n))
+        .transpose()?;
     guard(py, || {
         quadgym_env_core::resolve_threads(
             threads,

@@ -1,9 +1,7 @@
 //! `quadgym._core.QuadVecEnv`: the batched environment of `quadgym_env_core::env`, one Rust call per step
 //! with the GIL released.
 
-use numpy::{
-    PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods,
-};
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
 use std::sync::{Arc, Mutex};
 
 use pyo3::prelude::*;
@@ -12,7 +10,7 @@ use quadgym_baselines::PaperExperts;
 use quadgym_env_core::task::RewardTerms;
 use quadgym_env_core::{AutoresetMode, BatchConfig, VecOutput, VecQuadEnv};
 
-use crate::errors::{Kind, guard, guard_detached, py_error};
+use crate::errors::{Kind, args, guard, guard_detached, py_error};
 use crate::options::PyEnvSpec;
 use crate::record::{Feed, Targets, warn};
 
@@ -120,10 +118,12 @@ impl PyQuadVecEnv {
     fn new(
         py: Python<'_>,
         spec: PyRef<'_, PyEnvSpec>,
-        num_envs: usize,
-        threads: Option<usize>,
+        num_envs: &Bound<'_, PyAny>,
+        threads: Option<&Bound<'_, PyAny>>,
         same_step: bool,
     ) -> PyResult<Self> {
+        let num_envs = args::count(py, "num_envs", num_envs)?;
+        let threads = args::threads(py, threads)?;
         let config = spec.config.clone();
         let mode = if same_step {
             AutoresetMode::SameStep
@@ -156,11 +156,12 @@ impl PyQuadVecEnv {
     fn reset<'py>(
         &mut self,
         py: Python<'py>,
-        seed: Option<u64>,
-        mask: Option<PyReadonlyArray1<'py, bool>>,
+        seed: Option<&Bound<'py, PyAny>>,
+        mask: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<StepTuple<'py>> {
-        let mask: Option<Vec<bool>> = mask.map(|m| m.as_array().to_vec());
         let (n, o) = (self.0.num_envs(), self.0.observation_size());
+        let seed = args::seed(py, seed, " (env i gets seed + i)")?;
+        let mask = args::mask(py, mask, n)?;
         let env = &mut self.0;
         let out = guard_detached(py, || env.reset(seed, mask.as_deref()))?;
         self.record(py, &out, Event::Reset(mask.as_deref()))?;

@@ -263,12 +263,8 @@ class QuadgymEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[NDArray[np.float32], dict[str, Any]]:
-        if seed is not None and (not isinstance(seed, (int, np.integer)) or seed < 0 or seed >= 2**64):
-            raise ConfigError(f"invalid seed={seed!r}; expected an integer in [0, 2**64)")
-        if seed is not None:
-            seed = int(seed)  # gymnasium's own seeding takes a Python int only
-        super().reset(seed=seed)
-        obs = self._internal.reset(None if seed is None else int(seed))
+        obs = self._internal.reset(seed)  # Rust checks the seed: an integer in [0, 2**64)
+        super().reset(seed=None if seed is None else int(seed))  # gymnasium's own seeding takes a Python int only
         # A numpy uint64, not a Python int: the seed spans [0, 2**64), and gymnasium's vectorisers store an int
         # info in an int64 array, which overflows above 2**63. A numpy scalar keeps its own dtype there.
         seed_now = np.uint64(self._internal.episode_seed)

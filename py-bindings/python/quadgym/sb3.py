@@ -31,7 +31,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices,
 from quadgym import _core
 from quadgym.envs import ENV_CLASSES
 from quadgym.errors import ConfigError, ResetNeededError
-from quadgym.vector import _thread_count, batch_config, not_picklable, validated_actions
+from quadgym.vector import batch_config, not_picklable, validated_actions
 
 __all__ = ["QuadgymVecEnv"]
 
@@ -51,11 +51,10 @@ class QuadgymVecEnv(VecEnv):
     def __init__(self, env_id: str, num_envs: int, seed: int | None = None, threads: int | None = None, **kwargs: Any):
         if env_id not in _ENV_CLASSES:
             raise ConfigError(f"unknown env_id {env_id!r}; allowed: {', '.join(map(repr, _ENV_CLASSES))}")
-        if not isinstance(num_envs, int) or num_envs < 1:
-            raise ConfigError(f"invalid num_envs={num_envs!r}; expected a positive integer")
         env_class = _ENV_CLASSES[env_id]
         spec, observation_space, action_space = batch_config(env_class, None, kwargs)
-        self._internal = _core.QuadVecEnv(spec, num_envs, _thread_count(threads), True)
+        self._internal = _core.QuadVecEnv(spec, num_envs, threads, True)  # Rust checks num_envs and threads
+        num_envs = self._internal.num_envs
         self._shared: dict[str, Any] = {
             "observation_space": observation_space,
             "action_space": action_space,

@@ -38,14 +38,7 @@ def resolve_threads(threads: int | None = None, num_envs: int | None = None) -> 
     """The thread count of a batch, by env-core's one convention: ``threads``, else ``$QUADGYM_NUM_THREADS``,
     else the cores this process may use; at most one thread per 16 of ``num_envs``. A ConfigError names a bad
     keyword or variable."""
-    return _core.resolve_threads(_thread_count(threads), num_envs)
-
-
-def _thread_count(threads: Any) -> int | None:
-    """``threads`` as Rust takes it: None or a non-negative int (Rust rejects 0 with its own message)."""
-    if threads is None or (isinstance(threads, (int, np.integer)) and not isinstance(threads, bool) and threads >= 0):
-        return None if threads is None else int(threads)
-    raise ConfigError(f"invalid threads={threads!r}; expected a positive integer")
+    return _core.resolve_threads(threads, num_envs)
 
 
 def batch_config(
@@ -100,18 +93,17 @@ class QuadgymVectorEnv(gym.vector.VectorEnv[NDArray[np.float32], NDArray[np.floa
         _same_step: bool = False,
         **kwargs: Any,
     ) -> None:
-        if not isinstance(num_envs, int) or num_envs < 1:
-            raise ConfigError(f"invalid num_envs={num_envs!r}; expected a positive integer")
         self.core_spec, self.single_observation_space, self.single_action_space = batch_config(
             self.env_class, max_episode_steps, kwargs
         )
-        self.num_envs = num_envs
-        self.observation_space = batch_space(self.single_observation_space, num_envs)
-        self.action_space = batch_space(self.single_action_space, num_envs)
+        # Rust checks num_envs and threads.
+        self._internal = _core.QuadVecEnv(self.core_spec, num_envs, threads, _same_step)
+        self.num_envs = self._internal.num_envs
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.render_mode = None
-        self._internal = _core.QuadVecEnv(self.core_spec, num_envs, _thread_count(threads), _same_step)
-        self._action_shape = (num_envs, *self.single_action_space.shape)
-        self._no_reasons = np.full(num_envs, "", dtype=object)
+        self._action_shape = (self.num_envs, *self.single_action_space.shape)
+        self._no_reasons = np.full(self.num_envs, "", dtype=object)
         if record is not None:
             self._attach(record)
 
@@ -168,8 +160,6 @@ class QuadgymVectorEnv(gym.vector.VectorEnv[NDArray[np.float32], NDArray[np.floa
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[NDArray[np.float32], dict[str, Any]]:
-        if seed is not None and (not isinstance(seed, (int, np.integer)) or seed < 0 or seed >= 2**64):
-            raise ConfigError(f"invalid seed={seed!r}; expected an integer in [0, 2**64) (env i gets seed + i)")
         mask = None
         if options is not None and not isinstance(options, dict):
             raise ConfigError(f"invalid reset options={options!r}; expected None or a dict with 'reset_mask'")
@@ -181,11 +171,8 @@ class QuadgymVectorEnv(gym.vector.VectorEnv[NDArray[np.float32], NDArray[np.floa
                 mask = np.asarray(options["reset_mask"])
             except (ValueError, TypeError) as e:
                 raise ConfigError(f"reset_mask must be a bool array of shape ({self.num_envs},): {e}") from e
-            if mask.dtype != np.bool_ or mask.shape != (self.num_envs,):
-                raise ConfigError(
-                    f"reset_mask must be a bool array of shape ({self.num_envs},), got {mask.dtype} {mask.shape}"
-                )
-        obs, *_ = self._internal.reset(None if seed is None else int(seed), mask)
+        # Rust checks the seed and the mask's dtype and shape.
+        obs, *_ = self._internal.reset(seed, mask)
         reset = np.ones(self.num_envs, dtype=bool) if mask is None else mask.copy()
         info: dict[str, Any] = {}
         self._add_reset_info(info, reset)

@@ -28,7 +28,7 @@ from numpy.typing import NDArray
 from quadgym import _core
 from quadgym.envs import ENV_CLASSES, make_spec
 from quadgym.errors import ConfigError, positive_int
-from quadgym.vector import _thread_count, batch_config
+from quadgym.vector import batch_config
 
 __all__ = ["FastPPO", "FastPolicy", "FastTrained", "load_policy", "train_ppo"]
 
@@ -328,7 +328,7 @@ def _train(
     steps_before = int(resumed["steps_done"]) if resumed is not None else 0
     reset_seed = seed + steps_before
     spec, obs_space, act_space = batch_config(ENV_CLASSES[env_id], None, dict(env_kwargs or {}))
-    core = _core.QuadVecEnv(spec, n_envs, _thread_count(threads), True)
+    core = _core.QuadVecEnv(spec, n_envs, threads, True)
     curve: list[tuple[int, float, int, float]] = []
     returns = np.zeros(n_envs)
     lengths = np.zeros(n_envs, dtype=np.int64)
