@@ -20,11 +20,14 @@
 //! steps blocks of [`batch::LANES`] on the threads of [`resolve_threads`]):
 //!
 //! ```text
-//! options (kwargs, JSON, TOML) ──► options::resolve ──► EnvConfig (validated) ──► QuadEnv / VecQuadEnv
-//! actions ──► action mode ─┬─ thrust-accel / rotor-speeds: direct map
+//! options (kwargs, JSON, TOML; each declared once in options::OPTIONS)
+//!   ──► options::resolve_noting (parsed once) ──► ValidConfig (validated once) ──► QuadEnv / VecQuadEnv::from_valid
+//! actions ──► action mode ─┬─ thrust_accel / rotor_speeds: direct map
 //!                          └─ residual / gains: Box<dyn Expert> from the ExpertSource (quadgym-baselines)
-//!         ──► decimation × physics step over the SIMD lanes ──► task: termination, reward, observation
-//!         ──► autoreset (NEXT_STEP / SAME_STEP) ──► VecOutput / StepResult; EnvProbe for the recorder
+//!         ──► decimation × physics step over the SIMD lanes (simd::dispatch!) ──► task: termination, reward
+//!             (RewardTerms::NAMES order), observation
+//!         ──► autoreset (NEXT_STEP / SAME_STEP) ──► VecOutput (with its autoreset mask) / StepResult;
+//!             EnvProbe for the recorder (quadgym-logs' EnvRecorder)
 //! ```
 //!
 //! Rooms: [`task`] (observation, reward, termination over lanes), [`env`](mod@env) (action modes, randomisation, the

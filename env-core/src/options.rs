@@ -301,7 +301,7 @@ declare_options! {
             => |c, v| c.randomisation.motor_time_constant_range_secs = v;
         @was "motor_time_constant_range";
     vehicle_blend: Option<Value> = None;
-        doc "dict(toward=<params>, fraction_range=(low, high)): the vehicle drawn per episode between params and toward (geometrically)";
+        doc "dict(toward=P, fraction_range=(low, high)), P a params preset name or dict: the vehicle drawn per episode between params and P (geometrically)";
         unit TABLE; config "randomisation.vehicle_blend";
     observe_hover_thrust: bool = false;
         doc "end the observation with the plant's hover thrust over its full rotor thrust, m g / (4 b Ω_max²)";

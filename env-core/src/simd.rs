@@ -1,4 +1,4 @@
-//! The one home of the vector extensions: [`SimdLevel`] (detected once per process) and [`dispatch!`], the one
+//! The one home of the vector extensions: [`SimdLevel`] (detected once per process) and `dispatch!`, the one
 //! way a kernel is run at a level. Every kernel family (the physics-only batch, the env's lane blocks, the
 //! reference sampler) writes its body once as an `#[inline(always)]` function, adds `#[target_feature]` copies
 //! that call it, and picks the copy with `dispatch!`; the copies run the same IEEE operations in the same order

@@ -10,6 +10,10 @@
 //! - [`RerunSink`]: one rerun recording per episode, buffered and sent in columns at the episode's end to an
 //!   `.rrd` file, a spawned viewer or a gRPC URL (cargo feature `rerun`, on by default).
 //!
+//! An RL environment records through an [`EnvRecorder`] (the Python envs' `record=` and `RecordEpisode`): fed
+//! at every reset and step, it streams one recorded env's steps as they come, or buffers the episodes of several
+//! envs of a batch and writes each whole when it ends, so that one file holds them one after another.
+//!
 //! Back the other way, [`read_rrd`] reads an `.rrd` file (a whole one, or one cut short) into columns per
 //! recording and entity in one pass, with rerun's own decoder (`quadgym.logs.read_rrd` in Python); MCAP files
 //! are read with the `mcap` package's readers.

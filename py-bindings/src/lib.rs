@@ -6,9 +6,12 @@
 //! converted at the edge; the work is done by plain Rust: the environment of `quadgym-env-core` (`QuadEnv`,
 //! `VecQuadEnv`) with the experts of `quadgym-baselines` (`PaperExperts`), the experts and metrics of
 //! `quadgym-baselines`, and the recorder of `quadgym-logs`; results come back as fresh numpy arrays.
-//! Every error and every panic is turned into a `quadgym.errors.QuadgymError` subclass (`errors::guard`).
-//! Files mirror the Rust areas: `env.rs` (environments), `experts.rs` (controllers and metrics), `vector.rs` (batched envs),
-//! `record.rs` (episode recording into `quadgym-logs`), `rrd.rs` (reading `.rrd` files back), `errors.rs`.
+//! Every error and every panic is turned into a `quadgym.errors.QuadgymError` subclass (`errors::guard`), and
+//! the call-level arguments (seeds, `num_envs`, `threads`, `reset_mask`) are checked once, in `errors::args`.
+//! The bindings only map: the batch output already names its reward columns and its autoreset mask, and
+//! recording is `quadgym_logs::EnvRecorder`. Files mirror the Rust areas: `options.rs` (`EnvSpec`, the option
+//! table), `env.rs` (environments), `experts.rs` (controllers and metrics), `vector.rs` (batched envs),
+//! `record.rs` (the recorder's targets and warnings), `rrd.rs` (reading `.rrd` files back), `errors.rs`.
 
 // pyo3 hands extracted arguments (numpy views, strings) to #[pyfunction]s by value; that is its convention.
 #![allow(clippy::needless_pass_by_value)]
