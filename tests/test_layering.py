@@ -11,6 +11,7 @@ import shutil
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -96,6 +97,18 @@ def _cargo() -> str:
     return cargo
 
 
+def _metadata() -> dict[str, Any]:
+    """``cargo metadata`` of the workspace's own packages."""
+    out = subprocess.run(
+        [_cargo(), "metadata", "--offline", "--locked", "--no-deps", "--format-version", "1"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
+    return json.loads(out)  # type: ignore[no-any-return]
+
+
 def test_the_python_extension_links_no_command_dependencies() -> None:
     out = subprocess.run(
         [_cargo(), "tree", "--offline", "--locked", "-e", "normal", "-p", "quadgym-py", "--prefix", "none"],
@@ -132,15 +145,7 @@ def test_the_python_extension_links_no_command_dependencies() -> None:
 
 
 def test_no_quadgym_crate_declares_the_command_dependencies_outside_its_features() -> None:
-    meta = json.loads(
-        subprocess.run(
-            [_cargo(), "metadata", "--offline", "--locked", "--no-deps", "--format-version", "1"],
-            cwd=ROOT,
-            capture_output=True,
-            text=True,
-            check=True,
-        ).stdout
-    )
+    meta = _metadata()
     for package in meta["packages"]:
         features = package["features"]
         command = set(features.get("cli", [])) | set(
@@ -154,15 +159,7 @@ def test_no_quadgym_crate_declares_the_command_dependencies_outside_its_features
 
 def test_crates_point_one_way() -> None:
     order = ["quadgym-env-core", "quadgym-logs", "quadgym-baselines", "quadgym-py"]
-    meta = json.loads(
-        subprocess.run(
-            [_cargo(), "metadata", "--offline", "--locked", "--no-deps", "--format-version", "1"],
-            cwd=ROOT,
-            capture_output=True,
-            text=True,
-            check=True,
-        ).stdout
-    )
+    meta = _metadata()
     for package in meta["packages"]:
         mine = order.index(package["name"])
         for dep in package["dependencies"]:

@@ -1,18 +1,6 @@
-"""Deprecated alias of :mod:`quadgym.train.rllib`, kept for one release (removed in quadgym 0.3).
+"""Deprecated alias of :mod:`quadgym.train.rllib`, kept for one release (removed in quadgym 0.3): importing it
+warns once and then *is* the new module."""
 
-Importing it warns once (a ``DeprecationWarning`` that names the new path) and then *is* the new module, so
-every name, private ones included, keeps working.
-"""
+from quadgym._moved import alias
 
-from __future__ import annotations
-
-import importlib
-import sys
-import warnings
-
-warnings.warn(
-    "quadgym.rllib moved to quadgym.train.rllib; the old path will be removed in quadgym 0.3",
-    DeprecationWarning,
-    stacklevel=2,
-)
-sys.modules[__name__] = importlib.import_module("quadgym.train.rllib")
+alias(__name__, "quadgym.train.rllib")
