@@ -173,6 +173,32 @@ def test_old_and_new_name_together_is_an_error_naming_both() -> None:
         gym.make("quadgym/Hover-v0", max_tilt=1.0, max_tilt_rad=1.0)
 
 
+def test_a_0_1_pickle_of_an_env_loads_and_continues() -> None:
+    # The state a 0.1 env pickled: its keyword arguments (old names), its config as a dict and the Rust snapshot
+    # (kebab-case enum values), no spec.
+    import json
+
+    with pytest.warns(DeprecationWarning):
+        env = gym.make("quadgym/Hover-v0", max_tilt=0.9, model="full", motor_time_constant=0.01).unwrapped
+    env.reset(seed=4)
+    env.step(np.zeros(4, dtype=np.float32))
+    state = env.__getstate__()
+    snapshot = json.loads(state["_internal"])
+    config = snapshot["config"]
+    config["scenario"]["model"]["type"] = "full"
+    config["action_mode"] = "thrust-accel"
+    state["_internal"] = json.dumps(snapshot)
+    state["_config"] = config
+    del state["_core_spec"]
+    old = type(env).__new__(type(env))
+    with pytest.warns(DeprecationWarning) as caught:
+        old.__setstate__(state)
+    assert {"max_tilt_rad", "motor_time_constant_secs"} <= {str(w.message).split("'")[3] for w in caught}
+    assert old.core_spec == env.core_spec
+    a = np.full(4, 0.01, dtype=np.float32)
+    np.testing.assert_array_equal(old.step(a)[0], env.step(a)[0])
+
+
 def test_an_old_pickle_with_old_names_still_loads() -> None:
     # A 0.1 pickle holds the keyword arguments as given; rebuilding from them (as gymnasium's make(env.spec) and
     # Minari do) takes the old names with the warning.

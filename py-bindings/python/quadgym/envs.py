@@ -331,6 +331,11 @@ class QuadgymEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         snapshot = state.pop("_internal")
+        if "_core_spec" not in state:
+            # A 0.1 pickle (config JSON, no spec): the spec from its keyword arguments, old names included.
+            state.pop("_config", None)
+            state["_core_spec"] = make_spec(self._preset, state["_kwargs"])
+            state["_options"] = state["_core_spec"].options()
         self.__dict__.update(state)
         self._internal = _core.QuadEnv.from_snapshot_json(snapshot)
 
