@@ -22,60 +22,14 @@ use crate::scenario::Scenario;
 use crate::simd::SimdLevel;
 use crate::state::{PlantInput, STATE_DIM, State};
 use crate::wind::Wind;
-use crate::workers::Workers;
+use crate::workers::{Workers, resolve_threads};
 
 /// Environments per SIMD block.
 pub const LANES: usize = 8;
 
-/// Environment variable read when no thread count is given (see [`resolve_threads`]).
-pub const THREADS_ENV_VAR: &str = "QUADGYM_NUM_THREADS";
-
-/// Fewest envs per thread of an RL env batch (task, experts and physics per env): a step of fewer costs less
-/// than waking a thread for it.
-pub const MIN_ENVS_PER_THREAD: usize = 16;
-
 /// Fewest envs per thread of the physics-only [`BatchSimulator`], whose step per env is about ten times cheaper
 /// (four SIMD blocks of [`LANES`] envs for the reduced model).
 pub const MIN_PHYSICS_ENVS_PER_THREAD: usize = 32;
-
-/// The one thread convention of every batch (the physics batch, the env batch, the Python vector envs and the
-/// SB3 adapter): `requested`, else `$QUADGYM_NUM_THREADS`, else the cores this process may use; then at most
-/// one thread per `min_envs_per_thread` envs ([`MIN_ENVS_PER_THREAD`] for env batches,
-/// [`MIN_PHYSICS_ENVS_PER_THREAD`] for the physics batch), and at least one. With one thread nothing is spawned.
-///
-/// # Errors
-/// [`Error::InvalidConfig`] for `Some(0)` (field `threads`) or a variable that is not a positive integer
-/// (field `QUADGYM_NUM_THREADS`).
-pub fn resolve_threads(
-    requested: Option<usize>,
-    num_envs: usize,
-    min_envs_per_thread: usize,
-) -> Result<usize> {
-    let wanted = match requested {
-        Some(0) => {
-            return Err(Error::InvalidConfig {
-                field: "threads".into(),
-                reason: "must be a positive integer".into(),
-            });
-        }
-        Some(n) => n,
-        None => match std::env::var(THREADS_ENV_VAR) {
-            Ok(raw) => raw
-                .trim()
-                .parse::<usize>()
-                .ok()
-                .filter(|n| *n > 0)
-                .ok_or_else(|| Error::InvalidConfig {
-                    field: THREADS_ENV_VAR.into(),
-                    reason: format!("{raw:?} is not a positive integer"),
-                })?,
-            Err(_) => std::thread::available_parallelism().map_or(1, std::num::NonZero::get),
-        },
-    };
-    Ok(wanted
-        .min(num_envs.div_ceil(min_envs_per_thread.max(1)))
-        .max(1))
-}
 
 /// Thread and vector settings of a batch.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]

@@ -77,10 +77,7 @@ pub mod wind;
 pub mod workers;
 
 // Public items
-pub use batch::{
-    BatchConfig, BatchSimulator, MIN_ENVS_PER_THREAD, MIN_PHYSICS_ENVS_PER_THREAD, THREADS_ENV_VAR,
-    resolve_threads,
-};
+pub use batch::{BatchConfig, BatchSimulator, MIN_PHYSICS_ENVS_PER_THREAD};
 pub use env::{
     ActionMode, ActionScaling, AutoresetMode, DelaySteps, Delays, EnvConfig, EnvProbe, EnvSnapshot,
     QuadEnv, Randomisation, SensorModel, StepResult, ValidConfig, VecOutput, VecQuadEnv,
@@ -97,3 +94,4 @@ pub use sim::Simulator;
 pub use simd::SimdLevel;
 pub use state::{Command, PlantInput, State};
 pub use wind::{DrydenConfig, ForceStep, Wind, WindConfig};
+pub use workers::{MIN_ENVS_PER_THREAD, THREADS_ENV_VAR, resolve_threads};

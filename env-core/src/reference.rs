@@ -10,6 +10,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
+use crate::simd::SimdLevel;
 
 /// One sample of a reference trajectory.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -351,9 +352,9 @@ impl Harmonics {
     /// pair of the three axes is one SIMD lane, so the look-ahead points of an observation take a few chunks.
     /// The sum for each point is [`Self::sample_impl`]'s, term by term, so the bits are the same.
     #[allow(unsafe_code)]
-    fn positions(&self, times: &dyn Fn(usize) -> f64, out: &mut [[f64; 3]]) {
+    fn positions(&self, simd: SimdLevel, times: &dyn Fn(usize) -> f64, out: &mut [[f64; 3]]) {
         crate::simd::dispatch!(
-            crate::simd::SimdLevel::detect(),
+            simd,
             self.positions_impl(times, out),
             avx2: self.positions_avx2(times, out),
             avx512: self.positions_avx512(times, out),
@@ -414,9 +415,9 @@ impl Harmonics {
     /// [`Self::sample_impl`] compiled for the widest vector extension of this CPU (the same bits at every
     /// level: the same IEEE operations in the same order).
     #[allow(unsafe_code)]
-    fn sample(&self, t: f64) -> [(f64, f64, f64); 4] {
+    fn sample(&self, simd: SimdLevel, t: f64) -> [(f64, f64, f64); 4] {
         crate::simd::dispatch!(
-            crate::simd::SimdLevel::detect(),
+            simd,
             self.sample_impl(t),
             avx2: self.sample_avx2(t),
             avx512: self.sample_avx512(t),
@@ -468,6 +469,8 @@ impl Harmonics {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Reference {
     kind: RefKind,
+    /// The vector extension the random family's sampler runs at (the same bits at every level).
+    simd: SimdLevel,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -515,7 +518,18 @@ impl Reference {
             }
             other => RefKind::Config(other.clone()),
         };
-        Ok(Self { kind })
+        Ok(Self {
+            kind,
+            simd: SimdLevel::detect(),
+        })
+    }
+
+    /// This sampler at the env's vector level `simd` (capped at what this CPU has), instead of the widest this
+    /// CPU offers: the env's `BatchConfig::max_simd` then holds for its references too.
+    #[must_use]
+    pub fn with_simd(mut self, simd: SimdLevel) -> Self {
+        self.simd = simd.min(SimdLevel::detect());
+        self
     }
 
     /// The positions at `t0_secs + k · dt_secs` for k = 1..=out.len(), into `out`, world frame, m: the same
@@ -527,7 +541,7 @@ impl Reference {
                 centre_in_world_m,
                 harmonics,
             } => {
-                harmonics.positions(&time, out);
+                harmonics.positions(self.simd, &time, out);
                 for p in out.iter_mut() {
                     for a in 0..3 {
                         p[a] += centre_in_world_m[a];
@@ -551,7 +565,7 @@ impl Reference {
                 harmonics,
             } => {
                 let mut r = RefSample::default();
-                let channels = harmonics.sample(t);
+                let channels = harmonics.sample(self.simd, t);
                 for a in 0..3 {
                     let (p, v, acc) = channels[a];
                     r.position_in_world_m[a] = centre_in_world_m[a] + p;

@@ -1,4 +1,5 @@
-//! A small persistent worker set for short, repeated parallel steps.
+//! A small persistent worker set for short, repeated parallel steps, and the one thread convention of every
+//! batch ([`resolve_threads`]).
 //!
 //! A batch step of 1024 reduced-model envs takes about 45 µs on one thread and 27 µs on two (the README's
 //! Performance table: 22.7 and 37.2 M env-steps/s), which is comparable to the time a sleeping thread needs to
@@ -21,6 +22,52 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use crate::error::{Error, Result};
+
+/// Environment variable read when no thread count is given (see [`resolve_threads`]).
+pub const THREADS_ENV_VAR: &str = "QUADGYM_NUM_THREADS";
+
+/// Fewest envs per thread of an RL env batch (task, experts and physics per env): a step of fewer costs less
+/// than waking a thread for it.
+pub const MIN_ENVS_PER_THREAD: usize = 16;
+
+/// The one thread convention of every batch (the physics batch, the env batch, the Python vector envs and the
+/// SB3 adapter): `requested`, else `$QUADGYM_NUM_THREADS`, else the cores this process may use; then at most
+/// one thread per `min_envs_per_thread` envs ([`MIN_ENVS_PER_THREAD`] for env batches,
+/// [`MIN_PHYSICS_ENVS_PER_THREAD`](crate::MIN_PHYSICS_ENVS_PER_THREAD) for the physics batch), and at least one. With one thread nothing is spawned.
+///
+/// # Errors
+/// [`Error::InvalidConfig`] for `Some(0)` (field `threads`) or a variable that is not a positive integer
+/// (field `QUADGYM_NUM_THREADS`).
+pub fn resolve_threads(
+    requested: Option<usize>,
+    num_envs: usize,
+    min_envs_per_thread: usize,
+) -> Result<usize> {
+    let wanted = match requested {
+        Some(0) => {
+            return Err(Error::InvalidConfig {
+                field: "threads".into(),
+                reason: "must be a positive integer".into(),
+            });
+        }
+        Some(n) => n,
+        None => match std::env::var(THREADS_ENV_VAR) {
+            Ok(raw) => raw
+                .trim()
+                .parse::<usize>()
+                .ok()
+                .filter(|n| *n > 0)
+                .ok_or_else(|| Error::InvalidConfig {
+                    field: THREADS_ENV_VAR.into(),
+                    reason: format!("{raw:?} is not a positive integer"),
+                })?,
+            Err(_) => std::thread::available_parallelism().map_or(1, std::num::NonZero::get),
+        },
+    };
+    Ok(wanted
+        .min(num_envs.div_ceil(min_envs_per_thread.max(1)))
+        .max(1))
+}
 
 /// How long an idle worker spins before it parks.
 pub const SPIN_BEFORE_PARK: Duration = Duration::from_micros(300);

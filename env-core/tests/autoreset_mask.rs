@@ -1,6 +1,8 @@
 //! The batch output names the envs that a step call reset by autoreset: with `NextStep`, exactly those whose
 //! episode ended on the previous step; with `SameStep`, those whose episode ended in the call; none after a
 //! `reset`. The bindings hand this mask on instead of deriving it.
+// Test code: panics are the failure signal.
+#![allow(clippy::unwrap_used)]
 
 use std::sync::Arc;
 

@@ -90,7 +90,7 @@ impl<const L: usize> Block<L> {
             c.scenario.seed
         };
         let wind = Wind::new(&c.scenario.wind, sim_seed)?;
-        let reference = Reference::new(&c.scenario.reference, sim_seed)?;
+        let reference = Reference::new(&c.scenario.reference, sim_seed)?.with_simd(shared.simd);
         let mut state = c.scenario.initial_state;
         if c.start_at_reference {
             let r0 = reference.sample(0.0);

@@ -307,7 +307,8 @@ impl<const L: usize> Block<L> {
                 design_thrust_limits_n: shared.thrust_limits_n,
                 full: None,
                 wind: Wind::calm(),
-                reference: Reference::new(&scenario.reference, scenario.seed)?,
+                reference: Reference::new(&scenario.reference, scenario.seed)?
+                    .with_simd(shared.simd),
                 base: None,
                 named: BTreeMap::new(),
                 delay: LaneDelay::default(),
