@@ -22,8 +22,9 @@ __all__ = ["RecordEpisode", "rate", "ws_address"]
 
 
 def rate(value: Any) -> float:
-    """``value`` as a logging rate in Hz, or a :class:`ConfigError` naming it."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0 or value == float("inf"):
+    """``value`` as a float for Rust, or a :class:`ConfigError` naming it; Rust checks that it is a positive,
+    finite number of Hz (``quadgym_logs::EnvRecorder::open``)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ConfigError(f"invalid rate_hz={value!r}; expected a positive number of Hz")
     return float(value)
 
