@@ -1,23 +1,25 @@
-//! Batched, multithreaded, deterministic stepping of many independent environments.
+//! Batched, multithreaded, deterministic stepping of many independent environments: the physics-only path of
+//! the lane engine (no task, no action mode), which the benches and the benchmarks measure the env against.
 //!
 //! **Layout.** Reduced-model envs are stored in blocks of [`LANES`] (array of structures of arrays): each block
-//! holds its eight states component-major, so the RK4 stages run over eight lanes at once and vectorise
-//! (the sin/cos are the branch-free kernels of [`crate::math`]; AVX2 / AVX-512 copies are picked at run time).
-//! Full-model envs are stored as plain states. Everything is allocated once, in [`BatchSimulator::new`].
+//! holds its eight states component-major and is stepped by the engine's physics kernel, the very code the
+//! env's lane blocks run (the sin/cos are the branch-free kernels of [`crate::math`]; AVX2 / AVX-512 copies
+//! are picked at run time by [`crate::simd`]). Full-model envs are stored as plain states and stepped by the
+//! kernel's rotor-plant loop. Everything is allocated once, in [`BatchSimulator::new`].
 //!
 //! **Threads.** Items are split into one fixed, contiguous partition per thread and stepped by
 //! [`crate::workers::Workers`] (spin-then-park workers; the caller steps partition 0). With one thread nothing
 //! is spawned.
 //!
 //! **Determinism.** Every env has its own wind (seeded `seed + i`) and parameters; a block only ever holds its
-//! own envs, and the lane arithmetic is the very code the scalar [`crate::Simulator`] runs with one lane. So env
-//! i's trajectory is bit-identical to a scalar simulator seeded `seed + i`, whatever N or the thread count.
+//! own envs, and the kernel is the one the scalar [`crate::Simulator`] runs with one lane. So env i's
+//! trajectory is bit-identical to a scalar simulator seeded `seed + i`, whatever N or the thread count.
+//! An env whose state would stop being finite keeps its last finite state, and the step says which.
 
 use crate::error::{Error, Result, check_finite};
-use crate::integrator::Integrator;
-use crate::model::reduced::{LaneDrive, LaneScratch, rk_step_lanes};
 use crate::model::{ModelConfig, RotorPlant};
 use crate::params::QuadrotorParams;
+use crate::physics::{self, LanePlant, RotorDrive, Stepped, Substeps};
 use crate::scenario::Scenario;
 use crate::simd::SimdLevel;
 use crate::state::{PlantInput, STATE_DIM, State};
@@ -45,11 +47,14 @@ pub struct BatchConfig {
 
 #[derive(Clone, Debug)]
 struct ReducedBlock {
-    y: [[f64; LANES]; STATE_DIM],
-    scratch: LaneScratch<LANES>,
-    drive: LaneDrive<LANES>,
+    plant: LanePlant<LANES>,
     winds: Vec<Wind>,
-    forces: [[f64; 3]; LANES],
+    /// The lanes that hold an env (the last block may have padding).
+    stepping: [bool; LANES],
+    /// What the last step did (its forces are the winds' last forces).
+    stepped: Stepped<LANES>,
+    /// The first lane of the last step whose state stopped being finite, with its component and value.
+    diverged: Option<(usize, usize, f64)>,
 }
 
 #[derive(Clone, Debug)]
@@ -58,15 +63,15 @@ struct FullEnv {
     state: State,
     wind: Wind,
     force: [f64; 3],
+    diverged: Option<(usize, f64)>,
 }
 
 /// Shared, read-only data of one batch step.
 #[derive(Debug)]
 struct BatchJob {
     inputs: Vec<PlantInput>,
-    t_secs: f64,
-    dt_secs: f64,
-    integrator: Integrator,
+    physics_step: u64,
+    substeps: Substeps,
     simd: SimdLevel,
 }
 
@@ -76,27 +81,49 @@ enum Storage {
     Full(Workers<FullEnv, BatchJob>),
 }
 
+fn first_divergence<const L: usize>(stepped: &Stepped<L>) -> Option<(usize, usize, f64)> {
+    if !stepped.diverged.iter().any(|d| *d) {
+        return None;
+    }
+    (0..L).find_map(|l| {
+        stepped.diverged[l].then(|| {
+            let (component, value) = stepped.first_non_finite[l].unwrap_or((0, f64::NAN));
+            (l, component, value)
+        })
+    })
+}
+
 fn reduced_block_step(job: &BatchJob, b: usize, block: &mut ReducedBlock) {
-    step_block_dispatch(
+    let dt = job.substeps.dt_secs;
+    let winds = &mut block.winds;
+    let stepped = &mut block.stepped;
+    physics::reduced(
         job.simd,
-        block,
+        &mut block.plant,
         &job.inputs[b * LANES..],
-        job.integrator,
-        job.t_secs,
-        job.dt_secs,
+        &block.stepping,
+        &[job.physics_step; LANES],
+        |l, t| winds[l].sample(t, dt),
+        job.substeps,
+        stepped,
     );
+    block.diverged = first_divergence(stepped);
 }
 
 fn full_env_step(job: &BatchJob, i: usize, env: &mut FullEnv) {
-    let force = env.wind.sample(job.t_secs, job.dt_secs);
-    let cmd = env
-        .model
-        .rotors()
-        .rotor_command_from_virtual(&env.state, &job.inputs[i]);
-    env.state = env
-        .model
-        .step(job.integrator, &env.state, cmd, force, job.dt_secs);
-    env.force = force;
+    let wind = &mut env.wind;
+    let stepped = physics::rotors(
+        &env.model,
+        &mut env.state,
+        RotorDrive::Virtual(&job.inputs[i]),
+        job.physics_step,
+        |t| wind.sample(t, job.substeps.dt_secs),
+        job.substeps,
+    );
+    if stepped.taken[0] > 0 {
+        env.force = stepped.last_force_in_world_n[0];
+    }
+    env.diverged = first_divergence(&stepped).map(|(_, c, v)| (c, v));
 }
 
 /// N environments stepped together.
@@ -158,9 +185,13 @@ impl BatchSimulator {
         let simd = config.max_simd.map_or(widest, |cap| cap.min(widest));
         let job = BatchJob {
             inputs: vec![PlantInput::default(); num_envs],
-            t_secs: 0.0,
-            dt_secs: scenario.physics_dt_secs,
-            integrator: scenario.integrator,
+            physics_step: 0,
+            substeps: Substeps {
+                integrator: scenario.integrator,
+                count: 1,
+                dt_secs: scenario.physics_dt_secs,
+                calm: scenario.wind.is_empty(),
+            },
             simd,
         };
         let storage = match scenario.model {
@@ -168,25 +199,20 @@ impl BatchSimulator {
                 let num_blocks = num_envs.div_ceil(LANES);
                 let mut blocks = Vec::with_capacity(num_blocks);
                 let mut winds = winds.into_iter();
-                let s0 = scenario.initial_state.to_array();
                 for b in 0..num_blocks {
-                    let mut y = [[0.0; LANES]; STATE_DIM];
-                    let mut drive = LaneDrive::<LANES>::default();
+                    let mut plant = LanePlant::<LANES>::at(&scenario.initial_state);
                     for l in 0..LANES {
-                        // Padding lanes copy the last env's parameters so they stay finite; they are never read.
+                        // Padding lanes copy the last env's parameters so they stay finite; they never step.
                         let env = (b * LANES + l).min(num_envs - 1);
-                        drive.set_params(l, &params[env]);
-                        for i in 0..STATE_DIM {
-                            y[i][l] = s0[i];
-                        }
+                        plant.drive.set_params(l, &params[env]);
                     }
                     let active = LANES.min(num_envs - b * LANES);
                     blocks.push(ReducedBlock {
-                        y,
-                        scratch: LaneScratch::default(),
-                        drive,
+                        plant,
                         winds: winds.by_ref().take(active).collect(),
-                        forces: [[0.0; 3]; LANES],
+                        stepping: std::array::from_fn(|l| l < active),
+                        stepped: Stepped::none(),
+                        diverged: None,
                     });
                 }
                 Storage::Reduced(Workers::new(blocks, threads, job, reduced_block_step)?)
@@ -202,6 +228,7 @@ impl BatchSimulator {
                             state: scenario.initial_state,
                             wind,
                             force: [0.0; 3],
+                            diverged: None,
                         })
                     })
                     .collect();
@@ -247,10 +274,7 @@ impl BatchSimulator {
             return None;
         }
         match &self.storage {
-            Storage::Reduced(w) => w.with_item(i / LANES, |b| {
-                let l = i % LANES;
-                State::from_array(&std::array::from_fn(|k| b.y[k][l]))
-            }),
+            Storage::Reduced(w) => w.with_item(i / LANES, |b| b.plant.state(i % LANES)),
             Storage::Full(w) => w.with_item(i, |e| e.state),
         }
     }
@@ -261,7 +285,7 @@ impl BatchSimulator {
         match &self.storage {
             Storage::Reduced(w) => w.for_each(|_, b| {
                 for l in 0..b.winds.len() {
-                    out.push(State::from_array(&std::array::from_fn(|k| b.y[k][l])));
+                    out.push(b.plant.state(l));
                 }
             }),
             Storage::Full(w) => w.for_each(|_, e| out.push(e.state)),
@@ -286,7 +310,7 @@ impl BatchSimulator {
                 for l in 0..block.winds.len() {
                     let row = &mut out[(b * LANES + l) * STATE_DIM..][..STATE_DIM];
                     for k in 0..STATE_DIM {
-                        row[k] = block.y[k][l];
+                        row[k] = block.plant.y[k][l];
                     }
                 }
             }),
@@ -303,7 +327,9 @@ impl BatchSimulator {
             return None;
         }
         match &self.storage {
-            Storage::Reduced(w) => w.with_item(i / LANES, |b| b.forces[i % LANES]),
+            Storage::Reduced(w) => {
+                w.with_item(i / LANES, |b| b.stepped.last_force_in_world_n[i % LANES])
+            }
             Storage::Full(w) => w.with_item(i, |e| e.force),
         }
     }
@@ -312,7 +338,9 @@ impl BatchSimulator {
     ///
     /// # Errors
     /// [`Error::BatchSize`], or [`Error::InvalidConfig`] naming `inputs[i]` for a non-finite input (checked
-    /// before anything moves); [`Error::ThreadPool`] if a worker died.
+    /// before anything moves); [`Error::Batch`] naming the first env whose state stopped being finite (with its
+    /// [`Error::NonFinite`]: every other env has stepped, and that one keeps its last finite state);
+    /// [`Error::ThreadPool`] if a worker died.
     pub fn step(&mut self, inputs: &[PlantInput]) -> Result<()> {
         if inputs.len() != self.num_envs {
             return Err(Error::BatchSize {
@@ -329,83 +357,42 @@ impl BatchSimulator {
                 }
             })?;
         }
-        let t = self.time_secs();
+        let physics_step = self.physics_step;
         let update = |job: &mut BatchJob| {
             job.inputs.copy_from_slice(inputs);
-            job.t_secs = t;
+            job.physics_step = physics_step;
         };
+        let mut diverged = None;
         match &self.storage {
-            Storage::Reduced(w) => w.run(update)?,
-            Storage::Full(w) => w.run(update)?,
+            Storage::Reduced(w) => {
+                w.run(update)?;
+                w.for_each(|b, block| {
+                    if diverged.is_none() {
+                        diverged = block.diverged.map(|(l, c, v)| (b * LANES + l, c, v));
+                    }
+                });
+            }
+            Storage::Full(w) => {
+                w.run(update)?;
+                w.for_each(|i, env| {
+                    if diverged.is_none() {
+                        diverged = env.diverged.map(|(c, v)| (i, c, v));
+                    }
+                });
+            }
         }
         self.physics_step += 1;
-        Ok(())
+        match diverged {
+            Some((env, component, value)) => Err(Error::Batch {
+                env,
+                source: Box::new(Error::NonFinite {
+                    what: "state",
+                    step: self.physics_step,
+                    component,
+                    value,
+                }),
+            }),
+            None => Ok(()),
+        }
     }
-}
-
-#[inline(always)]
-#[allow(clippy::inline_always)] // inlined into each target-feature copy below
-fn step_block(
-    block: &mut ReducedBlock,
-    inputs: &[PlantInput],
-    integrator: Integrator,
-    t: f64,
-    dt: f64,
-) {
-    for (l, wind) in block.winds.iter_mut().enumerate() {
-        let force = wind.sample(t, dt);
-        block.forces[l] = force;
-        block.drive.set_input(l, &inputs[l], force);
-    }
-    rk_step_lanes(
-        integrator,
-        &mut block.y,
-        &block.drive,
-        dt,
-        &mut block.scratch,
-    );
-}
-
-/// Runs the block step compiled for the detected vector width. The arithmetic is the same IEEE operations in
-/// the same order in every copy (Rust never contracts `a * b + c` into an FMA), so results are bit-identical
-/// across CPUs and equal to the scalar path.
-#[allow(unsafe_code)]
-fn step_block_dispatch(
-    simd: SimdLevel,
-    block: &mut ReducedBlock,
-    inputs: &[PlantInput],
-    integrator: Integrator,
-    t: f64,
-    dt: f64,
-) {
-    crate::simd::dispatch!(
-        simd,
-        step_block(block, inputs, integrator, t, dt),
-        avx2: step_block_avx2(block, inputs, integrator, t, dt),
-        avx512: step_block_avx512(block, inputs, integrator, t, dt),
-    );
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn step_block_avx2(
-    block: &mut ReducedBlock,
-    inputs: &[PlantInput],
-    integrator: Integrator,
-    t: f64,
-    dt: f64,
-) {
-    step_block(block, inputs, integrator, t, dt);
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-fn step_block_avx512(
-    block: &mut ReducedBlock,
-    inputs: &[PlantInput],
-    integrator: Integrator,
-    t: f64,
-    dt: f64,
-) {
-    step_block(block, inputs, integrator, t, dt);
 }

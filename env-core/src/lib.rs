@@ -6,11 +6,12 @@
 //! **Data flow of one physics step** (1 ms by default):
 //!
 //! ```text
-//! Scenario (TOML) ──► Simulator / BatchSimulator / the env's lanes
-//!                        │  t = step · dt
+//! Scenario (TOML) ──► Simulator (1 lane) / BatchSimulator (blocks of 8) / the env's lanes
+//!                        │  all three step the one kernel of `physics` (private): t = step · dt
 //!                        ├─ Wind::sample(t, dt)       ─► world-frame force F, held over the step
 //!                        ├─ Command (u3..u6 or Ω1..Ω4) ─► held over the step
-//!                        └─ Integrator (RK4 tableau) over Dynamics::derivative(state, drive)
+//!                        ├─ Integrator (RK4 tableau) over Dynamics::derivative(state, drive)
+//!                        └─ a lane whose state leaves the finite range keeps its last finite state
 //!                             ├─ ReducedModel: the paper's Eq. 2-3 with drag and F
 //!                             └─ FullModel: Eq. 1, rotors bΩ², dΩ², mixer, motor lag, limits
 //! Reference::sample(t) ──► desired position/velocity/acceleration/yaw for controllers and tasks
@@ -33,7 +34,7 @@
 //! Rooms: [`task`] (observation, reward, termination over lanes), [`env`](mod@env) (action modes, randomisation, the
 //! engine, autoreset), [`options`] (every option, default and preset of the registered ids, resolved and
 //! validated once for Python and TOML alike), [`expert`] (the interface the env hosts and the internals the
-//! logs record), [`batch`] (the physics-only batch), [`simd`] ([`SimdLevel`] and the one dispatch of every
+//! logs record), [`batch`] (the physics-only batch: the engine's physics kernel without the task), [`simd`] ([`SimdLevel`] and the one dispatch of every
 //! kernel family). `quadgym-logs` records these types;
 //! `quadgym-baselines` implements the experts and the benchmark on top.
 //!
@@ -67,6 +68,7 @@ pub mod math;
 pub mod model;
 pub mod options;
 pub mod params;
+mod physics;
 pub mod reference;
 pub mod scenario;
 pub mod sim;

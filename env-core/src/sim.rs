@@ -1,10 +1,13 @@
-//! The stateful simulator of one environment. The stateless step is [`Model::step`].
+//! The stateful simulator of one environment: the engine's physics kernel ([`crate::physics`]) with one lane,
+//! so it gives the bits of the env and of [`crate::BatchSimulator`]. The stateless step is [`Model::step`].
 
 use crate::error::{Error, Result, check_finite};
 use crate::integrator::Integrator;
 use crate::model::Model;
+use crate::physics::{self, LanePlant, RotorDrive, Stepped, Substeps};
 use crate::reference::{RefSample, Reference};
 use crate::scenario::Scenario;
+use crate::simd::SimdLevel;
 use crate::state::{Command, State};
 use crate::wind::Wind;
 
@@ -23,6 +26,8 @@ pub struct Simulator {
     physics_step: u64,
     last_wind_force_in_world_n: [f64; 3],
     seed: u64,
+    /// The reduced model's lane (its coefficients set once); the state is copied in and out per call.
+    lane: LanePlant<1>,
 }
 
 impl Simulator {
@@ -40,7 +45,10 @@ impl Simulator {
     /// The scenario's first validation error.
     pub fn with_seed(scenario: &Scenario, seed: u64) -> Result<Self> {
         scenario.validate()?;
+        let mut lane = LanePlant::at(&scenario.initial_state);
+        lane.drive.set_params(0, &scenario.params);
         Ok(Self {
+            lane,
             model: Model::new(scenario.model, scenario.params.clone())?,
             integrator: scenario.integrator,
             physics_dt_secs: scenario.physics_dt_secs,
@@ -135,40 +143,85 @@ impl Simulator {
     /// [`Error::NonFinite`] for a non-finite command or resulting state (the state is then left unchanged),
     /// [`Error::UnsupportedCommand`] for rotor speeds on the reduced model.
     pub fn step(&mut self, command: &Command) -> Result<&State> {
-        check_finite("command", self.physics_step, &command.to_array())?;
-        if matches!(
-            (&self.model, command),
-            (Model::Reduced(_), Command::RotorSpeeds { .. })
-        ) {
-            return Err(Error::UnsupportedCommand {
-                command: "rotor_speeds",
-                model: "reduced",
-            });
-        }
-        let t = self.time_secs();
-        let force = self.wind.sample(t, self.physics_dt_secs);
-        let next = self.model.step(
-            self.integrator,
-            &self.state,
-            command,
-            force,
-            self.physics_dt_secs,
-        )?;
-        check_finite("state", self.physics_step + 1, &next.to_full_array())?;
-        self.state = next;
-        self.last_wind_force_in_world_n = force;
-        self.physics_step += 1;
+        self.advance(command, 1)?;
         Ok(&self.state)
     }
 
     /// One control step: `control_decimation` physics steps under the same command.
     ///
     /// # Errors
-    /// As [`Self::step`].
+    /// As [`Self::step`]; the steps before a non-finite state are kept.
     pub fn step_control(&mut self, command: &Command) -> Result<&State> {
-        for _ in 0..self.control_decimation {
-            self.step(command)?;
-        }
+        self.advance(command, self.control_decimation)?;
         Ok(&self.state)
+    }
+
+    /// `count` physics steps of the engine's kernel under `command`.
+    fn advance(&mut self, command: &Command, count: u32) -> Result<()> {
+        check_finite("command", self.physics_step, &command.to_array())?;
+        let dt = self.physics_dt_secs;
+        let substeps = Substeps {
+            integrator: self.integrator,
+            count,
+            dt_secs: dt,
+            calm: self.wind_configs.is_empty(),
+        };
+        let wind = &mut self.wind;
+        let stepped: Stepped<1> = match (&self.model, command) {
+            (Model::Reduced(_), Command::Virtual(u)) => {
+                let plant = &mut self.lane;
+                plant.set_state(0, &self.state);
+                let mut stepped = Stepped::none();
+                physics::reduced(
+                    SimdLevel::Baseline,
+                    plant,
+                    std::slice::from_ref(u),
+                    &[true],
+                    &[self.physics_step],
+                    |_, t| wind.sample(t, dt),
+                    substeps,
+                    &mut stepped,
+                );
+                let mut next = plant.state(0);
+                next.rotor_speeds_radps = self.state.rotor_speeds_radps;
+                self.state = next;
+                stepped
+            }
+            (Model::Reduced(_), Command::RotorSpeeds { .. }) => {
+                return Err(Error::UnsupportedCommand {
+                    command: "rotor_speeds",
+                    model: "reduced",
+                });
+            }
+            (Model::Rotors(m), command) => {
+                let drive = match command {
+                    Command::Virtual(u) => RotorDrive::Virtual(u),
+                    Command::RotorSpeeds { rotor_speeds_radps } => {
+                        RotorDrive::RotorSpeeds(rotor_speeds_radps)
+                    }
+                };
+                physics::rotors(
+                    m,
+                    &mut self.state,
+                    drive,
+                    self.physics_step,
+                    |t| wind.sample(t, dt),
+                    substeps,
+                )
+            }
+        };
+        if stepped.taken[0] > 0 {
+            self.physics_step += stepped.taken[0];
+            self.last_wind_force_in_world_n = stepped.last_force_in_world_n[0];
+        }
+        match stepped.first_non_finite[0] {
+            Some((component, value)) => Err(Error::NonFinite {
+                what: "state",
+                step: self.physics_step + 1,
+                component,
+                value,
+            }),
+            None => Ok(()),
+        }
     }
 }

@@ -54,7 +54,7 @@ impl<const L: usize> Block<L> {
             params.translational_drag_n_s_per_m =
                 params.translational_drag_n_s_per_m.map(|k| k * f);
         }
-        let mut motor_time_constant_secs = shared.motor_time_constant_secs;
+        let mut motor_time_constant_secs = c.scenario.model.motor_time_constant_secs();
         if r.any_actuator() {
             // A stream of its own, so that the draws above and below stay what they were.
             let mut rng = ChaCha8Rng::seed_from_u64(episode_seed ^ 0xac70_a70e_5ca1_e5ed);
@@ -153,11 +153,8 @@ impl<const L: usize> Block<L> {
         for e in lane.named.values_mut() {
             e.reset();
         }
-        self.drive.set_params(l, &params);
-        let y = state.to_array();
-        for k in 0..STATE_DIM {
-            self.y[k][l] = y[k];
-        }
+        self.plant.drive.set_params(l, &params);
+        self.plant.set_state(l, &state);
         for a in &mut self.previous_action {
             a[l] = 0.0;
         }

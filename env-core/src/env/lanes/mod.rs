@@ -32,9 +32,9 @@ use rand_chacha::ChaCha8Rng;
 use crate::env::config::{ActionMode, EnvConfig, ValidConfig};
 use crate::error::{Error, Result};
 use crate::expert::{Expert, ExpertRole, ExpertSource, Internals};
-use crate::model::RotorPlant;
-use crate::model::reduced::{LaneDrive, LaneScratch};
+use crate::model::{ModelConfig, RotorPlant};
 use crate::params::QuadrotorParams;
+use crate::physics::LanePlant;
 use crate::reference::{RefSample, Reference, ReferenceConfig};
 use crate::simd::SimdLevel;
 use crate::state::{Command, PlantInput, STATE_DIM, State};
@@ -69,8 +69,6 @@ pub struct Shared {
     pub thrust_limits_n: [f64; 2],
     /// Episode length in control steps.
     pub max_control_steps: u64,
-    /// The full model's motor time constant, if the plant is the full model.
-    pub motor_time_constant_secs: Option<f64>,
     /// Vector extension of the batched step.
     pub simd: SimdLevel,
     /// The reference sample of a reference that depends neither on time nor on the seed (hover).
@@ -96,7 +94,6 @@ impl Shared {
             nominal_hover_thrust_n: p.mass_kg * p.gravity_mps2,
             thrust_limits_n: [p.min_thrust_n, p.max_thrust_limit_n()],
             max_control_steps: config.scenario.control_steps().max(1),
-            motor_time_constant_secs: config.scenario.model.motor_time_constant_secs(),
             simd,
             constant_reference: match &config.scenario.reference {
                 ReferenceConfig::Hover { .. } => {
@@ -276,9 +273,7 @@ pub struct BlockOutput<const L: usize> {
 pub struct Block<const L: usize> {
     lanes: Vec<LaneEnv>,
     hot: [LaneHot; L],
-    y: [[f64; L]; STATE_DIM],
-    drive: LaneDrive<L>,
-    scratch: LaneScratch<L>,
+    plant: LanePlant<L>,
     action: [[f64; L]; MAX_ACTION],
     /// The action that reaches the plant this step: `action`, or the delayed one.
     applied: [[f64; L]; MAX_ACTION],
@@ -315,17 +310,14 @@ impl<const L: usize> Block<L> {
                 history: VecDeque::new(),
             });
         }
-        let mut drive = LaneDrive::<L>::default();
+        let mut plant = LanePlant::<L>::at(&scenario.initial_state);
         for l in 0..L {
-            drive.set_params(l, &scenario.params);
+            plant.drive.set_params(l, &scenario.params);
         }
-        let s0 = scenario.initial_state.to_array();
         Ok(Self {
             lanes,
             hot: [LaneHot::default(); L],
-            y: s0.map(|v| [v; L]),
-            drive,
-            scratch: LaneScratch::default(),
+            plant,
             action: [[0.0; L]; MAX_ACTION],
             applied: [[0.0; L]; MAX_ACTION],
             previous_action: [[0.0; L]; MAX_ACTION],
@@ -358,7 +350,7 @@ impl<const L: usize> Block<L> {
         if l >= self.lanes.len() {
             return None;
         }
-        let mut s = State::from_array(&std::array::from_fn(|k| self.y[k][l]));
+        let mut s = self.plant.state(l);
         s.rotor_speeds_radps = self.hot[l].rotor_speeds_radps;
         Some(s)
     }
@@ -391,7 +383,7 @@ impl<const L: usize> Block<L> {
             m.velocity_noise_std_mps,
             m.rate_noise_std_radps,
         ];
-        let mut y = self.y;
+        let mut y = self.plant.y;
         for l in 0..self.lanes.len() {
             if !write[l] {
                 continue;
@@ -526,7 +518,7 @@ impl<const L: usize> Block<L> {
             measured = self.measure(shared, write);
             &measured
         } else {
-            &self.y
+            &self.plant.y
         };
         task::observation_lanes(
             &shared.config.task,
@@ -639,7 +631,7 @@ impl<const L: usize> Block<L> {
         let mut commands = [Command::Virtual(PlantInput::default()); L];
         // Thrust-accel on the reduced model maps actions to inputs without reading anything of the env.
         let direct = shared.config.action_mode == ActionMode::ThrustAccel
-            && shared.motor_time_constant_secs.is_none();
+            && matches!(shared.config.scenario.model, ModelConfig::Reduced);
         let mut direct_lanes = [false; L];
         for l in 0..self.lanes.len() {
             let hot = self.hot[l];
@@ -723,7 +715,7 @@ impl<const L: usize> Block<L> {
         // their references sampled with their observation.
         self.sample_references(shared, &stepping);
         let task = &shared.config.task;
-        let mut reasons = task::termination_lanes(task, &self.y, &self.references, &stepping);
+        let mut reasons = task::termination_lanes(task, &self.plant.y, &self.references, &stepping);
         for l in 0..L {
             if diverged[l] {
                 reasons[l] = Some(TerminationReason::NonFiniteState);
@@ -732,7 +724,7 @@ impl<const L: usize> Block<L> {
         let terminated: [bool; L] = std::array::from_fn(|l| reasons[l].is_some());
         let terms = task::reward_lanes(
             task,
-            &self.y,
+            &self.plant.y,
             &self.references,
             &self.action[..n_act],
             &self.previous_action[..n_act],
