@@ -232,6 +232,56 @@ def test_record_rejects_bad_input_with_clear_errors(tmp_path) -> None:  # type: 
         gym.make_vec("quadgym/Hover-v0", num_envs=2, record={"mcap": tmp_path / "v.mcap", "envs": [2]})
     with pytest.raises(quadgym.ConfigError, match="unknown record key"):
         gym.make_vec("quadgym/Hover-v0", num_envs=2, record={"mcpa": tmp_path / "v.mcap"})
+
+
+@pytest.mark.parametrize(
+    ("record", "message"),
+    [
+        ([("mcap", "x.mcap")], "record must be a dict"),
+        ({"mcap": 5}, "invalid mcap=5; expected a file path"),
+        ({"mcap": "v.mcap", "rrd": 1.5}, "invalid rrd=1.5"),
+        ({"mcap": "v.mcap", "spawn": 1}, "invalid spawn=1; expected True or False"),
+        ({"mcap": "v.mcap", "rate_hz": True}, "invalid rate_hz=True"),
+        ({"mcap": "v.mcap", "rate_hz": 0}, "rate_hz"),
+        ({"mcap": "v.mcap", "label": 3}, "invalid label=3"),
+        ({"mcap": "v.mcap", "connect": 9876}, "invalid connect=9876"),
+        ({"mcap": "v.mcap", "foxglove_ws": 8765}, "invalid foxglove_ws=8765"),
+        ({"mcap": "v.mcap", "envs": 0}, "record envs must be a list"),
+        ({"mcap": "v.mcap", "envs": [0, -1]}, "record envs must be a list"),
+        ({"mcap": "v.mcap", "envs": [True]}, "record envs must be a list"),
+        ({"mcap": "v.mcap", "mcpa": "x", "envs": [0]}, "unknown record key.*'mcpa'.*allowed: mcap, rrd"),
+    ],
+)
+def test_a_bad_record_request_is_refused_in_rust_naming_the_key(tmp_path, monkeypatch, record, message) -> None:  # type: ignore[no-untyped-def]
+    # One reader of the request (py-bindings/src/record.rs): the vector env hands the dict over unread, and the
+    # refusal leaves no file behind.
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(quadgym.ConfigError, match=message):
+        gym.make_vec("quadgym/Hover-v0", num_envs=2, record=record)
+    assert not (tmp_path / "v.mcap").exists()
+
+
+def test_every_record_key_is_documented_where_users_read_it() -> None:
+    import inspect
+
+    from quadgym import _core, vector
+
+    keys = [k for k, _ in _core.RECORD_KEYS]
+    assert "mcap" in keys and "envs" in keys
+    record_episode = inspect.signature(RecordEpisode.__init__).parameters
+    for key in keys:
+        assert key in (vector.__doc__ or ""), f"quadgym.vector's docstring does not name record key {key!r}"
+        if key != "envs":
+            assert key in record_episode, f"RecordEpisode has no keyword {key!r}"
+            assert f"{key}:" in (RecordEpisode.__doc__ or ""), f"RecordEpisode's docstring does not document {key!r}"
+
+
+def test_record_episode_keywords_go_through_the_same_checks(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    with pytest.raises(quadgym.ConfigError, match="invalid spawn='yes'"):
+        RecordEpisode(gym.make("quadgym/Hover-v0"), mcap=tmp_path / "x.mcap", spawn="yes")  # type: ignore[arg-type]
+    with pytest.raises(quadgym.ConfigError, match="invalid mcap=3"):
+        RecordEpisode(gym.make("quadgym/Hover-v0"), mcap=3)  # type: ignore[arg-type]
+    assert not (tmp_path / "x.mcap").exists()
     assert issubclass(quadgym.errors.RecordingError, OSError)
 
 

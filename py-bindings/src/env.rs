@@ -11,7 +11,7 @@ use quadgym_env_core::{EnvSnapshot, QuadEnv};
 
 use crate::errors::{guard, json_error};
 use crate::options::PyEnvSpec;
-use crate::record::{Feed, Targets, warn};
+use crate::record::{Feed, warn};
 
 /// One environment, built from a resolved `EnvSpec` (see `quadgym/envs.py`). The second field is the
 /// recorder attached by `attach_recorder` (`quadgym.wrappers.RecordEpisode`).
@@ -160,32 +160,18 @@ impl PyQuadEnv {
     }
 
     /// Records every episode from the next reset on (`quadgym.wrappers.RecordEpisode`); replaces (and
-    /// finishes) a recorder attached before. `label` names the policy in the episode metadata.
-    #[pyo3(signature = (*, mcap=None, rrd=None, spawn=false, connect=None, foxglove_ws=None, rate_hz=100.0, run_id="quadgym", label="policy"))]
-    #[allow(clippy::too_many_arguments)]
+    /// finishes) a recorder attached before. `record` is a dict of `record::RECORD_KEYS` (no `envs`), checked
+    /// here.
+    #[pyo3(signature = (record, *, run_id="quadgym"))]
     fn attach_recorder(
         &self,
         py: Python<'_>,
-        mcap: Option<String>,
-        rrd: Option<String>,
-        spawn: bool,
-        connect: Option<String>,
-        foxglove_ws: Option<String>,
-        rate_hz: f64,
+        record: &Bound<'_, PyAny>,
         run_id: &str,
-        label: &str,
     ) -> PyResult<()> {
-        let targets = Targets {
-            mcap,
-            rrd,
-            spawn,
-            connect,
-            foxglove_ws,
-            rate_hz,
-            run_id: run_id.to_string(),
-        };
+        let request = crate::record::request(py, record, run_id, false)?;
         let dt = self.0.config().scenario.control_dt_secs();
-        let feed = crate::record::open(py, targets, dt, label, true)?;
+        let feed = crate::record::open(py, request.targets, dt, &request.label, true)?;
         let old = self.feed().replace(feed);
         finish(py, old)
     }

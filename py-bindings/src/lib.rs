@@ -32,6 +32,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("RRD_ENTITY_PATHS", quadgym_logs::ENTITY_PATHS.to_vec())?;
     m.add("THREADS_ENV_VAR", quadgym_env_core::THREADS_ENV_VAR)?;
+    m.add("RECORD_KEYS", record::RECORD_KEYS.to_vec())?;
     m.add(
         "EXPERT_NAMES",
         quadgym_baselines::controllers::CONTROLLER_NAMES.to_vec(),

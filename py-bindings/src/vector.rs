@@ -12,7 +12,7 @@ use quadgym_env_core::{AutoresetMode, BatchConfig, VecOutput, VecQuadEnv};
 
 use crate::errors::{Kind, args, guard, guard_detached, py_error};
 use crate::options::PyEnvSpec;
-use crate::record::{Feed, Targets, warn};
+use crate::record::{Feed, warn};
 
 /// Chosen envs of the batch, recorded into one file.
 struct VecFeed {
@@ -215,22 +215,15 @@ impl PyQuadVecEnv {
         PyArray1::from_vec(py, v).reshape([n, a])
     }
 
-    /// Records the episodes of envs `envs` into one set of files, from the next reset of each on; replaces
-    /// (and finishes) a recorder attached before. NEXT_STEP autoreset only.
-    #[pyo3(signature = (envs, *, mcap=None, rrd=None, spawn=false, connect=None, foxglove_ws=None, rate_hz=100.0, run_id="quadgym", label="policy"))]
-    #[allow(clippy::too_many_arguments)]
+    /// Records the episodes of the envs `record["envs"]` into one set of files, from the next reset of each
+    /// on; replaces (and finishes) a recorder attached before. `record` is a dict of `record::RECORD_KEYS`,
+    /// checked here. NEXT_STEP autoreset only.
+    #[pyo3(signature = (record, *, run_id="quadgym"))]
     fn attach_recorder(
         &self,
         py: Python<'_>,
-        envs: Vec<usize>,
-        mcap: Option<String>,
-        rrd: Option<String>,
-        spawn: bool,
-        connect: Option<String>,
-        foxglove_ws: Option<String>,
-        rate_hz: f64,
+        record: &Bound<'_, PyAny>,
         run_id: &str,
-        label: &str,
     ) -> PyResult<()> {
         let n = self.0.num_envs();
         if self.1 {
@@ -242,27 +235,19 @@ impl PyQuadVecEnv {
                     .into(),
             ));
         }
-        if let Some(bad) = envs.iter().find(|&&i| i >= n) {
+        let request = crate::record::request(py, record, run_id, true)?;
+        if let Some(bad) = request.envs.iter().find(|&&i| i >= n) {
             return Err(py_error(
                 py,
                 Kind::Config,
                 format!("record envs: index {bad} is out of range for {n} envs"),
             ));
         }
-        let mut envs = envs;
+        let mut envs = request.envs;
         envs.sort_unstable();
         envs.dedup();
         let dt = self.0.config().scenario.control_dt_secs();
-        let targets = Targets {
-            mcap,
-            rrd,
-            spawn,
-            connect,
-            foxglove_ws,
-            rate_hz,
-            run_id: run_id.to_string(),
-        };
-        let feed = crate::record::open(py, targets, dt, label, envs.len() == 1)?;
+        let feed = crate::record::open(py, request.targets, dt, &request.label, envs.len() == 1)?;
 
         let old = self.feed().replace(VecFeed { feed, envs });
         crate::env::finish(py, old.map(|v| v.feed))

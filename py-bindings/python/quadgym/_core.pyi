@@ -8,6 +8,7 @@ from numpy.typing import NDArray
 __all__ = [
     "EXPERT_NAMES",
     "METRIC_WINDOW_START_SECS",
+    "RECORD_KEYS",
     "RRD_ENTITY_PATHS",
     "THREADS_ENV_VAR",
     "TRACKING_METRIC_COLUMNS",
@@ -35,6 +36,7 @@ __all__ = [
 __version__: str
 RRD_ENTITY_PATHS: list[str]
 THREADS_ENV_VAR: str
+RECORD_KEYS: list[tuple[str, str]]
 EXPERT_NAMES: list[str]
 METRIC_WINDOW_START_SECS: float
 TRACKING_METRIC_COLUMNS: list[str]
@@ -107,18 +109,7 @@ class QuadEnv:
     @property
     def wind_force(self) -> NDArray[np.float64]: ...
     def expert_action(self, name: str) -> NDArray[np.float32]: ...
-    def attach_recorder(
-        self,
-        *,
-        mcap: str | None = None,
-        rrd: str | None = None,
-        spawn: bool = False,
-        connect: str | None = None,
-        foxglove_ws: str | None = None,
-        rate_hz: float = 100.0,
-        run_id: str = "quadgym",
-        label: str = "policy",
-    ) -> None: ...
+    def attach_recorder(self, record: object, *, run_id: str = "quadgym") -> None: ...
     def detach_recorder(self) -> None: ...
 
 @final
@@ -187,17 +178,5 @@ class QuadVecEnv:
     ) -> tuple[
         NDArray[np.bool_], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]
     ]: ...
-    def attach_recorder(
-        self,
-        envs: list[int],
-        *,
-        mcap: str | None = None,
-        rrd: str | None = None,
-        spawn: bool = False,
-        connect: str | None = None,
-        foxglove_ws: str | None = None,
-        rate_hz: float = 100.0,
-        run_id: str = "quadgym",
-        label: str = "policy",
-    ) -> None: ...
+    def attach_recorder(self, record: object, *, run_id: str = "quadgym") -> None: ...
     def detach_recorder(self) -> None: ...

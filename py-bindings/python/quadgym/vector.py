@@ -9,12 +9,13 @@ scalar env seeded ``seed + i``, whatever N or the thread count. Threads: the ``t
 
 ``record={"mcap": path, "rrd": path, "envs": [0, 3], "rate_hz": 100}`` records the episodes of the chosen envs
 (default env 0) into one MCAP and/or rerun file, each episode written whole when it ends (see
-``quadgym.wrappers.RecordEpisode``); ``close()`` completes the files.
+``quadgym.wrappers.RecordEpisode``); ``close()`` completes the files. The keys (``quadgym._core.RECORD_KEYS``):
+``mcap``, ``rrd``, ``spawn``, ``connect``, ``foxglove_ws``, ``rate_hz`` and ``label`` as in ``RecordEpisode``, and
+``envs``; they are checked in Rust, each error a ``ConfigError`` naming the key.
 """
 
 from __future__ import annotations
 
-import os
 from typing import Any, ClassVar
 
 import gymnasium as gym
@@ -26,7 +27,6 @@ from numpy.typing import NDArray
 from quadgym import _core
 from quadgym.envs import HoverEnv, PaperArcEnv, QuadgymEnv, RobustEnv, TrackEnv, make_spec, spaces
 from quadgym.errors import ActionError, ConfigError, NotPicklableError
-from quadgym.wrappers import rate, ws_address
 
 __all__ = ["QuadgymVectorEnv", "batch_config", "resolve_threads", "validated_actions"]
 
@@ -108,26 +108,8 @@ class QuadgymVectorEnv(gym.vector.VectorEnv[NDArray[np.float32], NDArray[np.floa
             self._attach(record)
 
     def _attach(self, record: dict[str, Any]) -> None:
-        if not isinstance(record, dict):
-            raise ConfigError(f"record must be a dict like {{'mcap': path, 'envs': [0]}}, got {record!r}")
-        allowed = {"mcap", "foxglove_ws", "rrd", "spawn", "connect", "envs", "rate_hz", "label"}
-        unknown = sorted(set(record) - allowed)
-        if unknown:
-            raise ConfigError(f"unknown record key(s) {unknown}; allowed: {sorted(allowed)}")
-        envs = record.get("envs", [0])
-        if not isinstance(envs, (list, tuple)) or not all(isinstance(i, int) and i >= 0 for i in envs):
-            raise ConfigError(f"record envs must be a list of env indices, got {envs!r}")
-        self._internal.attach_recorder(
-            list(envs),
-            mcap=None if record.get("mcap") is None else os.fspath(record["mcap"]),
-            rrd=None if record.get("rrd") is None else os.fspath(record["rrd"]),
-            spawn=bool(record.get("spawn", False)),
-            connect=record.get("connect"),
-            foxglove_ws=ws_address(record.get("foxglove_ws")),
-            rate_hz=rate(record.get("rate_hz", 100.0)),
-            run_id="quadgym-vector",
-            label=str(record.get("label", "policy")),
-        )
+        # The keys, their types and the env indices are checked in Rust (``_core.QuadVecEnv.attach_recorder``).
+        self._internal.attach_recorder(record, run_id="quadgym-vector")
 
     def __getstate__(self) -> Any:
         raise not_picklable(self, self.num_envs, "(env.spec) and call gymnasium.make_vec again")

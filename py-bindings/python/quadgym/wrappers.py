@@ -18,22 +18,7 @@ import gymnasium as gym
 from quadgym.envs import QuadgymEnv
 from quadgym.errors import ConfigError
 
-__all__ = ["RecordEpisode", "rate", "ws_address"]
-
-
-def rate(value: Any) -> float:
-    """``value`` as a float for Rust, or a :class:`ConfigError` naming it; Rust checks that it is a positive,
-    finite number of Hz (``quadgym_logs::EnvRecorder::open``)."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError(f"invalid rate_hz={value!r}; expected a positive number of Hz")
-    return float(value)
-
-
-def ws_address(value: Any) -> str | None:
-    """``value`` as the live Foxglove server's ``"host:port"`` (Rust parses it), or a :class:`ConfigError`."""
-    if value is None or isinstance(value, str):
-        return value
-    raise ConfigError(f"invalid foxglove_ws={value!r}; expected a 'host:port' string such as '127.0.0.1:8765'")
+__all__ = ["RecordEpisode"]
 
 
 class RecordEpisode(gym.Wrapper[Any, Any, Any, Any]):
@@ -55,7 +40,8 @@ class RecordEpisode(gym.Wrapper[Any, Any, Any, Any]):
         paths: the files being written (MCAP first).
 
     Raises:
-        ConfigError: ``env`` is not a quadgym env, no target is given, or ``rate_hz`` is not a positive number.
+        ConfigError: ``env`` is not a quadgym env, no target is given, or a value has the wrong type or range
+            (checked in Rust, each error naming its keyword).
         RecordingError: a file cannot be created or a viewer cannot be reached.
     """
 
@@ -76,17 +62,17 @@ class RecordEpisode(gym.Wrapper[Any, Any, Any, Any]):
         if not isinstance(base, QuadgymEnv):
             raise ConfigError(f"RecordEpisode needs a quadgym env, got {type(base).__name__}")
         self._base = base
+        request = {
+            "mcap": mcap,
+            "rrd": rrd,
+            "spawn": spawn,
+            "connect": connect,
+            "foxglove_ws": foxglove_ws,
+            "rate_hz": rate_hz,
+            "label": label,
+        }
+        base._internal.attach_recorder(request, run_id="quadgym-env")
         self.paths = [Path(p) for p in (mcap, rrd) if p is not None]
-        base._internal.attach_recorder(
-            mcap=None if mcap is None else os.fspath(mcap),
-            rrd=None if rrd is None else os.fspath(rrd),
-            spawn=spawn,
-            connect=connect,
-            foxglove_ws=ws_address(foxglove_ws),
-            rate_hz=rate(rate_hz),
-            run_id="quadgym-env",
-            label=label,
-        )
 
     def close(self) -> None:
         """Writes the open episode, completes the files, and closes the env."""
