@@ -38,11 +38,26 @@ pub const RECORD_KEYS: [(&str, &str); 8] = [
     ("mcap", "MCAP file to write (str or path)"),
     ("rrd", "rerun file to write (str or path)"),
     ("spawn", "also spawn a rerun viewer (bool)"),
-    ("connect", "also stream to a rerun viewer at this gRPC URL (str)"),
-    ("foxglove_ws", "also serve the steps live to Foxglove on this 'host:port' (str)"),
-    ("rate_hz", "logging rate, Hz (a positive number; default 100)"),
-    ("label", "the policy's name in the episode metadata (str; default 'policy')"),
-    ("envs", "the indices of the envs to record (vector envs only; default [0])"),
+    (
+        "connect",
+        "also stream to a rerun viewer at this gRPC URL (str)",
+    ),
+    (
+        "foxglove_ws",
+        "also serve the steps live to Foxglove on this 'host:port' (str)",
+    ),
+    (
+        "rate_hz",
+        "logging rate, Hz (a positive number; default 100)",
+    ),
+    (
+        "label",
+        "the policy's name in the episode metadata (str; default 'policy')",
+    ),
+    (
+        "envs",
+        "the indices of the envs to record (vector envs only; default [0])",
+    ),
 ];
 
 /// A checked recording request.
@@ -174,7 +189,10 @@ pub fn request(
             mcap: path("mcap")?,
             rrd: path("rrd")?,
             spawn,
-            connect: text("connect", "a gRPC URL string such as 'rerun+http://127.0.0.1:9876/proxy'")?,
+            connect: text(
+                "connect",
+                "a gRPC URL string such as 'rerun+http://127.0.0.1:9876/proxy'",
+            )?,
             foxglove_ws: text(
                 "foxglove_ws",
                 "a 'host:port' string such as '127.0.0.1:8765'",
