@@ -27,14 +27,15 @@ PY := $(VENV)/bin/python
 # suites on gymnasium 1.4, so that both ends of the supported range are tested.
 PY_DEPS := "gymnasium==1.2.2" "numpy>=1.26" "pytest>=8" "ruff>=0.6" "mypy>=1.10" "maturin>=1.9.4,<2" \
 	"cloudpickle>=3" "stable-baselines3==2.9.*" "skrl==2.1.*" "ray[rllib,tune]==2.60.*" "minari==0.5.*" "mcap>=1.2" \
-	"mcap-protobuf-support>=0.5" "websockets>=13" "rerun-sdk==0.36.3" "hypothesis>=6.100"
+	"mcap-protobuf-support>=0.5" "websockets>=13" "rerun-sdk==0.36.3" "hypothesis>=6.100" \
+	"sphinx==9.0.*" "furo==2025.12.19" "myst-parser==5.*"
 PY_GYM14_DEPS := "gymnasium==1.4.*" "numpy>=1.26" "pytest>=8" "mcap>=1.2" "mcap-protobuf-support>=0.5" \
 	"cloudpickle>=3" "hypothesis>=6.100"
 # The env suites that the light venv runs.
 GYM14_SUITES := tests/test_envs.py tests/test_vector.py tests/test_validation.py tests/test_gym_vectorisers.py \
 	tests/test_episode_length.py
 
-.PHONY: help paper test check rust-check py-check py-develop venv fuzz soak bench clean
+.PHONY: help paper test check docs rust-check py-check py-develop venv fuzz soak bench clean
 
 help: ## List the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-12s %s\n", $$1, $$2}'
@@ -50,7 +51,7 @@ paper: ## Main job: the paper benchmark (A and B, all experts, ±2 %/±20 % gain
 		--scenario paper-a-reversed --scenario paper-b-reversed \
 		--gain-spread 0.02 --gain-spread 0.2 --no-plots --out $(PAPER_OUT)/reversed-wind
 
-test: check ## Every test and gate (what CI runs)
+test: check docs ## Every test and gate (what CI runs)
 
 check: rust-check py-check
 
@@ -82,6 +83,17 @@ py-check: py-develop $(VENV_GYM14)/.deps-installed ## Python gates: ruff, stubte
 		| xargs -I{} sh -c 'echo "$(CURDIR)/py-bindings/python" > {}/quadgym-checkout.pth'
 	$(VENV_GYM14)/bin/python -c 'import gymnasium, quadgym; assert gymnasium.__version__.startswith("1.4"), gymnasium.__version__'
 	$(VENV_GYM14)/bin/python -m pytest -c py-bindings/pyproject.toml --rootdir . $(GYM14_SUITES)
+
+# Sphinx (furo theme, MyST Markdown, autodoc from the package's docstrings), strict: a warning, a broken link or
+# anchor, or a page outside the table of contents fails it. The crates' rustdoc (built by rust-check with the same
+# flags, so not again) is copied under rust/.
+docs: py-develop ## The docs site into docs/_build/html (strict), with the crates' rustdoc under rust/
+	RUSTDOCFLAGS="-D warnings" $(CARGO) doc --release --locked --no-deps -p quadgym-env-core -p quadgym-baselines \
+		-p quadgym-logs -p quadgym-py
+	rm -rf docs/_build
+	$(PY) -m sphinx -W --keep-going -q -b html docs docs/_build/html
+	cp -r "$${CARGO_TARGET_DIR:-target}/doc" docs/_build/html/rust
+	@echo "docs: $$(find docs/_build/html -maxdepth 1 -name '*.html' | wc -l) pages in docs/_build/html (open index.html)"
 
 rust-check: ## Rust gates: fmt, clippy (pedantic, -D warnings), docs, tests
 	$(CARGO) fmt --all --check

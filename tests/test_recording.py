@@ -43,10 +43,10 @@ def _entities(reader: RrdReader, entry) -> tuple[dict[str, int], set[str]]:  # t
     return rows, static
 
 
-def test_the_documented_entity_paths_are_in_the_readme() -> None:
-    readme = (ROOT / "README.md").read_text()
+def test_the_documented_entity_paths_are_in_the_logs_guide() -> None:
+    guide = (ROOT / "docs" / "logs.md").read_text()
     for path in RRD_ENTITY_PATHS:
-        assert f"`{path}`" in readme, f"entity path {path} is not documented in the README"
+        assert f"`{path}`" in guide, f"entity path {path} is not documented in docs/logs.md"
 
 
 def test_benchmark_rrd_has_every_episode_the_entity_paths_rows_and_a_blueprint(paper_run) -> None:  # type: ignore[no-untyped-def]

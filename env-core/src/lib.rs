@@ -59,6 +59,11 @@
 // Private modules
 mod error;
 
+/// The Rust blocks of the guide `docs/rust.md`, compiled and run as doctests so that the guide cannot rot.
+#[cfg(doctest)]
+#[doc = include_str!("../../docs/rust.md")]
+struct GuideDocsRust;
+
 // Public modules
 pub mod batch;
 pub mod env;

@@ -1,4 +1,4 @@
-//! The stateful simulator of one environment: the engine's physics kernel ([`crate::physics`]) with one lane,
+//! The stateful simulator of one environment: the engine's physics kernel (`env-core/src/physics.rs`) with one lane,
 //! so it gives the bits of the env and of [`crate::BatchSimulator`]. The stateless step is [`Model::step`].
 
 use crate::error::{Error, Result, check_finite};

@@ -1,4 +1,4 @@
-//! The decimation loop of a block: the engine's physics kernel ([`crate::physics`]) over the block's lanes,
+//! The decimation loop of a block: the engine's physics kernel (`env-core/src/physics.rs`) over the block's lanes,
 //! with the lanes' winds and step counters.
 
 use super::{Block, Shared};
