@@ -74,8 +74,8 @@ py-develop: venv ## Build the quadgym package (release) into the virtualenv
 		-m py-bindings/Cargo.toml
 
 py-check: py-develop $(VENV_GYM14)/.deps-installed ## Python gates: ruff, stubtest, pytest (warnings are errors)
-	$(VENV)/bin/ruff check --config py-bindings/pyproject.toml py-bindings/python tests
-	$(VENV)/bin/ruff format --check --config py-bindings/pyproject.toml py-bindings/python tests
+	$(VENV)/bin/ruff check --config py-bindings/pyproject.toml py-bindings/python py-bindings/examples tests docs/conf.py
+	$(VENV)/bin/ruff format --check --config py-bindings/pyproject.toml py-bindings/python py-bindings/examples tests docs/conf.py
 	cd py-bindings && $(PY) -m mypy.stubtest quadgym._core
 	$(PY) -m pytest -c py-bindings/pyproject.toml --rootdir . tests
 	# The env suites again on gymnasium 1.4, with the package just built (abi3) on the light venv's path.

@@ -6,7 +6,7 @@ import quadgym
 
 project = "quadgym"
 author = "The quadgym developers"
-copyright = "2026, the quadgym developers"  # noqa: A001 (Sphinx's name)
+copyright = "2026, the quadgym developers"
 release = quadgym.__version__
 version = release
 
