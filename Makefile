@@ -28,14 +28,14 @@ PY := $(VENV)/bin/python
 PY_DEPS := "gymnasium==1.2.2" "numpy>=1.26" "pytest>=8" "ruff>=0.6" "mypy>=1.10" "maturin>=1.9.4,<2" \
 	"cloudpickle>=3" "stable-baselines3==2.9.*" "skrl==2.1.*" "ray[rllib,tune]==2.60.*" "minari==0.5.*" "mcap>=1.2" \
 	"mcap-protobuf-support>=0.5" "websockets>=13" "rerun-sdk==0.36.3" "hypothesis>=6.100" \
-	"sphinx==9.0.*" "furo==2025.12.19" "myst-parser==5.*"
+	"sphinx==9.0.*" "furo==2025.12.19" "myst-parser==5.*" "auditwheel==6.8.*"
 PY_GYM14_DEPS := "gymnasium==1.4.*" "numpy>=1.26" "pytest>=8" "mcap>=1.2" "mcap-protobuf-support>=0.5" \
 	"cloudpickle>=3" "hypothesis>=6.100"
 # The env suites that the light venv runs.
 GYM14_SUITES := tests/test_envs.py tests/test_vector.py tests/test_validation.py tests/test_gym_vectorisers.py \
 	tests/test_episode_length.py
 
-.PHONY: help paper test check docs rust-check py-check py-develop venv fuzz soak bench clean
+.PHONY: help paper test check docs wheel wheel-check rust-check py-check py-develop venv fuzz soak bench clean
 
 help: ## List the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-12s %s\n", $$1, $$2}'
@@ -51,7 +51,7 @@ paper: ## Main job: the paper benchmark (A and B, all experts, ±2 %/±20 % gain
 		--scenario paper-a-reversed --scenario paper-b-reversed \
 		--gain-spread 0.02 --gain-spread 0.2 --no-plots --out $(PAPER_OUT)/reversed-wind
 
-test: check docs ## Every test and gate (what CI runs)
+test: check docs wheel-check ## Every test and gate (what CI runs)
 
 check: rust-check py-check
 
@@ -94,6 +94,19 @@ docs: py-develop ## The docs site into docs/_build/html (strict), with the crate
 	$(PY) -m sphinx -W --keep-going -q -b html docs docs/_build/html
 	cp -r "$${CARGO_TARGET_DIR:-target}/doc" docs/_build/html/rust
 	@echo "docs: $$(find docs/_build/html -maxdepth 1 -name '*.html' | wc -l) pages in docs/_build/html (open index.html)"
+
+# The wheel for this machine, from the same compiled tree as the tests (so nearly free after py-develop). The release
+# workflow (.github/workflows/release.yml) builds the portable ones in manylinux containers; ZIG=1 builds a
+# manylinux2014 one here through zig (pip's `ziglang`), a cold build of its own.
+wheel: venv ## An abi3 wheel and the sdist into dist/, checked by auditwheel (ZIG=1: manylinux2014 via zig)
+	rm -rf dist
+	VIRTUAL_ENV=$(VENV) PATH="$(VENV)/bin:$$PATH" $(VENV)/bin/maturin build --quiet --release --locked \
+		-m py-bindings/Cargo.toml --sdist -o dist $(if $(ZIG),--zig --compatibility manylinux2014,)
+	$(VENV)/bin/auditwheel show dist/*.whl
+	@ls -l dist
+
+wheel-check: wheel ## The wheel in a fresh virtualenv without cargo or rustc: the env suites and an example
+	bash tests/wheel_check.sh dist $(GYM14_SUITES)
 
 rust-check: ## Rust gates: fmt, clippy (pedantic, -D warnings), docs, tests
 	$(CARGO) fmt --all --check
