@@ -26,11 +26,15 @@ for tool in cargo rustc; do
     fi
 done
 python -m pip install --quiet --upgrade pip
-start=$(date +%s.%N)
-python -m pip install --quiet "$wheel"
-end=$(date +%s.%N)
-echo "wheel_check: pip install $(basename "$wheel") took $(python -c "print(f'{$end - $start:.1f}')") s" \
-    "($(du -k "$wheel" | cut -f1) KiB)"
+# Timed in Python: `date +%s.%N` is not portable (macOS).
+python - "$wheel" <<'PY'
+import os, subprocess, sys, time
+wheel = sys.argv[1]
+start = time.perf_counter()
+subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", wheel], check=True)
+print(f"wheel_check: pip install {os.path.basename(wheel)} took {time.perf_counter() - start:.1f} s "
+      f"({os.path.getsize(wheel) / 2**20:.1f} MiB)")
+PY
 python -m pip install --quiet "pytest>=8" "hypothesis>=6.100" "cloudpickle>=3"
 cd "$tmp"
 where=$(python -c 'import quadgym; print(quadgym.__file__)')
