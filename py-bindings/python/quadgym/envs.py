@@ -263,6 +263,8 @@ class QuadgymEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        """Starts an episode (gymnasium's ``reset``); ``info`` holds ``episode_seed``, ``plant_mass_kg`` and the
+        delays drawn."""
         obs = self._internal.reset(seed)  # Rust checks the seed: an integer in [0, 2**64)
         super().reset(seed=None if seed is None else int(seed))  # gymnasium's own seeding takes a Python int only
         # A numpy uint64, not a Python int: the seed spans [0, 2**64), and gymnasium's vectorisers store an int
@@ -275,6 +277,8 @@ class QuadgymEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         return obs, info
 
     def step(self, action: Any) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
+        """One control step (gymnasium's ``step``); ``info`` holds ``reward_terms``, ``time`` and, at the end,
+        ``termination_reason``."""
         # Fast path: 1-D float32/float64 arrays go straight to Rust, which checks length and finiteness.
         if type(action) is not np.ndarray or action.dtype not in _FAST_DTYPES or action.ndim != 1:
             action = _as_action(action, self._n)

@@ -46,6 +46,7 @@ class JsonDecoderFactory(DecoderFactory):
     """Decodes ``json`` messages (the ``mcap`` package ships no JSON decoder)."""
 
     def decoder_for(self, message_encoding: str, schema: Schema | None) -> Callable[[bytes], Any] | None:
+        """The decoder of an MCAP channel with JSON encoding (the ``mcap`` reader's ``DecoderFactory`` API)."""
         if message_encoding != "json":
             return None
         return lambda data: json.loads(data)

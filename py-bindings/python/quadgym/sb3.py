@@ -79,15 +79,19 @@ class QuadgymVecEnv(VecEnv):
         raise not_picklable(self, self.num_envs, f"({self.env_id!r}, ...) and build it again")
 
     def reset(self) -> VecEnvObs:
+        """Resets every env (stable-baselines3's ``VecEnv.reset``) and returns the observations."""
         obs, *_ = self._internal.reset(self._seed, None)
         self._seed = None
         self.reset_infos = [{} for _ in range(self.num_envs)]
         return obs
 
     def step_async(self, actions: np.ndarray) -> None:
+        """Takes the actions of the next ``step_wait`` (stable-baselines3's ``VecEnv.step_async``)."""
         self._actions = actions
 
     def step_wait(self) -> VecEnvStepReturn:
+        """Steps every env in one Rust call (stable-baselines3's ``VecEnv.step_wait``; ``terminal_observation`` in
+        the infos)."""
         if self._actions is None:
             raise ConfigError("step_wait() called without step_async(actions)")
         actions, self._actions = self._actions, None
@@ -103,6 +107,7 @@ class QuadgymVecEnv(VecEnv):
         return obs, rewards.astype(np.float32), dones, infos
 
     def close(self) -> None:
+        """Releases the native batch (stable-baselines3's ``VecEnv.close``)."""
         self._internal.detach_recorder()
 
     def seed(self, seed: int | None = None) -> Sequence[int | None]:
@@ -171,6 +176,7 @@ class QuadgymVecEnv(VecEnv):
         raise ConfigError(f"unknown env method {method_name!r}; allowed: {', '.join(map(repr, ENV_METHODS))}")
 
     def env_is_wrapped(self, wrapper_class: type[gym.Wrapper], indices: VecEnvIndices = None) -> list[bool]:
+        """Whether the envs are wrapped in ``wrapper_class``: never, the batch is native (stable-baselines3's API)."""
         return [False for _ in self._get_indices(indices)]
 
     def _get_indices(self, indices: VecEnvIndices) -> list[int]:

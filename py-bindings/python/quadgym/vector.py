@@ -142,6 +142,8 @@ class QuadgymVectorEnv(gym.vector.VectorEnv[NDArray[np.float32], NDArray[np.floa
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        """Resets every env, or those of ``options={"reset_mask": mask}`` (gymnasium's ``VectorEnv.reset``); env i
+        is seeded ``seed + i``."""
         mask = None
         if options is not None and not isinstance(options, dict):
             raise ConfigError(f"invalid reset options={options!r}; expected None or a dict with 'reset_mask'")
@@ -174,6 +176,7 @@ class QuadgymVectorEnv(gym.vector.VectorEnv[NDArray[np.float32], NDArray[np.floa
     def step(
         self, actions: Any
     ) -> tuple[NDArray[np.float32], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]]:
+        """Steps every env in one Rust call (gymnasium's ``VectorEnv.step``, NEXT_STEP autoreset)."""
         obs, rewards, terminated, truncated, terms, reasons, _, autoreset = self._internal.step(
             validated_actions(actions, self._action_shape)
         )

@@ -111,6 +111,7 @@ class FastPolicy:
     torch: Any
 
     def predict(self, observation: Any, deterministic: bool = True) -> tuple[NDArray[np.float32], None]:
+        """The policy's action for ``observation`` (one or a batch), like stable-baselines3's ``predict``."""
         torch = self.torch
         obs = torch.as_tensor(np.asarray(observation, dtype=np.float32))
         single = obs.dim() == 1
@@ -135,6 +136,7 @@ class FastTrained:
     settings: FastPPO
 
     def predict(self, observation: Any, deterministic: bool = True) -> tuple[NDArray[np.float32], None]:
+        """The trained policy's action for ``observation``, like stable-baselines3's ``predict``."""
         return self.policy.predict(observation, deterministic)
 
 

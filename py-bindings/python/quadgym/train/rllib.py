@@ -63,6 +63,8 @@ class SeededBatch(gym.vector.VectorWrapper):
     def reset(
         self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None
     ) -> tuple[Any, dict[str, Any]]:
+        """Resets the batch: ``seed=s`` seeds env ``i`` with ``s · num_envs + i``, so that runners seeded ``0, 1, ...``
+        draw disjoint episode seeds."""
         if isinstance(seed, (int, np.integer)) and seed >= 0:
             seed = int(seed) * self.num_envs
         return self.env.reset(seed=seed, options=options)
@@ -192,6 +194,7 @@ class RllibPolicy:
         self.dist_cls = module.get_inference_action_dist_cls()
 
     def predict(self, observation: Any, deterministic: bool = True) -> tuple[NDArray[np.float32], None]:
+        """The module's action for ``observation`` (one or a batch), like stable-baselines3's ``predict``."""
         torch = self.torch
         obs = torch.as_tensor(np.asarray(observation, dtype=np.float32))
         single = obs.dim() == 1
