@@ -25,6 +25,18 @@ ALL_IDS = quadgym.ENV_IDS
 MODES = ("thrust_accel", "residual", "gains")
 
 
+@pytest.fixture(scope="session", autouse=True)
+def _temporary_files_stay_in_the_session(tmp_path_factory):  # type: ignore[no-untyped-def]
+    """Libraries' temporary files (stable-baselines3's default logger folders ``SB3-<date>``, for one) go into the
+    session's temporary directory, which pytest cleans, not into the machine's ``/tmp``."""
+    import tempfile
+
+    before = tempfile.tempdir
+    tempfile.tempdir = str(tmp_path_factory.mktemp("tempfile"))
+    yield
+    tempfile.tempdir = before
+
+
 @pytest.fixture
 def hover() -> gym.Env:
     return gym.make("quadgym/Hover-v0")

@@ -329,6 +329,11 @@ def train(
         model = SAC("MlpPolicy", venv, learning_starts=min(1000, steps // 4), **common)
     else:
         raise ConfigError(f"unknown algorithm {algo!r}; allowed: {', '.join(map(repr, ALGOS))}")
+    if tb is None:
+        # Without tensorboard SB3 would open a logger that writes nothing into a fresh /tmp/SB3-<date> folder.
+        from stable_baselines3.common.logger import Logger
+
+        model.set_logger(Logger(folder=None, output_formats=[]))
     start = time.perf_counter()
     bc_loss = None
     if warm_start:
