@@ -16,6 +16,8 @@
 //! trajectory is bit-identical to a scalar simulator seeded `seed + i`, whatever N or the thread count.
 //! An env whose state would stop being finite keeps its last finite state, and the step says which.
 
+use std::sync::atomic::{AtomicBool, Ordering};
+
 use crate::error::{Error, Result, check_finite};
 use crate::model::{ModelConfig, RotorPlant};
 use crate::params::QuadrotorParams;
@@ -73,6 +75,9 @@ struct BatchJob {
     physics_step: u64,
     substeps: Substeps,
     simd: SimdLevel,
+    /// Some env of the step stopped being finite: only then does the caller look at the items (reading every
+    /// item after each step would pull the workers' cache lines to the caller's core).
+    diverged: AtomicBool,
 }
 
 #[derive(Debug)]
@@ -108,6 +113,9 @@ fn reduced_block_step(job: &BatchJob, b: usize, block: &mut ReducedBlock) {
         stepped,
     );
     block.diverged = first_divergence(stepped);
+    if block.diverged.is_some() {
+        job.diverged.store(true, Ordering::Relaxed);
+    }
 }
 
 fn full_env_step(job: &BatchJob, i: usize, env: &mut FullEnv) {
@@ -124,6 +132,9 @@ fn full_env_step(job: &BatchJob, i: usize, env: &mut FullEnv) {
         env.force = stepped.last_force_in_world_n[0];
     }
     env.diverged = first_divergence(&stepped).map(|(_, c, v)| (c, v));
+    if env.diverged.is_some() {
+        job.diverged.store(true, Ordering::Relaxed);
+    }
 }
 
 /// N environments stepped together.
@@ -193,6 +204,7 @@ impl BatchSimulator {
                 calm: scenario.wind.is_empty(),
             },
             simd,
+            diverged: AtomicBool::new(false),
         };
         let storage = match scenario.model {
             ModelConfig::Reduced => {
@@ -363,22 +375,30 @@ impl BatchSimulator {
             job.physics_step = physics_step;
         };
         let mut diverged = None;
+        let mut any = false;
+        let seen = |job: &mut BatchJob| any = std::mem::take(job.diverged.get_mut());
         match &self.storage {
             Storage::Reduced(w) => {
                 w.run(update)?;
-                w.for_each(|b, block| {
-                    if diverged.is_none() {
-                        diverged = block.diverged.map(|(l, c, v)| (b * LANES + l, c, v));
-                    }
-                });
+                w.update(seen);
+                if any {
+                    w.for_each(|b, block| {
+                        if diverged.is_none() {
+                            diverged = block.diverged.map(|(l, c, v)| (b * LANES + l, c, v));
+                        }
+                    });
+                }
             }
             Storage::Full(w) => {
                 w.run(update)?;
-                w.for_each(|i, env| {
-                    if diverged.is_none() {
-                        diverged = env.diverged.map(|(c, v)| (i, c, v));
-                    }
-                });
+                w.update(seen);
+                if any {
+                    w.for_each(|i, env| {
+                        if diverged.is_none() {
+                            diverged = env.diverged.map(|(c, v)| (i, c, v));
+                        }
+                    });
+                }
             }
         }
         self.physics_step += 1;
