@@ -63,6 +63,10 @@ pub(crate) struct Substeps {
     pub(crate) dt_secs: f64,
     /// No wind is configured: the force is zero and the winds are not sampled.
     pub(crate) calm: bool,
+    /// A lane whose state would leave the finite range is put back and reported (the env, the scalar
+    /// simulator). Off, states are stored as they come and nothing is checked (the physics-only batch, which the
+    /// benchmarks time as the bare cost of the physics).
+    pub(crate) guard: bool,
 }
 
 /// What one call did, per lane.
@@ -93,8 +97,8 @@ impl<const L: usize> Stepped<L> {
 
 /// The reduced model's sub-steps over all lanes at once, compiled for `simd`, written into `out`. Lane `l`
 /// steps where `stepping[l]`, from physics step `first_step[l]`, under `inputs[l]` and the force
-/// `wind(l, t_secs)`. Lanes that do not step (padding, resets, errors) and lanes that diverge are put back
-/// after every sub-step, so they keep their state.
+/// `wind(l, t_secs)`. Lanes that do not step (padding, resets, errors) are put back after every sub-step, so
+/// they keep their state; guarded, so are lanes that diverge.
 ///
 /// # Panics
 /// If `inputs` is shorter than a stepping lane's index (a caller's bug: every caller passes one per lane).
@@ -144,6 +148,7 @@ fn reduced_body<const L: usize, W: FnMut(usize, f64) -> [f64; 3]>(
         count,
         dt_secs: dt,
         calm,
+        guard,
     } = call.substeps;
     let mut active = *call.stepping;
     let all_active = active.iter().all(|a| *a);
@@ -160,6 +165,21 @@ fn reduced_body<const L: usize, W: FnMut(usize, f64) -> [f64; 3]>(
                 }
                 plant.drive.set_input(l, &call.inputs[l], forces[l]);
             }
+        }
+        if all_active && !guard {
+            // Unguarded, every lane steps: nothing to put back, nothing to check.
+            rk_step_lanes(
+                integrator,
+                &mut plant.y,
+                &plant.drive,
+                dt,
+                &mut plant.scratch,
+            );
+            for t in &mut out.taken {
+                *t += 1;
+            }
+            out.last_force_in_world_n = forces;
+            continue;
         }
         let before = plant.y;
         rk_step_lanes(
@@ -186,7 +206,11 @@ fn reduced_body<const L: usize, W: FnMut(usize, f64) -> [f64; 3]>(
             out.last_force_in_world_n = forces;
             continue;
         }
-        let non_finite = probe.map(f64::is_nan);
+        let non_finite = if guard {
+            probe.map(f64::is_nan)
+        } else {
+            [false; L]
+        };
         let mut restore = [false; L];
         for l in 0..L {
             if !active[l] {
@@ -248,8 +272,8 @@ pub(crate) enum RotorDrive<'a> {
 }
 
 /// The rotor plant's sub-steps for one env (the full and rigid-body models have no lane form), from physics
-/// step `first_step`, under the force `wind(t_secs)`. A sub-step whose state is not finite is not taken: the
-/// env keeps its last finite state and the result says it diverged.
+/// step `first_step`, under the force `wind(t_secs)`. Guarded, a sub-step whose state is not finite is not
+/// taken: the env keeps its last finite state and the result says it diverged.
 pub(crate) fn rotors<W: FnMut(f64) -> [f64; 3]>(
     model: &RotorPlant,
     state: &mut State,

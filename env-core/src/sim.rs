@@ -165,6 +165,7 @@ impl Simulator {
             count,
             dt_secs: dt,
             calm: self.wind_configs.is_empty(),
+            guard: true,
         };
         let wind = &mut self.wind;
         let stepped: Stepped<1> = match (&self.model, command) {

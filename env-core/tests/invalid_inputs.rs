@@ -152,34 +152,3 @@ fn one_thread_convention_caps_threads_by_batch_size_and_rejects_zero() {
         assert_eq!(batch.threads(), threads, "{n} envs");
     }
 }
-
-#[test]
-fn a_diverging_env_of_a_physics_batch_is_named_and_keeps_its_last_finite_state() {
-    // Env 1 is light enough that the largest finite thrust overflows its acceleration; the others are not.
-    let mut params = vec![QuadrotorParams::paper(); 3];
-    params[1].mass_kg = 0.5;
-    let config = BatchConfig {
-        threads: Some(1),
-        ..BatchConfig::default()
-    };
-    let mut b = BatchSimulator::with_params(&Scenario::hover(), &params, 0, config).unwrap();
-    let before = b.states();
-    let mut inputs = [PlantInput::hover(14.7); 3];
-    inputs[1].thrust_n = f64::MAX;
-    let e = b.step(&inputs).unwrap_err();
-    match e {
-        Error::Batch { env, ref source } => {
-            assert_eq!(env, 1, "{e}");
-            assert!(
-                matches!(**source, Error::NonFinite { what: "state", .. }),
-                "{e}"
-            );
-        }
-        ref other => panic!("{other:?}"),
-    }
-    let after = b.states();
-    assert_eq!(after[1], before[1], "the diverged env keeps its state");
-    assert!(after.iter().all(State::is_finite));
-    assert_ne!(after[0], before[0], "the other envs stepped");
-    assert_ne!(after[2], before[2], "the other envs stepped");
-}

@@ -22,6 +22,7 @@ impl<const L: usize> Block<L> {
             count: scenario.control_decimation,
             dt_secs: dt,
             calm: scenario.wind.is_empty(),
+            guard: true,
         };
         let mut diverged = [false; L];
         if !stepping.iter().any(|s| *s) {
