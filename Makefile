@@ -100,8 +100,11 @@ docs: py-develop ## The docs site into docs/_build/html (strict), with the crate
 # manylinux2014 one here through zig (pip's `ziglang`), a cold build of its own.
 wheel: venv ## An abi3 wheel and the sdist into dist/, checked by auditwheel (ZIG=1: manylinux2014 via zig)
 	rm -rf dist
-	VIRTUAL_ENV=$(VENV) PATH="$(VENV)/bin:$$PATH" $(VENV)/bin/maturin build --quiet --release --locked \
-		-m py-bindings/Cargo.toml --sdist -o dist $(if $(ZIG),--zig --compatibility manylinux2014,)
+	# The wheel is built from the sdist, in a folder of its own: the target directory is named, so that it is
+	# the tree the tests compiled, not a cold one.
+	CARGO_TARGET_DIR="$${CARGO_TARGET_DIR:-$(CURDIR)/target}" VIRTUAL_ENV=$(VENV) PATH="$(VENV)/bin:$$PATH" \
+		$(VENV)/bin/maturin build --quiet --release --locked -m py-bindings/Cargo.toml --sdist -o dist \
+		$(if $(ZIG),--zig --compatibility manylinux2014,)
 	$(VENV)/bin/auditwheel show dist/*.whl
 	@ls -l dist
 
