@@ -1,7 +1,7 @@
 //! # quadgym-py: the private compiled module `quadgym._core`
 //!
 //! **Data flow.** Python (`quadgym/envs.py`, `quadgym/vector.py`) hands its keyword arguments to
-//! `_core.EnvSpec` (`options.rs`), which resolves and validates them once with `quadgym_env_core::options`;
+//! `_core.EnvSpec` (`env.rs`), which resolves and validates them once with `quadgym_env_core::options`;
 //! the envs here (`QuadEnv`, `QuadVecEnv`) take that spec, never config text; numpy arrays are
 //! converted at the edge; the work is done by plain Rust: the environment of `quadgym-env-core` (`QuadEnv`,
 //! `VecQuadEnv`) with the experts of `quadgym-baselines` (`PaperExperts`), the experts and metrics of
@@ -9,9 +9,9 @@
 //! Every error and every panic is turned into a `quadgym.errors.QuadgymError` subclass (`errors::guard`), and
 //! the call-level arguments (seeds, `num_envs`, `threads`, `reset_mask`) are checked once, in `errors::args`.
 //! The bindings only map: the batch output already names its reward columns and its autoreset mask, and
-//! recording is `quadgym_logs::EnvRecorder`. Files mirror the Rust areas: `options.rs` (`EnvSpec`, the option
-//! table), `env.rs` (environments), `experts.rs` (controllers and metrics), `vector.rs` (batched envs),
-//! `record.rs` (the recorder's targets and warnings), `rrd.rs` (reading `.rrd` files back), `errors.rs`.
+//! recording is `quadgym_logs::EnvRecorder`. Files mirror the Rust areas: `env.rs` (`EnvSpec` and the
+//! scalar env), `options.rs` (the option tables), `experts.rs` (controllers and metrics), `vector.rs` (batched
+//! envs), `record.rs` (the recorder's targets and warnings), `rrd.rs` (reading `.rrd` files back), `errors.rs`.
 
 // pyo3 hands extracted arguments (numpy views, strings) to #[pyfunction]s by value; that is its convention.
 #![allow(clippy::needless_pass_by_value)]
@@ -48,7 +48,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<env::PyQuadEnv>()?;
     m.add_class::<experts::PyExpert>()?;
     m.add_class::<vector::PyQuadVecEnv>()?;
-    m.add_class::<options::PyEnvSpec>()?;
+    m.add_class::<env::PyEnvSpec>()?;
     m.add_function(wrap_pyfunction!(options::option_table, m)?)?;
     m.add_function(wrap_pyfunction!(options::deprecated_options, m)?)?;
     m.add_function(wrap_pyfunction!(options::registered_ids, m)?)?;

@@ -10,8 +10,8 @@ use quadgym_baselines::PaperExperts;
 use quadgym_env_core::task::RewardTerms;
 use quadgym_env_core::{AutoresetMode, BatchConfig, VecOutput, VecQuadEnv};
 
+use crate::env::PyEnvSpec;
 use crate::errors::{Kind, args, guard, guard_detached, py_error};
-use crate::options::PyEnvSpec;
 use crate::record::{Feed, warn};
 
 /// Chosen envs of the batch, recorded into one file.
