@@ -98,10 +98,8 @@ impl<const L: usize> Stepped<L> {
 /// The reduced model's sub-steps over all lanes at once, compiled for `simd`, written into `out`. Lane `l`
 /// steps where `stepping[l]`, from physics step `first_step[l]`, under `inputs[l]` and the force
 /// `wind(l, t_secs)`. Lanes that do not step (padding, resets, errors) are put back after every sub-step, so
-/// they keep their state; guarded, so are lanes that diverge.
-///
-/// # Panics
-/// If `inputs` is shorter than a stepping lane's index (a caller's bug: every caller passes one per lane).
+/// they keep their state; guarded, so are lanes that diverge. Every stepping lane has an input (padding lanes
+/// beyond `inputs` do not step).
 #[allow(unsafe_code, clippy::too_many_arguments)]
 pub(crate) fn reduced<const L: usize, W: FnMut(usize, f64) -> [f64; 3]>(
     simd: SimdLevel,
@@ -154,34 +152,34 @@ fn reduced_body<const L: usize, W: FnMut(usize, f64) -> [f64; 3]>(
     let all_active = active.iter().all(|a| *a);
     let mut forces = [[0.0; 3]; L];
     out.taken = [0; L];
-    out.diverged = [false; L];
-    out.first_non_finite = [None; L];
+    if guard {
+        // Unguarded, nothing diverges: these stay as they were made (`Stepped::none`).
+        out.diverged = [false; L];
+        out.first_non_finite = [None; L];
+    }
+    let inputs = &call.inputs[..L.min(call.inputs.len())];
+    debug_assert!(
+        active[inputs.len()..].iter().all(|a| !a),
+        "a stepping lane has no input"
+    );
     for _ in 0..count {
-        for l in 0..L {
+        // Every lane's time at once (one vector pass), then the winds lane by lane.
+        let t_secs: [f64; L] =
+            std::array::from_fn(|l| (call.first_step[l] + out.taken[l]) as f64 * dt);
+        for (l, input) in inputs.iter().enumerate() {
             if active[l] {
                 if !calm {
-                    let t = (call.first_step[l] + out.taken[l]) as f64 * dt;
-                    forces[l] = wind(l, t);
+                    forces[l] = wind(l, t_secs[l]);
                 }
-                plant.drive.set_input(l, &call.inputs[l], forces[l]);
+                plant.drive.set_input(l, input, forces[l]);
             }
         }
-        if all_active && !guard {
-            // Unguarded, every lane steps: nothing to put back, nothing to check.
-            rk_step_lanes(
-                integrator,
-                &mut plant.y,
-                &plant.drive,
-                dt,
-                &mut plant.scratch,
-            );
-            for t in &mut out.taken {
-                *t += 1;
-            }
-            out.last_force_in_world_n = forces;
-            continue;
-        }
-        let before = plant.y;
+        // Unguarded with every lane stepping, there is nothing to put back and nothing to check: no copy.
+        let before = if guard || !all_active {
+            Some(plant.y)
+        } else {
+            None
+        };
         rk_step_lanes(
             integrator,
             &mut plant.y,
@@ -189,6 +187,13 @@ fn reduced_body<const L: usize, W: FnMut(usize, f64) -> [f64; 3]>(
             dt,
             &mut plant.scratch,
         );
+        let Some(before) = before else {
+            for t in &mut out.taken {
+                *t += 1;
+            }
+            out.last_force_in_world_n = forces;
+            continue;
+        };
         // x − x is 0 for a finite x and NaN for ±inf and NaN: one vectorised pass finds the lanes that left the
         // finite range.
         let mut probe = [0.0; L];
