@@ -14,6 +14,10 @@
 //! at every reset and step, it streams one recorded env's steps as they come, or buffers the episodes of several
 //! envs of a batch and writes each whole when it ends, so that one file holds them one after another.
 //!
+//! Frames come from `render` (cargo feature `render`, on by default): a software rasteriser (tiny-skia) that
+//! draws a scene of vehicles, reference, look-ahead points, trail, ground grid and wind arrow through a pinhole
+//! camera into an RGB buffer, with no GPU, display or system library.
+//!
 //! Back the other way, [`read_rrd`] reads an `.rrd` file (a whole one, or one cut short) into columns per
 //! recording and entity in one pass, with rerun's own decoder (`quadgym.logs.read_rrd` in Python); MCAP files
 //! are read with the `mcap` package's readers.
@@ -47,6 +51,8 @@ mod error;
 #[cfg(feature = "foxglove")]
 mod foxglove_sink;
 mod record;
+#[cfg(feature = "render")]
+pub mod render;
 #[cfg(feature = "rerun")]
 mod rerun_sink;
 #[cfg(feature = "rerun")]

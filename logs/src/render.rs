@@ -1,0 +1,538 @@
+//! Frames of a scene, drawn in software (tiny-skia): the vehicles in 3D perspective, their reference, look-ahead
+//! points and recent path, the ground grid, the wind force and a small text overlay.
+//!
+//! ```text
+//! Scene (vehicles, reference, look-ahead, trail, wind, overlay) + Camera + FrameSize ──► render_rgb ──► H × W × 3 u8
+//! ```
+//!
+//! A scene holds a list of vehicles, so a world of several drones is drawn by the same code. The draw reads only
+//! its arguments: the same scene, camera and size give the same pixels. The world frame is env-core's (z up,
+//! metres); a pinhole camera projects it.
+
+use quadgym_env_core::model::rigid::{quaternion_from_attitude, rotation_matrix};
+use quadgym_env_core::{QuadrotorParams, State};
+use tiny_skia::{Color, FillRule, Paint, PathBuilder, Pixmap, Rect, Stroke, Transform};
+
+/// Largest frame side, px.
+pub const MAX_FRAME_SIDE_PX: u32 = 4096;
+
+/// Why a frame cannot be drawn.
+#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+pub enum RenderError {
+    /// A frame side is zero or above [`MAX_FRAME_SIDE_PX`].
+    #[error("{what}={value} must be in 1..={max}")]
+    FrameSize {
+        /// The option or argument that was wrong.
+        what: &'static str,
+        /// What it was.
+        value: u32,
+        /// The largest allowed value.
+        max: u32,
+    },
+    /// A camera's eye and target coincide, or its field of view is not in (0, π).
+    #[error("invalid camera: {reason}")]
+    Camera {
+        /// What is wrong with it.
+        reason: &'static str,
+    },
+}
+
+/// The size of a frame, px.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct FrameSize {
+    /// Width, px.
+    pub width_px: u32,
+    /// Height, px.
+    pub height_px: u32,
+}
+
+impl FrameSize {
+    /// Checks both sides.
+    ///
+    /// # Errors
+    /// [`RenderError::FrameSize`] naming the side.
+    pub fn validate(&self) -> Result<(), RenderError> {
+        for (what, value) in [("width_px", self.width_px), ("height_px", self.height_px)] {
+            if value == 0 || value > MAX_FRAME_SIDE_PX {
+                return Err(RenderError::FrameSize {
+                    what,
+                    value,
+                    max: MAX_FRAME_SIDE_PX,
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A pinhole camera: its eye, the point it looks at, and its vertical field of view. The image's up is the
+/// world's z projected (the camera never rolls).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Camera {
+    /// Where the camera is, m (world frame).
+    pub eye_in_world_m: [f64; 3],
+    /// The point at the image centre, m (world frame).
+    pub target_in_world_m: [f64; 3],
+    /// Vertical field of view, rad.
+    pub vertical_fov_rad: f64,
+}
+
+/// Default vertical field of view, rad (50°).
+pub const DEFAULT_FOV_RAD: f64 = 50.0 * std::f64::consts::PI / 180.0;
+
+impl Camera {
+    /// A camera `distance_m` from `target`, at `azimuth_rad` about world z from +x (counterclockwise) and
+    /// `elevation_rad` above the horizontal, looking at `target`.
+    pub fn orbit(target: [f64; 3], distance_m: f64, azimuth_rad: f64, elevation_rad: f64) -> Self {
+        let (se, ce) = elevation_rad.sin_cos();
+        let (sa, ca) = azimuth_rad.sin_cos();
+        Self {
+            eye_in_world_m: [
+                target[0] + distance_m * ce * ca,
+                target[1] + distance_m * ce * sa,
+                target[2] + distance_m * se,
+            ],
+            target_in_world_m: target,
+            vertical_fov_rad: DEFAULT_FOV_RAD,
+        }
+    }
+
+    /// The camera axes (right, up, forward) in the world frame.
+    fn basis(&self) -> Result<[[f64; 3]; 3], RenderError> {
+        if !(self.vertical_fov_rad > 0.0 && self.vertical_fov_rad < std::f64::consts::PI) {
+            return Err(RenderError::Camera {
+                reason: "the field of view must be in (0, pi) rad",
+            });
+        }
+        let forward = normalised(sub(self.target_in_world_m, self.eye_in_world_m)).ok_or(
+            RenderError::Camera {
+                reason: "the eye and the target coincide",
+            },
+        )?;
+        // Looking straight down or up, the world's y is the image's up instead of z.
+        let right = normalised(cross(forward, [0.0, 0.0, 1.0]))
+            .or_else(|| normalised(cross(forward, [0.0, 1.0, 0.0])))
+            .ok_or(RenderError::Camera {
+                reason: "the view direction is not finite",
+            })?;
+        Ok([right, cross(right, forward), forward])
+    }
+
+    /// Where `p` lands on a frame of `size`, px from the top-left corner (x right, y down); `None` behind the
+    /// camera or closer than 1 cm.
+    ///
+    /// # Errors
+    /// [`RenderError::Camera`] for a camera that cannot project.
+    pub fn project(&self, p: [f64; 3], size: FrameSize) -> Result<Option<[f64; 2]>, RenderError> {
+        let basis = self.basis()?;
+        Ok(project_with(&basis, self, p, size))
+    }
+}
+
+fn project_with(
+    basis: &[[f64; 3]; 3],
+    camera: &Camera,
+    p: [f64; 3],
+    size: FrameSize,
+) -> Option<[f64; 2]> {
+    let d = sub(p, camera.eye_in_world_m);
+    let depth = dot(d, basis[2]);
+    if !depth.is_finite() || depth <= 0.01 {
+        return None;
+    }
+    let focal_px = 0.5 * f64::from(size.height_px) / (0.5 * camera.vertical_fov_rad).tan();
+    Some([
+        0.5 * f64::from(size.width_px) + focal_px * dot(d, basis[0]) / depth,
+        0.5 * f64::from(size.height_px) - focal_px * dot(d, basis[1]) / depth,
+    ])
+}
+
+/// One vehicle as drawn: its pose and its rotors.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct VehicleView {
+    /// Centre of mass, m (world frame).
+    pub position_in_world_m: [f64; 3],
+    /// The rotation world ← body (columns: the body axes in the world frame).
+    pub world_from_body: [[f64; 3]; 3],
+    /// The rotor hubs, m (body frame); the first is drawn as the front.
+    pub rotors_in_body_m: [[f64; 3]; 4],
+    /// Rotor disc radius, m.
+    pub rotor_radius_m: f64,
+}
+
+impl VehicleView {
+    /// The vehicle of `params` in `state` (the paper's attitude (θ, φ, ψ), as the rigid-body model reads it), with
+    /// the `+` layout: rotors on body +x (front), +y, −x and −y, discs of 0.45 arm lengths.
+    pub fn of(state: &State, params: &QuadrotorParams) -> Self {
+        let l = params.arm_length_m;
+        Self {
+            position_in_world_m: state.position_in_world_m,
+            world_from_body: rotation_matrix(quaternion_from_attitude(state.attitude_rad)),
+            rotors_in_body_m: [[l, 0.0, 0.0], [0.0, l, 0.0], [-l, 0.0, 0.0], [0.0, -l, 0.0]],
+            rotor_radius_m: 0.45 * l,
+        }
+    }
+
+    /// A body-frame point in the world frame, m.
+    pub fn to_world(&self, p_in_body_m: [f64; 3]) -> [f64; 3] {
+        let r = &self.world_from_body;
+        std::array::from_fn(|i| {
+            self.position_in_world_m[i]
+                + r[i][0] * p_in_body_m[0]
+                + r[i][1] * p_in_body_m[1]
+                + r[i][2] * p_in_body_m[2]
+        })
+    }
+}
+
+/// The text in the frame's top-left corner.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Overlay {
+    /// Simulated time, s.
+    pub time_secs: f64,
+    /// Distance from the (first) vehicle to its reference, m.
+    pub position_error_m: f64,
+}
+
+/// Everything a frame shows.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Scene<'a> {
+    /// The vehicles (one for the single-drone envs).
+    pub vehicles: &'a [VehicleView],
+    /// The reference point now, m (world frame).
+    pub reference_in_world_m: Option<[f64; 3]>,
+    /// The look-ahead points of the observation, m (world frame).
+    pub lookahead_in_world_m: &'a [[f64; 3]],
+    /// The recent path of the first vehicle, oldest first, m (world frame).
+    pub trail_in_world_m: &'a [[f64; 3]],
+    /// The wind force on the first vehicle, N (world frame); drawn as an arrow of 0.1 m per N.
+    pub wind_force_in_world_n: [f64; 3],
+    /// Where the (noisy, delayed) observation puts the first vehicle, m (world frame), if drawn.
+    pub observed_position_in_world_m: Option<[f64; 3]>,
+    /// The text overlay, if drawn.
+    pub overlay: Option<Overlay>,
+}
+
+/// Length of the wind arrow per newton of force, m/N.
+pub const WIND_ARROW_M_PER_N: f64 = 0.1;
+
+const SKY: [u8; 3] = [236, 241, 246];
+const GRID: [u8; 3] = [188, 196, 204];
+const TRAIL: [u8; 3] = [70, 130, 220];
+const REFERENCE: [u8; 3] = [220, 40, 60];
+const LOOKAHEAD: [u8; 3] = [240, 150, 160];
+const ARM: [u8; 3] = [45, 45, 50];
+const ROTOR: [u8; 3] = [90, 90, 100];
+const FRONT: [u8; 3] = [240, 120, 20];
+const AXES: [[u8; 3]; 3] = [[215, 40, 40], [40, 160, 60], [40, 80, 215]];
+const WIND: [u8; 3] = [0, 150, 150];
+const OBSERVED: [u8; 3] = [150, 60, 200];
+const TEXT: [u8; 3] = [20, 20, 20];
+
+/// Draws `scene` through `camera` into a fresh `height_px × width_px × 3` RGB buffer (row-major, top row first).
+///
+/// # Errors
+/// [`RenderError::FrameSize`] for a side of zero or above [`MAX_FRAME_SIDE_PX`]; [`RenderError::Camera`] for a
+/// camera that cannot project.
+pub fn render_rgb(
+    scene: &Scene<'_>,
+    camera: &Camera,
+    size: FrameSize,
+) -> Result<Vec<u8>, RenderError> {
+    size.validate()?;
+    let basis = camera.basis()?;
+    let mut pixmap = Pixmap::new(size.width_px, size.height_px).ok_or(RenderError::FrameSize {
+        what: "width_px",
+        value: size.width_px,
+        max: MAX_FRAME_SIDE_PX,
+    })?;
+    pixmap.fill(color(SKY));
+    #[allow(clippy::cast_possible_truncation)] // a few pixels, as tiny-skia's f32
+    let line_px = (f64::from(size.height_px) / 240.0).max(1.0) as f32;
+    let mut canvas = Canvas {
+        pixmap: &mut pixmap,
+        basis,
+        camera,
+        size,
+        line_px,
+    };
+    canvas.grid(camera.target_in_world_m);
+    if let [first, rest @ ..] = scene.trail_in_world_m {
+        let mut previous = *first;
+        for p in rest {
+            canvas.segment(previous, *p, TRAIL, 1.0);
+            previous = *p;
+        }
+    }
+    for p in scene.lookahead_in_world_m {
+        canvas.dot(*p, LOOKAHEAD, 2.5);
+    }
+    if let Some(r) = scene.reference_in_world_m {
+        canvas.dot(r, REFERENCE, 4.0);
+    }
+    if let Some(p) = scene.observed_position_in_world_m {
+        canvas.ring(p, 0.05, OBSERVED);
+    }
+    for v in scene.vehicles {
+        canvas.vehicle(v);
+    }
+    if let Some(v) = scene.vehicles.first() {
+        let f = scene.wind_force_in_world_n;
+        let tip = std::array::from_fn(|i| v.position_in_world_m[i] + WIND_ARROW_M_PER_N * f[i]);
+        canvas.arrow(v.position_in_world_m, tip, WIND);
+    }
+    if let Some(o) = scene.overlay {
+        let scale = (size.height_px / 120).clamp(1, 4);
+        draw_text(
+            canvas.pixmap,
+            &format!("t {:.2} s", o.time_secs),
+            4,
+            4,
+            scale,
+        );
+        draw_text(
+            canvas.pixmap,
+            &format!("e {:.3} m", o.position_error_m),
+            4,
+            4 + 7 * scale,
+            scale,
+        );
+    }
+    // Opaque everywhere (the sky fills the frame), so the premultiplied RGBA is the RGB.
+    Ok(pixmap
+        .data()
+        .chunks_exact(4)
+        .flat_map(|px| [px[0], px[1], px[2]])
+        .collect())
+}
+
+struct Canvas<'a> {
+    pixmap: &'a mut Pixmap,
+    basis: [[f64; 3]; 3],
+    camera: &'a Camera,
+    size: FrameSize,
+    line_px: f32,
+}
+
+impl Canvas<'_> {
+    #[allow(clippy::cast_possible_truncation)] // pixel coordinates: f32 is tiny-skia's type and holds them
+    fn project(&self, p: [f64; 3]) -> Option<[f32; 2]> {
+        project_with(&self.basis, self.camera, p, self.size).map(|[x, y]| [x as f32, y as f32])
+    }
+
+    fn stroke(&mut self, points: &[[f32; 2]], rgb: [u8; 3], width: f32) {
+        let mut pb = PathBuilder::new();
+        let Some((first, rest)) = points.split_first() else {
+            return;
+        };
+        pb.move_to(first[0], first[1]);
+        for p in rest {
+            pb.line_to(p[0], p[1]);
+        }
+        if let Some(path) = pb.finish() {
+            let stroke = Stroke {
+                width: width * self.line_px,
+                ..Stroke::default()
+            };
+            self.pixmap
+                .stroke_path(&path, &paint(rgb), &stroke, Transform::identity(), None);
+        }
+    }
+
+    fn segment(&mut self, a: [f64; 3], b: [f64; 3], rgb: [u8; 3], width: f32) {
+        if let (Some(a), Some(b)) = (self.project(a), self.project(b)) {
+            self.stroke(&[a, b], rgb, width);
+        }
+    }
+
+    fn dot(&mut self, p: [f64; 3], rgb: [u8; 3], radius: f32) {
+        if let Some([x, y]) = self.project(p)
+            && let Some(path) = PathBuilder::from_circle(x, y, radius * self.line_px)
+        {
+            self.pixmap.fill_path(
+                &path,
+                &paint(rgb),
+                FillRule::Winding,
+                Transform::identity(),
+                None,
+            );
+        }
+    }
+
+    /// A horizontal circle of `radius_m` about `centre`.
+    fn ring(&mut self, centre: [f64; 3], radius_m: f64, rgb: [u8; 3]) {
+        self.circle(
+            centre,
+            [[radius_m, 0.0, 0.0], [0.0, radius_m, 0.0]],
+            rgb,
+            1.0,
+        );
+    }
+
+    /// The circle `centre + cos(a) u + sin(a) v`, as a 24-gon.
+    fn circle(&mut self, centre: [f64; 3], [u, v]: [[f64; 3]; 2], rgb: [u8; 3], width: f32) {
+        let points: Option<Vec<[f32; 2]>> = (0..=24)
+            .map(|k| {
+                let (s, c) = (f64::from(k) * std::f64::consts::TAU / 24.0).sin_cos();
+                self.project(std::array::from_fn(|i| centre[i] + c * u[i] + s * v[i]))
+            })
+            .collect();
+        if let Some(points) = points {
+            self.stroke(&points, rgb, width);
+        }
+    }
+
+    fn arrow(&mut self, from: [f64; 3], to: [f64; 3], rgb: [u8; 3]) {
+        let (Some(a), Some(b)) = (self.project(from), self.project(to)) else {
+            return;
+        };
+        let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+        let len = dx.hypot(dy);
+        if len < 2.0 {
+            return;
+        }
+        let head = (6.0 * self.line_px).min(0.5 * len);
+        let (ux, uy) = (dx / len, dy / len);
+        self.stroke(&[a, b], rgb, 1.5);
+        self.stroke(
+            &[
+                [b[0] - head * (ux - 0.5 * uy), b[1] - head * (uy + 0.5 * ux)],
+                b,
+                [b[0] - head * (ux + 0.5 * uy), b[1] - head * (uy - 0.5 * ux)],
+            ],
+            rgb,
+            1.5,
+        );
+    }
+
+    /// Lines of the plane z = 0 every 0.5 m, 4 m around `centre`.
+    fn grid(&mut self, centre: [f64; 3]) {
+        let (cx, cy) = (
+            (centre[0] * 2.0).round() * 0.5,
+            (centre[1] * 2.0).round() * 0.5,
+        );
+        for k in -8..=8 {
+            let o = f64::from(k) * 0.5;
+            self.segment([cx + o, cy - 4.0, 0.0], [cx + o, cy + 4.0, 0.0], GRID, 0.7);
+            self.segment([cx - 4.0, cy + o, 0.0], [cx + 4.0, cy + o, 0.0], GRID, 0.7);
+        }
+    }
+
+    fn vehicle(&mut self, v: &VehicleView) {
+        let centre = v.position_in_world_m;
+        let r = &v.world_from_body;
+        let axis = |j: usize| [r[0][j], r[1][j], r[2][j]];
+        for (k, hub) in v.rotors_in_body_m.iter().enumerate() {
+            let hub = v.to_world(*hub);
+            self.segment(centre, hub, ARM, 2.0);
+            let disc = [axis(0), axis(1)].map(|a| a.map(|x| x * v.rotor_radius_m));
+            self.circle(hub, disc, if k == 0 { FRONT } else { ROTOR }, 1.2);
+        }
+        let length_m = v
+            .rotors_in_body_m
+            .iter()
+            .map(|p| norm(*p))
+            .fold(0.0, f64::max)
+            * 0.6;
+        for (j, rgb) in AXES.iter().enumerate() {
+            let tip = std::array::from_fn(|i| centre[i] + length_m * axis(j)[i]);
+            self.segment(centre, tip, *rgb, 1.2);
+        }
+    }
+}
+
+fn color([r, g, b]: [u8; 3]) -> Color {
+    Color::from_rgba8(r, g, b, 255)
+}
+
+fn paint(rgb: [u8; 3]) -> Paint<'static> {
+    let mut p = Paint::default();
+    p.set_color(color(rgb));
+    p.anti_alias = true;
+    p
+}
+
+/// 3 × 5 glyphs of the overlay's characters (capital forms), one row per 3 bits (the top row first, the left
+/// pixel the high bit); any other character is a space.
+fn glyph(c: char) -> [u8; 5] {
+    match c {
+        '0' => [7, 5, 5, 5, 7],
+        '1' => [2, 6, 2, 2, 7],
+        '2' => [7, 1, 7, 4, 7],
+        '3' => [7, 1, 7, 1, 7],
+        '4' => [5, 5, 7, 1, 1],
+        '5' => [7, 4, 7, 1, 7],
+        '6' => [7, 4, 7, 5, 7],
+        '7' => [7, 1, 1, 1, 1],
+        '8' => [7, 5, 7, 5, 7],
+        '9' => [7, 5, 7, 1, 7],
+        '.' => [0, 0, 0, 0, 2],
+        '-' => [0, 0, 7, 0, 0],
+        't' => [7, 2, 2, 2, 2],
+        's' => [3, 4, 2, 1, 6],
+        'e' => [7, 4, 7, 4, 7],
+        'm' => [5, 7, 7, 5, 5],
+        _ => [0; 5],
+    }
+}
+
+/// `text` in the 3 × 5 font at (`x`, `y`) px, each font pixel `scale` px, on a white box.
+fn draw_text(pixmap: &mut Pixmap, text: &str, x: u32, y: u32, scale: u32) {
+    let columns = u32::try_from(text.chars().count())
+        .unwrap_or(u32::MAX)
+        .saturating_mul(4);
+    let (w, h) = ((columns + 1) * scale, 7 * scale);
+    if let Some(rect) = Rect::from_xywh(
+        x.saturating_sub(scale) as f32,
+        y.saturating_sub(scale) as f32,
+        w as f32,
+        h as f32,
+    ) {
+        let mut white = paint([255, 255, 255]);
+        white.anti_alias = false;
+        pixmap.fill_rect(rect, &white, Transform::identity(), None);
+    }
+    let mut ink = paint(TEXT);
+    ink.anti_alias = false;
+    for (i, c) in (0u32..).zip(text.chars()) {
+        for (row, bits) in (0u32..).zip(glyph(c)) {
+            for col in 0..3u32 {
+                if bits & (4 >> col) != 0
+                    && let Some(rect) = Rect::from_xywh(
+                        ((x + (4 * i + col) * scale) as f32).floor(),
+                        ((y + row * scale) as f32).floor(),
+                        scale as f32,
+                        scale as f32,
+                    )
+                {
+                    pixmap.fill_rect(rect, &ink, Transform::identity(), None);
+                }
+            }
+        }
+    }
+}
+
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    std::array::from_fn(|i| a[i] - b[i])
+}
+
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+fn norm(a: [f64; 3]) -> f64 {
+    dot(a, a).sqrt()
+}
+
+fn normalised(a: [f64; 3]) -> Option<[f64; 3]> {
+    let n = norm(a);
+    (n.is_finite() && n > 1e-12).then(|| a.map(|x| x / n))
+}
