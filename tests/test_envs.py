@@ -193,9 +193,10 @@ def test_the_action_mode_error_lists_exactly_what_the_user_may_write() -> None:
     assert len(re.findall(r"'([a-z_]+)'", allowed)) == 3
 
 
-def test_render_modes_are_not_offered() -> None:
-    with pytest.raises(ConfigError, match="render_mode"):
-        quadgym.HoverEnv(render_mode="human")
+def test_an_unknown_render_mode_is_a_config_error() -> None:
+    with pytest.raises(ConfigError, match="render_mode") as e:
+        quadgym.HoverEnv(render_mode="video")
+    assert "rgb_array" in str(e.value)
 
 
 def test_bad_seed_is_a_config_error(hover: gym.Env) -> None:

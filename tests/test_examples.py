@@ -4,6 +4,7 @@ runs their docstrings describe)."""
 from __future__ import annotations
 
 import importlib.util
+import itertools
 import pathlib
 import sys
 from types import ModuleType
@@ -24,7 +25,14 @@ def _load(name: str) -> ModuleType:
 
 def test_every_example_is_tested_here() -> None:
     names = {p.stem for p in EXAMPLES.glob("*.py")}
-    tested = {"train_hover", "compare_with_experts", "record_and_view", "minari_dataset", "ray_local_cluster"}
+    tested = {
+        "train_hover",
+        "compare_with_experts",
+        "record_and_view",
+        "minari_dataset",
+        "ray_local_cluster",
+        "render_frames",
+    }
     assert names == tested, names ^ tested
     for name in names:
         assert _load(name).__doc__, f"{name}.py has no docstring"
@@ -61,3 +69,12 @@ def test_ray_local_cluster() -> None:
     pytest.importorskip("ray")
     steps = _load("ray_local_cluster").main(["--iterations", "1"])
     assert steps >= 2 * 16 * 16
+
+
+def test_render_frames(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    iio = pytest.importorskip("imageio.v3")
+    paths = _load("render_frames").main(["--out", str(tmp_path / "f"), "--size", "160x120"])
+    assert [p.name for p in paths] == ["hover.png", "paper_arc_wind.png", "crash.png"]
+    frames = [iio.imread(p) for p in paths]
+    assert all(f.shape == (120, 160, 3) for f in frames)
+    assert not any((a == b).all() for a, b in itertools.pairwise(frames))

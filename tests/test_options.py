@@ -55,6 +55,13 @@ CHANGED: dict[str, Any] = {
     "vehicle_blend": {"toward": "crazyflie", "fraction_range": [0.0, 0.5]},
     "observe_hover_thrust": True,
     "yaw_aware_tilt": True,
+    "render_mode": "rgb_array",
+    "render_width_px": 64,
+    "render_height_px": 48,
+    "render_camera": "fixed",
+    "render_camera_distance_m": 3.0,
+    "render_overlay": False,
+    "render_trail_secs": 1.0,
 }
 
 #: The options that cannot join ``CHANGED`` (an absolute mass excludes the vehicle blend), changed on their own.
@@ -62,7 +69,15 @@ CHANGED_ALONE: dict[str, Any] = {"mass_range_kg": [1.3, 1.6]}
 #: Every option changed, in sets that are valid together.
 CHANGED_SETS = [CHANGED, {**{k: v for k, v in CHANGED.items() if k != "vehicle_blend"}, **CHANGED_ALONE}]
 
-UNIT_SUFFIXES = {"s": "_secs", "m": "_m", "m/s": "_mps", "rad": "_rad", "kg": "_kg", "control steps": "_steps"}
+UNIT_SUFFIXES = {
+    "s": "_secs",
+    "m": "_m",
+    "m/s": "_mps",
+    "rad": "_rad",
+    "kg": "_kg",
+    "control steps": "_steps",
+    "px": "_px",
+}
 
 
 def test_every_declared_option_is_in_help_with_its_unit_or_a_reason() -> None:

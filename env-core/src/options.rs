@@ -35,7 +35,10 @@
 use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
 
-use crate::env::{ActionMode, ActionScaling, DelaySteps, EnvConfig, SensorModel, ValidConfig};
+use crate::env::{
+    ActionMode, ActionScaling, DelaySteps, EnvConfig, RenderCamera, RenderConfig, RenderMode,
+    SensorModel, ValidConfig,
+};
 use crate::error::{Error, Result};
 use crate::reference::RandomSmoothConfig;
 use crate::task::RewardWeights;
@@ -309,6 +312,27 @@ declare_options! {
     yaw_aware_tilt: bool = false;
         doc "the experts' tilt law works in the yaw frame (needed on the rigid body away from ψ = 0; off = the paper)";
         unit FLAG; config "expert.yaw_aware_tilt" => |c, v| c.expert.yaw_aware_tilt = v;
+    render_mode: Option<RenderMode> = RenderConfig::default().mode;
+        doc "\"rgb_array\" (render() returns an (H, W, 3) uint8 frame of the true state) or None (no rendering)";
+        unit CHOICE; config "render.mode" => |c, v| c.render.mode = v;
+    render_width_px: u32 = RenderConfig::default().width_px;
+        doc "width of a frame (at most 4096)";
+        unit si("px", "_px"); config "render.width_px" => |c, v| c.render.width_px = v;
+    render_height_px: u32 = RenderConfig::default().height_px;
+        doc "height of a frame (at most 4096)";
+        unit si("px", "_px"); config "render.height_px" => |c, v| c.render.height_px = v;
+    render_camera: RenderCamera = RenderConfig::default().camera;
+        doc "\"follow\" (behind and above the vehicle, moving with it) or \"fixed\" (the same view of the episode's start point)";
+        unit CHOICE; config "render.camera" => |c, v| c.render.camera = v;
+    render_camera_distance_m: f64 = RenderConfig::default().camera_distance_m;
+        doc "distance of the camera from what it looks at";
+        unit si("m", "_m"); config "render.camera_distance_m" => |c, v| c.render.camera_distance_m = v;
+    render_overlay: bool = RenderConfig::default().overlay;
+        doc "draw the time and the position error in the frame's corner";
+        unit FLAG; config "render.overlay" => |c, v| c.render.overlay = v;
+    render_trail_secs: f64 = RenderConfig::default().trail_secs;
+        doc "length of the drawn trail of the recent path (0: none)";
+        unit si("s", "_secs"); config "render.trail_secs" => |c, v| c.render.trail_secs = v;
 }
 
 impl EnvOptions {

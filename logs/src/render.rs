@@ -9,12 +9,14 @@
 //! its arguments: the same scene, camera and size give the same pixels. The world frame is env-core's (z up,
 //! metres); a pinhole camera projects it.
 
-use quadgym_env_core::model::rigid::{quaternion_from_attitude, rotation_matrix};
-use quadgym_env_core::{QuadrotorParams, State};
-use tiny_skia::{Color, FillRule, Paint, PathBuilder, Pixmap, Rect, Stroke, Transform};
+use std::collections::VecDeque;
 
-/// Largest frame side, px.
-pub const MAX_FRAME_SIDE_PX: u32 = 4096;
+use quadgym_env_core::env::EnvProbe;
+pub use quadgym_env_core::env::MAX_FRAME_SIDE_PX;
+use quadgym_env_core::env::{RenderCamera, RenderConfig};
+use quadgym_env_core::model::rigid::{quaternion_from_attitude, rotation_matrix};
+use quadgym_env_core::{QuadEnv, QuadrotorParams, State, VecQuadEnv};
+use tiny_skia::{Color, FillRule, Paint, PathBuilder, Pixmap, Rect, Stroke, Transform};
 
 /// Why a frame cannot be drawn.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
@@ -35,6 +37,9 @@ pub enum RenderError {
         /// What is wrong with it.
         reason: &'static str,
     },
+    /// There is nothing to draw yet: the env has not been reset.
+    #[error("render() before reset(): call reset() first")]
+    NotReset,
 }
 
 /// The size of a frame, px.
@@ -535,4 +540,145 @@ fn norm(a: [f64; 3]) -> f64 {
 fn normalised(a: [f64; 3]) -> Option<[f64; 3]> {
     let n = norm(a);
     (n.is_finite() && n > 1e-12).then(|| a.map(|x| x / n))
+}
+
+/// The camera's azimuth in the `follow` and `fixed` views: from the south-west (−x, −y) of the target, rad.
+pub const VIEW_AZIMUTH_RAD: f64 = -0.75 * std::f64::consts::PI;
+/// The camera's elevation in the `follow` and `fixed` views, rad (25°).
+pub const VIEW_ELEVATION_RAD: f64 = 25.0 * std::f64::consts::PI / 180.0;
+
+/// The frames of one env: its render settings, and what a frame needs beyond the env's state now (the trail of
+/// recent positions and the episode's start point). Fed the position at every reset and step, it draws an
+/// [`EnvView`] with [`Self::frame`].
+#[derive(Clone, Debug)]
+pub struct EnvFrames {
+    config: RenderConfig,
+    trail_len: usize,
+    trail: VecDeque<[f64; 3]>,
+    start_in_world_m: Option<[f64; 3]>,
+}
+
+impl EnvFrames {
+    /// The frames of an env whose control step is `control_dt_secs`, drawn by `config`.
+    pub fn new(config: &RenderConfig, control_dt_secs: f64) -> Self {
+        let steps = (config.trail_secs / control_dt_secs).ceil();
+        // A trail of at most 2^16 points: longer ones would only cost time (the cap holds 650 s at 100 Hz).
+        #[allow(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+        let trail_len = if steps.is_finite() && steps > 0.0 {
+            steps.min(65_536.0) as usize + 1
+        } else {
+            0
+        };
+        Self {
+            config: *config,
+            trail_len,
+            trail: VecDeque::with_capacity(trail_len),
+            start_in_world_m: None,
+        }
+    }
+
+    /// The frame size of the settings.
+    pub fn size(&self) -> FrameSize {
+        FrameSize {
+            width_px: self.config.width_px,
+            height_px: self.config.height_px,
+        }
+    }
+
+    /// A new episode began at `start_in_world_m` (`None`: not reset yet): the trail restarts there.
+    pub fn reset(&mut self, start_in_world_m: Option<[f64; 3]>) {
+        self.trail.clear();
+        self.start_in_world_m = start_in_world_m;
+        self.step(start_in_world_m);
+    }
+
+    /// A step ended at `position_in_world_m`: it joins the trail.
+    pub fn step(&mut self, position_in_world_m: Option<[f64; 3]>) {
+        if self.trail_len == 0 {
+            return;
+        }
+        if let Some(p) = position_in_world_m {
+            if self.trail.len() == self.trail_len {
+                self.trail.pop_front();
+            }
+            self.trail.push_back(p);
+        }
+    }
+
+    /// The camera of the settings for a vehicle at `position`.
+    pub fn camera(&self, position_in_world_m: [f64; 3]) -> Camera {
+        let target = match self.config.camera {
+            RenderCamera::Follow => position_in_world_m,
+            RenderCamera::Fixed => self.start_in_world_m.unwrap_or(position_in_world_m),
+        };
+        Camera::orbit(
+            target,
+            self.config.camera_distance_m,
+            VIEW_AZIMUTH_RAD,
+            VIEW_ELEVATION_RAD,
+        )
+    }
+
+    /// The frame of `view`: its true state (not the observation), reference, look-ahead points, wind force and
+    /// this trail, `height_px × width_px × 3` RGB.
+    ///
+    /// # Errors
+    /// [`RenderError::NotReset`] for an env not reset yet (`None`); the errors of [`render_rgb`].
+    pub fn frame(&self, view: Option<&EnvView>) -> Result<Vec<u8>, RenderError> {
+        let Some(view) = view else {
+            return Err(RenderError::NotReset);
+        };
+        let probe = &view.probe;
+        let vehicle = [VehicleView::of(&probe.state, &view.params)];
+        let trail: Vec<[f64; 3]> = self.trail.iter().copied().collect();
+        let reference = probe.reference.position_in_world_m;
+        let scene = Scene {
+            vehicles: &vehicle,
+            reference_in_world_m: Some(reference),
+            lookahead_in_world_m: &view.lookahead_in_world_m,
+            trail_in_world_m: &trail,
+            wind_force_in_world_n: probe.wind_force_in_world_n,
+            observed_position_in_world_m: None,
+            overlay: self.config.overlay.then(|| Overlay {
+                time_secs: probe.time_secs,
+                position_error_m: norm(sub(probe.state.position_in_world_m, reference)),
+            }),
+        };
+        render_rgb(
+            &scene,
+            &self.camera(probe.state.position_in_world_m),
+            self.size(),
+        )
+    }
+}
+
+/// What a frame of one env reads: its probe, its episode's vehicle and its look-ahead points.
+#[derive(Clone, Debug)]
+pub struct EnvView {
+    /// The env now.
+    pub probe: EnvProbe,
+    /// The episode's (drawn) vehicle.
+    pub params: QuadrotorParams,
+    /// The observation's look-ahead positions, m (world frame).
+    pub lookahead_in_world_m: Vec<[f64; 3]>,
+}
+
+impl EnvView {
+    /// The view of `env`, `None` before its first reset.
+    pub fn of(env: &QuadEnv) -> Option<Self> {
+        Some(Self {
+            probe: env.probe()?,
+            params: env.plant()?.0,
+            lookahead_in_world_m: env.lookahead_positions()?,
+        })
+    }
+
+    /// The view of env `i` of `batch`, `None` before its first reset.
+    pub fn of_batch(batch: &VecQuadEnv, i: usize) -> Option<Self> {
+        Some(Self {
+            probe: batch.probe(i)?,
+            params: batch.plant(i)?.0,
+            lookahead_in_world_m: batch.lookahead_positions(i)?,
+        })
+    }
 }

@@ -10,17 +10,27 @@
 
 use std::sync::{Arc, Mutex};
 
-use numpy::{PyArray1, PyArrayMethods};
+use numpy::{PyArray1, PyArray3, PyArrayMethods};
 use pyo3::IntoPyObjectExt;
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 use quadgym_baselines::PaperExperts;
 use quadgym_env_core::options::{self, EnvOptions};
 use quadgym_env_core::{EnvConfig, EnvSnapshot, QuadEnv, ValidConfig};
+use quadgym_logs::render::{EnvFrames, EnvView, RenderError};
 use serde::{Deserialize, Serialize};
 use serde_json::{Map, Number, Value};
 
 use crate::errors::{Kind, guard, json_error, py_error};
+
+/// A render error as the Python exception users catch: before `reset()`, a `ResetNeededError`.
+pub(crate) fn render_error(py: Python<'_>, e: &RenderError) -> PyErr {
+    let kind = match e {
+        RenderError::NotReset => Kind::ResetNeededError,
+        RenderError::FrameSize { .. } | RenderError::Camera { .. } => Kind::Config,
+    };
+    py_error(py, kind, e.to_string())
+}
 use crate::record::{Feed, warn};
 
 /// A resolved environment: the preset, the options as given over it, and the validated `EnvConfig`. Opaque to
@@ -294,11 +304,31 @@ impl PyEnvSpec {
 }
 
 /// One environment, built from a resolved `EnvSpec` (see `quadgym/envs.py`). The second field is the
-/// recorder attached by `attach_recorder` (`quadgym.wrappers.RecordEpisode`).
+/// recorder attached by `attach_recorder` (`quadgym.wrappers.RecordEpisode`), the third the frames of its
+/// `render_mode` (none without one).
 #[pyclass(name = "QuadEnv", module = "quadgym._core")]
-pub struct PyQuadEnv(pub QuadEnv, Mutex<Option<Feed>>);
+pub struct PyQuadEnv(pub QuadEnv, Mutex<Option<Feed>>, Option<EnvFrames>);
+
+/// The frames of `env`'s render settings, `None` without a render mode.
+fn frames_of(env: &QuadEnv) -> Option<EnvFrames> {
+    let c = env.config();
+    c.render
+        .mode
+        .map(|_| EnvFrames::new(&c.render, c.scenario.control_dt_secs()))
+}
 
 impl PyQuadEnv {
+    fn built(env: QuadEnv) -> Self {
+        let mut frames = frames_of(&env);
+        if let Some(f) = frames.as_mut()
+            && env.state().is_some()
+        {
+            // Rebuilt mid-episode (a snapshot): the trail starts here.
+            f.reset(env.state().map(|s| s.position_in_world_m));
+        }
+        Self(env, Mutex::new(None), frames)
+    }
+
     fn feed(&self) -> std::sync::MutexGuard<'_, Option<Feed>> {
         // A poisoned lock only means a panic elsewhere was caught; the feed itself is still consistent.
         self.1
@@ -312,8 +342,7 @@ impl PyQuadEnv {
     #[new]
     fn new(py: Python<'_>, spec: PyRef<'_, PyEnvSpec>) -> PyResult<Self> {
         let config = spec.config.clone();
-        guard(py, || QuadEnv::from_valid(config, Arc::new(PaperExperts)))
-            .map(|e| Self(e, Mutex::new(None)))
+        guard(py, || QuadEnv::from_valid(config, Arc::new(PaperExperts))).map(Self::built)
     }
 
     /// Rebuilds an env from `snapshot_json()` output.
@@ -324,7 +353,21 @@ impl PyQuadEnv {
         guard(py, || {
             QuadEnv::from_snapshot(&snapshot, Arc::new(PaperExperts))
         })
-        .map(|e| Self(e, Mutex::new(None)))
+        .map(Self::built)
+    }
+
+    /// The frame of the true state now, an `(H, W, 3)` `uint8` array (`quadgym_logs::render`); `None` without a
+    /// `render_mode`. A `ResetNeededError` before the first reset.
+    fn render_rgb<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyArray3<u8>>>> {
+        let Some(frames) = &self.2 else {
+            return Ok(None);
+        };
+        let rgb = frames
+            .frame(EnvView::of(&self.0).as_ref())
+            .map_err(|e| render_error(py, &e))?;
+        let size = frames.size();
+        let shape = [size.height_px as usize, size.width_px as usize, 3];
+        Ok(Some(PyArray1::from_vec(py, rgb).reshape(shape)?))
     }
 
     /// The env's identity (config, generator position, episode seed and actions) as JSON.
@@ -369,6 +412,9 @@ impl PyQuadEnv {
     ) -> PyResult<Bound<'py, PyArray1<f32>>> {
         let seed = crate::errors::args::seed(py, seed, "")?;
         let obs = guard(py, || self.0.reset(seed))?;
+        if let Some(frames) = self.2.as_mut() {
+            frames.reset(self.0.state().map(|s| s.position_in_world_m));
+        }
         if let Some(feed) = self.feed().as_mut() {
             feed.begin(0, self.0.config(), self.0.probe().as_ref(), None);
             warn(py, feed)?;
@@ -415,6 +461,9 @@ impl PyQuadEnv {
                 ),
             ));
         };
+        if let Some(frames) = self.2.as_mut() {
+            frames.step(self.0.state().map(|s| s.position_in_world_m));
+        }
         if let Some(feed) = self.feed().as_mut() {
             feed.step(
                 0,

@@ -1,7 +1,9 @@
 //! `quadgym._core.QuadVecEnv`: the batched environment of `quadgym_env_core::env`, one Rust call per step
 //! with the GIL released.
 
-use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
+use numpy::{
+    PyArray1, PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods,
+};
 use std::sync::{Arc, Mutex};
 
 use pyo3::prelude::*;
@@ -9,8 +11,9 @@ use pyo3::types::{PyDict, PyList};
 use quadgym_baselines::PaperExperts;
 use quadgym_env_core::task::RewardTerms;
 use quadgym_env_core::{AutoresetMode, BatchConfig, VecOutput, VecQuadEnv};
+use quadgym_logs::render::{EnvFrames, EnvView};
 
-use crate::env::PyEnvSpec;
+use crate::env::{PyEnvSpec, render_error};
 use crate::errors::{Kind, args, guard, guard_detached, py_error};
 use crate::record::{Feed, warn};
 
@@ -29,11 +32,35 @@ enum Event<'a> {
     Step,
 }
 
-/// `num_envs` environments of one config.
+/// `num_envs` environments of one config: the batch, whether it autoresets in the same step (SB3), its recorder,
+/// and the frames of each env (none without a `render_mode`).
 #[pyclass(name = "QuadVecEnv", module = "quadgym._core")]
-pub struct PyQuadVecEnv(VecQuadEnv, bool, Mutex<Option<VecFeed>>);
+pub struct PyQuadVecEnv(VecQuadEnv, bool, Mutex<Option<VecFeed>>, Vec<EnvFrames>);
 
 impl PyQuadVecEnv {
+    /// Feeds the frames of every env its position after a reset (`Event::Reset`) or a step: an env that began
+    /// an episode in this call restarts its trail.
+    fn feed_frames(&mut self, out: &VecOutput, event: Event<'_>) {
+        if self.3.is_empty() {
+            return;
+        }
+        let states = self.0.states();
+        for (i, (frames, s)) in self.3.iter_mut().zip(&states).enumerate() {
+            let p = Some(s.position_in_world_m);
+            let begins = match event {
+                Event::Reset(mask) => mask.is_none_or(|m| m.get(i).copied().unwrap_or(false)),
+                // SAME_STEP resets a finished env inside the step; NEXT_STEP in the step after it.
+                Event::Step if self.1 => out.terminated[i] || out.truncated[i],
+                Event::Step => out.autoreset[i],
+            };
+            if begins {
+                frames.reset(p);
+            } else if matches!(event, Event::Step) {
+                frames.step(p);
+            }
+        }
+    }
+
     fn feed(&self) -> std::sync::MutexGuard<'_, Option<VecFeed>> {
         // A poisoned lock only means a panic elsewhere was caught; the feed itself is still consistent.
         self.2
@@ -137,7 +164,34 @@ impl PyQuadVecEnv {
         guard(py, || {
             VecQuadEnv::from_valid(config, Arc::new(PaperExperts), num_envs, batch, mode)
         })
-        .map(|v| Self(v, same_step, Mutex::new(None)))
+        .map(|v| {
+            let c = v.config();
+            let frames = match c.render.mode {
+                Some(_) => {
+                    vec![EnvFrames::new(&c.render, c.scenario.control_dt_secs()); v.num_envs()]
+                }
+                None => Vec::new(),
+            };
+            Self(v, same_step, Mutex::new(None), frames)
+        })
+    }
+
+    /// One frame per env (`quadgym_logs::render`), each an `(H, W, 3)` `uint8` array; `None` without a
+    /// `render_mode`. A `ResetNeededError` before the first reset.
+    fn render_rgb<'py>(&self, py: Python<'py>) -> PyResult<Option<Vec<Bound<'py, PyArray3<u8>>>>> {
+        if self.3.is_empty() {
+            return Ok(None);
+        }
+        let mut frames = Vec::with_capacity(self.3.len());
+        for (i, f) in self.3.iter().enumerate() {
+            let rgb = f
+                .frame(EnvView::of_batch(&self.0, i).as_ref())
+                .map_err(|e| render_error(py, &e))?;
+            let size = f.size();
+            let shape = [size.height_px as usize, size.width_px as usize, 3];
+            frames.push(PyArray1::from_vec(py, rgb).reshape(shape)?);
+        }
+        Ok(Some(frames))
     }
 
     #[getter]
@@ -164,6 +218,7 @@ impl PyQuadVecEnv {
         let mask = args::mask(py, mask, n)?;
         let env = &mut self.0;
         let out = guard_detached(py, || env.reset(seed, mask.as_deref()))?;
+        self.feed_frames(&out, Event::Reset(mask.as_deref()));
         self.record(py, &out, Event::Reset(mask.as_deref()))?;
         to_python(py, out, n, o)
     }
@@ -198,6 +253,7 @@ impl PyQuadVecEnv {
         };
         let env = &mut self.0;
         let out = guard_detached(py, || env.step(flat))?;
+        self.feed_frames(&out, Event::Step);
         self.record(py, &out, Event::Step)?;
         to_python(py, out, n, o)
     }

@@ -3,6 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::env::render::RenderConfig;
 use crate::error::{Error, Result};
 use crate::expert::ExpertSettings;
 use crate::model::ModelConfig;
@@ -364,6 +365,9 @@ pub struct EnvConfig {
     /// The sensor model of the observation. Default off.
     #[serde(default)]
     pub sensor: SensorModel,
+    /// How frames are drawn (`render()`); no effect on the episode. Default: no rendering.
+    #[serde(default)]
+    pub render: RenderConfig,
 }
 
 /// An [`EnvConfig`] that has passed [`EnvConfig::validate`]. Only [`EnvConfig::validated`] makes one, so an env
@@ -417,6 +421,7 @@ impl EnvConfig {
             expert: ExpertSettings::default(),
             delays: Delays::default(),
             sensor: SensorModel::default(),
+            render: RenderConfig::default(),
         }
     }
 
@@ -445,6 +450,7 @@ impl EnvConfig {
     /// [`Error::InvalidConfig`], [`Error::InvalidMode`] or a scenario error, naming the field.
     pub fn validate(&self) -> Result<()> {
         self.scenario.validate()?;
+        self.render.validate()?;
         if self.action_mode == ActionMode::RotorSpeeds
             && self.scenario.model == ModelConfig::Reduced
         {

@@ -48,6 +48,7 @@
 
 mod config;
 pub mod lanes;
+pub mod render;
 mod scalar;
 mod vector;
 
@@ -56,5 +57,6 @@ pub use config::{
     ValidConfig, VehicleBlend,
 };
 pub use lanes::{AutoresetMode, EnvProbe};
+pub use render::{MAX_FRAME_SIDE_PX, RenderCamera, RenderConfig, RenderMode};
 pub use scalar::{EnvSnapshot, QuadEnv, StepResult};
 pub use vector::{VecOutput, VecQuadEnv};

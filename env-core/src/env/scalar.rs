@@ -114,6 +114,11 @@ impl QuadEnv {
         self.block.probe(&self.shared, 0)
     }
 
+    /// The look-ahead positions of the observation now (world frame, m), `None` before the first reset.
+    pub fn lookahead_positions(&self) -> Option<Vec<[f64; 3]>> {
+        self.block.lookahead_positions(&self.shared, 0)
+    }
+
     /// The episode's plant: its drawn parameters and, for the full model, its motor time constant (s); `None`
     /// before the first reset.
     pub fn plant(&self) -> Option<(crate::QuadrotorParams, Option<f64>)> {

@@ -476,6 +476,18 @@ impl VecQuadEnv {
             .flatten()
     }
 
+    /// Env `i`'s look-ahead positions now (world frame, m), `None` before its first reset or out of range.
+    pub fn lookahead_positions(&self, i: usize) -> Option<Vec<[f64; 3]>> {
+        if i >= self.num_envs {
+            return None;
+        }
+        self.workers
+            .with_item(i / LANES, |b| {
+                b.lookahead_positions(&self.shared, i % LANES)
+            })
+            .flatten()
+    }
+
     /// The states of every env, in env order (the initial state before the first reset).
     pub fn states(&self) -> Vec<State> {
         let mut out = Vec::with_capacity(self.num_envs);

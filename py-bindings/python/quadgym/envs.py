@@ -211,20 +211,19 @@ class QuadgymEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     :class:`quadgym.errors.ConfigError` naming it.
     """
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": [], "render_fps": 100}
+    #: ``render_fps`` is the class default's control rate; each env's own ``metadata`` holds its control rate.
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 100}
     #: The Rust preset (``quadgym_env_core::options::PRESETS``) under the keyword arguments.
     _preset: ClassVar[str] = "custom"
 
     _spec: gym.envs.registration.EnvSpec | None = None
 
     def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
-        if render_mode is not None:
-            raise ConfigError(
-                f"invalid render_mode={render_mode!r}; allowed values: None (use quadgym's logs for visualisation)"
-            )
         self._kwargs = dict(kwargs)
+        if render_mode is not None:
+            # An option like any other: Rust checks it (a ConfigError names ``render_mode``) and keeps it.
+            self._kwargs["render_mode"] = render_mode
         self._build(self._kwargs)
-        self.render_mode = None
 
     def _build(self, kwargs: dict[str, Any], *, warn: bool = True) -> None:
         self._core_spec = make_spec(self._preset, kwargs, warn=warn)
@@ -232,6 +231,8 @@ class QuadgymEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
         self._internal = _core.QuadEnv(self._core_spec)
         self.observation_space, self.action_space = spaces(self._core_spec)
         self._n = self._internal.action_size
+        self.render_mode = self._options["render_mode"]
+        self.metadata = {**type(self).metadata, "render_fps": 1.0 / self._core_spec.control_dt_secs}
 
     @property
     def core_spec(self) -> _core.EnvSpec:
@@ -318,6 +319,13 @@ class QuadgymEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     def wind_force(self) -> NDArray[np.float64]:
         """The wind force of the last physics step, world frame, N."""
         return self._internal.wind_force
+
+    def render(self) -> NDArray[np.uint8] | None:  # type: ignore[override]
+        """The frame of the true state now, an ``(render_height_px, render_width_px, 3)`` ``uint8`` array, with
+        ``render_mode="rgb_array"``; ``None`` without a render mode. Drawn in Rust (``quadgym_logs::render``):
+        the vehicle, its reference, look-ahead points and trail, the ground grid, the wind force and an overlay
+        of the time and the position error. A ``ResetNeededError`` before the first ``reset()``."""
+        return self._internal.render_rgb()
 
     def expert_action(self, name: str = "af-pd-smc") -> NDArray[np.float32]:
         """The command of expert ``name`` ("smc", "a-pd-smc", "af-pd-smc", "pid") in this env's action mode.

@@ -59,13 +59,15 @@ class QuadgymVecEnv(VecEnv):
             "observation_space": observation_space,
             "action_space": action_space,
             "metadata": env_class.metadata,
-            "render_mode": None,
+            "render_mode": spec.options()["render_mode"],
             "spec": gym.spec(env_id),
             "core_spec": spec,
         }
         self._attributes: list[dict[str, Any]] = [{} for _ in range(num_envs)]
         self.env_id = env_id
         super().__init__(num_envs, observation_space, action_space)
+        # VecVideoRecorder writes at this rate (stable-baselines3's VecEnv sets only the render modes).
+        self.metadata["render_fps"] = 1.0 / spec.control_dt_secs
         self._action_shape = (num_envs, *action_space.shape)
         self._seed = seed
         self._actions: np.ndarray | None = None
@@ -105,6 +107,12 @@ class QuadgymVecEnv(VecEnv):
         for i, final in finals:
             infos[i] = {"terminal_observation": final, "TimeLimit.truncated": bool(truncated[i] and not terminated[i])}
         return obs, rewards.astype(np.float32), dones, infos
+
+    def get_images(self) -> Sequence[np.ndarray | None]:
+        """One frame per env (``(H, W, 3)`` ``uint8``) with ``render_mode="rgb_array"``, else ``None`` per env;
+        stable-baselines3's ``render()`` tiles them and ``VecVideoRecorder`` records them."""
+        frames = self._internal.render_rgb()
+        return [None] * self.num_envs if frames is None else frames
 
     def close(self) -> None:
         """Releases the native batch (stable-baselines3's ``VecEnv.close``)."""

@@ -80,7 +80,7 @@ def validated_actions(actions: Any, shape: tuple[int, ...]) -> NDArray[np.float6
 class QuadgymVectorEnv(gym.vector.VectorEnv[NDArray[np.float32], NDArray[np.float32], NDArray[np.float32]]):
     """``num_envs`` quadgym environments of one configuration, stepped natively. Keywords as the scalar env."""
 
-    metadata: ClassVar[dict[str, Any]] = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+    metadata: ClassVar[dict[str, Any]] = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": ["rgb_array"]}
     env_class: ClassVar[type[QuadgymEnv]] = QuadgymEnv
 
     def __init__(
@@ -101,7 +101,8 @@ class QuadgymVectorEnv(gym.vector.VectorEnv[NDArray[np.float32], NDArray[np.floa
         self.num_envs = self._internal.num_envs
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
-        self.render_mode = None
+        self.render_mode = self.core_spec.options()["render_mode"]
+        self.metadata = {**type(self).metadata, "render_fps": 1.0 / self.core_spec.control_dt_secs}
         self._action_shape = (self.num_envs, *self.single_action_space.shape)
         self._no_reasons = np.full(self.num_envs, "", dtype=object)
         if record is not None:
@@ -125,6 +126,12 @@ class QuadgymVectorEnv(gym.vector.VectorEnv[NDArray[np.float32], NDArray[np.floa
     def threads(self) -> int:
         """Threads taking part in a step (small batches use fewer than requested)."""
         return self._internal.threads
+
+    def render(self) -> tuple[NDArray[np.uint8], ...] | None:
+        """One frame per env, as gymnasium's vector envs give them (a tuple of ``(H, W, 3)`` ``uint8`` arrays), with
+        ``render_mode="rgb_array"``; ``None`` without a render mode. A ``ResetNeededError`` before ``reset()``."""
+        frames = self._internal.render_rgb()
+        return None if frames is None else tuple(frames)
 
     def _info(
         self, terms: dict[str, NDArray[np.float64]], reasons: list[tuple[int, str]], terminated: NDArray[np.bool_]

@@ -436,6 +436,20 @@ impl<const L: usize> Block<L> {
         l < self.lanes.len() && self.hot[l].phase != Phase::NotReset
     }
 
+    /// The look-ahead positions of lane `l`'s observation now (world frame, m), `None` before its first reset.
+    pub fn lookahead_positions(&self, shared: &Shared, l: usize) -> Option<Vec<[f64; 3]>> {
+        let lane = self.lanes.get(l)?;
+        lane.episode_seed?;
+        let task = &shared.config.task;
+        let mut out = vec![[0.0; 3]; task.lookahead_steps];
+        lane.reference.positions_ahead(
+            self.lane_time_secs(shared, l),
+            task.lookahead_dt_secs,
+            &mut out,
+        );
+        Some(out)
+    }
+
     /// The view of lane `l`, `None` before its first reset.
     pub fn probe(&self, shared: &Shared, l: usize) -> Option<EnvProbe> {
         let lane = self.lanes.get(l)?;
