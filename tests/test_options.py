@@ -62,12 +62,21 @@ CHANGED: dict[str, Any] = {
     "render_camera_distance_m": 3.0,
     "render_overlay": False,
     "render_trail_secs": 1.0,
+    "render_observed_position": True,
 }
 
-#: The options that cannot join ``CHANGED`` (an absolute mass excludes the vehicle blend), changed on their own.
+#: The options that cannot join ``CHANGED`` (an absolute mass excludes the vehicle blend; the viewer's settings
+#: need ``render_mode="human"``), changed on their own.
 CHANGED_ALONE: dict[str, Any] = {"mass_range_kg": [1.3, 1.6]}
-#: Every option changed, in sets that are valid together.
+HUMAN: dict[str, Any] = {
+    "render_mode": "human",
+    "render_realtime_factor": 2.0,
+    "render_viewer_url": "rerun+http://127.0.0.1:9876/proxy",
+}
+#: Every option changed, in sets that are valid together (the viewer's set is not reset here: a reset opens the
+#: viewer, which tests/test_human.py covers).
 CHANGED_SETS = [CHANGED, {**{k: v for k, v in CHANGED.items() if k != "vehicle_blend"}, **CHANGED_ALONE}]
+HUMAN_SET = {**CHANGED, **HUMAN}
 
 UNIT_SUFFIXES = {
     "s": "_secs",
@@ -96,9 +105,11 @@ def test_every_declared_option_is_in_help_with_its_unit_or_a_reason() -> None:
 
 def test_every_option_has_a_changed_value_here() -> None:
     declared = {key for key, *_ in _core.option_table()}
-    assert set(CHANGED) | set(CHANGED_ALONE) == declared, "give each new option a value other than its default"
+    assert set(CHANGED) | set(CHANGED_ALONE) | set(HUMAN) == declared, (
+        "give each new option a value other than its default"
+    )
     defaults = _core.EnvSpec("custom").options()
-    for changed in CHANGED_SETS:
+    for changed in [*CHANGED_SETS, HUMAN_SET]:
         spec = _core.EnvSpec("custom", changed).options()
         same = sorted(k for k in changed if spec[k] == defaults[k])
         assert not same, f"these stay at their defaults: {same}"
@@ -119,6 +130,14 @@ def test_every_option_round_trips_through_pickling(changed: dict[str, Any]) -> N
     # The spec on its own pickles too, and keeps what it resolved.
     spec = env.unwrapped.core_spec
     assert pickle.loads(pickle.dumps(spec)) == spec
+
+
+def test_the_viewer_options_round_trip_through_pickling() -> None:
+    env = gym.make("quadgym/Hover-v0", **HUMAN_SET)
+    back = pickle.loads(pickle.dumps(env))
+    assert _resolved(back) == _resolved(env) == _core.EnvSpec("hover", HUMAN_SET).options()
+    env.close()
+    back.close()
 
 
 @pytest.mark.parametrize("index", range(len(CHANGED_SETS)))

@@ -24,7 +24,7 @@ def _dark_centroid(frame: np.ndarray) -> tuple[float, float]:
 @pytest.mark.parametrize("env_id", IDS)
 def test_every_id_renders_uint8_frames_of_the_configured_shape(env_id: str) -> None:
     env = gym.make(env_id, render_mode="rgb_array", render_width_px=96, render_height_px=64)
-    assert env.metadata["render_modes"] == ["rgb_array"]
+    assert env.metadata["render_modes"] == ["rgb_array", "human"]
     env.reset(seed=0)
     frame = env.render()
     assert isinstance(frame, np.ndarray)
@@ -187,3 +187,18 @@ def test_the_sb3_adapter_gives_images_and_vec_video_recorder_records_them(tmp_pa
     (video,) = (tmp_path / "videos").glob("*.mp4")
     decoded, _ = imageio_ffmpeg.count_frames_and_secs(str(video))
     assert decoded == length + 1  # the frame of the reset, then one per step
+
+
+def test_the_observed_position_is_drawn_only_when_asked() -> None:
+    def purple_pixels(**kwargs: Any) -> int:
+        env = gym.make("quadgym/Robust-v0", render_mode="rgb_array", render_overlay=False, **kwargs)
+        env.reset(seed=0)
+        for _ in range(30):
+            env.step(env.unwrapped.expert_action("pid"))
+        frame = env.render().astype(int)  # type: ignore[union-attr]
+        env.close()
+        # The ring's colour (150, 60, 200), antialiased edges included.
+        return int((np.abs(frame - [150, 60, 200]).max(axis=2) < 40).sum())
+
+    assert purple_pixels(render_observed_position=True) > 20
+    assert purple_pixels() == 0

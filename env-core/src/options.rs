@@ -175,6 +175,8 @@ const CHOICE: OptionUnit = OptionUnit::None("a choice by name");
 const TABLE: OptionUnit = OptionUnit::None("a name or a table whose own keys carry their units");
 const FACTOR: OptionUnit = OptionUnit::None("a dimensionless factor range");
 const FLAG: OptionUnit = OptionUnit::None("a flag");
+const RATIO: OptionUnit = OptionUnit::None("a ratio of simulated to wall-clock time");
+const TEXT: OptionUnit = OptionUnit::None("an address");
 
 declare_options! {
     model: ModelName = ModelName::Reduced;
@@ -313,7 +315,7 @@ declare_options! {
         doc "the experts' tilt law works in the yaw frame (needed on the rigid body away from ψ = 0; off = the paper)";
         unit FLAG; config "expert.yaw_aware_tilt" => |c, v| c.expert.yaw_aware_tilt = v;
     render_mode: Option<RenderMode> = RenderConfig::default().mode;
-        doc "\"rgb_array\" (render() returns an (H, W, 3) uint8 frame of the true state) or None (no rendering)";
+        doc "\"rgb_array\" (render() returns an (H, W, 3) uint8 frame of the true state), \"human\" (the episode live in a rerun viewer) or None (no rendering)";
         unit CHOICE; config "render.mode" => |c, v| c.render.mode = v;
     render_width_px: u32 = RenderConfig::default().width_px;
         doc "width of a frame (at most 4096)";
@@ -333,6 +335,15 @@ declare_options! {
     render_trail_secs: f64 = RenderConfig::default().trail_secs;
         doc "length of the drawn trail of the recent path (0: none)";
         unit si("s", "_secs"); config "render.trail_secs" => |c, v| c.render.trail_secs = v;
+    render_observed_position: bool = RenderConfig::default().observed_position;
+        doc "draw a ring where the observation puts the vehicle (noisy and delayed on Robust-v0)";
+        unit FLAG; config "render.observed_position" => |c, v| c.render.observed_position = v;
+    render_realtime_factor: f64 = RenderConfig::default().realtime_factor;
+        doc "\"human\": simulated seconds per wall-clock second a step is held to (1: wall-clock pace; 0: as fast as stepped)";
+        unit RATIO; config "render.realtime_factor" => |c, v| c.render.realtime_factor = v;
+    render_viewer_url: Option<String> = RenderConfig::default().viewer_url;
+        doc "\"human\": gRPC URL of a running rerun viewer (rerun+http://HOST:9876/proxy); None spawns one";
+        unit TEXT; config "render.viewer_url" => |c, v| c.render.viewer_url = v;
 }
 
 impl EnvOptions {

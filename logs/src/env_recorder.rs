@@ -193,6 +193,12 @@ impl EnvRecorder {
         }
     }
 
+    /// Hands what is recorded so far to the sinks now ([`Recorder::flush`]), for a viewer watching live.
+    pub fn flush(&mut self) {
+        let result = self.recorder.flush();
+        self.keep_error(result);
+    }
+
     /// The first write error since the last call, if any.
     pub fn take_error(&mut self) -> Option<Error> {
         self.error.take()

@@ -14,6 +14,9 @@
 //! at every reset and step, it streams one recorded env's steps as they come, or buffers the episodes of several
 //! envs of a batch and writes each whole when it ends, so that one file holds them one after another.
 //!
+//! An env's `render_mode="human"` is a [`LiveView`]: an [`EnvRecorder`] whose rerun sink sends every step as it
+//! comes to a spawned viewer (or one at a URL), and a [`Pacer`] that holds the steps to wall-clock pace.
+//!
 //! Frames come from `render` (cargo feature `render`, on by default): a software rasteriser (tiny-skia) that
 //! draws a scene of vehicles, reference, look-ahead points, trail, ground grid and wind arrow through a pinhole
 //! camera into an RGB buffer, with no GPU, display or system library.
@@ -50,6 +53,8 @@ mod env_recorder;
 mod error;
 #[cfg(feature = "foxglove")]
 mod foxglove_sink;
+#[cfg(feature = "rerun")]
+mod live;
 mod record;
 #[cfg(feature = "render")]
 pub mod render;
@@ -66,6 +71,8 @@ pub use foxglove_sink::{
     FRAME_TRANSFORM, FoxgloveSink, FoxgloveTargets, SCENE_UPDATE, STATE, State, TOPICS,
     parse_ws_address,
 };
+#[cfg(feature = "rerun")]
+pub use live::{LIVE_MAX_RATE_HZ, LiveView, Pacer, no_display};
 pub use record::{EpisodeMeta, StepRecord, rotation_world_from_body};
 #[cfg(feature = "rerun")]
 pub use rerun_sink::{APPLICATION_ID, ENTITY_PATHS, RerunSink, RerunTargets};
@@ -108,6 +115,9 @@ pub struct RecorderConfig {
     pub connect_grpc: Option<String>,
     /// Prefix of the rerun recording ids (`<run_id>/episode-<i>`). Default `quadgym`.
     pub run_id: String,
+    /// Send each step to the rerun targets as it is recorded (with [`Recorder::flush`] after each, a viewer
+    /// shows the episode as it is stepped), not each episode whole at its end. Default false.
+    pub rerun_live: bool,
     /// The `.rrd` file ends with rerun's footer (a manifest of every chunk, for seeking readers) only if it
     /// holds at most this many episodes: rerun keeps the manifests in memory until the file closes, about
     /// 70 KiB per episode, so a longer run drops them and its file ends without a footer (readable as a file
@@ -126,6 +136,7 @@ impl Default for RecorderConfig {
             spawn: false,
             connect_grpc: None,
             run_id: "quadgym".into(),
+            rerun_live: false,
             rrd_footer_max_episodes: DEFAULT_RRD_FOOTER_MAX_EPISODES,
         }
     }
@@ -394,6 +405,7 @@ impl Recorder {
                         rrd: config.rrd.clone(),
                         spawn: config.spawn,
                         connect_grpc: config.connect_grpc.clone(),
+                        live: config.rerun_live,
                         rrd_footer_max_episodes: config.rrd_footer_max_episodes,
                     },
                     &config.run_id,

@@ -13,7 +13,7 @@ use std::collections::VecDeque;
 
 use quadgym_env_core::env::EnvProbe;
 pub use quadgym_env_core::env::MAX_FRAME_SIDE_PX;
-use quadgym_env_core::env::{RenderCamera, RenderConfig};
+use quadgym_env_core::env::{RenderCamera, RenderConfig, frame_side_ok};
 use quadgym_env_core::model::rigid::{quaternion_from_attitude, rotation_matrix};
 use quadgym_env_core::{QuadEnv, QuadrotorParams, State, VecQuadEnv};
 use tiny_skia::{Color, FillRule, Paint, PathBuilder, Pixmap, Rect, Stroke, Transform};
@@ -52,13 +52,13 @@ pub struct FrameSize {
 }
 
 impl FrameSize {
-    /// Checks both sides.
+    /// Checks both sides (env-core's one rule, [`frame_side_ok`]).
     ///
     /// # Errors
     /// [`RenderError::FrameSize`] naming the side.
     pub fn validate(&self) -> Result<(), RenderError> {
         for (what, value) in [("width_px", self.width_px), ("height_px", self.height_px)] {
-            if value == 0 || value > MAX_FRAME_SIDE_PX {
+            if !frame_side_ok(value) {
                 return Err(RenderError::FrameSize {
                     what,
                     value,
@@ -218,6 +218,9 @@ pub struct Scene<'a> {
     pub overlay: Option<Overlay>,
 }
 
+/// Radius of the ring drawn at the observed position, m (horizontal, about half an arm length).
+pub const OBSERVED_RING_M: f64 = 0.1;
+
 /// Length of the wind arrow per newton of force, m/N.
 pub const WIND_ARROW_M_PER_N: f64 = 0.1;
 
@@ -275,11 +278,12 @@ pub fn render_rgb(
     if let Some(r) = scene.reference_in_world_m {
         canvas.dot(r, REFERENCE, 4.0);
     }
-    if let Some(p) = scene.observed_position_in_world_m {
-        canvas.ring(p, 0.05, OBSERVED);
-    }
     for v in scene.vehicles {
         canvas.vehicle(v);
+    }
+    // Over the vehicle, which would hide it where the observation is close to the truth.
+    if let Some(p) = scene.observed_position_in_world_m {
+        canvas.ring(p, OBSERVED_RING_M, OBSERVED);
     }
     if let Some(v) = scene.vehicles.first() {
         let f = scene.wind_force_in_world_n;
@@ -370,7 +374,7 @@ impl Canvas<'_> {
             centre,
             [[radius_m, 0.0, 0.0], [0.0, radius_m, 0.0]],
             rgb,
-            1.0,
+            1.5,
         );
     }
 
@@ -570,7 +574,7 @@ impl EnvFrames {
             0
         };
         Self {
-            config: *config,
+            config: config.clone(),
             trail_len,
             trail: VecDeque::with_capacity(trail_len),
             start_in_world_m: None,
@@ -624,31 +628,30 @@ impl EnvFrames {
     ///
     /// # Errors
     /// [`RenderError::NotReset`] for an env not reset yet (`None`); the errors of [`render_rgb`].
-    pub fn frame(&self, view: Option<&EnvView>) -> Result<Vec<u8>, RenderError> {
+    pub fn frame(&mut self, view: Option<&EnvView>) -> Result<Vec<u8>, RenderError> {
         let Some(view) = view else {
             return Err(RenderError::NotReset);
         };
         let probe = &view.probe;
         let vehicle = [VehicleView::of(&probe.state, &view.params)];
-        let trail: Vec<[f64; 3]> = self.trail.iter().copied().collect();
         let reference = probe.reference.position_in_world_m;
+        let camera = self.camera(probe.state.position_in_world_m);
+        let size = self.size();
+        let (overlay, observed) = (self.config.overlay, self.config.observed_position);
         let scene = Scene {
             vehicles: &vehicle,
             reference_in_world_m: Some(reference),
             lookahead_in_world_m: &view.lookahead_in_world_m,
-            trail_in_world_m: &trail,
+            // In place (a rotation of the ring only when it wrapped), not a copy per frame.
+            trail_in_world_m: self.trail.make_contiguous(),
             wind_force_in_world_n: probe.wind_force_in_world_n,
-            observed_position_in_world_m: None,
-            overlay: self.config.overlay.then(|| Overlay {
+            observed_position_in_world_m: observed.then_some(probe.observed_position_in_world_m),
+            overlay: overlay.then(|| Overlay {
                 time_secs: probe.time_secs,
                 position_error_m: norm(sub(probe.state.position_in_world_m, reference)),
             }),
         };
-        render_rgb(
-            &scene,
-            &self.camera(probe.state.position_in_world_m),
-            self.size(),
-        )
+        render_rgb(&scene, &camera, size)
     }
 }
 

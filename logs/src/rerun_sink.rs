@@ -1,4 +1,5 @@
-//! The rerun sink: one rerun recording per episode, sent as columns when the episode ends.
+//! The rerun sink: one rerun recording per episode, sent as columns when the episode ends (or, live, as each
+//! step is recorded).
 //!
 //! **Targets.** An `.rrd` file, a viewer spawned from the `rerun` executable on `PATH` (the venv's
 //! `rerun-sdk` provides one), or a viewer already listening on a gRPC URL; any combination at once. All
@@ -32,6 +33,10 @@
 //! **Blueprint** (sent once per target, default for the application): a 3D view of `world` beside
 //! time-series panels for errors, attitude, inputs, gains (k_p and k_d), sliding surfaces and wind/reward; the
 //! time panel on `sim_time`, following the latest data; the side panels collapsed.
+//!
+//! **Live.** With [`RerunTargets::live`] the recording opens when the episode begins and each logged step's rows
+//! go out as they are recorded (a viewer draws the episode as it is stepped; the env's `render_mode="human"`).
+//! The rows and entity paths are the same; only the chunks are smaller.
 //!
 //! **Durability.** Rows are buffered for the current episode and sent at its end, followed by a blocking
 //! flush: every message is written to the file as it is encoded, so an episode is on disk once its
@@ -96,6 +101,9 @@ pub struct RerunTargets {
     pub spawn: bool,
     /// Stream to a viewer at this gRPC URL (`rerun+http://127.0.0.1:9876/proxy`).
     pub connect_grpc: Option<String>,
+    /// Send each logged step as it comes, so that a viewer shows the episode while it is stepped (the env's
+    /// `render_mode="human"`, `quadgym-bench --realtime`). Otherwise an episode is sent whole at its end.
+    pub live: bool,
     /// The `.rrd` file ends with a footer only if it holds at most this many episodes; past them the footer's
     /// manifests are dropped from memory (see the module docs). Default [`DEFAULT_RRD_FOOTER_MAX_EPISODES`].
     pub rrd_footer_max_episodes: usize,
@@ -107,6 +115,7 @@ impl Default for RerunTargets {
             rrd: None,
             spawn: false,
             connect_grpc: None,
+            live: false,
             rrd_footer_max_episodes: DEFAULT_RRD_FOOTER_MAX_EPISODES,
         }
     }
@@ -347,6 +356,14 @@ pub struct RerunSink {
     meta: EpisodeMeta,
     hover_thrust_n: f64,
     columns: Columns,
+    /// Live: the open episode's recording, and how many of its rows were sent.
+    live: Option<LiveEpisode>,
+    send_live: bool,
+}
+
+struct LiveEpisode {
+    rec: RecordingStream,
+    sent: usize,
 }
 
 impl std::fmt::Debug for RerunSink {
@@ -357,6 +374,53 @@ impl std::fmt::Debug for RerunSink {
             .field("episode", &self.episode)
             .finish_non_exhaustive()
     }
+}
+
+/// How long [`probe_viewer`] waits for a viewer to accept a connection.
+const PROBE_TIMEOUT: Duration = Duration::from_secs(2);
+
+/// Checks that something accepts TCP connections at the host and port of the gRPC `url`
+/// (`rerun+http://HOST:PORT/proxy`; without a port, rerun's 9876).
+///
+/// # Errors
+/// [`Error::Viewer`] naming the URL when it has no host, the host does not resolve, or nothing listens there.
+fn probe_viewer(url: &str) -> Result<()> {
+    use std::net::{TcpStream, ToSocketAddrs};
+    let viewer = |message: String| Error::Viewer {
+        target: url.to_owned(),
+        message,
+    };
+    let rest = url.split_once("://").map_or(url, |(_, rest)| rest);
+    let authority = rest.split('/').next().unwrap_or_default();
+    if authority.is_empty() {
+        return Err(viewer(
+            "the URL names no host (rerun+http://HOST:PORT/proxy)".into(),
+        ));
+    }
+    let address = if authority
+        .rsplit_once(':')
+        .is_some_and(|(_, p)| p.parse::<u16>().is_ok())
+    {
+        authority.to_owned()
+    } else {
+        format!("{authority}:9876")
+    };
+    let candidates: Vec<_> = address
+        .to_socket_addrs()
+        .map_err(|e| viewer(format!("{address} does not resolve: {e}")))?
+        .collect();
+    let mut last = None;
+    for a in &candidates {
+        match TcpStream::connect_timeout(a, PROBE_TIMEOUT) {
+            Ok(_) => return Ok(()),
+            Err(e) => last = Some(e),
+        }
+    }
+    Err(viewer(format!(
+        "no rerun viewer accepts connections at {address} ({}); start one with `rerun` (or `rerun --serve-web` \
+         without a display) or fix the URL",
+        last.map_or_else(|| "no address".into(), |e| e.to_string())
+    )))
 }
 
 fn rerun_error(label: &str, e: &dyn std::fmt::Display) -> Error {
@@ -399,7 +463,12 @@ impl RerunSink {
                 })?;
             urls.push(format!("rerun+http://127.0.0.1:{}/proxy", info.port));
         }
-        urls.extend(targets.connect_grpc.iter().cloned());
+        if let Some(url) = &targets.connect_grpc {
+            // rerun's sender retries an address where nothing listens, and every flush then waits its full
+            // timeout: a URL with no viewer behind it is refused here, at once, instead.
+            probe_viewer(url)?;
+            urls.push(url.clone());
+        }
         for url in urls {
             let uri = url
                 .parse()
@@ -431,6 +500,8 @@ impl RerunSink {
             meta: EpisodeMeta::default(),
             hover_thrust_n: 14.715,
             columns: Columns::default(),
+            live: None,
+            send_live: targets.live,
         })
     }
 
@@ -445,33 +516,61 @@ impl RerunSink {
         }
     }
 
-    /// Starts buffering an episode.
+    /// Starts buffering an episode (live: opens its recording and sends its static parts).
     ///
     /// # Errors
-    /// [`Error::Closed`] after a failure or finish.
+    /// [`Error::Closed`] after a failure or finish; live, [`Error::Io`] if rerun rejects the data (the sink is
+    /// then closed).
     pub fn begin_episode(&mut self, meta: &EpisodeMeta, hover_thrust_n: f64) -> Result<()> {
-        if self.sink.is_none() {
+        let Some(sink) = self.sink.clone() else {
             return Err(self.closed());
-        }
+        };
         self.meta = meta.clone();
         self.hover_thrust_n = hover_thrust_n;
         self.columns.clear();
+        self.live = None;
+        if self.send_live {
+            match self.open_recording(&sink) {
+                Ok(rec) => self.live = Some(LiveEpisode { rec, sent: 0 }),
+                Err(e) => return Err(self.fail(&*e)),
+            }
+        }
         Ok(())
     }
 
-    /// Buffers one logged step.
+    /// Buffers one logged step (live: and sends it).
     ///
     /// # Errors
-    /// [`Error::Closed`] after a failure or finish.
+    /// [`Error::Closed`] after a failure or finish; live, [`Error::Io`] if rerun rejects the data (the sink is
+    /// then closed).
     pub fn record(&mut self, r: &StepRecord) -> Result<()> {
         if self.sink.is_none() {
             return Err(self.closed());
         }
         self.columns.push(r, self.hover_thrust_n);
+        if let Some(live) = self.live.as_mut() {
+            let sent = send_columns(&live.rec, &self.columns, live.sent);
+            live.sent = self.columns.step.len();
+            if let Err(e) = sent {
+                return Err(self.fail(&e));
+            }
+        }
         Ok(())
     }
 
-    /// Sends the episode as one recording, in columns, and waits until the targets have it.
+    /// Closes the sink after `e`: the file keeps what it wrote. Returns the error to report.
+    fn fail(&mut self, e: &dyn std::fmt::Display) -> Error {
+        self.sink = None;
+        self.live = None;
+        if let Some(file) = self.file.take() {
+            // What it wrote stays; its own error, if any, is the one just reported.
+            let _ = file.finish();
+        }
+        rerun_error(&self.label, e)
+    }
+
+    /// Sends the episode as one recording, in columns (live: what is left of it), and waits until the targets
+    /// have it.
     ///
     /// # Errors
     /// [`Error::Io`] if rerun rejects the data or a target cannot be flushed; the sink is then closed.
@@ -479,16 +578,16 @@ impl RerunSink {
         let Some(sink) = self.sink.clone() else {
             return Err(self.closed());
         };
-        let result = self.send_episode(&sink);
+        let result = match self.live.take() {
+            Some(live) => send_columns(&live.rec, &self.columns, live.sent)
+                .map_err(Into::into)
+                .and_then(|()| Ok(live.rec.flush_with_timeout(FLUSH_TIMEOUT)?)),
+            None => self.send_episode(&sink),
+        };
         self.episode += 1;
         self.columns.clear();
         if let Err(e) = result {
-            self.sink = None;
-            if let Some(file) = self.file.take() {
-                // What it wrote stays; its own error, if any, is the one just reported.
-                let _ = file.finish();
-            }
-            return Err(rerun_error(&self.label, &e));
+            return Err(self.fail(&*e));
         }
         if let Some(file) = &self.file {
             file.episode_written();
@@ -496,10 +595,12 @@ impl RerunSink {
         Ok(())
     }
 
-    fn send_episode(
+    /// The recording of the current episode on `sink`, with its name, the blueprint (once per run) and the
+    /// static parts sent.
+    fn open_recording(
         &mut self,
         sink: &Arc<dyn LogSink>,
-    ) -> std::result::Result<(), Box<dyn std::error::Error>> {
+    ) -> std::result::Result<RecordingStream, Box<dyn std::error::Error>> {
         let rec = RecordingStreamBuilder::new(APPLICATION_ID)
             .recording_id(format!("{}/episode-{}", self.run_id, self.episode))
             .buffered()?;
@@ -515,7 +616,15 @@ impl RerunSink {
             self.blueprint_sent = true;
         }
         log_static_parts(&rec, &self.meta)?;
-        send_columns(&rec, &self.columns)?;
+        Ok(rec)
+    }
+
+    fn send_episode(
+        &mut self,
+        sink: &Arc<dyn LogSink>,
+    ) -> std::result::Result<(), Box<dyn std::error::Error>> {
+        let rec = self.open_recording(sink)?;
+        send_columns(&rec, &self.columns, 0)?;
         rec.flush_with_timeout(FLUSH_TIMEOUT)?;
         Ok(())
     }
@@ -657,38 +766,48 @@ fn log_static_parts(rec: &RecordingStream, meta: &EpisodeMeta) -> rerun::Recordi
     Ok(())
 }
 
-fn send_columns(rec: &RecordingStream, c: &Columns) -> rerun::RecordingStreamResult<()> {
+/// Sends rows `from..` of `c` (all of them from 0; live, the newest).
+fn send_columns(
+    rec: &RecordingStream,
+    c: &Columns,
+    from: usize,
+) -> rerun::RecordingStreamResult<()> {
     let n = c.step.len();
-    if n == 0 {
+    if from >= n {
         return Ok(());
     }
+    let rows = from..n;
     let times = || {
         [
-            TimeColumn::new_sequence("step", c.step.iter().copied()),
-            TimeColumn::new_duration_secs("sim_time", c.sim_time_secs.iter().copied()),
+            TimeColumn::new_sequence("step", c.step[rows.clone()].iter().copied()),
+            TimeColumn::new_duration_secs(
+                "sim_time",
+                c.sim_time_secs[rows.clone()].iter().copied(),
+            ),
         ]
     };
-    let quats = c
-        .quaternion_xyzw
+    let quats = c.quaternion_xyzw[rows.clone()]
         .iter()
         .map(|q| rerun::components::RotationQuat(rerun::datatypes::Quaternion::from_xyzw(*q)));
     rec.send_columns(
         "world/body",
         times(),
         rerun::Transform3D::update_fields()
-            .with_many_translation(c.translation.iter().copied())
+            .with_many_translation(c.translation[rows.clone()].iter().copied())
             .with_many_quaternion(quats)
             .columns_of_unit_batches()?,
     )?;
     rec.send_columns(
         "world/body/thrust",
         times(),
-        rerun::Arrows3D::from_vectors(c.thrust.iter().copied()).columns_of_unit_batches()?,
+        rerun::Arrows3D::from_vectors(c.thrust[rows.clone()].iter().copied())
+            .columns_of_unit_batches()?,
     )?;
     rec.send_columns(
         "world/reference",
         times(),
-        rerun::Points3D::new(c.reference.iter().copied()).columns_of_unit_batches()?,
+        rerun::Points3D::new(c.reference[rows.clone()].iter().copied())
+            .columns_of_unit_batches()?,
     )?;
     for (path, values, width) in [
         ("errors", &c.errors, 3),
@@ -706,22 +825,29 @@ fn send_columns(rec: &RecordingStream, c: &Columns) -> rerun::RecordingStreamRes
         rec.send_columns(
             path,
             times(),
-            rerun::Scalars::new(values.iter().copied()).columns(std::iter::repeat_n(width, n))?,
+            rerun::Scalars::new(values[from * width..n * width].iter().copied())
+                .columns(std::iter::repeat_n(width, n - from))?,
         )?;
     }
     // Trails: every TRAIL_EVERY-th row carries the path up to it (points at the same spacing).
-    let rows: Vec<usize> = (0..n).step_by(TRAIL_EVERY).collect();
+    let trail_rows: Vec<usize> = rows.filter(|k| k % TRAIL_EVERY == 0).collect();
+    if trail_rows.is_empty() {
+        return Ok(());
+    }
     let trail_times = || {
         [
-            TimeColumn::new_sequence("step", rows.iter().map(|&k| c.step[k])),
-            TimeColumn::new_duration_secs("sim_time", rows.iter().map(|&k| c.sim_time_secs[k])),
+            TimeColumn::new_sequence("step", trail_rows.iter().map(|&k| c.step[k])),
+            TimeColumn::new_duration_secs(
+                "sim_time",
+                trail_rows.iter().map(|&k| c.sim_time_secs[k]),
+            ),
         ]
     };
     for (path, points) in [
         ("world/trails/body", &c.translation),
         ("world/trails/reference", &c.reference),
     ] {
-        let strips = rows.iter().map(|&k| {
+        let strips = trail_rows.iter().map(|&k| {
             rerun::components::LineStrip3D::from_iter(
                 points[..=k].iter().step_by(TRAIL_EVERY).copied(),
             )

@@ -15,8 +15,10 @@ use pyo3::IntoPyObjectExt;
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 use quadgym_baselines::PaperExperts;
+use quadgym_env_core::env::RenderMode;
 use quadgym_env_core::options::{self, EnvOptions};
 use quadgym_env_core::{EnvConfig, EnvSnapshot, QuadEnv, ValidConfig};
+use quadgym_logs::LiveView;
 use quadgym_logs::render::{EnvFrames, EnvView, RenderError};
 use serde::{Deserialize, Serialize};
 use serde_json::{Map, Number, Value};
@@ -304,29 +306,61 @@ impl PyEnvSpec {
 }
 
 /// One environment, built from a resolved `EnvSpec` (see `quadgym/envs.py`). The second field is the
-/// recorder attached by `attach_recorder` (`quadgym.wrappers.RecordEpisode`), the third the frames of its
-/// `render_mode` (none without one).
+/// recorder attached by `attach_recorder` (`quadgym.wrappers.RecordEpisode`), the third what its `render_mode`
+/// keeps (nothing without one).
 #[pyclass(name = "QuadEnv", module = "quadgym._core")]
-pub struct PyQuadEnv(pub QuadEnv, Mutex<Option<Feed>>, Option<EnvFrames>);
+pub struct PyQuadEnv(pub QuadEnv, Mutex<Option<Feed>>, Option<View>);
 
-/// The frames of `env`'s render settings, `None` without a render mode.
-fn frames_of(env: &QuadEnv) -> Option<EnvFrames> {
+/// What an env's `render_mode` keeps: the frames it draws (`rgb_array`), or its live viewer (`human`).
+enum View {
+    Frames(EnvFrames),
+    Human(Human),
+}
+
+/// The live viewer of `render_mode="human"`.
+enum Human {
+    /// Opened at the next reset (also after `close_view`).
+    NotOpen,
+    /// Streaming (boxed: the view is large and most envs have none).
+    Open(Box<LiveView>),
+    /// No display to spawn a viewer on (said once, in a warning): the env runs without one.
+    NoDisplay,
+}
+
+/// What `env`'s render settings keep, `None` without a render mode.
+fn view_of(env: &QuadEnv) -> Option<View> {
     let c = env.config();
-    c.render
-        .mode
-        .map(|_| EnvFrames::new(&c.render, c.scenario.control_dt_secs()))
+    c.render.mode.map(|mode| match mode {
+        RenderMode::RgbArray => {
+            View::Frames(EnvFrames::new(&c.render, c.scenario.control_dt_secs()))
+        }
+        RenderMode::Human => View::Human(Human::NotOpen),
+    })
+}
+
+/// Hands a live view's error to Python as a `quadgym.errors.RecordingWarning` (the env goes on without it).
+fn warn_view(py: Python<'_>, live: &mut LiveView) -> PyResult<()> {
+    if let Some(error) = live.take_error() {
+        let category = py.import("quadgym.errors")?.getattr("RecordingWarning")?;
+        let text = std::ffi::CString::new(format!(
+            "render_mode=\"human\": the viewer stopped: {error}"
+        ))
+        .unwrap_or_default();
+        PyErr::warn(py, &category, &text, 1)?;
+    }
+    Ok(())
 }
 
 impl PyQuadEnv {
     fn built(env: QuadEnv) -> Self {
-        let mut frames = frames_of(&env);
-        if let Some(f) = frames.as_mut()
+        let mut view = view_of(&env);
+        if let Some(View::Frames(f)) = view.as_mut()
             && env.state().is_some()
         {
             // Rebuilt mid-episode (a snapshot): the trail starts here.
             f.reset(env.state().map(|s| s.position_in_world_m));
         }
-        Self(env, Mutex::new(None), frames)
+        Self(env, Mutex::new(None), view)
     }
 
     fn feed(&self) -> std::sync::MutexGuard<'_, Option<Feed>> {
@@ -358,8 +392,8 @@ impl PyQuadEnv {
 
     /// The frame of the true state now, an `(H, W, 3)` `uint8` array (`quadgym_logs::render`); `None` without a
     /// `render_mode`. A `ResetNeededError` before the first reset.
-    fn render_rgb<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyArray3<u8>>>> {
-        let Some(frames) = &self.2 else {
+    fn render_rgb<'py>(&mut self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyArray3<u8>>>> {
+        let Some(View::Frames(frames)) = &mut self.2 else {
             return Ok(None);
         };
         let rgb = frames
@@ -412,8 +446,40 @@ impl PyQuadEnv {
     ) -> PyResult<Bound<'py, PyArray1<f32>>> {
         let seed = crate::errors::args::seed(py, seed, "")?;
         let obs = guard(py, || self.0.reset(seed))?;
-        if let Some(frames) = self.2.as_mut() {
-            frames.reset(self.0.state().map(|s| s.position_in_world_m));
+        match self.2.as_mut() {
+            Some(View::Frames(frames)) => {
+                frames.reset(self.0.state().map(|s| s.position_in_world_m));
+            }
+            Some(View::Human(human)) => {
+                if matches!(human, Human::NotOpen) {
+                    let no_display = self
+                        .0
+                        .config()
+                        .render
+                        .viewer_url
+                        .is_none()
+                        .then(quadgym_logs::no_display)
+                        .flatten();
+                    if let Some(message) = no_display {
+                        *human = Human::NoDisplay;
+                        let category = py.import("quadgym.errors")?.getattr("RecordingWarning")?;
+                        let text = std::ffi::CString::new(format!(
+                            "render_mode=\"human\" has no display, the env runs without a viewer: {message}"
+                        ))
+                        .unwrap_or_default();
+                        PyErr::warn(py, &category, &text, 1)?;
+                    } else {
+                        let opened = LiveView::open(self.0.config(), "policy")
+                            .map_err(|e| py_error(py, Kind::Recording, e.to_string()))?;
+                        *human = Human::Open(Box::new(opened));
+                    }
+                }
+                if let Human::Open(live) = human {
+                    live.reset(self.0.config(), self.0.probe().as_ref());
+                    warn_view(py, live)?;
+                }
+            }
+            None => {}
         }
         if let Some(feed) = self.feed().as_mut() {
             feed.begin(0, self.0.config(), self.0.probe().as_ref(), None);
@@ -461,8 +527,23 @@ impl PyQuadEnv {
                 ),
             ));
         };
-        if let Some(frames) = self.2.as_mut() {
-            frames.step(self.0.state().map(|s| s.position_in_world_m));
+        match self.2.as_mut() {
+            Some(View::Frames(frames)) => {
+                frames.step(self.0.state().map(|s| s.position_in_world_m));
+            }
+            Some(View::Human(Human::Open(live))) => {
+                let wait = live.step(
+                    self.0.probe().as_ref(),
+                    r.terms,
+                    r.terminated || r.truncated,
+                );
+                warn_view(py, live)?;
+                if !wait.is_zero() {
+                    // Other Python threads run while this one keeps the pace.
+                    py.detach(|| std::thread::sleep(wait));
+                }
+            }
+            Some(View::Human(Human::NotOpen | Human::NoDisplay)) | None => {}
         }
         if let Some(feed) = self.feed().as_mut() {
             feed.step(
@@ -503,6 +584,19 @@ impl PyQuadEnv {
         let feed = crate::record::open(py, request.targets, dt, &request.label, true)?;
         let old = self.feed().replace(feed);
         finish(py, old)
+    }
+
+    /// `render_mode="human"`: sends the open episode and closes the viewer connection (a later reset opens a
+    /// new one). Raises `quadgym.errors.RecordingError` if the last data could not be sent; a no-op otherwise.
+    fn close_view(&mut self, py: Python<'_>) -> PyResult<()> {
+        if let Some(View::Human(human)) = self.2.as_mut()
+            && matches!(human, Human::Open(_))
+            && let Human::Open(mut live) = std::mem::replace(human, Human::NotOpen)
+        {
+            py.detach(|| live.finish())
+                .map_err(|e| py_error(py, Kind::Recording, e.to_string()))?;
+        }
+        Ok(())
     }
 
     /// Writes the open episode, completes the files and detaches the recorder. Raises

@@ -9,6 +9,7 @@ use std::sync::{Arc, Mutex};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use quadgym_baselines::PaperExperts;
+use quadgym_env_core::env::RenderMode;
 use quadgym_env_core::task::RewardTerms;
 use quadgym_env_core::{AutoresetMode, BatchConfig, VecOutput, VecQuadEnv};
 use quadgym_logs::render::{EnvFrames, EnvView};
@@ -152,6 +153,15 @@ impl PyQuadVecEnv {
         let num_envs = args::count(py, "num_envs", num_envs)?;
         let threads = args::threads(py, threads)?;
         let config = spec.config.clone();
+        if config.render.mode == Some(RenderMode::Human) {
+            return Err(py_error(
+                py,
+                Kind::Config,
+                "render_mode=\"human\" is for one env (gymnasium.make); a batch renders \"rgb_array\" frames, \
+                 or streams chosen envs to a viewer with record={\"spawn\": True, \"envs\": [...]}"
+                    .into(),
+            ));
+        }
         let mode = if same_step {
             AutoresetMode::SameStep
         } else {
@@ -178,12 +188,15 @@ impl PyQuadVecEnv {
 
     /// One frame per env (`quadgym_logs::render`), each an `(H, W, 3)` `uint8` array; `None` without a
     /// `render_mode`. A `ResetNeededError` before the first reset.
-    fn render_rgb<'py>(&self, py: Python<'py>) -> PyResult<Option<Vec<Bound<'py, PyArray3<u8>>>>> {
+    fn render_rgb<'py>(
+        &mut self,
+        py: Python<'py>,
+    ) -> PyResult<Option<Vec<Bound<'py, PyArray3<u8>>>>> {
         if self.3.is_empty() {
             return Ok(None);
         }
         let mut frames = Vec::with_capacity(self.3.len());
-        for (i, f) in self.3.iter().enumerate() {
+        for (i, f) in self.3.iter_mut().enumerate() {
             let rgb = f
                 .frame(EnvView::of_batch(&self.0, i).as_ref())
                 .map_err(|e| render_error(py, &e))?;

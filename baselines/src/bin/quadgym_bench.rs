@@ -264,6 +264,8 @@ fn run(args: &Args) -> Result<(), Error> {
         spawn: args.spawn,
         connect_grpc: args.connect.clone(),
         run_id: "quadgym-bench".into(),
+        // Paced runs are watched live: the rerun viewer gets each step as it is handed over.
+        rerun_live: args.realtime.is_some(),
         ..RecorderConfig::default()
     };
     let targets = || {

@@ -397,7 +397,7 @@ impl std::ops::Deref for ValidConfig {
     }
 }
 
-fn check(field: &str, value: f64, ok: bool, reason: &str) -> Result<()> {
+pub(crate) fn check(field: &str, value: f64, ok: bool, reason: &str) -> Result<()> {
     if value.is_finite() && ok {
         Ok(())
     } else {

@@ -57,6 +57,6 @@ pub use config::{
     ValidConfig, VehicleBlend,
 };
 pub use lanes::{AutoresetMode, EnvProbe};
-pub use render::{MAX_FRAME_SIDE_PX, RenderCamera, RenderConfig, RenderMode};
+pub use render::{MAX_FRAME_SIDE_PX, RenderCamera, RenderConfig, RenderMode, frame_side_ok};
 pub use scalar::{EnvSnapshot, QuadEnv, StepResult};
 pub use vector::{VecOutput, VecQuadEnv};

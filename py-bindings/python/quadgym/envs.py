@@ -212,7 +212,7 @@ class QuadgymEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     """
 
     #: ``render_fps`` is the class default's control rate; each env's own ``metadata`` holds its control rate.
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 100}
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array", "human"], "render_fps": 100}
     #: The Rust preset (``quadgym_env_core::options::PRESETS``) under the keyword arguments.
     _preset: ClassVar[str] = "custom"
 
@@ -322,10 +322,17 @@ class QuadgymEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
 
     def render(self) -> NDArray[np.uint8] | None:  # type: ignore[override]
         """The frame of the true state now, an ``(render_height_px, render_width_px, 3)`` ``uint8`` array, with
-        ``render_mode="rgb_array"``; ``None`` without a render mode. Drawn in Rust (``quadgym_logs::render``):
-        the vehicle, its reference, look-ahead points and trail, the ground grid, the wind force and an overlay
-        of the time and the position error. A ``ResetNeededError`` before the first ``reset()``."""
+        ``render_mode="rgb_array"``; ``None`` without a render mode and with ``"human"`` (whose steps reach the
+        rerun viewer as they are taken). Drawn in Rust (``quadgym_logs::render``): the vehicle, its reference,
+        look-ahead points and trail, the ground grid, the wind force and an overlay of the time and the
+        position error. A ``ResetNeededError`` before the first ``reset()``."""
         return self._internal.render_rgb()
+
+    def close(self) -> None:
+        """With ``render_mode="human"``, sends the open episode and closes the viewer connection (a
+        ``RecordingError`` if the last data cannot be sent); otherwise nothing to release."""
+        self._internal.close_view()
+        super().close()
 
     def expert_action(self, name: str = "af-pd-smc") -> NDArray[np.float32]:
         """The command of expert ``name`` ("smc", "a-pd-smc", "af-pd-smc", "pid") in this env's action mode.

@@ -224,6 +224,9 @@ pub struct EnvProbe {
     pub time_secs: f64,
     /// The state.
     pub state: State,
+    /// Where the observation puts the vehicle now, m (world frame): the true position, or with a sensor model or
+    /// an observation delay the measured or delayed one.
+    pub observed_position_in_world_m: [f64; 3],
     /// The reference now.
     pub reference: RefSample,
     /// The plant input the last step applied (u3..u6; for rotor speeds the input they realise).
@@ -455,9 +458,11 @@ impl<const L: usize> Block<L> {
         let lane = self.lanes.get(l)?;
         let episode_seed = lane.episode_seed?;
         let t = self.lane_time_secs(shared, l);
+        let (_, observed) = self.observed_state(shared, l)?;
         Some(EnvProbe {
             time_secs: t,
             state: self.state(l)?,
+            observed_position_in_world_m: observed.position_in_world_m,
             reference: lane.reference.sample(t),
             last_input: self.hot[l].last_input,
             internals: lane.base.as_ref().map(|b| b.internals()),
