@@ -18,9 +18,23 @@ pytest.importorskip("stable_baselines3")
 def smoke(tmp_path_factory):  # type: ignore[no-untyped-def]
     out = tmp_path_factory.mktemp("compare")
     result = compare.run(
-        algos=("ppo",), steps=2048, n_envs=4, seed=0, eval_refs=2, out=out, mcap=str(out / "eval.mcap")
+        algos=("ppo",), steps=2048, n_envs=4, seed=0, eval_refs=2, out=out, mcap=str(out / "eval.mcap"), video=True
     )
     return out, result
+
+
+def test_video_films_each_methods_first_heldout_episode_whole(smoke) -> None:  # type: ignore[no-untyped-def]
+    imageio_ffmpeg = pytest.importorskip("imageio_ffmpeg")
+    out, result = smoke
+    first = {e.method: e for e in reversed(result.episodes) if e.set == "heldout"}
+    assert set(first) == {"ppo-direct", *compare.EXPERTS}
+    for method, episode in first.items():
+        assert episode.seed == compare.HELDOUT_SEED
+        video = out / "videos" / method / "heldout-episode-0.mp4"
+        decoded, _ = imageio_ffmpeg.count_frames_and_secs(str(video))
+        # The reset's frame and one per step of the episode (10 ms control steps).
+        assert decoded == round(episode.metrics["flown_secs"] / 0.01) + 1, method
+    assert sorted(p.name for p in (out / "videos").iterdir()) == sorted(first)
 
 
 def test_the_table_has_every_method_set_and_metric(smoke) -> None:  # type: ignore[no-untyped-def]

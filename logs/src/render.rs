@@ -169,10 +169,23 @@ impl VehicleView {
     /// The vehicle of `params` in `state` (the paper's attitude (θ, φ, ψ), as the rigid-body model reads it), with
     /// the `+` layout: rotors on body +x (front), +y, −x and −y, discs of 0.45 arm lengths.
     pub fn of(state: &State, params: &QuadrotorParams) -> Self {
+        Self::at(
+            state.position_in_world_m,
+            rotation_matrix(quaternion_from_attitude(state.attitude_rad)),
+            params,
+        )
+    }
+
+    /// The vehicle of `params` at `position_in_world_m` with the rotation `world_from_body`, in the same layout.
+    pub fn at(
+        position_in_world_m: [f64; 3],
+        world_from_body: [[f64; 3]; 3],
+        params: &QuadrotorParams,
+    ) -> Self {
         let l = params.arm_length_m;
         Self {
-            position_in_world_m: state.position_in_world_m,
-            world_from_body: rotation_matrix(quaternion_from_attitude(state.attitude_rad)),
+            position_in_world_m,
+            world_from_body,
             rotors_in_body_m: [[l, 0.0, 0.0], [0.0, l, 0.0], [-l, 0.0, 0.0], [0.0, -l, 0.0]],
             rotor_radius_m: 0.45 * l,
         }
@@ -633,26 +646,176 @@ impl EnvFrames {
             return Err(RenderError::NotReset);
         };
         let probe = &view.probe;
-        let vehicle = [VehicleView::of(&probe.state, &view.params)];
-        let reference = probe.reference.position_in_world_m;
-        let camera = self.camera(probe.state.position_in_world_m);
+        self.draw(&Moment {
+            time_secs: probe.time_secs,
+            vehicle: VehicleView::of(&probe.state, &view.params),
+            reference_in_world_m: probe.reference.position_in_world_m,
+            lookahead_in_world_m: &view.lookahead_in_world_m,
+            wind_force_in_world_n: probe.wind_force_in_world_n,
+            observed_position_in_world_m: probe.observed_position_in_world_m,
+        })
+    }
+
+    /// The frame of `moment` with this trail and camera, by these settings.
+    ///
+    /// # Errors
+    /// The errors of [`render_rgb`].
+    pub fn draw(&mut self, moment: &Moment<'_>) -> Result<Vec<u8>, RenderError> {
+        let position = moment.vehicle.position_in_world_m;
+        let reference = moment.reference_in_world_m;
+        let camera = self.camera(position);
         let size = self.size();
         let (overlay, observed) = (self.config.overlay, self.config.observed_position);
+        let vehicle = [moment.vehicle];
         let scene = Scene {
             vehicles: &vehicle,
             reference_in_world_m: Some(reference),
-            lookahead_in_world_m: &view.lookahead_in_world_m,
+            lookahead_in_world_m: moment.lookahead_in_world_m,
             // In place (a rotation of the ring only when it wrapped), not a copy per frame.
             trail_in_world_m: self.trail.make_contiguous(),
-            wind_force_in_world_n: probe.wind_force_in_world_n,
-            observed_position_in_world_m: observed.then_some(probe.observed_position_in_world_m),
+            wind_force_in_world_n: moment.wind_force_in_world_n,
+            observed_position_in_world_m: observed.then_some(moment.observed_position_in_world_m),
             overlay: overlay.then(|| Overlay {
-                time_secs: probe.time_secs,
-                position_error_m: norm(sub(probe.state.position_in_world_m, reference)),
+                time_secs: moment.time_secs,
+                position_error_m: norm(sub(position, reference)),
             }),
         };
         render_rgb(&scene, &camera, size)
     }
+}
+
+/// What one frame of an env shows beyond the trail: the vehicle now and what is drawn around it.
+#[derive(Clone, Copy, Debug)]
+pub struct Moment<'a> {
+    /// Simulated time, s (the overlay).
+    pub time_secs: f64,
+    /// The vehicle.
+    pub vehicle: VehicleView,
+    /// Its reference now, m (world frame).
+    pub reference_in_world_m: [f64; 3],
+    /// The observation's look-ahead points, m (world frame).
+    pub lookahead_in_world_m: &'a [[f64; 3]],
+    /// The wind force, N (world frame).
+    pub wind_force_in_world_n: [f64; 3],
+    /// Where the observation puts the vehicle, m (world frame); drawn with `observed_position`.
+    pub observed_position_in_world_m: [f64; 3],
+}
+
+/// One logged step of a recorded episode (an MCAP's `/quadgym/state` or an `.rrd`'s `world/body`,
+/// `world/reference` and `wind`), as its frame shows it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RecordedStep {
+    /// Simulated time, s.
+    pub time_secs: f64,
+    /// Centre of mass, m (world frame).
+    pub position_in_world_m: [f64; 3],
+    /// The rotation world ← body.
+    pub world_from_body: [[f64; 3]; 3],
+    /// The reference, m (world frame).
+    pub reference_in_world_m: [f64; 3],
+    /// The wind force, N (world frame).
+    pub wind_force_in_world_n: [f64; 3],
+}
+
+/// Why frames of a recorded episode cannot be drawn.
+#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+pub enum RecordedError {
+    /// The episode has no step.
+    #[error("the episode has no logged step")]
+    Empty,
+    /// A frame index is past the episode's end, or the indices do not increase.
+    #[error(
+        "frame index {index} (position {position} of the indices) must be below {steps} and above the one before it"
+    )]
+    Index {
+        /// The index.
+        index: usize,
+        /// Where it is in the list.
+        position: usize,
+        /// The episode's logged steps.
+        steps: usize,
+    },
+    /// The steps' times are not finite and increasing.
+    #[error("the logged times must be finite and increase; step {step} has {time_secs} s")]
+    Time {
+        /// The step.
+        step: usize,
+        /// Its time, s.
+        time_secs: f64,
+    },
+    /// A frame could not be drawn.
+    #[error(transparent)]
+    Render(#[from] RenderError),
+}
+
+/// Frames `indices` (increasing) of the recorded episode `steps`, drawn by `config` for the vehicle of `params`:
+/// the frames an env with these render settings drew while the episode was flown, but for the look-ahead and
+/// observed positions, which a log does not hold. The trail is the same number of logged steps an env keeps
+/// (`trail_secs` over the log interval, the mean of the steps' spacing). Each frame is `height_px × width_px × 3`
+/// RGB, concatenated.
+///
+/// # Errors
+/// [`RecordedError`] for no step, an index out of range or out of order, or times that do not increase;
+/// [`RecordedError::Render`] for settings that cannot draw.
+pub fn recorded_frames(
+    steps: &[RecordedStep],
+    indices: &[usize],
+    config: &RenderConfig,
+    params: &QuadrotorParams,
+) -> Result<Vec<u8>, RecordedError> {
+    let (Some(first), Some(last)) = (steps.first(), steps.last()) else {
+        return Err(RecordedError::Empty);
+    };
+    for (k, pair) in steps.windows(2).enumerate() {
+        if !(pair[1].time_secs.is_finite() && pair[1].time_secs > pair[0].time_secs) {
+            return Err(RecordedError::Time {
+                step: k + 1,
+                time_secs: pair[1].time_secs,
+            });
+        }
+    }
+    let mut previous = None;
+    for (position, &index) in indices.iter().enumerate() {
+        if index >= steps.len() || previous.is_some_and(|p| index <= p) {
+            return Err(RecordedError::Index {
+                index,
+                position,
+                steps: steps.len(),
+            });
+        }
+        previous = Some(index);
+    }
+    #[allow(clippy::cast_precision_loss)] // a step count
+    let interval_secs = if steps.len() > 1 {
+        (last.time_secs - first.time_secs) / (steps.len() - 1) as f64
+    } else {
+        f64::INFINITY
+    };
+    let mut frames = EnvFrames::new(config, interval_secs);
+    frames.reset(Some(first.position_in_world_m));
+    let size = frames.size();
+    let mut out =
+        Vec::with_capacity(indices.len() * size.width_px as usize * size.height_px as usize * 3);
+    let mut wanted = indices.iter().peekable();
+    for (i, step) in steps.iter().enumerate() {
+        if wanted.peek().is_none() {
+            break;
+        }
+        if i > 0 {
+            frames.step(Some(step.position_in_world_m));
+        }
+        if wanted.next_if_eq(&&i).is_some() {
+            out.extend(frames.draw(&Moment {
+                time_secs: step.time_secs,
+                vehicle: VehicleView::at(step.position_in_world_m, step.world_from_body, params),
+                reference_in_world_m: step.reference_in_world_m,
+                lookahead_in_world_m: &[],
+                wind_force_in_world_n: step.wind_force_in_world_n,
+                observed_position_in_world_m: step.position_in_world_m,
+            })?);
+        }
+    }
+    Ok(out)
 }
 
 /// What a frame of one env reads: its probe, its episode's vehicle and its look-ahead points.

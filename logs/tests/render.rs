@@ -8,9 +8,11 @@
     clippy::cast_precision_loss
 )]
 
+use quadgym_env_core::env::RenderConfig;
 use quadgym_env_core::{QuadrotorParams, State};
 use quadgym_logs::render::{
-    Camera, FrameSize, Overlay, RenderError, Scene, VehicleView, render_rgb,
+    Camera, FrameSize, Overlay, RecordedError, RecordedStep, RenderError, Scene, VehicleView,
+    recorded_frames, render_rgb,
 };
 
 const SIZE: FrameSize = FrameSize {
@@ -230,4 +232,62 @@ fn bad_sizes_and_cameras_are_named() {
         RenderError::Camera { .. }
     ));
     assert!(bad(320, 5000).to_string().contains("height_px=5000"));
+}
+
+fn recorded(n: usize) -> Vec<RecordedStep> {
+    (0..n)
+        .map(|i| RecordedStep {
+            time_secs: 0.01 * i as f64,
+            position_in_world_m: [0.01 * i as f64, 0.0, 1.0],
+            world_from_body: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+            reference_in_world_m: [0.0, 0.0, 1.0],
+            wind_force_in_world_n: [0.0; 3],
+        })
+        .collect()
+}
+
+#[test]
+fn recorded_frames_are_drawn_for_the_indices_asked_and_refuse_bad_ones() {
+    let params = QuadrotorParams::default();
+    let config = RenderConfig {
+        width_px: 64,
+        height_px: 48,
+        ..RenderConfig::default()
+    };
+    let steps = recorded(20);
+    let all = recorded_frames(&steps, &[0, 5, 19], &config, &params).unwrap();
+    assert_eq!(all.len(), 3 * 64 * 48 * 3);
+    // Frame 5 alone is the second frame of the three: nothing depends on which others were asked for.
+    let five = recorded_frames(&steps, &[5], &config, &params).unwrap();
+    assert_eq!(five, all[64 * 48 * 3..2 * 64 * 48 * 3]);
+    assert_eq!(
+        recorded_frames(&[], &[0], &config, &params),
+        Err(RecordedError::Empty)
+    );
+    assert!(matches!(
+        recorded_frames(&steps, &[5, 5], &config, &params),
+        Err(RecordedError::Index {
+            index: 5,
+            position: 1,
+            steps: 20
+        })
+    ));
+    assert!(matches!(
+        recorded_frames(&steps, &[20], &config, &params),
+        Err(RecordedError::Index { index: 20, .. })
+    ));
+    let mut backwards = steps.clone();
+    backwards[7].time_secs = 0.0;
+    assert!(matches!(
+        recorded_frames(&backwards, &[0], &config, &params),
+        Err(RecordedError::Time { step: 7, .. })
+    ));
+    let zero = RenderConfig {
+        width_px: 0,
+        ..config
+    };
+    assert!(matches!(
+        recorded_frames(&steps, &[0], &zero, &params),
+        Err(RecordedError::Render(RenderError::FrameSize { .. }))
+    ));
 }

@@ -11,7 +11,8 @@
 //! The bindings only map: the batch output already names its reward columns and its autoreset mask, and
 //! recording is `quadgym_logs::EnvRecorder`. Files mirror the Rust areas: `env.rs` (`EnvSpec` and the
 //! scalar env), `options.rs` (the option tables), `experts.rs` (controllers and metrics), `vector.rs` (batched
-//! envs), `record.rs` (the recorder's targets and warnings), `rrd.rs` (reading `.rrd` files back), `errors.rs`.
+//! envs), `record.rs` (the recorder's targets and warnings), `rrd.rs` (reading `.rrd` files back), `render.rs` (frames
+//! of recorded episodes), `errors.rs`.
 
 // pyo3 hands extracted arguments (numpy views, strings) to #[pyfunction]s by value; that is its convention.
 #![allow(clippy::needless_pass_by_value)]
@@ -21,6 +22,7 @@ mod errors;
 mod experts;
 mod options;
 mod record;
+mod render;
 mod rrd;
 mod vector;
 
@@ -60,6 +62,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(experts::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(experts::plot_lines, m)?)?;
     m.add_function(wrap_pyfunction!(rrd::read_rrd_columns, m)?)?;
+    m.add_function(wrap_pyfunction!(render::render_recorded, m)?)?;
     m.add_function(wrap_pyfunction!(experts::_raise_panic_for_tests, m)?)?;
     m.add_function(wrap_pyfunction!(experts::_bench_raw_batch, m)?)?;
     m.add_function(wrap_pyfunction!(experts::_simd_level, m)?)?;

@@ -1,5 +1,6 @@
 """Type stubs of the private compiled module ``quadgym._core`` (checked with ``mypy.stubtest``)."""
 
+from collections.abc import Sequence
 from typing import Any, TypeAlias, final
 
 import numpy as np
@@ -28,6 +29,7 @@ __all__ = [
     "option_table",
     "plot_lines",
     "read_rrd_columns",
+    "render_recorded",
     "registered_ids",
     "resolve_threads",
     "simulate",
@@ -144,6 +146,15 @@ def plot_lines(
     series: list[tuple[str, NDArray[np.float64], NDArray[np.float64]]],
 ) -> None: ...
 def read_rrd_columns(path: str) -> dict[str, dict[str, dict[str, Any]]]: ...
+def render_recorded(
+    spec: EnvSpec,
+    time_secs: NDArray[np.float64],
+    position_m: NDArray[np.float64],
+    attitude_rad: NDArray[np.float64],
+    reference_m: NDArray[np.float64],
+    wind_n: NDArray[np.float64],
+    indices: Sequence[int],
+) -> NDArray[np.uint8]: ...
 def _raise_panic_for_tests() -> None: ...
 def _bench_raw_batch(num_envs: int, steps: int, threads: int) -> float: ...
 def _simd_level() -> str: ...

@@ -4,6 +4,7 @@
 >>> data["/quadgym/state"]["e_z"]                         # one numpy array per field    # doctest: +SKIP
 >>> rrd = read_rrd("runs/paper/paper.rrd")               # doctest: +SKIP
 >>> rrd["quadgym-bench/episode-0"]["/errors"]["Scalars:scalars"]   # (rows, 3)          # doctest: +SKIP
+>>> write_episode_video("runs/paper/paper.mcap", "runs/paper/episode-0.mp4")   # doctest: +SKIP
 
 The MCAP reader is sequential (``mcap.reader.NonSeekingReader``), so it also reads files whose writer was
 killed: every complete chunk is returned, and an incomplete tail is ignored. Messages are decoded with the
@@ -16,12 +17,14 @@ from __future__ import annotations
 import atexit
 import contextlib
 import json
+import math
 import os
 import struct
 import subprocess
 import sys
 import tempfile
 import threading
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -36,7 +39,15 @@ from mcap_protobuf.decoder import DecoderFactory as ProtobufDecoderFactory
 from quadgym import _core
 from quadgym.errors import ConfigError, InternalError, LogFileError
 
-__all__ = ["RRD_ENTITY_PATHS", "JsonDecoderFactory", "read_mcap", "read_mcap_metadata", "read_rrd"]
+__all__ = [
+    "RRD_ENTITY_PATHS",
+    "JsonDecoderFactory",
+    "episode_frames",
+    "read_mcap",
+    "read_mcap_metadata",
+    "read_rrd",
+    "write_episode_video",
+]
 
 #: Every entity path the rerun sink writes (static and temporal), as documented in the README.
 RRD_ENTITY_PATHS: tuple[str, ...] = tuple(_core.RRD_ENTITY_PATHS)
@@ -118,6 +129,151 @@ def read_mcap(path: str | Path) -> dict[str, dict[str, np.ndarray]]:
         for r in topic_rows:
             keys.update(dict.fromkeys(r))
         out[topic] = {k: np.asarray([r.get(k) for r in topic_rows]) for k in keys}
+    return out
+
+
+#: Frames drawn per call into Rust while a video is written (bounds the memory a long episode needs).
+_FRAMES_PER_CALL = 64
+
+
+def _episode_columns(path: Path, episode: int, recording: str | None) -> dict[str, np.ndarray]:
+    """The logged steps of one episode: ``time``, ``position``, ``attitude``, ``reference``, ``wind``."""
+    if path.suffix == ".mcap":
+        state = read_mcap(path).get("/quadgym/state")
+        if state is None:
+            raise ConfigError(f"{str(path)!r} has no /quadgym/state channel: not an episode log of quadgym")
+        rows = state["episode"] == episode
+        if not rows.any():
+            raise ConfigError(f"{str(path)!r} has no episode {episode}; it holds {sorted(set(state['episode']))}")
+
+        def cols(*names: str) -> np.ndarray:
+            return np.stack([state[n][rows] for n in names], axis=1).astype(np.float64)
+
+        return {
+            "time": state["sim_time"][rows].astype(np.float64),
+            "position": cols("x", "y", "z"),
+            "attitude": cols("theta", "phi", "psi"),
+            "reference": cols("x_ref", "y_ref", "z_ref"),
+            "wind": cols("wind_x", "wind_y", "wind_z"),
+        }
+    if path.suffix == ".rrd":
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # a stream without a footer is read whole all the same
+            data = read_rrd(path)
+        if recording is None:
+            found = [r for r in data if r.endswith(f"/episode-{episode}")]
+            if len(found) != 1:
+                raise ConfigError(
+                    f"{str(path)!r}: episode {episode} is {'in several runs' if found else 'not there'}; pass "
+                    f"recording= one of {list(data)}"
+                )
+            recording = found[0]
+        if recording not in data:
+            raise ConfigError(f"{str(path)!r} has no recording {recording!r}; it holds {list(data)}")
+        entities = data[recording]
+        body, attitude = entities["/world/body"], entities["/attitude"]
+        reference, wind = entities["/world/reference"], entities["/wind"]
+        if not all(np.array_equal(body["step"], e["step"]) for e in (attitude, reference, wind)):
+            raise LogFileError(f"{str(path)!r}: the entities of {recording!r} do not hold the same steps")
+        return {
+            "time": np.asarray(body["sim_time"], dtype=np.float64),
+            "position": np.asarray(body["Transform3D:translation"], dtype=np.float64).reshape(-1, 3),
+            "attitude": np.asarray(attitude["Scalars:scalars"], dtype=np.float64)[:, :3],
+            "reference": np.asarray(reference["Points3D:positions"], dtype=np.float64).reshape(-1, 3),
+            "wind": np.asarray(wind["Scalars:scalars"], dtype=np.float64),
+        }
+    raise ConfigError(f"{str(path)!r}: episode frames are read from .mcap or .rrd files")
+
+
+def _frame_spec(options: dict[str, Any]) -> _core.EnvSpec:
+    for key in options:
+        if not (key.startswith("render_") or key == "params"):
+            raise ConfigError(f"invalid option {key!r}: the frames of a log take the render_* options and params")
+    # The env's own render options, checked by the one declaration in Rust.
+    return _core.EnvSpec("custom", {**options, "render_mode": "rgb_array"})
+
+
+def _frame_indices(times: np.ndarray, fps: float | None) -> list[int]:
+    """Every logged step, or those nearest to a clock of ``fps`` frames per second."""
+    if fps is None:
+        return list(range(len(times)))
+    if not (isinstance(fps, (int, float)) and math.isfinite(fps) and fps > 0):
+        raise ConfigError(f"invalid fps={fps!r}; a positive number of frames per second")
+    clock = np.arange(times[0], times[-1] + 0.5 / fps, 1.0 / fps)
+    picked = np.unique(np.clip(np.searchsorted(times, clock - 1e-9), 0, len(times) - 1))
+    return [int(i) for i in picked]
+
+
+def episode_frames(
+    path: str | Path,
+    *,
+    episode: int = 0,
+    recording: str | None = None,
+    fps: float | None = None,
+    **options: Any,
+) -> np.ndarray:
+    """The frames of episode ``episode`` of an MCAP or ``.rrd`` log, ``(n, H, W, 3)`` ``uint8``: drawn in Rust
+    by the renderer of ``render_mode="rgb_array"``, from the logged true state, reference and wind.
+
+    One frame per logged step (the log rate, 100 Hz by default), or with ``fps`` those nearest to a clock of that
+    rate. ``options`` are the env's render options (``render_width_px``, ``render_camera``, ...) and ``params``,
+    the vehicle drawn (its arm length; default the paper's); the logs hold no look-ahead points or observation,
+    so those are not drawn. In an ``.rrd`` the episode is the recording ``<run>/episode-<episode>`` (pass
+    ``recording`` when the file holds several runs); its positions are float32. Every frame is held in memory:
+    for a long episode use :func:`write_episode_video`, which draws them a few at a time.
+
+    Raises:
+        ConfigError: an unknown option or bad value (naming it), a file that is neither ``.mcap`` nor ``.rrd``,
+            or an episode the file does not hold.
+        LogFileError: a damaged file.
+    """
+    spec = _frame_spec(options)
+    c = _episode_columns(Path(path), episode, recording)
+    indices = _frame_indices(c["time"], fps)
+    return _core.render_recorded(spec, c["time"], c["position"], c["attitude"], c["reference"], c["wind"], indices)
+
+
+def write_episode_video(
+    path: str | Path,
+    video_path: str | Path,
+    *,
+    episode: int = 0,
+    recording: str | None = None,
+    fps: float | None = None,
+    **options: Any,
+) -> Path:
+    """Writes episode ``episode`` of an MCAP or ``.rrd`` log as an MP4 video at ``video_path`` (its folder is
+    created), drawn as :func:`episode_frames` draws it, 64 frames at a time, at ``fps`` frames per second (default:
+    the log rate). Needs ``imageio-ffmpeg`` (``pip install 'quadgym[video]'``). Returns the video's path.
+
+    Raises:
+        ConfigError: as :func:`episode_frames`, or without ``imageio-ffmpeg``.
+        LogFileError: a damaged file.
+    """
+    try:
+        import imageio_ffmpeg
+    except ImportError as e:
+        raise ConfigError("write_episode_video needs imageio-ffmpeg: pip install 'quadgym[video]'") from e
+    spec = _frame_spec(options)
+    c = _episode_columns(Path(path), episode, recording)
+    indices = _frame_indices(c["time"], fps)
+    if fps is None:
+        fps = (len(c["time"]) - 1) / (c["time"][-1] - c["time"][0]) if len(c["time"]) > 1 else 1.0
+    out = Path(video_path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    height, width = spec.options()["render_height_px"], spec.options()["render_width_px"]
+    writer = imageio_ffmpeg.write_frames(str(out), (width, height), fps=float(fps), macro_block_size=1)
+    writer.send(None)  # start the encoder
+    try:
+        for start in range(0, len(indices), _FRAMES_PER_CALL):
+            chunk = indices[start : start + _FRAMES_PER_CALL]
+            frames = _core.render_recorded(
+                spec, c["time"], c["position"], c["attitude"], c["reference"], c["wind"], chunk
+            )
+            for frame in frames:
+                writer.send(np.ascontiguousarray(frame))
+    finally:
+        writer.close()
     return out
 
 

@@ -22,8 +22,10 @@ Outputs under ``--out``: ``results.csv`` / ``results.json`` (one row per method 
 ``episodes.csv`` (one row per episode), ``table.txt`` (printed too), ``curves/<method>.csv`` (timesteps, episode
 return, length, wall seconds; rllib: one row per training iteration), ``models/<method>.zip`` (fast backend:
 ``.pt``; rllib: an RLlib checkpoint folder), TensorBoard logs in ``tb/``
-when ``tensorboard`` is installed, and PNGs in ``plots/`` (learning curves; tracking error over time per method,
-per set).
+when ``tensorboard`` is installed, PNGs in ``plots/`` (learning curves; tracking error over time per method,
+per set), and with ``--video`` one evaluation video per method in ``videos/``: its first held-out episode
+(``videos/<method>/heldout-episode-0.mp4``, recorded by gymnasium's ``RecordVideo`` at the control rate; needs
+``quadgym[video]``).
 
     quadgym-compare --algos ppo sac --steps 100000 --n-envs 8 --seed 0 --out runs/compare
     quadgym-compare --backend fast --steps 2000000 --out runs/compare-fast
@@ -518,12 +520,16 @@ def evaluate(
     paper: bool = True,
     record: dict[str, str] | None = None,
     into: list[Episode] | None = None,
+    video: Path | None = None,
 ) -> list[Episode]:
     """Evaluates the policies and the experts on the held-out references and the paper scenarios.
 
     With ``record`` (``{"rrd": path, "mcap": path}``) every env-evaluated episode is recorded, one file per method
-    and set (``eval.mcap`` → ``eval-<method>-<set>.mcap``). The episodes are appended to ``into`` (a new list by
-    default) as they are flown, and returned.
+    and set (``eval.mcap`` → ``eval-<method>-<set>.mcap``). With ``video`` (a folder), each method's first
+    held-out episode is also filmed (``render_mode="rgb_array"`` and gymnasium's ``RecordVideo``) into
+    ``<video>/<method>/heldout-episode-0.mp4`` (a folder per method: ``RecordVideo`` warns when it writes into one
+    that exists). The episodes are appended to ``into`` (a new list by default) as
+    they are flown, and returned.
     """
     from quadgym.wrappers import RecordEpisode
 
@@ -531,9 +537,15 @@ def evaluate(
     episodes: list[Episode] = [] if into is None else into
 
     def make(env_id: str, method: str, set_name: str, **kwargs: Any) -> gym.Env:
-        env = gym.make(env_id, **kwargs)
+        slug = "".join(c if c.isalnum() or c in "-+" else "_" for c in f"{method}-{set_name}")
+        filmed = video is not None and set_name == "heldout"
+        env = gym.make(env_id, **kwargs, **({"render_mode": "rgb_array"} if filmed else {}))
+        if video is not None and filmed:
+            folder = video / "".join(c if c.isalnum() or c in "-+" else "_" for c in method)
+            env = gym.wrappers.RecordVideo(
+                env, str(folder), episode_trigger=lambda e: e == 0, name_prefix=set_name, disable_logger=True
+            )
         if record:
-            slug = "".join(c if c.isalnum() or c in "-+" else "_" for c in f"{method}-{set_name}")
             paths = {k: str(Path(v).with_name(f"{Path(v).stem}-{slug}{Path(v).suffix}")) for k, v in record.items()}
             env = RecordEpisode(env, label=method, **paths)
         return env
@@ -732,6 +744,7 @@ def run(
     env_runners: int = 1,
     address: str | None = None,
     task: str = "track",
+    video: bool = False,
 ) -> Comparison:
     """Trains, evaluates and writes everything (see the module docstring).
 
@@ -762,6 +775,13 @@ def run(
     if backend != "sb3" and warm_start != "none":
         raise ConfigError(f"--warm-start bc is a stable-baselines3 option; the {backend} backend starts cold")
     positive_int("env_runners", env_runners)
+    if video:
+        if task == "robust":
+            raise ConfigError("--video films the track evaluation only (not --env robust)")
+        try:
+            import moviepy  # noqa: F401  (RecordVideo's encoder, checked before any training)
+        except ImportError as e:
+            raise ConfigError("--video needs moviepy: pip install 'quadgym[video]'") from e
     if mode not in ("direct", "residual"):
         raise ConfigError(f"invalid mode={mode!r}; allowed values: 'direct', 'residual'")
     if warm_start not in ("none", "bc"):
@@ -797,6 +817,7 @@ def run(
         _train_and_evaluate(
             trained, episodes, stage, algos, steps, n_envs, seed, mode, warm_start, bc_steps, eval_refs, out,
             rrd, mcap, paper, backend, env_runners, address, task, env_kwargs, env_id,
+            out / "videos" if video else None,
         )  # fmt: skip
     except KeyboardInterrupt as e:
         rows = summarise(episodes)
@@ -814,8 +835,10 @@ def run(
     print(table)
     if plots:
         _plots(out, trained, episodes)
+    videos = ", videos/" if video else ""
     print(
-        f"wrote {out} (results.csv, results.json, episodes.csv, table.txt, curves/, models/, plots/)", file=sys.stderr
+        f"wrote {out} (results.csv, results.json, episodes.csv, table.txt, curves/, models/, plots/{videos})",
+        file=sys.stderr,
     )
     return Comparison(rows, trained, episodes, table)
 
@@ -842,6 +865,7 @@ def _train_and_evaluate(
     task: str,
     env_kwargs: dict[str, Any],
     env_id: str,
+    video: Path | None = None,
 ) -> None:
     """:func:`run`'s work, filling ``trained`` and ``episodes`` as it goes (so that an interruption keeps them)."""
     for algo in algos:
@@ -876,7 +900,7 @@ def _train_and_evaluate(
             raise ConfigError("--rrd and --mcap record the track evaluation only")
         evaluate_robust(trained, eval_refs, into=episodes)
     else:
-        evaluate(trained, eval_refs, mode, paper=paper, record=record or None, into=episodes)
+        evaluate(trained, eval_refs, mode, paper=paper, record=record or None, into=episodes, video=video)
 
 
 _DESCRIPTION = """\
@@ -970,6 +994,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--rrd", help="record the evaluation episodes (eval.rrd -> eval-<method>-<set>.rrd)")
     p.add_argument("--mcap", help="record the evaluation episodes (eval.mcap -> eval-<method>-<set>.mcap)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    p.add_argument(
+        "--video",
+        action="store_true",
+        help="film each method's first held-out episode into OUT/videos/<method>/heldout-episode-0.mp4 "
+        "(gymnasium's RecordVideo; needs quadgym[video])",
+    )
     p.add_argument("--traceback", action="store_true", help="on an unexpected error, show the Python traceback")
     a = p.parse_args(argv)
     steps = a.steps if a.steps is not None else DEFAULT_STEPS[a.backend]
@@ -999,6 +1029,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             env_runners=a.env_runners,
             address=a.address,
             task=a.env,
+            video=a.video,
         )
     except ConfigError as e:
         print(f"quadgym-compare: error: {e}", file=sys.stderr)

@@ -1,0 +1,87 @@
+//! Frames of recorded episodes (`quadgym.logs.episode_frames`): the columns Python read from an MCAP or `.rrd`
+//! file, drawn by `quadgym_logs::render::recorded_frames` with the render settings of an `EnvSpec`.
+
+use numpy::{PyArray1, PyArray4, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
+use pyo3::prelude::*;
+use quadgym_env_core::model::rigid::{quaternion_from_attitude, rotation_matrix};
+use quadgym_logs::render::{RecordedError, RecordedStep, recorded_frames};
+
+use crate::env::{PyEnvSpec, render_error};
+use crate::errors::{Kind, guard_detached, py_error};
+
+/// The rows of a `(T, 3)` column, checked against `T` and named in errors.
+fn rows(
+    py: Python<'_>,
+    name: &str,
+    a: &PyReadonlyArray2<'_, f64>,
+    steps: usize,
+) -> PyResult<Vec<[f64; 3]>> {
+    let view = a.as_array();
+    if view.shape() != [steps, 3] {
+        return Err(py_error(
+            py,
+            Kind::Config,
+            format!(
+                "{name} must have shape ({steps}, 3) (one row per logged step), got {:?}",
+                view.shape()
+            ),
+        ));
+    }
+    Ok(view
+        .rows()
+        .into_iter()
+        .map(|r| std::array::from_fn(|k| r[k]))
+        .collect())
+}
+
+/// Frames `indices` (increasing) of a recorded episode, an `(len(indices), H, W, 3)` `uint8` array, drawn with
+/// `spec`'s render settings (`render_width_px`, `render_camera`, ...) and vehicle (`params`). The episode is its
+/// logged steps: `time_secs` `(T,)`, and `position_m`, `attitude_rad` (θ, φ, ψ), `reference_m` and `wind_n`,
+/// each `(T, 3)` (world frame).
+#[pyfunction]
+#[allow(clippy::too_many_arguments)] // the columns of a log, each named
+pub fn render_recorded<'py>(
+    py: Python<'py>,
+    spec: PyRef<'_, PyEnvSpec>,
+    time_secs: PyReadonlyArray1<'py, f64>,
+    position_m: PyReadonlyArray2<'py, f64>,
+    attitude_rad: PyReadonlyArray2<'py, f64>,
+    reference_m: PyReadonlyArray2<'py, f64>,
+    wind_n: PyReadonlyArray2<'py, f64>,
+    indices: Vec<usize>,
+) -> PyResult<Bound<'py, PyArray4<u8>>> {
+    let times = time_secs.as_array().to_vec();
+    let n = times.len();
+    let positions = rows(py, "position_m", &position_m, n)?;
+    let attitudes = rows(py, "attitude_rad", &attitude_rad, n)?;
+    let references = rows(py, "reference_m", &reference_m, n)?;
+    let winds = rows(py, "wind_n", &wind_n, n)?;
+    let steps: Vec<RecordedStep> = (0..n)
+        .map(|i| RecordedStep {
+            time_secs: times[i],
+            position_in_world_m: positions[i],
+            world_from_body: rotation_matrix(quaternion_from_attitude(attitudes[i])),
+            reference_in_world_m: references[i],
+            wind_force_in_world_n: winds[i],
+        })
+        .collect();
+    let config = spec.config.config();
+    let (render, params) = (config.render.clone(), config.scenario.params.clone());
+    let count = indices.len();
+    // A panic in the draw comes back as an InternalError, like everywhere else.
+    let drawn = guard_detached(py, || {
+        Ok::<_, quadgym_env_core::Error>(recorded_frames(&steps, &indices, &render, &params))
+    })?;
+    let rgb = match drawn {
+        Ok(rgb) => rgb,
+        Err(RecordedError::Render(e)) => return Err(render_error(py, &e)),
+        Err(e) => return Err(py_error(py, Kind::Config, e.to_string())),
+    };
+    let shape = [
+        count,
+        render.height_px as usize,
+        render.width_px as usize,
+        3,
+    ];
+    PyArray1::from_vec(py, rgb).reshape(shape)
+}
