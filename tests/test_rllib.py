@@ -33,6 +33,18 @@ def test_each_runner_gets_its_own_episode_seeds_and_the_same_config_the_same_epi
     scalar.close()
 
 
+def test_render_mode_passes_through_rllibs_env_config() -> None:
+    from quadgym.train.rllib import make_env
+
+    # The creator every EnvRunner calls with the algorithm's env_config (VECTOR_ENTRY_POINT).
+    env = make_env("quadgym/Track-v0", {"num_envs": 2, "threads": 1, "render_mode": "rgb_array"})
+    env.reset(seed=0)
+    frames = env.render()
+    assert env.render_mode == "rgb_array"
+    assert len(frames) == 2 and all(f.shape == (240, 320, 3) and f.dtype == np.uint8 for f in frames)
+    env.close()
+
+
 @pytest.fixture
 def two_node_cluster():  # type: ignore[no-untyped-def]
     """A real Ray cluster of two nodes (one CPU each) on loopback; nothing of it is left running afterwards."""

@@ -29,8 +29,8 @@ __all__ = [
     "option_table",
     "plot_lines",
     "read_rrd_columns",
-    "render_recorded",
     "registered_ids",
+    "render_recorded",
     "resolve_threads",
     "simulate",
 ]
