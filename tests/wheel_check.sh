@@ -12,6 +12,13 @@ if [ -z "$wheel" ]; then
     echo "wheel_check: no quadgym wheel in $dist (run make wheel)" >&2
     exit 2
 fi
+# The glibc floor: RHEL 9 and Rocky 9 (glibc 2.34) must be able to install it. A newer symbol version raises the
+# tag (glibc 2.35's hypotf did once; py-bindings/src/lib.rs defines its own).
+if [[ "$(basename "$wheel")" =~ manylinux_2_([0-9]+)_ ]] && [ "${BASH_REMATCH[1]}" -gt 34 ]; then
+    echo "wheel_check: $(basename "$wheel") needs glibc 2.${BASH_REMATCH[1]}; the floor is 2.34" \
+        "(objdump -T on _core.abi3.so lists the symbols of newer GLIBC versions)" >&2
+    exit 1
+fi
 python=$(python3 -c 'import sys; print(sys.executable)')
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT

@@ -28,6 +28,26 @@ mod vector;
 
 use pyo3::prelude::*;
 
+/// `hypotf` for this extension's own code. glibc 2.35 added new versions of `hypotf` and `hypot`, and linking
+/// against them raised the wheel's floor from `manylinux_2_34` to `manylinux_2_35`, which RHEL 9 and Rocky 9
+/// (glibc 2.34) cannot install. The renderer's geometry (tiny-skia, through `f32::hypot`) is its only caller.
+/// Defined here, the reference binds inside the extension, which Python loads with `RTLD_LOCAL`, so no other
+/// library sees this definition. In f64 the squares of any two f32 are exact and can neither overflow nor
+/// underflow, so `sqrt(x² + y²)` rounded once to f32 is the correctly rounded result but for double-rounding
+/// ties; an infinite side gives +inf even beside a NaN, as C requires.
+#[allow(unsafe_code)] // an exported C symbol; the body is plain arithmetic
+#[allow(clippy::imprecise_flops)] // f64::hypot is glibc's `hypot`, the very symbol avoided; exact enough here
+#[unsafe(no_mangle)]
+pub extern "C" fn hypotf(x: f32, y: f32) -> f32 {
+    if x.is_infinite() || y.is_infinite() {
+        return f32::INFINITY;
+    }
+    let (x, y) = (f64::from(x), f64::from(y));
+    #[allow(clippy::cast_possible_truncation)] // the one rounding, f64 to f32
+    let h = (x * x + y * y).sqrt() as f32;
+    h
+}
+
 /// The compiled module.
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -67,4 +87,28 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(experts::_bench_raw_batch, m)?)?;
     m.add_function(wrap_pyfunction!(experts::_simd_level, m)?)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::hypotf;
+
+    #[test]
+    #[allow(clippy::float_cmp)] // exact results are the point
+    fn hypotf_is_the_hypotenuse_over_the_whole_f32_range() {
+        assert_eq!(hypotf(3.0, 4.0), 5.0);
+        assert_eq!(hypotf(-3.0, 4.0), 5.0);
+        assert_eq!(hypotf(f32::MAX, f32::MAX), f32::INFINITY);
+        assert_eq!(hypotf(3e38, 1.0), 3e38);
+        assert_eq!(hypotf(1e-45, 0.0), 1e-45);
+        assert_eq!(hypotf(f32::INFINITY, f32::NAN), f32::INFINITY);
+        assert_eq!(hypotf(f32::NAN, f32::NEG_INFINITY), f32::INFINITY);
+        assert!(hypotf(f32::NAN, 1.0).is_nan());
+        for (x, y) in [(0.1_f32, 0.7_f32), (1e-20, 3e-20), (123.456, -7.5)] {
+            let exact = f64::from(x).hypot(f64::from(y));
+            #[allow(clippy::cast_possible_truncation)]
+            let rounded = exact as f32;
+            assert_eq!(hypotf(x, y), rounded, "{x}, {y}");
+        }
+    }
 }
