@@ -30,6 +30,13 @@ pub enum Error {
         /// What went wrong.
         message: String,
     },
+    /// `render_mode="human"` would spawn a viewer, but there is no display to show it on (Linux with none of
+    /// `DISPLAY`, `WAYLAND_DISPLAY` or `WAYLAND_SOCKET` set). The message says how to watch instead.
+    #[error("{message}")]
+    NoDisplay {
+        /// Why, and what to do instead.
+        message: String,
+    },
     /// A log file could not be read back: missing, not a file of this format, or damaged.
     #[error("cannot read log file `{path}`: {message}")]
     Unreadable {
@@ -65,6 +72,7 @@ impl Error {
             | Self::Unreadable { path, .. }
             | Self::FeatureOff { path, .. } => path,
             Self::Viewer { target, .. } => target,
+            Self::NoDisplay { .. } => "spawn",
             Self::InvalidConfig { field, .. } => field,
         }
     }

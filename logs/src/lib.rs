@@ -72,7 +72,7 @@ pub use foxglove_sink::{
     parse_ws_address,
 };
 #[cfg(feature = "rerun")]
-pub use live::{LIVE_MAX_RATE_HZ, LiveView, Pacer, no_display};
+pub use live::{LIVE_MAX_RATE_HZ, LiveView, Pacer};
 pub use record::{EpisodeMeta, StepRecord, rotation_world_from_body};
 #[cfg(feature = "rerun")]
 pub use rerun_sink::{APPLICATION_ID, ENTITY_PATHS, RerunSink, RerunTargets};

@@ -8,9 +8,10 @@
 //!
 //! The viewer opens at the first reset, not when the env is built, so that an env made only to read its spaces
 //! opens nothing. With no URL a viewer is spawned (the `rerun` executable on `PATH`), which needs a display: on
-//! Linux with none of `DISPLAY`, `WAYLAND_DISPLAY` or `WAYLAND_SOCKET` set, [`no_display`] says so and opening
-//! fails at once with an [`Error::Viewer`], instead of streaming into a viewer that never started (the bindings
-//! then run the env without a viewer, after one warning).
+//! Linux with none of `DISPLAY`, `WAYLAND_DISPLAY` or `WAYLAND_SOCKET` set, opening fails at once with an
+//! [`Error::NoDisplay`] that says how to watch instead of
+//! streaming into a viewer that never started (the bindings then run the env without a viewer, after one
+//! warning).
 
 use std::time::{Duration, Instant};
 
@@ -76,7 +77,7 @@ impl Pacer {
 }
 
 /// Why a viewer cannot be spawned here, if it cannot: no display on Linux.
-pub fn no_display() -> Option<String> {
+fn no_display() -> Option<String> {
     if !cfg!(target_os = "linux") {
         return None;
     }
@@ -102,17 +103,14 @@ impl LiveView {
     /// names the policy in the episode metadata.
     ///
     /// # Errors
-    /// [`Error::Viewer`] when there is no display to spawn a viewer on (see the module docs), the viewer cannot
-    /// be spawned, or the URL is invalid.
+    /// [`Error::NoDisplay`] when there is no display to spawn a viewer on (see the module docs);
+    /// [`Error::Viewer`] when the viewer cannot be spawned or the URL is invalid.
     pub fn open(config: &EnvConfig, label: &str) -> Result<Self> {
         let render = &config.render;
         if render.viewer_url.is_none()
             && let Some(message) = no_display()
         {
-            return Err(Error::Viewer {
-                target: "render_mode=\"human\" (a spawned rerun viewer)".into(),
-                message,
-            });
+            return Err(Error::NoDisplay { message });
         }
         let control_dt_secs = config.scenario.control_dt_secs();
         let recorder_config = RecorderConfig {

@@ -33,7 +33,7 @@ pub(crate) fn render_error(py: Python<'_>, e: &RenderError) -> PyErr {
     };
     py_error(py, kind, e.to_string())
 }
-use crate::record::{Feed, warn};
+use crate::record::{Feed, recording_warning, warn};
 
 /// A resolved environment: the preset, the options as given over it, and the validated `EnvConfig`. Opaque to
 /// Python but for its getters; `QuadEnv(spec)` and `QuadVecEnv(spec, ...)` take it.
@@ -340,15 +340,13 @@ fn view_of(env: &QuadEnv) -> Option<View> {
 
 /// Hands a live view's error to Python as a `quadgym.errors.RecordingWarning` (the env goes on without it).
 fn warn_view(py: Python<'_>, live: &mut LiveView) -> PyResult<()> {
-    if let Some(error) = live.take_error() {
-        let category = py.import("quadgym.errors")?.getattr("RecordingWarning")?;
-        let text = std::ffi::CString::new(format!(
-            "render_mode=\"human\": the viewer stopped: {error}"
-        ))
-        .unwrap_or_default();
-        PyErr::warn(py, &category, &text, 1)?;
+    match live.take_error() {
+        Some(error) => recording_warning(
+            py,
+            &format!("render_mode=\"human\": the viewer stopped: {error}"),
+        ),
+        None => Ok(()),
     }
-    Ok(())
 }
 
 impl PyQuadEnv {
@@ -452,26 +450,18 @@ impl PyQuadEnv {
             }
             Some(View::Human(human)) => {
                 if matches!(human, Human::NotOpen) {
-                    let no_display = self
-                        .0
-                        .config()
-                        .render
-                        .viewer_url
-                        .is_none()
-                        .then(quadgym_logs::no_display)
-                        .flatten();
-                    if let Some(message) = no_display {
-                        *human = Human::NoDisplay;
-                        let category = py.import("quadgym.errors")?.getattr("RecordingWarning")?;
-                        let text = std::ffi::CString::new(format!(
-                            "render_mode=\"human\" has no display, the env runs without a viewer: {message}"
-                        ))
-                        .unwrap_or_default();
-                        PyErr::warn(py, &category, &text, 1)?;
-                    } else {
-                        let opened = LiveView::open(self.0.config(), "policy")
-                            .map_err(|e| py_error(py, Kind::Recording, e.to_string()))?;
-                        *human = Human::Open(Box::new(opened));
+                    match LiveView::open(self.0.config(), "policy") {
+                        Ok(opened) => *human = Human::Open(Box::new(opened)),
+                        Err(quadgym_logs::Error::NoDisplay { message }) => {
+                            *human = Human::NoDisplay;
+                            recording_warning(
+                                py,
+                                &format!(
+                                    "render_mode=\"human\" has no display, the env runs without a viewer: {message}"
+                                ),
+                            )?;
+                        }
+                        Err(e) => return Err(py_error(py, Kind::Recording, e.to_string())),
                     }
                 }
                 if let Human::Open(live) = human {

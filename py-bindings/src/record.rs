@@ -240,11 +240,16 @@ pub fn open(
 
 /// Hands a write error to Python as a `quadgym.errors.RecordingWarning`.
 pub fn warn(py: Python<'_>, feed: &mut Feed) -> PyResult<()> {
-    if let Some(error) = feed.take_error() {
-        let category = py.import("quadgym.errors")?.getattr("RecordingWarning")?;
-        let text =
-            std::ffi::CString::new(format!("recording stopped: {error}")).unwrap_or_default();
-        PyErr::warn(py, &category, &text, 1)?;
+    match feed.take_error() {
+        Some(error) => recording_warning(py, &format!("recording stopped: {error}")),
+        None => Ok(()),
     }
-    Ok(())
+}
+
+/// Raises `message` as a `quadgym.errors.RecordingWarning`: what was recorded or shown stopped, the env goes on.
+pub fn recording_warning(py: Python<'_>, message: &str) -> PyResult<()> {
+    let category = py.import("quadgym.errors")?.getattr("RecordingWarning")?;
+    // A NUL inside the message would cut it short; none of ours has one.
+    let text = std::ffi::CString::new(message.replace('\0', " ")).unwrap_or_default();
+    PyErr::warn(py, &category, &text, 1)
 }

@@ -512,6 +512,11 @@ def evaluate_robust(
     return episodes
 
 
+def _slug(name: str) -> str:
+    """``name`` as a file or folder name: letters, digits, ``-`` and ``+`` kept, anything else ``_``."""
+    return "".join(c if c.isalnum() or c in "-+" else "_" for c in name)
+
+
 def evaluate(
     trained: Sequence[Trained],
     eval_refs: int,
@@ -537,15 +542,15 @@ def evaluate(
     episodes: list[Episode] = [] if into is None else into
 
     def make(env_id: str, method: str, set_name: str, **kwargs: Any) -> gym.Env:
-        slug = "".join(c if c.isalnum() or c in "-+" else "_" for c in f"{method}-{set_name}")
         filmed = video is not None and set_name == "heldout"
         env = gym.make(env_id, **kwargs, **({"render_mode": "rgb_array"} if filmed else {}))
         if video is not None and filmed:
-            folder = video / "".join(c if c.isalnum() or c in "-+" else "_" for c in method)
+            folder = video / _slug(method)
             env = gym.wrappers.RecordVideo(
                 env, str(folder), episode_trigger=lambda e: e == 0, name_prefix=set_name, disable_logger=True
             )
         if record:
+            slug = _slug(f"{method}-{set_name}")
             paths = {k: str(Path(v).with_name(f"{Path(v).stem}-{slug}{Path(v).suffix}")) for k, v in record.items()}
             env = RecordEpisode(env, label=method, **paths)
         return env
