@@ -1,8 +1,8 @@
 """Environment throughput: ``python tests/bench/bench_env.py`` (after ``make py-develop``).
 
 The cases of the env-core redesign issue, all with the reduced model, random actions in [-0.05, 0.05], 2 threads
-and ``quadgym/Hover-v0`` unless a case names another id; the numpy and raw-batch rows run in the same process as
-the rows they are compared with:
+and ``quadgym/Hover-v0`` unless a case names another id; the numpy and raw-batch rows run in the same invocation
+as the rows they are compared with:
 
 - ``make_vec``, 1024 envs, ``thrust_accel``, control dt = physics dt = 1 ms (``vector_1ms``);
 - env-core's raw ``BatchSimulator``, 1024 envs, 1 ms (physics only, no task; ``raw_batch``);
@@ -15,6 +15,14 @@ the rows they are compared with:
 - with ``--sb3``: stable-baselines3 PPO on ``quadgym.sb3.QuadgymVecEnv`` (8 envs, ``Track-v0``, 100 k steps), and the
   share of its wall time spent inside the env's ``reset``/``step_wait``.
 
+Each row runs in a fresh Python process of its own, ``--repeat`` times (3 by default), the rows taken in turn
+(row 1, row 2, ..., row 1, row 2, ...), and the median is reported. On this project's 2-core machines one
+process running every row in sequence read the same build up to 25 % apart from one process to the next, the
+slow row moving from run to run; rows in fresh processes agree to within a few per cent. ``--in-process``
+runs every row once in this process, as the script did before. ``--baseline DIR`` times another build too (its
+``quadgym`` package in ``DIR``, as ``pip install --target`` or an unpacked wheel leaves it), each run of a row
+paired with one of that build in alternating order, and prints each row's change.
+
 The numpy model below exists only as this benchmark's reference; quadgym itself never runs dynamics in Python.
 """
 
@@ -22,7 +30,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import statistics
+import subprocess
+import sys
 import time
+from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -127,24 +141,89 @@ def bench_sb3(steps: int, threads: int) -> dict[str, float]:
     return {"sb3_ppo_steps_per_s": steps / wall, "sb3_ppo_env_share": Timed.env_secs / wall}
 
 
+def cases(t: int, n: int, single_steps: int) -> dict[str, Callable[[], float]]:
+    """Every row, by name: a call that times it once and returns its rate."""
+    return {
+        "vector_1ms": lambda: bench_vector("quadgym/Hover-v0", 1024, n, t, **FAST),
+        "raw_batch": lambda: _core._bench_raw_batch(1024, n * 5, t),
+        "numpy_1024": lambda: bench_numpy(1024, 500),
+        "numpy_single": lambda: bench_numpy(None, 20_000),
+        "vector_default": lambda: bench_vector("quadgym/Hover-v0", 1024, n // 4, t),
+        "track_1ms": lambda: bench_vector("quadgym/Track-v0", 1024, n, t, **FAST),
+        "residual_default": lambda: bench_vector("quadgym/Hover-v0", 1024, n // 8, t, action_mode="residual"),
+        "single": lambda: bench_single(single_steps),
+    }
+
+
+def in_fresh_processes(
+    names: list[str], repeat: int, argv: list[str], baseline: str | None = None
+) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The median of ``repeat`` runs of each row, each run a fresh process, the rows taken in turn; with
+    ``baseline`` (a folder holding another build's ``quadgym`` package) each run of a row is paired with one of
+    that build, the order alternating, so that both builds of a row meet the same machine."""
+    runs: dict[str, list[float]] = {name: [] for name in names}
+    base: dict[str, list[float]] = {name: [] for name in names}
+
+    def once(name: str, pythonpath: str | None) -> float:
+        env = dict(os.environ)
+        if pythonpath is not None:
+            env["PYTHONPATH"] = os.pathsep.join(p for p in (pythonpath, env.get("PYTHONPATH")) if p)
+        cmd = [sys.executable, __file__, *argv, "--row", name]
+        out = subprocess.run(cmd, check=True, capture_output=True, text=True, env=env)
+        return float(out.stdout.strip().splitlines()[-1])
+
+    for k in range(repeat):
+        for name in names:
+            if baseline is None:
+                runs[name].append(once(name, None))
+                continue
+            for which in ("this", "base") if k % 2 == 0 else ("base", "this"):
+                (runs if which == "this" else base)[name].append(once(name, None if which == "this" else baseline))
+    median: dict[str, Any] = {name: statistics.median(rates) for name, rates in runs.items()}
+    median["runs"] = runs
+    paired: dict[str, Any] = {name: statistics.median(rates) for name, rates in base.items() if rates}
+    if paired:
+        paired["runs"] = base
+    return median, paired
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--single-steps", type=int, default=200_000)
     p.add_argument("--vector-steps", type=int, default=2_000)
     p.add_argument("--threads", type=int, default=2)
+    p.add_argument("--repeat", type=int, default=3, help="fresh processes per row; the median is reported")
+    p.add_argument("--in-process", action="store_true", help="every row once, in this process")
+    p.add_argument(
+        "--baseline",
+        metavar="DIR",
+        help="also time another build, whose quadgym package is in DIR, each run paired with one of this build",
+    )
+    p.add_argument("--row", help=argparse.SUPPRESS)  # one row, printed: what each fresh process runs
     p.add_argument("--sb3", action="store_true", help="also time SB3 PPO for 100 k steps (needs quadgym[sb3])")
     p.add_argument("--json", help="also write the results to this file")
     args = p.parse_args()
+    if args.repeat < 1:
+        p.error(f"--repeat must be at least 1, got {args.repeat}")
     t, n = args.threads, args.vector_steps
+    table = cases(t, n, args.single_steps)
+    if args.row is not None:
+        if args.row not in table:
+            p.error(f"--row must be one of {', '.join(table)}, got {args.row!r}")
+        print(table[args.row]())
+        return
     r: dict[str, Any] = {"threads": t}
-    r["vector_1ms"] = bench_vector("quadgym/Hover-v0", 1024, n, t, **FAST)
-    r["raw_batch"] = _core._bench_raw_batch(1024, n * 5, t)
-    r["numpy_1024"] = bench_numpy(1024, 500)
-    r["numpy_single"] = bench_numpy(None, 20_000)
-    r["vector_default"] = bench_vector("quadgym/Hover-v0", 1024, n // 4, t)
-    r["track_1ms"] = bench_vector("quadgym/Track-v0", 1024, n, t, **FAST)
-    r["residual_default"] = bench_vector("quadgym/Hover-v0", 1024, n // 8, t, action_mode="residual")
-    r["single"] = bench_single(args.single_steps)
+    if args.in_process:
+        r.update({name: case() for name, case in table.items()})
+    else:
+        argv = ["--threads", str(t), "--vector-steps", str(n), "--single-steps", str(args.single_steps)]
+        if args.baseline is not None and not (Path(args.baseline) / "quadgym" / "__init__.py").is_file():
+            p.error(f"--baseline {args.baseline!r} holds no quadgym package (no quadgym/__init__.py)")
+        median, base = in_fresh_processes(list(table), args.repeat, argv, args.baseline)
+        r.update(median)
+        r["repeat"] = args.repeat
+        if base:
+            r["baseline"] = {"dir": args.baseline, **base}
     if args.sb3:
         r.update(bench_sb3(100_000, t))
     rows = [
@@ -165,10 +244,15 @@ def main() -> None:
             ("SB3 PPO, 8 envs, Track-v0", r["sb3_ppo_steps_per_s"], "steps/s"),
             ("  share of wall time in the env", 100 * r["sb3_ppo_env_share"], "%"),
         ]
-    print(f"quadgym {quadgym.__version__}, {t} threads, SIMD {_core._simd_level()}")
+    how = "in this process" if args.in_process else f"median of {args.repeat} fresh processes per row"
+    print(f"quadgym {quadgym.__version__}, {t} threads, SIMD {_core._simd_level()}, {how}")
     for name, value, unit in rows:
         text = f"{value:,.2f}" if unit in ("x", "%") else f"{value:,.0f}"
         print(f"{name:<44} {text:>14} {unit}")
+    if "baseline" in r:
+        print(f"against the build in {args.baseline} (paired runs, the same medians):")
+        for name in table:
+            print(f"{name:<44} {100 * (r[name] / r['baseline'][name] - 1):>+13.1f} %")
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(r, fh, indent=2)
