@@ -1,0 +1,494 @@
+"""Trained policies out of Python: ONNX and C99 files that map the env's observation to the env's action.
+
+``quadgym-export CHECKPOINT --out DIR`` (or :func:`export`) reads a checkpoint and writes
+
+- ``<name>.onnx`` (opset :data:`ONNX_OPSET`): the deterministic actor with its observation normalisation and its
+  action clipping folded in, input ``observation`` (float32, ``[batch, N]``), output ``action`` (float32,
+  ``[batch, A]``); the file's metadata (``metadata_props``) holds the env id, its resolved options (JSON), the
+  observation layout (JSON), the action mode and size and the control period;
+- ``<name>.h`` and ``<name>.c`` (C99): the same actor as ``static const float`` arrays (in flash on a
+  microcontroller) and one entry point, ``int <name>_act(const float *observation, float *action)``, with no
+  dynamic allocation and no dependency beyond ``<math.h>`` (``tanhf`` and ``isfinite``).
+
+What is read: checkpoints of the fast backend (``quadgym.train.fast``, ``models/<method>.pt`` of
+``quadgym-compare --backend fast``), loaded with ``torch.load(weights_only=True)`` so that nothing in the file
+runs. SB3 and RLlib checkpoints are not read yet (a ``ConfigError`` says so).
+
+The actor as data (:class:`Actor`) sits between the two writers, so the ONNX graph and the C code are written
+from the same arrays: ``observation → (o − mean) / scale → clip(±obs_clip) → dense layers → clip(±1)``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from quadgym.errors import ConfigError, QuadgymError
+
+__all__ = [
+    "FORMATS",
+    "ONNX_OPSET",
+    "Actor",
+    "Layer",
+    "export",
+    "footprint",
+    "load_actor",
+    "main",
+    "write_c",
+    "write_onnx",
+]
+
+#: The ONNX opset of the written graphs (onnxruntime 1.16 and later run it).
+ONNX_OPSET = 17
+#: What :func:`export` writes, by name.
+FORMATS = ("onnx", "c")
+#: The activations a layer may have.
+ACTIVATIONS = ("tanh", "relu", "identity")
+
+
+@dataclass(frozen=True)
+class Layer:
+    """One dense layer, ``y = activation(weight @ x + bias)``."""
+
+    #: float32, ``(outputs, inputs)``.
+    weight: NDArray[np.float32]
+    #: float32, ``(outputs,)``.
+    bias: NDArray[np.float32]
+    #: One of :data:`ACTIVATIONS`.
+    activation: str
+
+
+@dataclass(frozen=True)
+class Actor:
+    """A deterministic policy as data: normalisation, dense layers, output clipping, and the env it was trained on.
+
+    The action is ``clip(layers(clip((o − obs_mean) / obs_scale, ±obs_clip)), ±1)`` (every quadgym action space
+    is ``Box(-1, 1)``). ``obs_scale`` already holds the normaliser's ε, so the formula is exact as written.
+    """
+
+    #: The registered id the policy was trained on.
+    env_id: str
+    #: Its options, as Rust resolved them (``EnvSpec.options()``).
+    options: dict[str, Any]
+    #: Where the weights came from (``fast``).
+    source: str
+    #: float32, ``(N,)``.
+    obs_mean: NDArray[np.float32]
+    #: float32, ``(N,)``: the divisor of the normalisation.
+    obs_scale: NDArray[np.float32]
+    #: The normalised observation's clip bound (``inf`` for none).
+    obs_clip: float
+    #: The dense layers, input first.
+    layers: tuple[Layer, ...]
+    #: The observation layout: ``(start, length, content, unit, low, high)`` per segment.
+    observation_layout: list[tuple[int, int, str, str, float, float]] = field(default_factory=list)
+    #: The env's control period, s.
+    control_dt_secs: float = float("nan")
+
+    @property
+    def observation_size(self) -> int:
+        """N, the length of the observation."""
+        return int(self.obs_mean.shape[0])
+
+    @property
+    def action_size(self) -> int:
+        """A, the length of the action."""
+        return int(self.layers[-1].bias.shape[0])
+
+    @property
+    def action_mode(self) -> str:
+        """The env's ``action_mode`` option."""
+        return str(self.options.get("action_mode", ""))
+
+    def metadata(self) -> dict[str, str]:
+        """What the ONNX file's ``metadata_props`` say about the env (all values are strings)."""
+        import quadgym
+
+        layout = [
+            {"start": s, "length": n, "content": c, "unit": u, "low": lo, "high": hi}
+            for s, n, c, u, lo, hi in self.observation_layout
+        ]
+        return {
+            "quadgym.version": quadgym.__version__,
+            "quadgym.env_id": self.env_id,
+            "quadgym.options": json.dumps(self.options, sort_keys=True),
+            "quadgym.observation_layout": json.dumps(layout, ensure_ascii=False),
+            "quadgym.observation_size": str(self.observation_size),
+            "quadgym.action_mode": self.action_mode,
+            "quadgym.action_size": str(self.action_size),
+            "quadgym.control_dt_secs": repr(self.control_dt_secs),
+            "quadgym.source": self.source,
+        }
+
+
+def _checked(actor: Actor) -> Actor:
+    """``actor`` if its shapes chain and its numbers are finite, else a ConfigError naming the first fault."""
+    width = actor.observation_size
+    if actor.obs_scale.shape != (width,) or not np.all(actor.obs_scale > 0):
+        raise ConfigError(f"the actor's observation scale must be {width} positive numbers")
+    for k, layer in enumerate(actor.layers):
+        if layer.activation not in ACTIVATIONS:
+            raise ConfigError(f"layer {k} has activation {layer.activation!r}; allowed: {', '.join(ACTIVATIONS)}")
+        if layer.weight.ndim != 2 or layer.weight.shape[1] != width or layer.bias.shape != (layer.weight.shape[0],):
+            raise ConfigError(f"layer {k} has weights {layer.weight.shape} and bias {layer.bias.shape} after {width}")
+        if not (np.all(np.isfinite(layer.weight)) and np.all(np.isfinite(layer.bias))):
+            raise ConfigError(f"layer {k} holds a non-finite weight or bias")
+        width = layer.weight.shape[0]
+    if not np.all(np.isfinite(actor.obs_mean)):
+        raise ConfigError("the actor's observation mean holds a non-finite number")
+    return actor
+
+
+def load_actor(checkpoint: str | Path, *, env_id: str | None = None) -> Actor:
+    """The deterministic actor of ``checkpoint``; with ``env_id``, a ConfigError unless it was trained on that id.
+
+    A fast-backend checkpoint (``.pt``) is read with ``torch.load(weights_only=True)``; a file that would run code
+    when loaded is refused.
+    """
+    path = Path(checkpoint)
+    if not path.exists():
+        raise ConfigError(f"checkpoint {str(path)!r} does not exist")
+    if path.is_dir() or path.suffix == ".zip":
+        kind = "an RLlib checkpoint folder" if path.is_dir() else "a stable-baselines3 model"
+        raise ConfigError(
+            f"checkpoint {str(path)!r} is {kind}; this quadgym exports only fast-backend checkpoints (.pt, "
+            "quadgym.train.fast)"
+        )
+    actor = _fast_actor(path)
+    if env_id is not None and env_id != actor.env_id:
+        raise ConfigError(f"checkpoint {str(path)!r} was trained on {actor.env_id!r}, not on {env_id!r}")
+    return _checked(actor)
+
+
+def _fast_actor(path: Path) -> Actor:
+    """The actor of a fast-backend checkpoint: skrl's running standard scaler, the policy's mean network."""
+    from quadgym.envs import ENV_CLASSES, make_spec
+    from quadgym.train import fast
+
+    s = fast._skrl()
+    state = fast._read_checkpoint(s.torch, path)
+    if state["env_id"] not in ENV_CLASSES:
+        raise ConfigError(f"checkpoint {str(path)!r} names an unknown env id {state['env_id']!r}")
+    policy = fast.load_policy(path)
+    scaler = policy.agent._observation_preprocessor
+    mean = scaler.running_mean.detach().float().numpy().astype(np.float32)
+    # skrl divides by sqrt(var) + ε, in float32: the same sum here gives the same divisor bit for bit.
+    std = s.torch.sqrt(scaler.running_variance.detach().float())
+    scale = (std + scaler.epsilon).numpy().astype(np.float32)
+    layers: list[Layer] = []
+    modules = list(policy.agent.policy.mean)
+    for k, module in enumerate(modules):
+        if isinstance(module, s.torch.nn.Linear):
+            follows = modules[k + 1] if k + 1 < len(modules) else None
+            activation = "tanh" if isinstance(follows, s.torch.nn.Tanh) else "identity"
+            layers.append(
+                Layer(
+                    module.weight.detach().numpy().astype(np.float32),
+                    module.bias.detach().numpy().astype(np.float32),
+                    activation,
+                )
+            )
+    spec = make_spec(ENV_CLASSES[state["env_id"]]._preset, dict(state["env_kwargs"]), warn=False)
+    return Actor(
+        env_id=state["env_id"],
+        options=spec.options(),
+        source="fast",
+        obs_mean=mean,
+        obs_scale=scale,
+        obs_clip=float(scaler.clip_threshold),
+        layers=tuple(layers),
+        observation_layout=spec.observation_layout(),
+        control_dt_secs=spec.control_dt_secs,
+    )
+
+
+def write_onnx(actor: Actor, path: str | Path, *, opset: int = ONNX_OPSET) -> Path:
+    """Writes ``actor`` as an ONNX graph (input ``observation``, output ``action``, a dynamic batch) to ``path``."""
+    try:
+        import onnx
+        from onnx import TensorProto, helper, numpy_helper
+    except ImportError as e:
+        raise ConfigError("ONNX export needs onnx: pip install 'quadgym[export]'") from e
+    actor = _checked(actor)
+    if not isinstance(opset, int) or not 13 <= opset <= onnx.defs.onnx_opset_version():
+        raise ConfigError(
+            f"invalid ONNX opset {opset!r}; expected 13 to {onnx.defs.onnx_opset_version()} (this onnx's newest)"
+        )
+    n, a = actor.observation_size, actor.action_size
+    init = [
+        numpy_helper.from_array(actor.obs_mean, "obs_mean"),
+        numpy_helper.from_array(actor.obs_scale, "obs_scale"),
+        numpy_helper.from_array(np.array(-actor.obs_clip, np.float32), "obs_clip_low"),
+        numpy_helper.from_array(np.array(actor.obs_clip, np.float32), "obs_clip_high"),
+        numpy_helper.from_array(np.array(-1.0, np.float32), "action_low"),
+        numpy_helper.from_array(np.array(1.0, np.float32), "action_high"),
+    ]
+    nodes = [
+        helper.make_node("Sub", ["observation", "obs_mean"], ["centred"]),
+        helper.make_node("Div", ["centred", "obs_scale"], ["scaled"]),
+        helper.make_node("Clip", ["scaled", "obs_clip_low", "obs_clip_high"], ["x0"]),
+    ]
+    x = "x0"
+    for k, layer in enumerate(actor.layers):
+        init += [numpy_helper.from_array(layer.weight, f"w{k}"), numpy_helper.from_array(layer.bias, f"b{k}")]
+        nodes.append(helper.make_node("Gemm", [x, f"w{k}", f"b{k}"], [f"z{k}"], transB=1))
+        x = f"z{k}"
+        if layer.activation != "identity":
+            nodes.append(helper.make_node(layer.activation.capitalize(), [x], [f"h{k}"]))
+            x = f"h{k}"
+    nodes.append(helper.make_node("Clip", [x, "action_low", "action_high"], ["action"]))
+    graph = helper.make_graph(
+        nodes,
+        "quadgym_policy",
+        [helper.make_tensor_value_info("observation", TensorProto.FLOAT, ["batch", n])],
+        [helper.make_tensor_value_info("action", TensorProto.FLOAT, ["batch", a])],
+        init,
+    )
+    import quadgym
+
+    model = helper.make_model(
+        graph,
+        producer_name="quadgym",
+        producer_version=quadgym.__version__,
+        opset_imports=[helper.make_opsetid("", opset)],
+        doc_string=f"{actor.env_id} policy ({actor.source}): observation (N={n}) -> action (A={a}, "
+        f"action_mode={actor.action_mode}); normalisation and clipping included",
+    )
+    # The oldest IR version that carries the opset, not this onnx's newest: runtimes read back only so far.
+    model.ir_version = helper.find_min_ir_version_for(list(model.opset_import))
+    helper.set_model_props(model, actor.metadata())
+    onnx.checker.check_model(model, full_check=True)
+    out = Path(path)
+    _write_bytes(out, model.SerializeToString())
+    return out
+
+
+def _c_name(name: str) -> str:
+    if not name.isidentifier() or not name.isascii():
+        raise ConfigError(f"invalid C name {name!r}; expected letters, digits and _, not starting with a digit")
+    return name
+
+
+def _cfloat(value: float) -> str:
+    """``value`` as a C float literal; 9 significant digits give every float32 back exactly."""
+    text = f"{value:.9g}"
+    return f"{text}f" if any(c in text for c in ".en") else f"{text}.0f"
+
+
+def _floats(values: NDArray[np.float32], per_line: int = 6) -> str:
+    items = [_cfloat(float(v)) for v in np.ravel(values)]
+    lines = [", ".join(items[i : i + per_line]) for i in range(0, len(items), per_line)]
+    return "{\n    " + ",\n    ".join(lines) + "\n}"
+
+
+def write_c(actor: Actor, folder: str | Path, name: str = "quadgym_policy") -> tuple[Path, Path]:
+    """Writes ``<name>.h`` and ``<name>.c`` (C99) into ``folder``; returns their paths.
+
+    The entry point ``int <name>_act(const float *observation, float *action)`` returns 0, or 1 when an
+    observation or action component is not finite; then every action component is 0 and the caller chooses the
+    safe output. The weights are ``static const float``; the stack holds two buffers of the widest layer.
+    """
+    actor = _checked(actor)
+    name = _c_name(name)
+    upper = name.upper()
+    n, a = actor.observation_size, actor.action_size
+    width = max([n] + [layer.weight.shape[0] for layer in actor.layers])
+    import quadgym
+
+    banner = (
+        f"/* Generated by quadgym {quadgym.__version__} (quadgym-export) from a {actor.source} checkpoint of "
+        f"{actor.env_id}.\n * action_mode={actor.action_mode}, control period {actor.control_dt_secs} s. Do not "
+        "edit: export again instead. */\n"
+    )
+    layout = "\n".join(
+        f" *   [{s}, {s + k}) {c} ({u}), in [{lo:g}, {hi:g}]" for s, k, c, u, lo, hi in actor.observation_layout
+    )
+    header = f"""{banner}#ifndef {upper}_H
+#define {upper}_H
+
+#ifdef __cplusplus
+extern "C" {{
+#endif
+
+/* The observation's length N and the action's length A. */
+#define {upper}_OBSERVATION_SIZE {n}
+#define {upper}_ACTION_SIZE {a}
+
+/* The policy's action for one observation (float32, the env's layout:
+{layout}
+ * ). Each action component lies in [-1, 1], in the env's action_mode. Returns 0, or 1 when an observation or
+ * action component is not finite: then every action component is 0 and the caller picks the safe output.
+ * No allocation; the stack holds {2 * width * 4} bytes of buffers. */
+int {name}_act(const float observation[{upper}_OBSERVATION_SIZE], float action[{upper}_ACTION_SIZE]);
+
+#ifdef __cplusplus
+}}
+#endif
+
+#endif /* {upper}_H */
+"""
+    arrays = [
+        f"static const float {name}_obs_mean[{n}] = {_floats(actor.obs_mean)};",
+        f"static const float {name}_obs_scale[{n}] = {_floats(actor.obs_scale)};",
+    ]
+    calls = []
+    src, dst = "x", "y"
+    for k, layer in enumerate(actor.layers):
+        rows, cols = layer.weight.shape
+        arrays.append(f"static const float {name}_w{k}[{rows * cols}] = {_floats(layer.weight)};")
+        arrays.append(f"static const float {name}_b{k}[{rows}] = {_floats(layer.bias)};")
+        act = ACTIVATIONS.index(layer.activation)
+        calls.append(f"    {name}_dense({name}_w{k}, {name}_b{k}, {src}, {cols}, {rows}, {act}, {dst});")
+        src, dst = dst, src
+    clip = "1e30f" if not math.isfinite(actor.obs_clip) else _cfloat(actor.obs_clip)
+    source = f"""{banner}#include "{name}.h"
+
+#include <math.h>
+
+#define {upper}_WIDTH {width}
+
+{chr(10).join(arrays)}
+
+/* y = activation(w x + b), w row-major (outputs x inputs); activation 0 tanh, 1 relu, 2 identity. */
+static void {name}_dense(const float *w, const float *b, const float *x, int inputs, int outputs, int activation,
+                         float *y)
+{{
+    int j, i;
+    for (j = 0; j < outputs; ++j) {{
+        const float *row = w + j * inputs;
+        float acc = 0.0f;
+        for (i = 0; i < inputs; ++i) {{
+            acc += row[i] * x[i];
+        }}
+        acc += b[j];
+        y[j] = activation == 0 ? tanhf(acc) : activation == 1 ? (acc > 0.0f ? acc : 0.0f) : acc;
+    }}
+}}
+
+int {name}_act(const float observation[{upper}_OBSERVATION_SIZE], float action[{upper}_ACTION_SIZE])
+{{
+    float x[{upper}_WIDTH];
+    float y[{upper}_WIDTH];
+    int i, bad = 0;
+    for (i = 0; i < {upper}_OBSERVATION_SIZE; ++i) {{
+        float v = (observation[i] - {name}_obs_mean[i]) / {name}_obs_scale[i];
+        if (!isfinite(observation[i])) {{
+            bad = 1;
+        }}
+        x[i] = v < -{clip} ? -{clip} : (v > {clip} ? {clip} : v);
+    }}
+{chr(10).join(calls)}
+    for (i = 0; i < {upper}_ACTION_SIZE; ++i) {{
+        float v = {src}[i];
+        if (!isfinite(v)) {{
+            bad = 1;
+        }}
+        action[i] = v < -1.0f ? -1.0f : (v > 1.0f ? 1.0f : v);
+    }}
+    if (bad) {{
+        for (i = 0; i < {upper}_ACTION_SIZE; ++i) {{
+            action[i] = 0.0f;
+        }}
+        return 1;
+    }}
+    return 0;
+}}
+"""
+    out = Path(folder)
+    h, c = out / f"{name}.h", out / f"{name}.c"
+    _write_bytes(h, header.encode())
+    _write_bytes(c, source.encode())
+    return h, c
+
+
+def footprint(actor: Actor) -> dict[str, int]:
+    """Bytes the C policy needs, counted from its arrays: ``weights`` (``static const``, flash) and ``stack``
+    (the two layer buffers; the compiler's own frame comes on top). Measure the code with ``size`` after
+    compiling."""
+    weights = actor.obs_mean.size + actor.obs_scale.size
+    weights += sum(layer.weight.size + layer.bias.size for layer in actor.layers)
+    width = max([actor.observation_size] + [layer.weight.shape[0] for layer in actor.layers])
+    return {"weights": 4 * int(weights), "stack": 2 * 4 * int(width)}
+
+
+def _write_bytes(path: Path, data: bytes) -> None:
+    """Writes ``data`` to ``path`` through a temporary file beside it, so a failed write leaves no half file."""
+    tmp = path.with_name(f".{path.name}.tmp")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp.write_bytes(data)
+        tmp.replace(path)
+    except OSError as e:
+        if tmp.is_file():
+            tmp.unlink()
+        raise ConfigError(f"cannot write {str(path)!r}: {e.strerror or e}") from e
+
+
+def export(
+    checkpoint: str | Path,
+    out: str | Path,
+    *,
+    formats: Sequence[str] = FORMATS,
+    name: str = "quadgym_policy",
+    env_id: str | None = None,
+    opset: int = ONNX_OPSET,
+) -> dict[str, Path]:
+    """Writes ``checkpoint``'s actor into ``out`` in each of ``formats`` (:data:`FORMATS`); returns the paths by
+    kind (``onnx``, ``h``, ``c``). ``env_id`` checks that the policy was trained on that id."""
+    bad = [f for f in formats if f not in FORMATS]
+    if bad or not formats:
+        raise ConfigError(f"unknown export format {bad[0] if bad else None!r}; allowed: {', '.join(FORMATS)}")
+    _c_name(name)
+    actor = load_actor(checkpoint, env_id=env_id)
+    written: dict[str, Path] = {}
+    if "onnx" in formats:
+        written["onnx"] = write_onnx(actor, Path(out) / f"{name}.onnx", opset=opset)
+    if "c" in formats:
+        written["h"], written["c"] = write_c(actor, out, name)
+    return written
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """The ``quadgym-export`` command."""
+    p = argparse.ArgumentParser(
+        prog="quadgym-export",
+        description="Export a trained quadgym policy as ONNX and C99 (observation -> action, normalisation and "
+        "clipping included).",
+    )
+    p.add_argument("checkpoint", help="a fast-backend checkpoint (.pt, quadgym.train.fast / quadgym-compare)")
+    p.add_argument("--out", required=True, help="the folder to write into")
+    p.add_argument("--format", nargs="+", default=list(FORMATS), help=f"of {', '.join(FORMATS)} (default: all)")
+    p.add_argument("--name", default="quadgym_policy", help="the files' stem and the C prefix")
+    p.add_argument("--env", help="fail unless the policy was trained on this env id")
+    p.add_argument("--opset", type=int, default=ONNX_OPSET, help=f"the ONNX opset (default {ONNX_OPSET})")
+    args = p.parse_args(argv)
+    try:
+        written = export(
+            args.checkpoint, args.out, formats=args.format, name=args.name, env_id=args.env, opset=args.opset
+        )
+        actor = load_actor(args.checkpoint)
+    except QuadgymError as e:
+        print(f"quadgym-export: error: {e}", file=sys.stderr)
+        return 2
+    for kind, path in written.items():
+        print(f"wrote {path} ({kind})")
+    sizes = footprint(actor)
+    print(
+        f"policy: {actor.env_id}, action_mode={actor.action_mode}, N={actor.observation_size} -> A={actor.action_size}"
+        f", layers {' -> '.join(str(layer.weight.shape[0]) for layer in actor.layers)}; C weights {sizes['weights']} "
+        f"bytes (flash), buffers {sizes['stack']} bytes (stack)"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
