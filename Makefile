@@ -36,7 +36,7 @@ PY_GYM14_DEPS := "gymnasium==1.4.*" "numpy>=1.26" "pytest>=8" "mcap>=1.2" "mcap-
 GYM14_SUITES := tests/test_envs.py tests/test_vector.py tests/test_validation.py tests/test_gym_vectorisers.py \
 	tests/test_episode_length.py tests/test_render.py
 
-.PHONY: help paper test check docs wheel wheel-check rust-check py-check py-develop venv fuzz soak bench clean
+.PHONY: help paper test check docs wheel wheel-check rust-check py-check py-develop venv fuzz soak bench clean arm-toolchain
 
 help: ## List the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-12s %s\n", $$1, $$2}'
@@ -70,11 +70,25 @@ $(VENV_GYM14)/.deps-installed: Makefile
 	$(VENV_GYM14)/bin/python -m pip install --quiet $(PY_GYM14_DEPS)
 	touch $@
 
+# The Crazyflie's MCU compiler, for the export tests' Cortex-M4F build: Debian's package, installed where apt-get
+# can (as root, or with sudo that asks no password); elsewhere the test says it is missing and skips.
+ARM_GCC := arm-none-eabi-gcc
+arm-toolchain:
+	@if command -v $(ARM_GCC) >/dev/null; then exit 0; fi; \
+	if [ "$$(id -u)" = 0 ]; then SUDO=; elif sudo -n true 2>/dev/null; then SUDO=sudo; else SUDO=none; fi; \
+	if [ "$$SUDO" != none ] && command -v apt-get >/dev/null; then \
+		echo "installing gcc-arm-none-eabi (Debian) for the Cortex-M4F build test"; \
+		ARM_PKGS="gcc-arm-none-eabi libnewlib-arm-none-eabi"; \
+		$$SUDO apt-get install -y -q $$ARM_PKGS >/dev/null 2>&1 \
+		|| { $$SUDO apt-get update -q >/dev/null 2>&1 && $$SUDO apt-get install -y -q $$ARM_PKGS >/dev/null; } \
+		|| echo "could not install gcc-arm-none-eabi: the Cortex-M4F build test will skip"; \
+	else echo "no $(ARM_GCC) and no apt-get as root here: the Cortex-M4F build test will skip"; fi
+
 py-develop: venv ## Build the quadgym package (release) into the virtualenv
 	VIRTUAL_ENV=$(VENV) PATH="$(VENV)/bin:$$PATH" $(VENV)/bin/maturin develop --quiet --release --locked \
 		-m py-bindings/Cargo.toml
 
-py-check: py-develop $(VENV_GYM14)/.deps-installed ## Python gates: ruff, stubtest, pytest (warnings are errors)
+py-check: py-develop $(VENV_GYM14)/.deps-installed arm-toolchain ## Python gates: ruff, stubtest, pytest (warnings are errors)
 	$(VENV)/bin/ruff check --config py-bindings/pyproject.toml py-bindings/python py-bindings/examples tests docs/conf.py
 	$(VENV)/bin/ruff format --check --config py-bindings/pyproject.toml py-bindings/python py-bindings/examples tests docs/conf.py
 	cd py-bindings && $(PY) -m mypy.stubtest quadgym._core

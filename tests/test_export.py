@@ -222,3 +222,19 @@ def test_a_checkpoint_that_would_run_code_is_refused(tmp_path: Path, capfd: pyte
         export.export(evil, tmp_path / "out")
     assert "this ran" not in capfd.readouterr().out
     assert not (tmp_path / "out").exists()
+
+
+def test_the_c_policy_builds_for_the_crazyflies_cortex_m4f(trained: dict[str, Any]) -> None:
+    if shutil.which("arm-none-eabi-gcc") is None:
+        pytest.skip(
+            "arm-none-eabi-gcc is not on PATH (make test installs Debian's gcc-arm-none-eabi where apt-get can; "
+            "here it could not)"
+        )
+    mcu = export.mcu_footprint(trained["written"]["c"])
+    weights = export.footprint(export.load_actor(trained["checkpoint"]))["weights"]
+    # The weights are in flash, beside a little code and tanhf; nothing is static RAM; the frame is the buffers.
+    assert weights < mcu["flash"] < weights + 8192
+    assert mcu["ram"] == 0
+    assert 2 * 4 * 64 <= mcu["stack"] < 1024
+    with pytest.raises(ConfigError, match="not on PATH; on Debian: apt install gcc-arm-none-eabi"):
+        export.mcu_footprint(trained["written"]["c"], compiler="no-such-arm-gcc")

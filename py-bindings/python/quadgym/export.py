@@ -35,6 +35,7 @@ from numpy.typing import NDArray
 from quadgym.errors import ConfigError, QuadgymError
 
 __all__ = [
+    "CORTEX_M4F_FLAGS",
     "FORMATS",
     "ONNX_OPSET",
     "Actor",
@@ -43,6 +44,7 @@ __all__ = [
     "footprint",
     "load_actor",
     "main",
+    "mcu_footprint",
     "write_c",
     "write_onnx",
 ]
@@ -420,6 +422,83 @@ def footprint(actor: Actor) -> dict[str, int]:
     return {"weights": 4 * int(weights), "stack": 2 * 4 * int(width)}
 
 
+#: The Crazyflie 2.x's MCU, an STM32F405: a Cortex-M4 with its single-precision FPU, hard-float calls.
+CORTEX_M4F_FLAGS = ("-mcpu=cortex-m4", "-mthumb", "-mfloat-abi=hard", "-mfpu=fpv4-sp-d16")
+
+
+def mcu_footprint(c_file: str | Path, *, compiler: str = "arm-none-eabi-gcc") -> dict[str, int]:
+    """Compiles an exported C policy for the Crazyflie's Cortex-M4F (``-O2``, hard float) and measures it.
+
+    Returns ``flash`` (code and constant weights, with ``tanhf`` and what it pulls from newlib's libm),
+    ``ram`` (static data: 0 for the policy) and ``stack`` (the entry point's frame, from ``-fstack-usage``),
+    in bytes. The flash and RAM are those of a minimal program calling the policy, less those of the same
+    program without it. A ConfigError when the compiler is missing (Debian: ``apt install gcc-arm-none-eabi
+    libnewlib-arm-none-eabi``) or the build fails.
+    """
+    import shutil
+    import subprocess
+    import tempfile
+
+    c_path = Path(c_file).resolve()
+    header = c_path.with_suffix(".h")
+    if not c_path.is_file() or not header.is_file():
+        raise ConfigError(f"no exported C policy at {str(c_path)!r} (and its .h beside it)")
+    cc = shutil.which(compiler)
+    size = shutil.which(compiler.removesuffix("gcc") + "size")
+    if cc is None or size is None:
+        raise ConfigError(
+            f"{compiler} (and its size) is not on PATH; on Debian: "
+            "apt install gcc-arm-none-eabi libnewlib-arm-none-eabi"
+        )
+    name = c_path.stem
+    flags = [*CORTEX_M4F_FLAGS, "-std=c99", "-O2", "-ffunction-sections", "-fdata-sections"]
+    link = ["--specs=nano.specs", "--specs=nosys.specs", "-Wl,--gc-sections"]
+
+    def measured(folder: Path, main: str, sources: list[str]) -> tuple[int, int]:
+        (folder / "main.c").write_text(main)
+        elf = folder / "main.elf"
+        cmd = [cc, *flags, f"-I{c_path.parent}", str(folder / "main.c"), *sources, *link, "-lm", "-o", str(elf)]
+        done = subprocess.run(cmd, capture_output=True, text=True, cwd=folder)
+        if done.returncode != 0:
+            raise ConfigError(f"{compiler} could not build {str(c_path)!r}: {done.stderr.strip()}")
+        text, data, bss = (
+            int(v)
+            for v in subprocess.run([size, str(elf)], capture_output=True, text=True, check=True)
+            .stdout.splitlines()[1]
+            .split()[:3]
+        )
+        return text + data, data + bss
+
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        calls = (
+            f'#include "{name}.h"\n'
+            f"static float obs[{name.upper()}_OBSERVATION_SIZE];\n"
+            f"static float act[{name.upper()}_ACTION_SIZE];\n"
+            f"int main(void) {{ return {name}_act(obs, act); }}\n"
+        )
+        io = 4 * (
+            int(_define(header, f"{name.upper()}_OBSERVATION_SIZE"))
+            + int(_define(header, f"{name.upper()}_ACTION_SIZE"))
+        )
+        empty = "int main(void) { return 0; }\n"
+        flash, ram = measured(folder, calls, [str(c_path)])
+        flash0, ram0 = measured(folder, empty, [])
+        obj = folder / f"{name}.o"
+        subprocess.run([cc, *flags, "-fstack-usage", "-c", str(c_path), "-o", str(obj)], check=True, cwd=folder)
+        usage = (folder / f"{name}.su").read_text()
+    stack = max(int(line.split("\t")[1]) for line in usage.splitlines() if f"{name}_act" in line)
+    return {"flash": flash - flash0, "ram": ram - ram0 - io, "stack": stack}
+
+
+def _define(header: Path, macro: str) -> str:
+    for line in header.read_text().splitlines():
+        parts = line.split()
+        if len(parts) == 3 and parts[:2] == ["#define", macro]:
+            return parts[2]
+    raise ConfigError(f"{str(header)!r} defines no {macro}")
+
+
 def _write_bytes(path: Path, data: bytes) -> None:
     """Writes ``data`` to ``path`` through a temporary file beside it, so a failed write leaves no half file."""
     tmp = path.with_name(f".{path.name}.tmp")
@@ -470,6 +549,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--name", default="quadgym_policy", help="the files' stem and the C prefix")
     p.add_argument("--env", help="fail unless the policy was trained on this env id")
     p.add_argument("--opset", type=int, default=ONNX_OPSET, help=f"the ONNX opset (default {ONNX_OPSET})")
+    p.add_argument(
+        "--mcu-size",
+        action="store_true",
+        help="also build the C policy for the Crazyflie's Cortex-M4F (arm-none-eabi-gcc) and print its size",
+    )
     args = p.parse_args(argv)
     try:
         written = export(
@@ -481,6 +565,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     for kind, path in written.items():
         print(f"wrote {path} ({kind})")
+    if args.mcu_size:
+        if "c" not in written:
+            print("quadgym-export: error: --mcu-size needs --format c", file=sys.stderr)
+            return 2
+        try:
+            mcu = mcu_footprint(written["c"])
+        except QuadgymError as e:
+            print(f"quadgym-export: error: {e}", file=sys.stderr)
+            return 2
+        print(
+            f"Cortex-M4F (arm-none-eabi-gcc -O2, hard float): flash {mcu['flash']} bytes, static RAM {mcu['ram']} "
+            f"bytes, stack {mcu['stack']} bytes"
+        )
     sizes = footprint(actor)
     print(
         f"policy: {actor.env_id}, action_mode={actor.action_mode}, N={actor.observation_size} -> A={actor.action_size}"
