@@ -188,8 +188,14 @@ def test_bad_input_is_a_clear_error_naming_the_cause(trained: dict[str, Any], tm
         export.export(checkpoint, tmp_path, opset=9)
     sb3 = tmp_path / "model.zip"
     sb3.write_bytes(b"PK")
-    with pytest.raises(ConfigError, match="a stable-baselines3 model; this quadgym exports only fast-backend"):
+    with pytest.raises(ConfigError, match="a stable-baselines3 model, which does not say its env: pass env_id"):
         export.export(sb3, tmp_path)
+    with pytest.raises(ConfigError, match=r"cannot read .* as a stable-baselines3 model"):
+        export.export(sb3, tmp_path, env_id=ENV)
+    with pytest.raises(ConfigError, match="env_kwargs are for SB3 models only"):
+        export.export(checkpoint, tmp_path, env_kwargs={"lookahead_steps": 2})
+    with pytest.raises(ConfigError, match="is a folder"):
+        export.export(tmp_path, tmp_path)
     junk = tmp_path / "junk.pt"
     junk.write_bytes(b"not a checkpoint")
     with pytest.raises(ConfigError, match="cannot read the checkpoint"):
@@ -238,3 +244,67 @@ def test_the_c_policy_builds_for_the_crazyflies_cortex_m4f(trained: dict[str, An
     assert 2 * 4 * 64 <= mcu["stack"] < 1024
     with pytest.raises(ConfigError, match="not on PATH; on Debian: apt install gcc-arm-none-eabi"):
         export.mcu_footprint(trained["written"]["c"], compiler="no-such-arm-gcc")
+
+
+@pytest.fixture(scope="module")
+def sb3_models(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
+    """Short SB3 PPO and SAC runs on the fixture's env, saved as SB3 saves them."""
+    sb3 = pytest.importorskip("stable_baselines3")
+    root = tmp_path_factory.mktemp("sb3")
+    env = gym.make(ENV, **KWARGS)
+    models = {}
+    for name, algo, kwargs in (
+        ("ppo", sb3.PPO, {"n_steps": 256, "batch_size": 64}),
+        ("sac", sb3.SAC, {"learning_starts": 100, "batch_size": 64}),
+    ):
+        model = algo("MlpPolicy", env, seed=0, device="cpu", **kwargs)
+        model.learn(512)
+        model.save(root / f"{name}.zip")
+        models[name] = model
+    env.close()
+    return {"root": root, "models": models}
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac"])
+def test_an_sb3_model_exports_to_onnx_and_c_with_its_own_actions(
+    algo: str, sb3_models: dict[str, Any], trained: dict[str, Any], tmp_path: Path
+) -> None:
+    model = sb3_models["models"][algo]
+    written = export.export(sb3_models["root"] / f"{algo}.zip", tmp_path, env_id=ENV, env_kwargs=KWARGS)
+    observations = trained["observations"]
+    want, _ = model.predict(observations, deterministic=True)
+    session = ort.InferenceSession(str(written["onnx"]), providers=["CPUExecutionProvider"])
+    (got,) = session.run(None, {"observation": observations})
+    assert np.abs(got - want).max() <= TOLERANCE
+    meta = {p.key: p.value for p in onnx.load(str(written["onnx"])).metadata_props}
+    assert meta["quadgym.source"] == f"sb3-{algo}" and meta["quadgym.env_id"] == ENV
+    act = c_policy({"root": tmp_path, "written": written})
+    got_c, codes = run_c(act, observations, want.shape[1])
+    assert set(codes) == {0}
+    assert np.abs(got_c - want).max() <= TOLERANCE
+
+
+def test_an_sb3_model_of_another_env_is_a_clear_error(sb3_models: dict[str, Any], tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match=r"maps 28 observations to 4 actions, but .* has 34 and 4 .*another env"):
+        export.export(sb3_models["root"] / "ppo.zip", tmp_path, env_id=ENV, env_kwargs={**KWARGS, "lookahead_steps": 5})
+    with pytest.raises(ConfigError, match="unknown env id 'quadgym/Nope-v0'"):
+        export.export(sb3_models["root"] / "ppo.zip", tmp_path, env_id="quadgym/Nope-v0")
+    done = subprocess.run(
+        [
+            *(sys.executable, "-m", "quadgym.export", str(sb3_models["root"] / "sac.zip"), "--out", str(tmp_path)),
+            *("--env", ENV, "--env-options", json.dumps(KWARGS), "--format", "onnx"),
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert done.returncode == 0, done.stderr
+    assert (tmp_path / "quadgym_policy.onnx").is_file() and not (tmp_path / "quadgym_policy.c").exists()
+    bad = subprocess.run(
+        [
+            *(sys.executable, "-m", "quadgym.export", str(sb3_models["root"] / "sac.zip"), "--out", str(tmp_path)),
+            *("--env", ENV, "--env-options", "[1]"),
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert bad.returncode == 2 and "--env-options must be a JSON object" in bad.stderr

@@ -11,8 +11,10 @@
   dynamic allocation and no dependency beyond ``<math.h>`` (``tanhf`` and ``isfinite``).
 
 What is read: checkpoints of the fast backend (``quadgym.train.fast``, ``models/<method>.pt`` of
-``quadgym-compare --backend fast``), loaded with ``torch.load(weights_only=True)`` so that nothing in the file
-runs. SB3 and RLlib checkpoints are not read yet (a ``ConfigError`` says so).
+``quadgym-compare --backend fast``) and stable-baselines3 models (``.zip``: PPO, A2C, SAC with the default
+``MlpPolicy``; the env id is then given, as SB3 does not store it). Weights are loaded with
+``torch.load(weights_only=True)`` and SB3's settings read as JSON, so that nothing in the file runs. RLlib
+checkpoints are not read yet (a ``ConfigError`` says so).
 
 The actor as data (:class:`Actor`) sits between the two writers, so the ONNX graph and the C code are written
 from the same arrays: ``observation → (o − mean) / scale → clip(±obs_clip) → dense layers → clip(±1)``.
@@ -81,7 +83,7 @@ class Actor:
     env_id: str
     #: Its options, as Rust resolved them (``EnvSpec.options()``).
     options: dict[str, Any]
-    #: Where the weights came from (``fast``).
+    #: Where the weights came from (``fast``, ``sb3-ppo``, ``sb3-sac``).
     source: str
     #: float32, ``(N,)``.
     obs_mean: NDArray[np.float32]
@@ -150,30 +152,129 @@ def _checked(actor: Actor) -> Actor:
     return actor
 
 
-def load_actor(checkpoint: str | Path, *, env_id: str | None = None) -> Actor:
-    """The deterministic actor of ``checkpoint``; with ``env_id``, a ConfigError unless it was trained on that id.
+def load_actor(checkpoint: str | Path, *, env_id: str | None = None, env_kwargs: dict[str, Any] | None = None) -> Actor:
+    """The deterministic actor of ``checkpoint``.
 
-    A fast-backend checkpoint (``.pt``) is read with ``torch.load(weights_only=True)``; a file that would run code
-    when loaded is refused.
+    - A fast-backend checkpoint (``.pt``) names its env and options; with ``env_id``, a ConfigError unless it was
+      trained on that id.
+    - A stable-baselines3 model (``.zip``: PPO, A2C or SAC with the default ``MlpPolicy`` activations) does not
+      name its env: ``env_id`` is required and ``env_kwargs`` gives its options; a ConfigError when the
+      network's input or output size is not that env's observation or action size.
+
+    Weights are read with ``torch.load(weights_only=True)`` and the SB3 model's settings as JSON, so nothing in
+    the file runs; a file that would run code when loaded is refused.
     """
     path = Path(checkpoint)
     if not path.exists():
         raise ConfigError(f"checkpoint {str(path)!r} does not exist")
-    if path.is_dir() or path.suffix == ".zip":
-        kind = "an RLlib checkpoint folder" if path.is_dir() else "a stable-baselines3 model"
+    if path.is_dir():
         raise ConfigError(
-            f"checkpoint {str(path)!r} is {kind}; this quadgym exports only fast-backend checkpoints (.pt, "
-            "quadgym.train.fast)"
+            f"checkpoint {str(path)!r} is a folder (an RLlib checkpoint?); this quadgym exports fast-backend "
+            "checkpoints (.pt) and stable-baselines3 models (.zip)"
         )
+    if path.suffix == ".zip":
+        if env_id is None:
+            raise ConfigError(
+                f"{str(path)!r} is a stable-baselines3 model, which does not say its env: pass env_id (--env)"
+            )
+        return _checked(_sb3_actor(path, env_id, dict(env_kwargs or {})))
+    if env_kwargs:
+        raise ConfigError("env_kwargs are for SB3 models only: a fast-backend checkpoint holds its env's options")
     actor = _fast_actor(path)
     if env_id is not None and env_id != actor.env_id:
         raise ConfigError(f"checkpoint {str(path)!r} was trained on {actor.env_id!r}, not on {env_id!r}")
     return _checked(actor)
 
 
+def _spec(env_id: str, kwargs: dict[str, Any]) -> Any:
+    from quadgym.envs import ENV_CLASSES, make_spec
+
+    if env_id not in ENV_CLASSES:
+        raise ConfigError(f"unknown env id {env_id!r}; allowed: {', '.join(map(repr, ENV_CLASSES))}")
+    return make_spec(ENV_CLASSES[env_id]._preset, kwargs, warn=False)
+
+
+def _sb3_actor(path: Path, env_id: str, env_kwargs: dict[str, Any]) -> Actor:
+    """The actor of an SB3 model: PPO/A2C (``mlp_extractor.policy_net`` with tanh, ``action_net``, SB3's clip
+    to the action space) or SAC (``actor.latent_pi`` with ReLU, ``actor.mu``, tanh squashing)."""
+    import io
+    import pickle
+    import zipfile
+
+    try:
+        import torch
+    except ImportError as e:
+        raise ConfigError("reading an SB3 model needs torch: pip install 'quadgym[sb3]'") from e
+    try:
+        with zipfile.ZipFile(path) as z:
+            data = json.loads(z.read("data"))
+            weights = torch.load(io.BytesIO(z.read("policy.pth")), weights_only=True)
+    except pickle.UnpicklingError as e:
+        raise ConfigError(
+            f"cannot read {str(path)!r}: its policy.pth holds more than tensors (a pickled object that could run "
+            "code when loaded), so quadgym refuses it"
+        ) from e
+    except (OSError, KeyError, ValueError, zipfile.BadZipFile, RuntimeError, EOFError) as e:
+        raise ConfigError(f"cannot read {str(path)!r} as a stable-baselines3 model: {e}") from e
+    kwargs = data.get("policy_kwargs", {})
+    if not isinstance(kwargs, dict) or ":serialized:" in kwargs or "activation_fn" in kwargs:
+        raise ConfigError(
+            f"{str(path)!r} sets policy_kwargs that SB3 stores as a pickle (such as activation_fn); quadgym reads "
+            "only the default MlpPolicy activations (tanh for PPO/A2C, ReLU for SAC), without unpickling"
+        )
+    if kwargs.get("use_sde") or kwargs.get("squash_output"):
+        raise ConfigError(f"{str(path)!r} uses gSDE (use_sde); quadgym exports only Gaussian MlpPolicy actors")
+
+    def dense(prefix: str, activation: str) -> list[Layer]:
+        indices = sorted({int(k[len(prefix) :].split(".")[0]) for k in weights if k.startswith(prefix)})
+        return [
+            Layer(
+                weights[f"{prefix}{i}.weight"].float().numpy().astype(np.float32),
+                weights[f"{prefix}{i}.bias"].float().numpy().astype(np.float32),
+                activation,
+            )
+            for i in indices
+        ]
+
+    def head(name: str, activation: str) -> Layer:
+        return Layer(
+            weights[f"{name}.weight"].float().numpy().astype(np.float32),
+            weights[f"{name}.bias"].float().numpy().astype(np.float32),
+            activation,
+        )
+
+    if "action_net.weight" in weights:
+        layers, source = [*dense("mlp_extractor.policy_net.", "tanh"), head("action_net", "identity")], "sb3-ppo"
+    elif "actor.mu.weight" in weights:
+        layers, source = [*dense("actor.latent_pi.", "relu"), head("actor.mu", "tanh")], "sb3-sac"
+    else:
+        raise ConfigError(
+            f"{str(path)!r} holds no PPO/A2C (action_net) or SAC (actor.mu) policy; quadgym exports those"
+        )
+    spec = _spec(env_id, env_kwargs)
+    n, a = spec.observation_size, spec.action_size
+    if layers[0].weight.shape[1] != n or layers[-1].weight.shape[0] != a:
+        raise ConfigError(
+            f"{str(path)!r} maps {layers[0].weight.shape[1]} observations to {layers[-1].weight.shape[0]} actions, "
+            f"but {env_id} with these options has {n} and {a} (action_mode={spec.options()['action_mode']!r}): a "
+            "model of another env or action mode"
+        )
+    return Actor(
+        env_id=env_id,
+        options=spec.options(),
+        source=source,
+        obs_mean=np.zeros(n, np.float32),
+        obs_scale=np.ones(n, np.float32),
+        obs_clip=math.inf,
+        layers=tuple(layers),
+        observation_layout=spec.observation_layout(),
+        control_dt_secs=spec.control_dt_secs,
+    )
+
+
 def _fast_actor(path: Path) -> Actor:
     """The actor of a fast-backend checkpoint: skrl's running standard scaler, the policy's mean network."""
-    from quadgym.envs import ENV_CLASSES, make_spec
+    from quadgym.envs import ENV_CLASSES
     from quadgym.train import fast
 
     s = fast._skrl()
@@ -199,7 +300,7 @@ def _fast_actor(path: Path) -> Actor:
                     activation,
                 )
             )
-    spec = make_spec(ENV_CLASSES[state["env_id"]]._preset, dict(state["env_kwargs"]), warn=False)
+    spec = _spec(state["env_id"], dict(state["env_kwargs"]))
     return Actor(
         env_id=state["env_id"],
         options=spec.options(),
@@ -519,15 +620,16 @@ def export(
     formats: Sequence[str] = FORMATS,
     name: str = "quadgym_policy",
     env_id: str | None = None,
+    env_kwargs: dict[str, Any] | None = None,
     opset: int = ONNX_OPSET,
 ) -> dict[str, Path]:
     """Writes ``checkpoint``'s actor into ``out`` in each of ``formats`` (:data:`FORMATS`); returns the paths by
-    kind (``onnx``, ``h``, ``c``). ``env_id`` checks that the policy was trained on that id."""
+    kind (``onnx``, ``h``, ``c``). ``env_id`` and ``env_kwargs`` are those of :func:`load_actor`."""
     bad = [f for f in formats if f not in FORMATS]
     if bad or not formats:
         raise ConfigError(f"unknown export format {bad[0] if bad else None!r}; allowed: {', '.join(FORMATS)}")
     _c_name(name)
-    actor = load_actor(checkpoint, env_id=env_id)
+    actor = load_actor(checkpoint, env_id=env_id, env_kwargs=env_kwargs)
     written: dict[str, Path] = {}
     if "onnx" in formats:
         written["onnx"] = write_onnx(actor, Path(out) / f"{name}.onnx", opset=opset)
@@ -543,11 +645,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         description="Export a trained quadgym policy as ONNX and C99 (observation -> action, normalisation and "
         "clipping included).",
     )
-    p.add_argument("checkpoint", help="a fast-backend checkpoint (.pt, quadgym.train.fast / quadgym-compare)")
+    p.add_argument("checkpoint", help="a fast-backend checkpoint (.pt) or a stable-baselines3 model (.zip)")
     p.add_argument("--out", required=True, help="the folder to write into")
     p.add_argument("--format", nargs="+", default=list(FORMATS), help=f"of {', '.join(FORMATS)} (default: all)")
     p.add_argument("--name", default="quadgym_policy", help="the files' stem and the C prefix")
-    p.add_argument("--env", help="fail unless the policy was trained on this env id")
+    p.add_argument("--env", help="the env id (required for an SB3 model; a .pt checkpoint must match it)")
+    p.add_argument(
+        "--env-options",
+        metavar="JSON",
+        help='the env\'s keyword arguments for an SB3 model, as a JSON object: \'{"action_mode": "thrust_accel"}\'',
+    )
     p.add_argument("--opset", type=int, default=ONNX_OPSET, help=f"the ONNX opset (default {ONNX_OPSET})")
     p.add_argument(
         "--mcu-size",
@@ -556,10 +663,24 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     args = p.parse_args(argv)
     try:
+        env_kwargs = None
+        if args.env_options is not None:
+            try:
+                env_kwargs = json.loads(args.env_options)
+            except json.JSONDecodeError as e:
+                raise ConfigError(f"--env-options is not JSON: {e}") from e
+            if not isinstance(env_kwargs, dict):
+                raise ConfigError(f"--env-options must be a JSON object, got {args.env_options!r}")
         written = export(
-            args.checkpoint, args.out, formats=args.format, name=args.name, env_id=args.env, opset=args.opset
+            args.checkpoint,
+            args.out,
+            formats=args.format,
+            name=args.name,
+            env_id=args.env,
+            env_kwargs=env_kwargs,
+            opset=args.opset,
         )
-        actor = load_actor(args.checkpoint)
+        actor = load_actor(args.checkpoint, env_id=args.env, env_kwargs=env_kwargs)
     except QuadgymError as e:
         print(f"quadgym-export: error: {e}", file=sys.stderr)
         return 2
