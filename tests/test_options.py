@@ -52,7 +52,7 @@ CHANGED: dict[str, Any] = {
     "torque_factor_scale_range": [0.9, 1.1],
     "max_rotor_speed_scale_range": [0.95, 1.05],
     "motor_time_constant_range_secs": [0.01, 0.03],
-    "vehicle_blend": {"toward": "crazyflie", "fraction_range": [0.0, 0.5]},
+    "vehicle_blend": {"toward": "os4", "fraction_range": [0.0, 0.5]},
     "observe_hover_thrust": True,
     "yaw_aware_tilt": True,
     "render_mode": "rgb_array",

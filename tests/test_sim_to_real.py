@@ -230,3 +230,39 @@ def test_the_crazyflie_preset_is_an_option_of_every_env() -> None:
     assert info["plant_mass_kg"] == pytest.approx(0.027)
     obs, *_ = env.step(np.zeros(4, dtype=np.float32))
     assert np.isfinite(obs).all()
+
+
+def test_the_crazyflie_flies_its_firmwares_x_layout() -> None:
+    # M1 front-right, M2 rear-right, M3 rear-left, M4 front-left: the left pair faster rolls it to the right (−y),
+    # the rear pair faster pitches the nose down and it moves forward (+x).
+    def drift(action: list[float]) -> np.ndarray:
+        env = gym.make(
+            "quadgym/Hover-v0",
+            model="rigid_body",
+            params="crazyflie",
+            action_mode="rotor_speeds",
+            episode_secs=1.0,
+            start_position_spread_m=0.0,
+            start_velocity_spread_mps=0.0,
+            start_attitude_spread_rad=0.0,
+        )
+        env.reset(seed=0)
+        start = env.unwrapped.state[:3].copy()
+        for _ in range(20):
+            env.step(np.array(action, dtype=np.float32))
+        moved = env.unwrapped.state[:3] - start
+        env.close()
+        return moved
+
+    assert quadgym._core.EnvSpec("custom", {"params": "crazyflie"}).options()["params"] == "crazyflie"
+    roll = drift([-0.05, -0.05, 0.05, 0.05])
+    pitch = drift([-0.05, 0.05, 0.05, -0.05])
+    assert roll[1] < -1e-3 and abs(roll[0]) < 0.2 * abs(roll[1]), roll
+    assert pitch[0] > 1e-3 and abs(pitch[1]) < 0.2 * abs(pitch[0]), pitch
+
+
+def test_a_blend_across_rotor_layouts_is_a_config_error_naming_the_key() -> None:
+    with pytest.raises(quadgym.ConfigError, match=r"vehicle_blend\.toward\.rotor_layout.*only vehicles of one rotor"):
+        gym.make("quadgym/Robust-v0", vehicle_blend={"toward": "paper", "fraction_range": [0.0, 1.0]})
+    env = gym.make("quadgym/Robust-v0", vehicle_blend={"toward": {"rotor_layout": "cross"}, "fraction_range": [0, 1]})
+    env.close()

@@ -390,8 +390,8 @@ impl EnvOptions {
     /// The `robust` preset (`quadgym/Robust-v0`), for policies meant to fly real vehicles. Over the defaults:
     ///
     /// - the rigid-body model in `rotor_speeds` mode (each rotor's speed around its vehicle's hover speed);
-    /// - the vehicle drawn per episode from the Crazyflie 2.0 (`params = "crazyflie"`) to the paper's 1.5 kg
-    ///   vehicle (`vehicle_blend`, fraction in [0, 1]), then perturbed without the experts being told: inertia
+    /// - the vehicle drawn per episode from the Crazyflie 2.0 (`params = "crazyflie"`, `×` layout) to the paper's
+    ///   1.5 kg vehicle in the `×` layout (`vehicle_blend`, fraction in [0, 1]), then perturbed without the experts being told: inertia
     ///   ×[0.8, 1.2] per axis, thrust factor ×[0.9, 1.1], torque factor ×[0.8, 1.2], drag ×[0.5, 2], motor time
     ///   constant in [0.01, 0.04] s \[E\];
     /// - action and observation delays each drawn from 0..=3 control steps (0-30 ms at 100 Hz);
@@ -408,7 +408,7 @@ impl EnvOptions {
             action_mode: ActionMode::RotorSpeeds,
             params: Value::from("crazyflie"),
             vehicle_blend: Some(
-                serde_json::json!({"toward": "paper", "fraction_range": [0.0, 1.0]}),
+                serde_json::json!({"toward": {"rotor_layout": "cross"}, "fraction_range": [0.0, 1.0]}),
             ),
             inertia_scale_range: Some([0.8, 1.2]),
             thrust_factor_scale_range: Some([0.9, 1.1]),

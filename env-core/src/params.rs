@@ -8,6 +8,38 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 
+/// Where the rotors sit and which way they spin (looking down on the vehicle, body x forward, y left, z up).
+///
+/// - [`RotorLayout::Plus`] (`+`, the paper's Fig. 1): rotor 1 on +x (front), 2 on +y (left), 3 on −x (rear),
+///   4 on −y (right), each an arm length `l` from the centre; 1 and 3 spin clockwise, 2 and 4 counter-clockwise.
+/// - [`RotorLayout::Cross`] (`×`, the Crazyflie's): the rotors on the diagonals, numbered as the Crazyflie
+///   firmware numbers its motors M1..M4: 1 front-right, 2 rear-right, 3 rear-left, 4 front-left, each at
+///   `l/√2` along both body axes; 1 and 3 spin counter-clockwise, 2 and 4 clockwise. This is the firmware's
+///   force-torque power distribution (bitcraze/crazyflie-firmware, `src/modules/src/power_distribution_quadrotor.c`,
+///   `powerDistributionForceTorque`: roll and pitch through `0.707106781 · ARM_LENGTH`, a positive roll torque
+///   raising M3 and M4, a positive pitch torque M2 and M3, a positive yaw torque M2 and M4).
+///
+/// The thrust and torque maps of each are in [`crate::model::full`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RotorLayout {
+    /// `+`: rotors on the body axes.
+    #[default]
+    Plus,
+    /// `×`: rotors on the diagonals, the Crazyflie's motor order.
+    Cross,
+}
+
+impl RotorLayout {
+    /// The snake_case name, as in options and TOML.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Plus => "plus",
+            Self::Cross => "cross",
+        }
+    }
+}
+
 /// Physical parameters. All SI: kg, m, s, N, rad.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -40,6 +72,9 @@ pub struct QuadrotorParams {
     pub min_rotor_speed_radps: f64,
     /// Highest rotor speed in rad/s (full model). Default 1500, which with b = 1e-5 allows 4 · 22.5 N = 6.1 m g.
     pub max_rotor_speed_radps: f64,
+    /// Where the rotors sit and which way they spin (full and rigid-body models). Default `plus` (the paper's
+    /// Fig. 1); the Crazyflie preset is `cross`.
+    pub rotor_layout: RotorLayout,
 }
 
 impl Default for QuadrotorParams {
@@ -65,6 +100,7 @@ impl QuadrotorParams {
             max_tilt_rad: 0.5,
             min_rotor_speed_radps: 0.0,
             max_rotor_speed_radps: 1500.0,
+            rotor_layout: RotorLayout::Plus,
         }
     }
 
@@ -78,6 +114,7 @@ impl QuadrotorParams {
             drag_torque_factor_n_m_s2: 7.5e-7,
             rotor_inertia_kg_m2: 6.0e-5,
             max_rotor_speed_radps: 700.0,
+            rotor_layout: RotorLayout::Plus,
             ..Self::paper()
         }
     }
@@ -127,6 +164,7 @@ impl QuadrotorParams {
             max_tilt_rad: 0.5,
             min_rotor_speed_radps: 0.0,
             max_rotor_speed_radps,
+            rotor_layout: RotorLayout::Cross,
         }
     }
 
@@ -178,6 +216,8 @@ impl QuadrotorParams {
             max_tilt_rad: lin(self.max_tilt_rad, other.max_tilt_rad),
             min_rotor_speed_radps: lin(self.min_rotor_speed_radps, other.min_rotor_speed_radps),
             max_rotor_speed_radps: geo(self.max_rotor_speed_radps, other.max_rotor_speed_radps),
+            // Only like layouts blend (`EnvConfig::validate` refuses others), so `self`'s is `other`'s.
+            rotor_layout: self.rotor_layout,
         }
     }
 
@@ -222,16 +262,53 @@ impl QuadrotorParams {
     /// The allocation matrix A with `[u3, τ_θ, τ_φ, τ_ψ]ᵀ = A [Ω1², Ω2², Ω3², Ω4²]ᵀ` (see [`crate::model::full`]).
     pub fn allocation_matrix(&self) -> Matrix4<f64> {
         let b = self.thrust_factor_n_s2;
-        let lb = self.arm_length_m * b;
         let d = self.drag_torque_factor_n_m_s2;
-        #[rustfmt::skip]
-        let a = Matrix4::new(
-            b,   b,   b,   b,
-            lb,  0.0, -lb, 0.0,
-            0.0, -lb, 0.0, lb,
-            d,   -d,  d,   -d,
-        );
-        a
+        let [pitch, roll, yaw] = self.rotor_signs();
+        let lever = self.rotor_lever_m() * b;
+        Matrix4::from_fn(|row, col| match row {
+            0 => b,
+            1 => lever * pitch[col],
+            2 => lever * roll[col],
+            _ => d * yaw[col],
+        })
+    }
+
+    /// The rotor hubs in the body frame (x forward, y left, z up), m, in the layout's rotor order.
+    pub fn rotor_positions_in_body_m(&self) -> [[f64; 3]; 4] {
+        let l = self.arm_length_m;
+        match self.rotor_layout {
+            RotorLayout::Plus => [[l, 0.0, 0.0], [0.0, l, 0.0], [-l, 0.0, 0.0], [0.0, -l, 0.0]],
+            RotorLayout::Cross => {
+                let a = l * std::f64::consts::FRAC_1_SQRT_2;
+                [[a, -a, 0.0], [-a, -a, 0.0], [-a, a, 0.0], [a, a, 0.0]]
+            }
+        }
+    }
+
+    /// The lever of each rotor's thrust about the pitch and roll axes, m: `l` for `+`, `l/√2` for `×`.
+    pub fn rotor_lever_m(&self) -> f64 {
+        match self.rotor_layout {
+            RotorLayout::Plus => self.arm_length_m,
+            RotorLayout::Cross => self.arm_length_m * std::f64::consts::FRAC_1_SQRT_2,
+        }
+    }
+
+    /// Per rotor, the sign of its thrust's share of τ_θ (nose up), of τ_φ (thrust tilted to +y) and of its
+    /// reaction torque's share of τ_ψ (+1 for a rotor spinning clockwise seen from above). With
+    /// [`Self::rotor_lever_m`] these are the rows of [`Self::allocation_matrix`].
+    pub fn rotor_signs(&self) -> [[f64; 4]; 3] {
+        match self.rotor_layout {
+            RotorLayout::Plus => [
+                [1.0, 0.0, -1.0, 0.0],
+                [0.0, -1.0, 0.0, 1.0],
+                [1.0, -1.0, 1.0, -1.0],
+            ],
+            RotorLayout::Cross => [
+                [1.0, -1.0, -1.0, 1.0],
+                [1.0, 1.0, -1.0, -1.0],
+                [-1.0, 1.0, -1.0, 1.0],
+            ],
+        }
     }
 
     /// Checks every field; the error names the first bad one.

@@ -80,7 +80,7 @@ fn a_fraction_range_of_one_point_is_that_vehicle() {
         "custom",
         &given(&json!({
             "model": "rigid_body", "action_mode": "rotor_speeds", "params": "crazyflie",
-            "vehicle_blend": {"toward": "paper", "fraction_range": [1.0, 1.0]},
+            "vehicle_blend": {"toward": {"rotor_layout": "cross"}, "fraction_range": [1.0, 1.0]},
         })),
     )
     .unwrap();
@@ -139,7 +139,22 @@ fn bad_vehicle_blends_are_errors_naming_the_key() {
             other => panic!("{blend}: expected InvalidOption {key}, got {other:?}"),
         }
     }
-    let blend = json!({"toward": "paper", "fraction_range": [0.0, 1.0]});
+    let mut g = given(&base);
+    g.insert(
+        "vehicle_blend".into(),
+        json!({"toward": "paper", "fraction_range": [0.0, 1.0]}),
+    );
+    match options::resolve("custom", &g) {
+        Err(Error::InvalidOption { key, message }) => {
+            assert_eq!(key, "vehicle_blend.toward.rotor_layout", "{message}");
+            assert!(
+                message.contains("only vehicles of one rotor layout blend"),
+                "{message}"
+            );
+        }
+        other => panic!("a + vehicle blended with a × one: expected InvalidOption, got {other:?}"),
+    }
+    let blend = json!({"toward": {"rotor_layout": "cross"}, "fraction_range": [0.0, 1.0]});
     for (extra, key) in [
         (json!({"model": "reduced"}), "vehicle_blend"),
         (json!({"mass_range_kg": [0.1, 0.2]}), "mass_range_kg"),

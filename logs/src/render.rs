@@ -159,15 +159,15 @@ pub struct VehicleView {
     pub position_in_world_m: [f64; 3],
     /// The rotation world ← body (columns: the body axes in the world frame).
     pub world_from_body: [[f64; 3]; 3],
-    /// The rotor hubs, m (body frame); the first is drawn as the front.
+    /// The rotor hubs, m (body frame); those ahead of the centre (body x > 0) are drawn as the front.
     pub rotors_in_body_m: [[f64; 3]; 4],
     /// Rotor disc radius, m.
     pub rotor_radius_m: f64,
 }
 
 impl VehicleView {
-    /// The vehicle of `params` in `state` (the paper's attitude (θ, φ, ψ), as the rigid-body model reads it), with
-    /// the `+` layout: rotors on body +x (front), +y, −x and −y, discs of 0.45 arm lengths.
+    /// The vehicle of `params` in `state` (the paper's attitude (θ, φ, ψ), as the rigid-body model reads it), its
+    /// rotors where its layout puts them (`QuadrotorParams::rotor_positions_in_body_m`), discs of 0.45 arm lengths.
     pub fn of(state: &State, params: &QuadrotorParams) -> Self {
         Self::at(
             state.position_in_world_m,
@@ -182,12 +182,11 @@ impl VehicleView {
         world_from_body: [[f64; 3]; 3],
         params: &QuadrotorParams,
     ) -> Self {
-        let l = params.arm_length_m;
         Self {
             position_in_world_m,
             world_from_body,
-            rotors_in_body_m: [[l, 0.0, 0.0], [0.0, l, 0.0], [-l, 0.0, 0.0], [0.0, -l, 0.0]],
-            rotor_radius_m: 0.45 * l,
+            rotors_in_body_m: params.rotor_positions_in_body_m(),
+            rotor_radius_m: 0.45 * params.arm_length_m,
         }
     }
 
@@ -444,11 +443,12 @@ impl Canvas<'_> {
         let centre = v.position_in_world_m;
         let r = &v.world_from_body;
         let axis = |j: usize| [r[0][j], r[1][j], r[2][j]];
-        for (k, hub) in v.rotors_in_body_m.iter().enumerate() {
-            let hub = v.to_world(*hub);
+        for hub_in_body in &v.rotors_in_body_m {
+            let hub = v.to_world(*hub_in_body);
             self.segment(centre, hub, ARM, 2.0);
             let disc = [axis(0), axis(1)].map(|a| a.map(|x| x * v.rotor_radius_m));
-            self.circle(hub, disc, if k == 0 { FRONT } else { ROTOR }, 1.2);
+            let front = hub_in_body[0] > 1e-9 * v.rotor_radius_m;
+            self.circle(hub, disc, if front { FRONT } else { ROTOR }, 1.2);
         }
         let length_m = v
             .rotors_in_body_m

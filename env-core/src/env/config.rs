@@ -535,6 +535,20 @@ impl EnvConfig {
                 },
                 other => other,
             })?;
+            let (from, to) = (self.scenario.params.rotor_layout, blend.toward.rotor_layout);
+            if from != to {
+                return Err(Error::InvalidConfig {
+                    field: "randomisation.vehicle_blend.toward.rotor_layout".into(),
+                    reason: format!(
+                        "is {:?} but params' is {:?}: only vehicles of one rotor layout blend (give toward \
+                         rotor_layout = {:?}, as in dict(toward=dict(rotor_layout={:?}), ...))",
+                        to.name(),
+                        from.name(),
+                        from.name(),
+                        from.name()
+                    ),
+                });
+            }
             if self.scenario.model == ModelConfig::Reduced {
                 return Err(Error::InvalidConfig {
                     field: "randomisation.vehicle_blend".into(),

@@ -4,9 +4,12 @@
 //! `J η̈ = τ − C(η, η̇) η̇` with η = (θ, φ, ψ), a constant diagonal J and the gyroscopic term written as
 //! [`FullModel::coriolis_torque`] (the common Bouabdallah form, body rates ≈ Euler rates).
 //!
-//! **Rotor layout** (plus configuration, looking down): rotor 1 at +x (front), 2 at +y (left), 3 at −x (rear),
-//! 4 at −y (right); 1 and 3 spin clockwise, 2 and 4 counter-clockwise (paper Fig. 1). In the paper's angle
-//! convention, positive pitch θ tilts the thrust towards −x and positive roll φ towards +y, so
+//! **Rotor layouts** ([`RotorLayout`], a parameter of the vehicle). In the paper's angle convention positive
+//! pitch θ tilts the thrust towards −x and positive roll φ towards +y; a clockwise rotor (seen from above)
+//! pushes the body counter-clockwise, +ψ.
+//!
+//! `+` (the paper's Fig. 1): rotor 1 at +x (front), 2 at +y (left), 3 at −x (rear), 4 at −y (right); 1 and 3
+//! spin clockwise, 2 and 4 counter-clockwise:
 //!
 //! ```text
 //! u3  = b (Ω1² + Ω2² + Ω3² + Ω4²)
@@ -15,13 +18,26 @@
 //! τ_ψ = d (Ω1² − Ω2² + Ω3² − Ω4²)
 //! ```
 //!
+//! `×` (the Crazyflie's, its firmware's motor order M1..M4): 1 front-right, 2 rear-right, 3 rear-left,
+//! 4 front-left, each `a = l/√2` along both body axes; 1 and 3 spin counter-clockwise, 2 and 4 clockwise:
+//!
+//! ```text
+//! u3  = b (Ω1² + Ω2² + Ω3² + Ω4²)
+//! τ_θ = a b (Ω1² + Ω4² − Ω2² − Ω3²)     (front pair up)
+//! τ_φ = a b (Ω1² + Ω2² − Ω3² − Ω4²)     (right pair up)
+//! τ_ψ = d (Ω2² + Ω4² − Ω1² − Ω3²)
+//! ```
+//!
+//! The firmware's body frame is the same (x forward, y left, z up) with its roll and pitch torques about +x and
+//! +y, so `torqueX = −τ_φ`, `torqueY = −τ_θ` and `torqueZ = τ_ψ`.
+//!
 //! The inertia in η order is `J_η = diag(Iyy, Ixx, Izz)`: θ (pitch) turns about body y, φ (roll) about body x.
 //! The motors optionally follow their commands with a first-order lag; rotor speeds are clamped to their limits.
 
 use crate::integrator::{Integrator, OdeState};
 use crate::math::sin_cos;
 use crate::model::{Dynamics, integrate};
-use crate::params::QuadrotorParams;
+use crate::params::{QuadrotorParams, RotorLayout};
 use crate::state::{PlantInput, State};
 
 /// The full rigid-body model.
@@ -61,7 +77,8 @@ impl FullModel {
     ///
     /// From Euler's equations with body rates p = −φ̇, q = −θ̇, r = ψ̇ (the paper's sign convention):
     /// `C η̇ = (−(Izz − Ixx) φ̇ ψ̇ − φ̇ h_r,  −(Iyy − Izz) θ̇ ψ̇ + θ̇ h_r,  −(Ixx − Iyy) φ̇ θ̇)`,
-    /// with the rotor angular momentum `h_r = Jr (−Ω1 + Ω2 − Ω3 + Ω4)` along body z.
+    /// with the rotor angular momentum `h_r` along body z: `Jr (−Ω1 + Ω2 − Ω3 + Ω4)` for `+`, `Jr (Ω1 − Ω2 + Ω3 − Ω4)`
+    /// for `×` (the counter-clockwise rotors' momentum less the clockwise ones').
     pub fn coriolis_torque(
         &self,
         attitude_rate_radps: [f64; 3],
@@ -69,8 +86,7 @@ impl FullModel {
     ) -> [f64; 3] {
         let [ix, iy, iz] = self.params.inertia_kg_m2;
         let [dth, dph, dps] = attitude_rate_radps;
-        let [w1, w2, w3, w4] = *rotor_speeds_radps;
-        let h_r = self.params.rotor_inertia_kg_m2 * (-w1 + w2 - w3 + w4);
+        let h_r = self.rotor_momentum_z(rotor_speeds_radps);
         [
             -(iz - ix) * dph * dps - dph * h_r,
             -(iy - iz) * dth * dps + dth * h_r,
@@ -78,17 +94,43 @@ impl FullModel {
         ]
     }
 
+    /// The rotors' angular momentum along body z, kg·m²/s: `Jr` times the counter-clockwise rotors' speeds less
+    /// the clockwise ones' (`−Ω1 + Ω2 − Ω3 + Ω4` for `+`, `Ω1 − Ω2 + Ω3 − Ω4` for `×`).
+    pub fn rotor_momentum_z(&self, rotor_speeds_radps: &[f64; 4]) -> f64 {
+        let [w1, w2, w3, w4] = *rotor_speeds_radps;
+        self.params.rotor_inertia_kg_m2
+            * match self.params.rotor_layout {
+                RotorLayout::Plus => -w1 + w2 - w3 + w4,
+                RotorLayout::Cross => w1 - w2 + w3 - w4,
+            }
+    }
+
     /// Thrust and η-torques `(u3, τ_θ, τ_φ, τ_ψ)` produced by rotor speeds.
     pub fn thrust_and_torques(&self, rotor_speeds_radps: &[f64; 4]) -> [f64; 4] {
         let p = &self.params;
         let sq = rotor_speeds_radps.map(|w| w * w);
-        let lb = p.arm_length_m * p.thrust_factor_n_s2;
-        [
-            p.thrust_factor_n_s2 * (sq[0] + sq[1] + sq[2] + sq[3]),
-            lb * (sq[0] - sq[2]),
-            lb * (sq[3] - sq[1]),
-            p.drag_torque_factor_n_m_s2 * (sq[0] - sq[1] + sq[2] - sq[3]),
-        ]
+        let thrust = p.thrust_factor_n_s2 * (sq[0] + sq[1] + sq[2] + sq[3]);
+        let d = p.drag_torque_factor_n_m_s2;
+        match p.rotor_layout {
+            RotorLayout::Plus => {
+                let lb = p.arm_length_m * p.thrust_factor_n_s2;
+                [
+                    thrust,
+                    lb * (sq[0] - sq[2]),
+                    lb * (sq[3] - sq[1]),
+                    d * (sq[0] - sq[1] + sq[2] - sq[3]),
+                ]
+            }
+            RotorLayout::Cross => {
+                let ab = p.rotor_lever_m() * p.thrust_factor_n_s2;
+                [
+                    thrust,
+                    ab * ((sq[0] + sq[3]) - (sq[1] + sq[2])),
+                    ab * ((sq[0] + sq[1]) - (sq[2] + sq[3])),
+                    d * ((sq[1] + sq[3]) - (sq[0] + sq[2])),
+                ]
+            }
+        }
     }
 
     /// The mixer: squared rotor speeds Ω_i² (rad²/s², possibly negative) that produce `(u3, τ_θ, τ_φ, τ_ψ)`
@@ -97,15 +139,29 @@ impl FullModel {
         let p = &self.params;
         let [u3, t_th, t_ph, t_ps] = thrust_and_torques;
         let c = u3 / (4.0 * p.thrust_factor_n_s2);
-        let pitch = t_th / (2.0 * p.arm_length_m * p.thrust_factor_n_s2);
-        let roll = t_ph / (2.0 * p.arm_length_m * p.thrust_factor_n_s2);
         let yaw = t_ps / (4.0 * p.drag_torque_factor_n_m_s2);
-        [
-            c + pitch + yaw,
-            c - roll - yaw,
-            c - pitch + yaw,
-            c + roll - yaw,
-        ]
+        match p.rotor_layout {
+            RotorLayout::Plus => {
+                let pitch = t_th / (2.0 * p.arm_length_m * p.thrust_factor_n_s2);
+                let roll = t_ph / (2.0 * p.arm_length_m * p.thrust_factor_n_s2);
+                [
+                    c + pitch + yaw,
+                    c - roll - yaw,
+                    c - pitch + yaw,
+                    c + roll - yaw,
+                ]
+            }
+            RotorLayout::Cross => {
+                let pitch = t_th / (4.0 * p.rotor_lever_m() * p.thrust_factor_n_s2);
+                let roll = t_ph / (4.0 * p.rotor_lever_m() * p.thrust_factor_n_s2);
+                [
+                    c + pitch + roll - yaw,
+                    c - pitch + roll + yaw,
+                    c - pitch - roll - yaw,
+                    c + pitch - roll + yaw,
+                ]
+            }
+        }
     }
 
     /// Rotor speeds from squared speeds: negative squares floor at 0, then the speed limits apply.
@@ -267,6 +323,67 @@ mod tests {
         for i in 0..4 {
             assert!((inv[i] - sq[i]).abs() < 1e-6 * sq[i].abs());
         }
+    }
+
+    #[test]
+    fn the_cross_mixer_round_trips_and_matches_the_allocation_matrix() {
+        let m = FullModel::new(QuadrotorParams::crazyflie(), 0.0);
+        let hover = m.params.hover_thrust_n();
+        let wrench = [hover, 2.0e-5, -1.5e-5, 3.0e-7];
+        let sq = m.mix(wrench);
+        assert!(sq.iter().all(|&w2| w2 > 0.0), "{sq:?}");
+        let back = m.thrust_and_torques(&sq.map(f64::sqrt));
+        for i in 0..4 {
+            assert!(
+                (back[i] - wrench[i]).abs() < 1e-12 * (1.0 + wrench[i].abs()),
+                "{i}: {back:?}"
+            );
+        }
+        let via_matrix = m.params.allocation_matrix() * Vector4::from(sq);
+        for i in 0..4 {
+            assert!(
+                (via_matrix[i] - wrench[i]).abs() < 1e-12 * (1.0 + wrench[i].abs()),
+                "{i}"
+            );
+        }
+    }
+
+    #[test]
+    fn hover_speeds_are_equal_in_both_layouts() {
+        for params in [QuadrotorParams::paper(), QuadrotorParams::crazyflie()] {
+            let m = FullModel::new(params, 0.0);
+            let sq = m.mix([m.params.hover_thrust_n(), 0.0, 0.0, 0.0]);
+            let expected = m.params.hover_rotor_speed_radps().powi(2);
+            for w2 in sq {
+                assert!((w2 - expected).abs() < 1e-9 * expected, "{sq:?}");
+            }
+        }
+    }
+
+    /// The firmware's `powerDistributionForceTorque` per motor, in signs: for a positive roll torque about +x
+    /// (`torqueX`) M3 and M4 speed up and M1 and M2 slow down; pitch about +y (`torqueY`) M2 and M3; yaw about +z
+    /// (`torqueZ`) M2 and M4. quadgym's τ_φ and τ_θ are the opposite torques, τ_ψ the same.
+    #[test]
+    fn the_cross_mixer_spins_the_motors_as_the_crazyflie_firmware_does() {
+        let m = FullModel::new(QuadrotorParams::crazyflie(), 0.0);
+        let hover = m.params.hover_thrust_n();
+        let change = |wrench: [f64; 4]| {
+            let base = m.mix([hover, 0.0, 0.0, 0.0]);
+            let sq = m.mix(wrench);
+            std::array::from_fn::<f64, 4, _>(|i| (sq[i] - base[i]).signum())
+        };
+        let torque_x = 1.0e-5;
+        assert_eq!(change([hover, 0.0, -torque_x, 0.0]), [-1.0, -1.0, 1.0, 1.0]);
+        assert_eq!(change([hover, -torque_x, 0.0, 0.0]), [-1.0, 1.0, 1.0, -1.0]);
+        assert_eq!(change([hover, 0.0, 0.0, 1.0e-7]), [-1.0, 1.0, -1.0, 1.0]);
+        // The firmware's magnitudes: each motor's force changes by torque / (4 · 0.707106781 · ARM_LENGTH).
+        let sq = m.mix([hover, 0.0, -torque_x, 0.0]);
+        let force = |i: usize| m.params.thrust_factor_n_s2 * sq[i];
+        // The firmware's own literal and ARM_LENGTH, as it writes them.
+        #[allow(clippy::approx_constant)]
+        let firmware = 0.25 / (0.707_106_781 * 0.046) * torque_x;
+        assert!((force(2) - hover / 4.0 - firmware).abs() < 1e-9 * hover);
+        assert!((force(0) - hover / 4.0 + firmware).abs() < 1e-9 * hover);
     }
 
     #[test]

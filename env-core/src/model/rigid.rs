@@ -194,8 +194,7 @@ impl RigidBodyModel {
         });
         let w = s.body_rate_radps;
         let j = p.inertia_kg_m2;
-        let [w1, w2, w3, w4] = omega;
-        let h_r = p.rotor_inertia_kg_m2 * (-w1 + w2 - w3 + w4);
+        let h_r = m.rotor_momentum_z(&omega);
         // Angular momentum in body axes, body and rotors: J ω + (0, 0, h_r).
         let h = [j[0] * w[0], j[1] * w[1], j[2] * w[2] + h_r];
         let gyro = [

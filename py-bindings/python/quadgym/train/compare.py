@@ -37,8 +37,9 @@ the experts, in the same env and action mode (the experts through ``expert_actio
 vehicle as designed, from the delayed, noisy observation), on three sets of seeds ``10_000 + i``:
 
 - ``heldout``: ``Robust-v0`` as trained, on seeds never used in training;
-- ``crazyflie`` and ``paper-vehicle``: the fixed Crazyflie 2.0 and paper presets (no vehicle draw and no
-  perturbation; motor time constant 0.02 s), with the same delays, sensor model and wind.
+- ``crazyflie`` and ``paper-vehicle``: the fixed Crazyflie 2.0 and the paper's vehicle in Robust-v0's ``×``
+  rotor layout (no vehicle draw and no perturbation; motor time constant 0.02 s), with the same delays, sensor
+  model and wind.
 
     quadgym-compare --env robust --algos ppo --steps 300000 --out runs/compare-robust
 """
@@ -94,7 +95,8 @@ ROBUST_FIXED: dict[str, Any] = {
 ROBUST_SETS: dict[str, dict[str, Any]] = {
     "heldout": {},
     "crazyflie": {"params": "crazyflie", **ROBUST_FIXED},
-    "paper-vehicle": {"params": "paper", **ROBUST_FIXED},
+    # The paper's vehicle in the layout Robust-v0 trains on: in rotor_speeds mode the layout says which rotor is which.
+    "paper-vehicle": {"params": {"rotor_layout": "cross"}, **ROBUST_FIXED},
 }
 #: A successful episode ran to its end without a termination and stayed within this distance of the reference.
 SUCCESS_MAX_ERROR_M = 0.5
