@@ -266,3 +266,42 @@ def test_a_blend_across_rotor_layouts_is_a_config_error_naming_the_key() -> None
         gym.make("quadgym/Robust-v0", vehicle_blend={"toward": "paper", "fraction_range": [0.0, 1.0]})
     env = gym.make("quadgym/Robust-v0", vehicle_blend={"toward": {"rotor_layout": "cross"}, "fraction_range": [0, 1]})
     env.close()
+
+
+def _crazyflie(**kwargs: object) -> gym.Env:
+    return gym.make(
+        "quadgym/Hover-v0",
+        model="rigid_body",
+        params="crazyflie",
+        action_mode="motor_forces",
+        start_position_spread_m=0.0,
+        start_velocity_spread_mps=0.0,
+        start_attitude_spread_rad=0.0,
+        **kwargs,
+    )
+
+
+def test_motor_forces_are_the_firmwares_normalised_thrusts() -> None:
+    # f_i = (1 + a_i) / 2 of the rotor's full thrust: at the hover fraction on every motor the vehicle holds still.
+    env = _crazyflie(observe_hover_thrust=True, episode_secs=4.0)
+    obs, _ = env.reset(seed=0)
+    hover_fraction = float(obs[-1])
+    assert 0.4 < hover_fraction < 0.5  # the Crazyflie's thrust-to-weight ratio is 2.24
+    start = env.unwrapped.state[:3].copy()
+    for _ in range(100):
+        obs, _, terminated, _, _ = env.step(np.full(4, 2 * hover_fraction - 1, dtype=np.float32))
+        assert not terminated
+    assert np.abs(env.unwrapped.state[:3] - start).max() < 1e-6
+    # More on every motor climbs; the expert's motor_forces actions fly the hover.
+    env.step(np.full(4, 2 * hover_fraction - 0.9, dtype=np.float32))
+    assert env.unwrapped.state[8] > 0
+    env.reset(seed=1)
+    for _ in range(300):
+        obs, _, terminated, _, _ = env.step(env.unwrapped.expert_action("pid"))
+        assert not terminated
+    assert np.abs(obs[:3]).max() < 0.05  # the position error
+
+
+def test_motor_forces_need_a_model_with_rotors() -> None:
+    with pytest.raises(quadgym.ConfigError, match="invalid action_mode='motor_forces' with model='reduced'"):
+        gym.make("quadgym/Hover-v0", action_mode="motor_forces")

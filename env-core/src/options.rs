@@ -243,7 +243,7 @@ declare_options! {
         unit si("s", "_secs"); config "task.lookahead_dt_secs" => |c, v| c.task.lookahead_dt_secs = v;
         @was "lookahead_dt";
     action_mode: ActionMode = ActionMode::ThrustAccel;
-        doc "\"thrust_accel\", \"rotor_speeds\" (full and rigid-body models), \"residual\" or \"gains\"";
+        doc "\"thrust_accel\", \"rotor_speeds\" or \"motor_forces\" (full and rigid-body models), \"residual\" or \"gains\"";
         unit CHOICE; config "action_mode" => |c, v| c.action_mode = v;
     reward_weights: Option<RewardWeights> = None;
         doc "dict of tracking, effort, smoothness, alive, crash weights; None = (1, 0.05, 0.05, 0.5, 50)";
@@ -477,13 +477,15 @@ impl EnvOptions {
                 ModelConfig::Reduced
             }
         };
-        if self.action_mode == ActionMode::RotorSpeeds && self.model == ModelName::Reduced {
+        if self.action_mode.commands_rotors() && self.model == ModelName::Reduced {
+            let mode = self.action_mode.name();
             return Err(Error::InvalidOption {
                 key: "action_mode".into(),
-                message: "invalid action_mode='rotor_speeds' with model='reduced' (the paper's model has no rotors); \
-                          allowed with model='reduced': 'thrust_accel', 'residual', 'gains'; or set model='full' or \
-                          model='rigid_body' to keep 'rotor_speeds'"
-                    .into(),
+                message: format!(
+                    "invalid action_mode='{mode}' with model='reduced' (the paper's model has no rotors); \
+                     allowed with model='reduced': 'thrust_accel', 'residual', 'gains'; or set model='full' or \
+                     model='rigid_body' to keep '{mode}'"
+                ),
             });
         }
         let params = resolve_params(&self.params)?;
@@ -755,6 +757,7 @@ pub fn action_mode_docs() -> Vec<(String, usize, String)> {
     [
         ActionMode::ThrustAccel,
         ActionMode::RotorSpeeds,
+        ActionMode::MotorForces,
         ActionMode::Residual,
         ActionMode::Gains,
     ]

@@ -22,6 +22,9 @@ pub enum ActionMode {
     /// Normalised rotor speeds (models with rotors only).
     #[serde(alias = "rotor-speeds")]
     RotorSpeeds,
+    /// Each motor's thrust as a fraction of its maximum, the Crazyflie firmware's `controlModeForce`
+    /// (`normalizedForces[i]` in 0..1; models with rotors only).
+    MotorForces,
     /// A correction on top of AF-PD-SMC.
     Residual,
     /// The PD-SMC gains, per channel.
@@ -49,6 +52,10 @@ impl ActionMode {
                  vehicle as designed",
                 s.rotor_speed_range
             ),
+            Self::MotorForces => "models with rotors only: rotor i's thrust b Ω_i² = f_i b Ω_max² with \
+                 f_i = (1 + a_i) / 2 in [0, 1] (the Crazyflie firmware's controlModeForce normalizedForces), \
+                 Ω_max of the vehicle as designed"
+                .to_string(),
             Self::Residual => format!(
                 "AF-PD-SMC's command + ({} m g · a0, {} rad/s² · a1..a3)",
                 s.residual_thrust_fraction, s.residual_angular_accel_radps2
@@ -57,6 +64,22 @@ impl ActionMode {
                 "PD-SMC gains k_p = M (1 + {r} a_c), k_d = M (1 + {r} a_(6+c)) for x, y, z, θ, φ, ψ (M the nominal gain)",
                 r = s.gain_range
             ),
+        }
+    }
+
+    /// Whether an action sets each rotor (`rotor_speeds`, `motor_forces`): models with rotors only.
+    pub fn commands_rotors(self) -> bool {
+        matches!(self, Self::RotorSpeeds | Self::MotorForces)
+    }
+
+    /// The snake_case name, as the `action_mode` option spells it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::ThrustAccel => "thrust_accel",
+            Self::RotorSpeeds => "rotor_speeds",
+            Self::MotorForces => "motor_forces",
+            Self::Residual => "residual",
+            Self::Gains => "gains",
         }
     }
 
@@ -451,16 +474,14 @@ impl EnvConfig {
     pub fn validate(&self) -> Result<()> {
         self.scenario.validate()?;
         self.render.validate()?;
-        if self.action_mode == ActionMode::RotorSpeeds
-            && self.scenario.model == ModelConfig::Reduced
-        {
+        if self.action_mode.commands_rotors() && self.scenario.model == ModelConfig::Reduced {
             return Err(Error::InvalidMode {
                 field: "action_mode".into(),
-                value: "rotor_speeds".into(),
-                allowed:
-                    "thrust_accel, residual, gains (rotor_speeds needs model type \"full\" or \
-                          \"rigid_body\")"
-                        .into(),
+                value: self.action_mode.name().into(),
+                allowed: format!(
+                    "thrust_accel, residual, gains ({} needs model type \"full\" or \"rigid_body\")",
+                    self.action_mode.name()
+                ),
             });
         }
         let s = &self.action_scaling;

@@ -47,6 +47,14 @@ impl<const L: usize> Block<L> {
                         .map(|v| nominal_hover * (1.0 + s.rotor_speed_range * v)),
                 }
             }
+            ActionMode::MotorForces => {
+                // Thrust fractions of the vehicle as designed, as the firmware's normalizedForces are.
+                let top = lane.design.max_rotor_speed_radps;
+                Command::RotorSpeeds {
+                    rotor_speeds_radps: [a[0], a[1], a[2], a[3]]
+                        .map(|v| top * (0.5 * (1.0 + v)).max(0.0).sqrt()),
+                }
+            }
             ActionMode::Residual => {
                 let base = lane
                     .base
@@ -140,6 +148,15 @@ impl<const L: usize> Block<L> {
                 omega
                     .iter()
                     .map(|w| clip((w / nominal_hover - 1.0) / s.rotor_speed_range))
+                    .collect()
+            }
+            ActionMode::MotorForces => {
+                let full = FullModel::new(lane.params.clone(), 0.0);
+                let omega = full.rotor_command_from_virtual(&state, &u);
+                let top = lane.design.max_rotor_speed_radps;
+                omega
+                    .iter()
+                    .map(|w| clip(2.0 * (w / top).powi(2) - 1.0))
                     .collect()
             }
             ActionMode::Residual => {

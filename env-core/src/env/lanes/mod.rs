@@ -115,7 +115,9 @@ impl Shared {
         let role = match self.config.action_mode {
             ActionMode::Residual => ExpertRole::ResidualBase,
             ActionMode::Gains => ExpertRole::GainsLaw,
-            ActionMode::ThrustAccel | ActionMode::RotorSpeeds => return Ok(None),
+            ActionMode::ThrustAccel | ActionMode::RotorSpeeds | ActionMode::MotorForces => {
+                return Ok(None);
+            }
         };
         self.source
             .build(role, params, &self.config.expert)
