@@ -305,3 +305,17 @@ def test_motor_forces_are_the_firmwares_normalised_thrusts() -> None:
 def test_motor_forces_need_a_model_with_rotors() -> None:
     with pytest.raises(quadgym.ConfigError, match="invalid action_mode='motor_forces' with model='reduced'"):
         gym.make("quadgym/Hover-v0", action_mode="motor_forces")
+
+
+def test_the_mixer_is_a_parameter_of_the_vehicle() -> None:
+    spec = quadgym._core.EnvSpec("custom", {"model": "rigid_body", "params": {"mixer": "yaw_last"}})
+    assert spec.options()["params"]["mixer"] == "yaw_last"
+    env = gym.make("quadgym/Hover-v0", model="rigid_body", params={"mixer": "yaw_last"})
+    env.reset(seed=0)
+    obs, *_ = env.step(np.zeros(4, dtype=np.float32))
+    assert np.isfinite(obs).all()
+    env.close()
+    with pytest.raises(
+        quadgym.ConfigError, match=r"invalid params\.mixer: unknown variant `airmode`, expected `direct` or `yaw_last`"
+    ):
+        gym.make("quadgym/Hover-v0", model="rigid_body", params={"mixer": "airmode"})

@@ -111,3 +111,54 @@ fn with_yaw_aware_tilt_every_expert_flies_the_rigid_body_at_the_papers_yaw() {
         );
     }
 }
+
+/// The paper's start (ψ = 0, the π/3 yaw reference from t = 0) on the rigid body: the `direct` mixer, saturated by
+/// the yaw step, starves roll and pitch and every expert flips; the `yaw_last` mixer delivers thrust and tilt and
+/// cuts only the yaw. With the yaw-aware tilt law every expert then flies it and the yaw settles within 2 s; with
+/// the yaw-free law they stay within 0.5 m (the yaw settles only after 40 s there).
+#[test]
+fn with_the_yaw_last_mixer_the_experts_fly_the_papers_start() {
+    for yaw_aware_tilt in [false, true] {
+        for mut config in common::all_experts() {
+            config.set_nominal(quadgym_baselines::controllers::NominalModel {
+                yaw_aware_tilt,
+                ..Default::default()
+            });
+            let name = config.name();
+            let mut s = scenario_a(RIGID, std::f64::consts::FRAC_PI_3);
+            let direct = metrics::compute(&run_episode(&s, &config, 0).unwrap());
+            s.params.mixer = quadgym_env_core::params::Mixer::YawLast;
+            let last = metrics::compute(&run_episode(&s, &config, 0).unwrap());
+            println!(
+                "yaw_aware_tilt={yaw_aware_tilt} {name}: direct RMSE {:?} max {:.3} m; yaw_last RMSE {:?} max \
+                 {:.3} m, yaw settled after {:?} s",
+                direct.rmse_m,
+                direct.max_error_m,
+                last.rmse_m,
+                last.max_error_m,
+                last.yaw_settling_secs
+            );
+            assert!(
+                direct.max_error_m > 1.0,
+                "{name}: the direct mixer flew the paper's start"
+            );
+            if yaw_aware_tilt {
+                assert!(
+                    last.max_error_m < 0.1,
+                    "{name}: max |e| {}",
+                    last.max_error_m
+                );
+                assert!(
+                    last.yaw_settling_secs.is_some_and(|t| t < 2.0),
+                    "{name}: {last:?}"
+                );
+            } else {
+                assert!(
+                    last.max_error_m < 0.5,
+                    "{name}: max |e| {}",
+                    last.max_error_m
+                );
+            }
+        }
+    }
+}

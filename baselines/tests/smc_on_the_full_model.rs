@@ -160,3 +160,16 @@ fn with_ten_times_the_yaw_authority_smc_flies_the_paper_s_start() {
     );
     assert_rmse_within(&f, &reduced, 0.05, "10 d");
 }
+
+#[test]
+fn with_the_yaw_last_mixer_smc_flies_the_paper_s_start() {
+    let reduced = fly(&paper_a(ModelConfig::Reduced), &smc());
+    let mut s = paper_a(FULL);
+    s.params.mixer = quadgym_env_core::params::Mixer::YawLast;
+    let f = fly(&s, &smc());
+    println!(
+        "SMC, full model, yaw_last mixer: RMSE {:?} m, {} saturated steps",
+        f.rmse_m, f.saturated_steps_first_3_s
+    );
+    assert_rmse_within(&f, &reduced, 0.05, "yaw_last");
+}

@@ -40,6 +40,23 @@ impl RotorLayout {
     }
 }
 
+/// How the flight controller's mixer turns a thrust-and-torque demand into rotor speeds when the rotors cannot
+/// deliver all of it.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Mixer {
+    /// The exact inverse of the allocation, each rotor then clamped to its speed limits: a saturated rotor
+    /// loses thrust, tilt and yaw together (the paper's reading; the Crazyflie firmware's force-torque
+    /// distribution clamps per motor too).
+    #[default]
+    Direct,
+    /// Collective thrust and tilt torques first, the yaw torque scaled back until every rotor is within its
+    /// limits (only yaw is cut), as PX4's multirotor mixer adds yaw last and desaturates with it
+    /// (PX4-Autopilot, `src/lib/mixer/MultirotorMixer/MultirotorMixer.cpp`, `mix_yaw`). When thrust and tilt
+    /// alone exceed the limits, the yaw demand is dropped and the rotors are clamped.
+    YawLast,
+}
+
 /// Physical parameters. All SI: kg, m, s, N, rad.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -75,6 +92,9 @@ pub struct QuadrotorParams {
     /// Where the rotors sit and which way they spin (full and rigid-body models). Default `plus` (the paper's
     /// Fig. 1); the Crazyflie preset is `cross`.
     pub rotor_layout: RotorLayout,
+    /// The mixer at saturation (full and rigid-body models). Default `direct`; `yaw_last` gives thrust and tilt
+    /// priority over yaw.
+    pub mixer: Mixer,
 }
 
 impl Default for QuadrotorParams {
@@ -101,6 +121,7 @@ impl QuadrotorParams {
             min_rotor_speed_radps: 0.0,
             max_rotor_speed_radps: 1500.0,
             rotor_layout: RotorLayout::Plus,
+            mixer: Mixer::Direct,
         }
     }
 
@@ -115,6 +136,7 @@ impl QuadrotorParams {
             rotor_inertia_kg_m2: 6.0e-5,
             max_rotor_speed_radps: 700.0,
             rotor_layout: RotorLayout::Plus,
+            mixer: Mixer::Direct,
             ..Self::paper()
         }
     }
@@ -165,6 +187,7 @@ impl QuadrotorParams {
             min_rotor_speed_radps: 0.0,
             max_rotor_speed_radps,
             rotor_layout: RotorLayout::Cross,
+            mixer: Mixer::Direct,
         }
     }
 
@@ -218,6 +241,7 @@ impl QuadrotorParams {
             max_rotor_speed_radps: geo(self.max_rotor_speed_radps, other.max_rotor_speed_radps),
             // Only like layouts blend (`EnvConfig::validate` refuses others), so `self`'s is `other`'s.
             rotor_layout: self.rotor_layout,
+            mixer: self.mixer,
         }
     }
 

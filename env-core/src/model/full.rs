@@ -37,7 +37,7 @@
 use crate::integrator::{Integrator, OdeState};
 use crate::math::sin_cos;
 use crate::model::{Dynamics, integrate};
-use crate::params::{QuadrotorParams, RotorLayout};
+use crate::params::{Mixer, QuadrotorParams, RotorLayout};
 use crate::state::{PlantInput, State};
 
 /// The full rigid-body model.
@@ -164,6 +164,35 @@ impl FullModel {
         }
     }
 
+    /// The rotor speeds the vehicle's mixer ([`QuadrotorParams::mixer`]) gives for `(u3, τ_θ, τ_φ, τ_ψ)`:
+    /// [`Self::mix`] then the limits (`direct`), or thrust and tilt first and as much of the yaw torque as the
+    /// limits leave room for (`yaw_last`).
+    pub fn rotor_speeds_for(&self, thrust_and_torques: [f64; 4]) -> [f64; 4] {
+        let full = self.mix(thrust_and_torques);
+        if self.params.mixer == Mixer::Direct {
+            return self.clamp_rotor_speeds(full);
+        }
+        let [u3, t_th, t_ph, _] = thrust_and_torques;
+        let tilt = self.mix([u3, t_th, t_ph, 0.0]);
+        let lo = self.params.min_rotor_speed_radps.powi(2);
+        let hi = self.params.max_rotor_speed_radps.powi(2);
+        if tilt.iter().any(|q| !(lo..=hi).contains(q)) {
+            return self.clamp_rotor_speeds(tilt);
+        }
+        // The largest share k in [0, 1] of each rotor's yaw part that keeps every rotor within its limits.
+        let mut k: f64 = 1.0;
+        for (q, w2) in tilt.iter().zip(full) {
+            let yaw = w2 - q;
+            if yaw > 0.0 {
+                k = k.min((hi - q) / yaw);
+            } else if yaw < 0.0 {
+                k = k.min((lo - q) / yaw);
+            }
+        }
+        let k = k.max(0.0);
+        self.clamp_rotor_speeds(std::array::from_fn(|i| tilt[i] + k * (full[i] - tilt[i])))
+    }
+
     /// Rotor speeds from squared speeds: negative squares floor at 0, then the speed limits apply.
     pub fn clamp_rotor_speeds(&self, squared_radps2: [f64; 4]) -> [f64; 4] {
         squared_radps2.map(|w2| {
@@ -183,22 +212,22 @@ impl FullModel {
         let rates = state.attitude_rate_radps;
         let estimate = if self.params.rotor_inertia_kg_m2 > 0.0 {
             let c0 = self.coriolis_torque(rates, &[0.0; 4]);
-            self.clamp_rotor_speeds(self.mix([
+            self.rotor_speeds_for([
                 input.thrust_n,
                 j[0] * u[0] + c0[0],
                 j[1] * u[1] + c0[1],
                 j[2] * u[2] + c0[2],
-            ]))
+            ])
         } else {
             [0.0; 4]
         };
         let c = self.coriolis_torque(rates, &estimate);
-        self.clamp_rotor_speeds(self.mix([
+        self.rotor_speeds_for([
             input.thrust_n,
             j[0] * u[0] + c[0],
             j[1] * u[1] + c[1],
             j[2] * u[2] + c[2],
-        ]))
+        ])
     }
 
     /// The rotor speeds acting during a step: the state's with motor lag, else the clamped command.
@@ -384,6 +413,54 @@ mod tests {
         let firmware = 0.25 / (0.707_106_781 * 0.046) * torque_x;
         assert!((force(2) - hover / 4.0 - firmware).abs() < 1e-9 * hover);
         assert!((force(0) - hover / 4.0 + firmware).abs() < 1e-9 * hover);
+    }
+
+    #[test]
+    fn at_saturation_the_yaw_last_mixer_cuts_only_yaw() {
+        for params in [QuadrotorParams::paper(), QuadrotorParams::crazyflie()] {
+            let mut m = FullModel::new(params, 0.0);
+            m.params.mixer = Mixer::YawLast;
+            let hover = m.params.hover_thrust_n();
+            let d = m.params.drag_torque_factor_n_m_s2;
+            let hi = m.params.max_rotor_speed_radps.powi(2);
+            // Far more yaw than the rotors give, beside a pitch and roll torque they can give.
+            let demand = [
+                1.2 * hover,
+                0.05 * hover * m.params.rotor_lever_m(),
+                -0.03 * hover * m.params.rotor_lever_m(),
+                10.0 * d * hi,
+            ];
+            let got = m.thrust_and_torques(&m.rotor_speeds_for(demand));
+            for i in 0..3 {
+                assert!(
+                    (got[i] - demand[i]).abs() < 1e-9 * (1.0 + demand[i].abs()),
+                    "{i}: {got:?} vs {demand:?}"
+                );
+            }
+            assert!(got[3] > 0.0 && got[3] < demand[3], "yaw {got:?}");
+            // Some rotor sits at a limit: the yaw is as large as the limits allow.
+            let w = m.rotor_speeds_for(demand);
+            assert!(
+                w.iter()
+                    .any(|&s| (s - m.params.max_rotor_speed_radps).abs() < 1e-6 || s.abs() < 1e-6),
+                "{w:?}"
+            );
+            // The direct mixer, on the same demand, misses the tilt torques.
+            m.params.mixer = Mixer::Direct;
+            let direct = m.thrust_and_torques(&m.rotor_speeds_for(demand));
+            assert!(
+                (direct[1] - demand[1]).abs() > 1e-3 * demand[1].abs(),
+                "{direct:?}"
+            );
+            // Within the limits the two mixers agree.
+            let small = [hover, 0.0, 0.0, 0.01 * d * hi];
+            let a = m.rotor_speeds_for(small);
+            m.params.mixer = Mixer::YawLast;
+            let b = m.rotor_speeds_for(small);
+            for i in 0..4 {
+                assert!((a[i] - b[i]).abs() < 1e-9 * a[i], "{a:?} {b:?}");
+            }
+        }
     }
 
     #[test]
