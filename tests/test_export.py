@@ -308,3 +308,13 @@ def test_an_sb3_model_of_another_env_is_a_clear_error(sb3_models: dict[str, Any]
         text=True,
     )
     assert bad.returncode == 2 and "--env-options must be a JSON object" in bad.stderr
+
+
+def test_the_installed_command_answers_version_and_help() -> None:
+    import quadgym
+
+    script = Path(sys.executable).with_name("quadgym-export")
+    done = subprocess.run([script, "--version"], capture_output=True, text=True, check=True)
+    assert done.stdout.strip() == f"quadgym-export (quadgym) {quadgym.__version__}"
+    done = subprocess.run([script, "--help"], capture_output=True, text=True, check=True)
+    assert "--mcu-size" in done.stdout and "--env-options" in done.stdout

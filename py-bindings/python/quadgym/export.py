@@ -645,6 +645,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         description="Export a trained quadgym policy as ONNX and C99 (observation -> action, normalisation and "
         "clipping included).",
     )
+    import quadgym
+
+    p.add_argument("--version", action="version", version=f"quadgym-export (quadgym) {quadgym.__version__}")
     p.add_argument("checkpoint", help="a fast-backend checkpoint (.pt) or a stable-baselines3 model (.zip)")
     p.add_argument("--out", required=True, help="the folder to write into")
     p.add_argument("--format", nargs="+", default=list(FORMATS), help=f"of {', '.join(FORMATS)} (default: all)")
