@@ -232,20 +232,25 @@ def test_the_crazyflie_preset_is_an_option_of_every_env() -> None:
     assert np.isfinite(obs).all()
 
 
+def _crazyflie(action_mode: str, **kwargs: object) -> gym.Env:
+    """The Crazyflie on the rigid body in ``action_mode``, starting at rest on its reference."""
+    return gym.make(
+        "quadgym/Hover-v0",
+        model="rigid_body",
+        params="crazyflie",
+        action_mode=action_mode,
+        start_position_spread_m=0.0,
+        start_velocity_spread_mps=0.0,
+        start_attitude_spread_rad=0.0,
+        **kwargs,
+    )
+
+
 def test_the_crazyflie_flies_its_firmwares_x_layout() -> None:
     # M1 front-right, M2 rear-right, M3 rear-left, M4 front-left: the left pair faster rolls it to the right (−y),
     # the rear pair faster pitches the nose down and it moves forward (+x).
     def drift(action: list[float]) -> np.ndarray:
-        env = gym.make(
-            "quadgym/Hover-v0",
-            model="rigid_body",
-            params="crazyflie",
-            action_mode="rotor_speeds",
-            episode_secs=1.0,
-            start_position_spread_m=0.0,
-            start_velocity_spread_mps=0.0,
-            start_attitude_spread_rad=0.0,
-        )
+        env = _crazyflie("rotor_speeds", episode_secs=1.0)
         env.reset(seed=0)
         start = env.unwrapped.state[:3].copy()
         for _ in range(20):
@@ -268,22 +273,9 @@ def test_a_blend_across_rotor_layouts_is_a_config_error_naming_the_key() -> None
     env.close()
 
 
-def _crazyflie(**kwargs: object) -> gym.Env:
-    return gym.make(
-        "quadgym/Hover-v0",
-        model="rigid_body",
-        params="crazyflie",
-        action_mode="motor_forces",
-        start_position_spread_m=0.0,
-        start_velocity_spread_mps=0.0,
-        start_attitude_spread_rad=0.0,
-        **kwargs,
-    )
-
-
 def test_motor_forces_are_the_firmwares_normalised_thrusts() -> None:
     # f_i = (1 + a_i) / 2 of the rotor's full thrust: at the hover fraction on every motor the vehicle holds still.
-    env = _crazyflie(observe_hover_thrust=True, episode_secs=4.0)
+    env = _crazyflie("motor_forces", observe_hover_thrust=True, episode_secs=4.0)
     obs, _ = env.reset(seed=0)
     hover_fraction = float(obs[-1])
     assert 0.4 < hover_fraction < 0.5  # the Crazyflie's thrust-to-weight ratio is 2.24
