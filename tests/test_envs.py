@@ -303,7 +303,7 @@ def test_the_documented_action_scales_are_the_env_s() -> None:
 
     doc = quadgym.QuadgymEnv.__doc__ or ""
     modes = {name: (n, text) for name, n, text in _core.action_mode_docs()}
-    assert set(modes) == {"thrust_accel", "rotor_speeds", "motor_forces", "residual", "gains"}
+    assert set(modes) == {"thrust_accel", "rotor_speeds", "motor_forces", "body_rates", "residual", "gains"}
     for name, (n, text) in modes.items():
         assert f"- ``{name!r}`` (n = {n}): {text};" in doc
         assert gym.make("quadgym/Hover-v0", action_mode=name, model="full").action_space.shape == (n,)

@@ -311,3 +311,37 @@ def test_the_mixer_is_a_parameter_of_the_vehicle() -> None:
         quadgym.ConfigError, match=r"invalid params\.mixer: unknown variant `airmode`, expected `direct` or `yaw_last`"
     ):
         gym.make("quadgym/Hover-v0", model="rigid_body", params={"mixer": "airmode"})
+
+
+def test_a_body_rate_step_is_tracked_by_the_firmwares_rate_loop() -> None:
+    # 3 rad/s about body x from rest, the loop and the policy at 1 kHz: the 10-90 % rise and the overshoot of
+    # docs/sim-to-real.md, without and with a 20 ms motor lag.
+    for lag_secs, (rise_lo, rise_hi) in ((0.0, (0.030, 0.050)), (0.02, (0.015, 0.035))):
+        env = _crazyflie("body_rates", physics_dt_secs=0.001, control_decimation=1, motor_time_constant_secs=lag_secs)
+        env.reset(seed=0)
+        rates = []
+        for _ in range(300):
+            env.step(np.array([0.0, 0.5, 0.0, 0.0], dtype=np.float32))
+            rates.append(-env.unwrapped.state[10])  # ω_x = −φ̇
+        env.close()
+        w = np.array(rates) / 3.0
+        rise = (np.argmax(w >= 0.9) - np.argmax(w >= 0.1)) * 0.001
+        assert rise_lo <= rise <= rise_hi, rise
+        assert 1.0 < w.max() < 1.1 and abs(w[-1] - 1.0) < 0.05, (w.max(), w[-1])
+
+
+@pytest.mark.parametrize("expert", ["pid", "af-pd-smc"])
+def test_the_experts_drive_body_rates_mode(expert: str) -> None:
+    env = _crazyflie("body_rates", episode_secs=5.0, reference="circle")
+    obs, _ = env.reset(seed=1)
+    errors = []
+    for _ in range(500):
+        obs, _, terminated, _, _ = env.step(env.unwrapped.expert_action(expert))
+        assert not terminated
+        errors.append(float(np.linalg.norm(obs[:3])))
+    assert max(errors[100:]) < 0.05, max(errors[100:])
+
+
+def test_body_rates_need_a_model_with_rotors() -> None:
+    with pytest.raises(quadgym.ConfigError, match="invalid action_mode='body_rates' with model='reduced'"):
+        gym.make("quadgym/Hover-v0", action_mode="body_rates")

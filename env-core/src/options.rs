@@ -243,7 +243,7 @@ declare_options! {
         unit si("s", "_secs"); config "task.lookahead_dt_secs" => |c, v| c.task.lookahead_dt_secs = v;
         @was "lookahead_dt";
     action_mode: ActionMode = ActionMode::ThrustAccel;
-        doc "\"thrust_accel\", \"rotor_speeds\" or \"motor_forces\" (full and rigid-body models), \"residual\" or \"gains\"";
+        doc "\"thrust_accel\"; \"rotor_speeds\", \"motor_forces\" or \"body_rates\" (full and rigid-body models); \"residual\" or \"gains\"";
         unit CHOICE; config "action_mode" => |c, v| c.action_mode = v;
     reward_weights: Option<RewardWeights> = None;
         doc "dict of tracking, effort, smoothness, alive, crash weights; None = (1, 0.05, 0.05, 0.5, 50)";
@@ -758,6 +758,7 @@ pub fn action_mode_docs() -> Vec<(String, usize, String)> {
         ActionMode::ThrustAccel,
         ActionMode::RotorSpeeds,
         ActionMode::MotorForces,
+        ActionMode::BodyRates,
         ActionMode::Residual,
         ActionMode::Gains,
     ]

@@ -12,6 +12,7 @@
 //! wind of a lane is drawn, so every path runs the same IEEE operations in the same order: a physics-only
 //! batch, the scalar simulator and the env give the same bits.
 
+use crate::env::{RateLoopGains, RateLoopState};
 use crate::integrator::Integrator;
 use crate::model::RotorPlant;
 use crate::model::reduced::{LaneDrive, LaneScratch, rk_step_lanes};
@@ -266,14 +267,39 @@ fn reduced_avx512<const L: usize, W: FnMut(usize, f64) -> [f64; 3]>(
     reduced_body(plant, call, wind, out);
 }
 
-/// What drives a rotor plant: the virtual inputs (mapped to rotor speeds by the plant's mixer each sub-step)
-/// or rotor-speed commands.
-#[derive(Clone, Copy, Debug)]
+/// What drives a rotor plant: the virtual inputs (mapped to rotor speeds by the plant's mixer each sub-step),
+/// rotor-speed commands, or body-rate setpoints tracked by a rate loop each sub-step.
+#[derive(Debug)]
 pub(crate) enum RotorDrive<'a> {
     /// u3..u6.
     Virtual(&'a PlantInput),
     /// Commanded rotor speeds, rad/s.
     RotorSpeeds(&'a [f64; 4]),
+    /// Collective thrust and a body-rate setpoint; the loop's state advances every sub-step.
+    BodyRates {
+        /// u3, N.
+        thrust_n: f64,
+        /// ω setpoint in body axes, rad/s.
+        setpoint_radps: [f64; 3],
+        /// The loop.
+        gains: &'a RateLoopGains,
+        /// Its state.
+        state: &'a mut RateLoopState,
+    },
+}
+
+/// The body rates (x, y, z) of a state, whose attitude rates are (θ̇, φ̇, ψ̇) = (−ω_y, −ω_x, ω_z).
+pub(crate) fn body_rates_radps(state: &State) -> [f64; 3] {
+    let r = state.attitude_rate_radps;
+    [-r[1], -r[0], r[2]]
+}
+
+/// The virtual input of a body-frame angular acceleration α: (θ̈, φ̈, ψ̈) = (−α_y, −α_x, α_z).
+pub(crate) fn virtual_of_body_accel(thrust_n: f64, alpha_radps2: [f64; 3]) -> PlantInput {
+    PlantInput {
+        thrust_n,
+        angular_accel_radps2: [-alpha_radps2[1], -alpha_radps2[0], alpha_radps2[2]],
+    }
 }
 
 /// The rotor plant's sub-steps for one env (the full and rigid-body models have no lane form), from physics
@@ -282,7 +308,7 @@ pub(crate) enum RotorDrive<'a> {
 pub(crate) fn rotors<W: FnMut(f64) -> [f64; 3]>(
     model: &RotorPlant,
     state: &mut State,
-    drive: RotorDrive<'_>,
+    mut drive: RotorDrive<'_>,
     first_step: u64,
     mut wind: W,
     substeps: Substeps,
@@ -291,9 +317,25 @@ pub(crate) fn rotors<W: FnMut(f64) -> [f64; 3]>(
     for _ in 0..substeps.count {
         let t = (first_step + out.taken[0]) as f64 * substeps.dt_secs;
         let force = if substeps.calm { [0.0; 3] } else { wind(t) };
-        let rotor_cmd = match drive {
+        let rotor_cmd = match &mut drive {
             RotorDrive::Virtual(u) => model.rotors().rotor_command_from_virtual(state, u),
-            RotorDrive::RotorSpeeds(cmd) => *cmd,
+            RotorDrive::RotorSpeeds(cmd) => **cmd,
+            RotorDrive::BodyRates {
+                thrust_n,
+                setpoint_radps,
+                gains,
+                state: rate_loop,
+            } => {
+                let alpha = rate_loop.update(
+                    gains,
+                    *setpoint_radps,
+                    body_rates_radps(state),
+                    substeps.dt_secs,
+                );
+                model
+                    .rotors()
+                    .rotor_command_from_virtual(state, &virtual_of_body_accel(*thrust_n, alpha))
+            }
         };
         let next = model.step(
             substeps.integrator,

@@ -194,12 +194,19 @@ impl Simulator {
                     model: "reduced",
                 });
             }
+            (_, Command::BodyRates { .. }) => {
+                return Err(Error::UnsupportedCommand {
+                    command: "body_rates (its rate loop keeps state, so only an env with action_mode=\"body_rates\" runs it)",
+                    model: "simulator's",
+                });
+            }
             (Model::Rotors(m), command) => {
                 let drive = match command {
                     Command::Virtual(u) => RotorDrive::Virtual(u),
                     Command::RotorSpeeds { rotor_speeds_radps } => {
                         RotorDrive::RotorSpeeds(rotor_speeds_radps)
                     }
+                    Command::BodyRates { .. } => unreachable!("refused above"),
                 };
                 physics::rotors(
                     m,

@@ -150,6 +150,14 @@ pub enum Command {
         /// Ω1..Ω4 in rad/s.
         rotor_speeds_radps: [f64; 4],
     },
+    /// Collective thrust and body-rate setpoints, tracked by a rate loop that keeps state between steps: only
+    /// the env hosts it (the `body_rates` action mode), so the stateless steps refuse this command.
+    BodyRates {
+        /// u3, N.
+        thrust_n: f64,
+        /// ω setpoint in body axes (x forward, y left, z up), rad/s.
+        body_rate_radps: [f64; 3],
+    },
 }
 
 impl Command {
@@ -158,6 +166,10 @@ impl Command {
         match self {
             Self::Virtual(u) => u.to_array(),
             Self::RotorSpeeds { rotor_speeds_radps } => *rotor_speeds_radps,
+            Self::BodyRates {
+                thrust_n,
+                body_rate_radps: [x, y, z],
+            } => [*thrust_n, *x, *y, *z],
         }
     }
 }

@@ -69,6 +69,7 @@ fn json_value() -> impl Strategy<Value = Value> {
             "reduced",
             "rotor_speeds",
             "motor_forces",
+            "body_rates",
             "cross",
             "plus",
             "residual",

@@ -88,6 +88,18 @@ fn the_robust_batch_in_motor_forces_mode_equals_the_scalar_envs() {
 }
 
 #[test]
+fn the_robust_batch_in_body_rates_mode_equals_the_scalar_envs() {
+    let (_, c) = options::resolve("robust", &given(&json!({"action_mode": "body_rates"}))).unwrap();
+    let n = 9;
+    let (mut v, mut scalars) = common::batch_and_scalars(&c, n, 43);
+    common::step_in_lockstep(&mut v, &mut scalars, 60, |step| {
+        (0..n * 4)
+            .map(|k| 0.3 * ((step * 3 + k) as f64 * 0.53).sin())
+            .collect()
+    });
+}
+
+#[test]
 fn a_fraction_range_of_one_point_is_that_vehicle() {
     let (_, c) = options::resolve(
         "custom",

@@ -243,6 +243,14 @@ impl Model {
                 let rotor_cmd = m.rotors().rotor_command_from_virtual(state, u);
                 Ok(m.step(integrator, state, rotor_cmd, force_in_world_n, dt_secs))
             }
+            (Self::Reduced(_), Command::BodyRates { .. }) => Err(Error::UnsupportedCommand {
+                command: "body_rates",
+                model: "reduced",
+            }),
+            (Self::Rotors(_), Command::BodyRates { .. }) => Err(Error::UnsupportedCommand {
+                command: "body_rates (its rate loop keeps state, so only an env with action_mode=\"body_rates\" runs it)",
+                model: "stateless full or rigid_body",
+            }),
             (Self::Rotors(m), Command::RotorSpeeds { rotor_speeds_radps }) => Ok(m.step(
                 integrator,
                 state,
@@ -255,10 +263,14 @@ impl Model {
 
     /// The virtual input (u3..u6) that the plant actually realises for `command` at `state`: the command itself
     /// for the reduced model; for the full model the thrust and angular accelerations produced by the (clamped)
-    /// rotor speeds.
+    /// rotor speeds. For [`Command::BodyRates`], whose rate loop keeps its state in the env, the command itself
+    /// (thrust and setpoints).
     pub fn applied_input(&self, state: &State, command: &Command) -> [f64; 4] {
         match (self, command) {
-            (Self::Reduced(_), c) => c.to_array(),
+            // The loop's integral of `body_rates` lives in the env: the command itself.
+            (Self::Reduced(_), c) | (Self::Rotors(_), c @ Command::BodyRates { .. }) => {
+                c.to_array()
+            }
             (Self::Rotors(m), Command::Virtual(u)) => {
                 let m = m.rotors();
                 m.virtual_from_rotor_speeds(

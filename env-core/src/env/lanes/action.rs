@@ -7,6 +7,7 @@ use super::{Block, MAX_ACTION, Shared};
 use crate::env::config::ActionMode;
 use crate::error::{Error, Result};
 use crate::model::FullModel;
+use crate::physics::{body_rates_radps, virtual_of_body_accel};
 use crate::reference::RefSample;
 use crate::state::{Command, PlantInput};
 
@@ -47,6 +48,10 @@ impl<const L: usize> Block<L> {
                         .map(|v| nominal_hover * (1.0 + s.rotor_speed_range * v)),
                 }
             }
+            ActionMode::BodyRates => Command::BodyRates {
+                thrust_n: (mg * (1.0 + a[0])).clamp(lo, hi),
+                body_rate_radps: [a[1], a[2], a[3]].map(|v| v * s.max_body_rate_radps),
+            },
             ActionMode::MotorForces => {
                 // Thrust fractions of the vehicle as designed, as the firmware's normalizedForces are.
                 let top = lane.design.max_rotor_speed_radps;
@@ -94,6 +99,23 @@ impl<const L: usize> Block<L> {
                 let rotor_cmd = match &command {
                     Command::Virtual(u) => m.rotor_command_from_virtual(&state, u),
                     Command::RotorSpeeds { rotor_speeds_radps } => *rotor_speeds_radps,
+                    Command::BodyRates {
+                        thrust_n,
+                        body_rate_radps,
+                    } => {
+                        // What the loop's first sub-step will command (a copy: the step advances the loop).
+                        let mut preview = lane.rate_loop;
+                        let alpha = preview.update(
+                            &s.rate_loop,
+                            *body_rate_radps,
+                            body_rates_radps(&state),
+                            shared.config.scenario.physics_dt_secs,
+                        );
+                        m.rotor_command_from_virtual(
+                            &state,
+                            &virtual_of_body_accel(*thrust_n, alpha),
+                        )
+                    }
                 };
                 m.virtual_from_rotor_speeds(&state, &m.effective_rotor_speeds(&state, rotor_cmd))
             }
@@ -149,6 +171,21 @@ impl<const L: usize> Block<L> {
                     .iter()
                     .map(|w| clip((w / nominal_hover - 1.0) / s.rotor_speed_range))
                     .collect()
+            }
+            ActionMode::BodyRates => {
+                // The setpoint whose proportional term alone gives the expert's angular acceleration:
+                // ω_sp = ω + α / k_p per body axis (the loop's integral and derivative then add to it).
+                let alpha = [
+                    -u.angular_accel_radps2[1],
+                    -u.angular_accel_radps2[0],
+                    u.angular_accel_radps2[2],
+                ];
+                let omega = body_rates_radps(&state);
+                let mut a = vec![clip(u.thrust_n / mg - 1.0)];
+                a.extend((0..3).map(|i| {
+                    clip((omega[i] + alpha[i] / s.rate_loop.kp_per_s[i]) / s.max_body_rate_radps)
+                }));
+                a
             }
             ActionMode::MotorForces => {
                 let full = FullModel::new(lane.params.clone(), 0.0);

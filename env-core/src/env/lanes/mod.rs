@@ -115,7 +115,10 @@ impl Shared {
         let role = match self.config.action_mode {
             ActionMode::Residual => ExpertRole::ResidualBase,
             ActionMode::Gains => ExpertRole::GainsLaw,
-            ActionMode::ThrustAccel | ActionMode::RotorSpeeds | ActionMode::MotorForces => {
+            ActionMode::ThrustAccel
+            | ActionMode::RotorSpeeds
+            | ActionMode::MotorForces
+            | ActionMode::BodyRates => {
                 return Ok(None);
             }
         };
@@ -162,6 +165,8 @@ pub struct LaneEnv {
     delay: LaneDelay,
     /// The policy's actions before the previous one, newest first (`action_history − 1` of them).
     history: VecDeque<[f64; MAX_ACTION]>,
+    /// The `body_rates` mode's rate loop (its integral and last error), restarted at every reset.
+    rate_loop: crate::env::RateLoopState,
 }
 
 /// The delay lines of one env (empty without delays).
@@ -313,6 +318,7 @@ impl<const L: usize> Block<L> {
                 named: BTreeMap::new(),
                 delay: LaneDelay::default(),
                 history: VecDeque::new(),
+                rate_loop: crate::env::RateLoopState::default(),
             });
         }
         let mut plant = LanePlant::<L>::at(&scenario.initial_state);

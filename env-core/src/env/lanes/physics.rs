@@ -2,6 +2,7 @@
 //! with the lanes' winds and step counters.
 
 use super::{Block, Shared};
+use crate::env::config::RateLoopGains;
 use crate::model::ModelConfig;
 use crate::physics::{self, RotorDrive, Stepped, Substeps};
 use crate::state::{Command, PlantInput};
@@ -31,7 +32,12 @@ impl<const L: usize> Block<L> {
         if !matches!(scenario.model, ModelConfig::Reduced) {
             for l in 0..self.lanes.len() {
                 if stepping[l] {
-                    diverged[l] = self.rotor_lane(l, &commands[l], substeps);
+                    diverged[l] = self.rotor_lane(
+                        l,
+                        &commands[l],
+                        &shared.config.action_scaling.rate_loop,
+                        substeps,
+                    );
                 }
             }
             return diverged;
@@ -65,7 +71,13 @@ impl<const L: usize> Block<L> {
     }
 
     /// The rotor plant's decimation loop for lane `l` (the full and rigid-body models have no lane form).
-    fn rotor_lane(&mut self, l: usize, command: &Command, substeps: Substeps) -> bool {
+    fn rotor_lane(
+        &mut self,
+        l: usize,
+        command: &Command,
+        rate_gains: &RateLoopGains,
+        substeps: Substeps,
+    ) -> bool {
         let Some(mut state) = self.state(l) else {
             return false;
         };
@@ -79,6 +91,15 @@ impl<const L: usize> Block<L> {
             Command::RotorSpeeds { rotor_speeds_radps } => {
                 RotorDrive::RotorSpeeds(rotor_speeds_radps)
             }
+            Command::BodyRates {
+                thrust_n,
+                body_rate_radps,
+            } => RotorDrive::BodyRates {
+                thrust_n: *thrust_n,
+                setpoint_radps: *body_rate_radps,
+                gains: rate_gains,
+                state: &mut lane.rate_loop,
+            },
         };
         let wind = &mut lane.wind;
         let stepped = physics::rotors(
