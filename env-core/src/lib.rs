@@ -35,7 +35,8 @@
 //! engine, autoreset), [`options`] (every option, default and preset of the registered ids, resolved and
 //! validated once for Python and TOML alike), [`expert`] (the interface the env hosts and the internals the
 //! logs record), [`batch`] (the physics-only batch: the engine's physics kernel without the task), [`simd`] ([`SimdLevel`] and the one dispatch of every
-//! kernel family). `quadgym-logs` records these types;
+//! kernel family), [`rate_loop`] (the `body_rates` mode's rate loop, which the physics kernel runs every physics
+//! step). `quadgym-logs` records these types;
 //! `quadgym-baselines` implements the experts and the benchmark on top.
 //!
 //! The state order is defined once, in [`state`]. Angles follow docs/paper.md §1: θ is pitch (drives x), φ is roll
@@ -74,6 +75,7 @@ pub mod model;
 pub mod options;
 pub mod params;
 mod physics;
+pub mod rate_loop;
 pub mod reference;
 pub mod scenario;
 pub mod sim;

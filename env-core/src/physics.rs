@@ -12,10 +12,10 @@
 //! wind of a lane is drawn, so every path runs the same IEEE operations in the same order: a physics-only
 //! batch, the scalar simulator and the env give the same bits.
 
-use crate::env::{RateLoopGains, RateLoopState};
 use crate::integrator::Integrator;
 use crate::model::RotorPlant;
 use crate::model::reduced::{LaneDrive, LaneScratch, rk_step_lanes};
+use crate::rate_loop::{RateLoopGains, RateLoopState};
 use crate::simd::SimdLevel;
 use crate::state::{PlantInput, STATE_DIM, State};
 

@@ -53,8 +53,8 @@ mod scalar;
 mod vector;
 
 pub use config::{
-    ActionMode, ActionScaling, CRAZYFLIE_RATE_PID, DelaySteps, Delays, EnvConfig, Randomisation,
-    RateLoopGains, RateLoopState, SensorModel, ValidConfig, VehicleBlend,
+    ActionMode, ActionScaling, DelaySteps, Delays, EnvConfig, Randomisation, SensorModel,
+    ValidConfig, VehicleBlend,
 };
 pub use lanes::{AutoresetMode, EnvProbe};
 pub use render::{MAX_FRAME_SIDE_PX, RenderCamera, RenderConfig, RenderMode, frame_side_ok};

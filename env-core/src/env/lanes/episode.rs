@@ -193,7 +193,7 @@ impl<const L: usize> Block<L> {
             lane.delay.bias = bias;
             lane.delay.sensor_fresh = true;
         }
-        lane.rate_loop = crate::env::config::RateLoopState::default();
+        lane.rate_loop = crate::rate_loop::RateLoopState::default();
         lane.history.clear();
         lane.history.resize(
             c.task.action_history.saturating_sub(1),

@@ -166,7 +166,7 @@ pub struct LaneEnv {
     /// The policy's actions before the previous one, newest first (`action_history − 1` of them).
     history: VecDeque<[f64; MAX_ACTION]>,
     /// The `body_rates` mode's rate loop (its integral and last error), restarted at every reset.
-    rate_loop: crate::env::RateLoopState,
+    rate_loop: crate::rate_loop::RateLoopState,
 }
 
 /// The delay lines of one env (empty without delays).
@@ -318,7 +318,7 @@ impl<const L: usize> Block<L> {
                 named: BTreeMap::new(),
                 delay: LaneDelay::default(),
                 history: VecDeque::new(),
-                rate_loop: crate::env::RateLoopState::default(),
+                rate_loop: crate::rate_loop::RateLoopState::default(),
             });
         }
         let mut plant = LanePlant::<L>::at(&scenario.initial_state);

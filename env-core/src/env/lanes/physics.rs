@@ -2,9 +2,9 @@
 //! with the lanes' winds and step counters.
 
 use super::{Block, Shared};
-use crate::env::config::RateLoopGains;
 use crate::model::ModelConfig;
 use crate::physics::{self, RotorDrive, Stepped, Substeps};
+use crate::rate_loop::RateLoopGains;
 use crate::state::{Command, PlantInput};
 
 impl<const L: usize> Block<L> {
