@@ -288,17 +288,22 @@ pub(crate) enum RotorDrive<'a> {
     },
 }
 
+/// A rate or acceleration between the paper's η order (θ, φ, ψ) and body axes (x, y, z): (θ, φ, ψ) =
+/// (−y, −x, z). The map is its own inverse, so it converts both ways.
+pub(crate) fn swap_eta_body([a, b, c]: [f64; 3]) -> [f64; 3] {
+    [-b, -a, c]
+}
+
 /// The body rates (x, y, z) of a state, whose attitude rates are (θ̇, φ̇, ψ̇) = (−ω_y, −ω_x, ω_z).
 pub(crate) fn body_rates_radps(state: &State) -> [f64; 3] {
-    let r = state.attitude_rate_radps;
-    [-r[1], -r[0], r[2]]
+    swap_eta_body(state.attitude_rate_radps)
 }
 
 /// The virtual input of a body-frame angular acceleration α: (θ̈, φ̈, ψ̈) = (−α_y, −α_x, α_z).
 pub(crate) fn virtual_of_body_accel(thrust_n: f64, alpha_radps2: [f64; 3]) -> PlantInput {
     PlantInput {
         thrust_n,
-        angular_accel_radps2: [-alpha_radps2[1], -alpha_radps2[0], alpha_radps2[2]],
+        angular_accel_radps2: swap_eta_body(alpha_radps2),
     }
 }
 

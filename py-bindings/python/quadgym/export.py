@@ -274,14 +274,10 @@ def _sb3_actor(path: Path, env_id: str, env_kwargs: dict[str, Any]) -> Actor:
 
 def _fast_actor(path: Path) -> Actor:
     """The actor of a fast-backend checkpoint: skrl's running standard scaler, the policy's mean network."""
-    from quadgym.envs import ENV_CLASSES
     from quadgym.train import fast
 
     s = fast._skrl()
-    state = fast._read_checkpoint(s.torch, path)
-    if state["env_id"] not in ENV_CLASSES:
-        raise ConfigError(f"checkpoint {str(path)!r} names an unknown env id {state['env_id']!r}")
-    policy = fast.load_policy(path)
+    policy, state = fast._policy_and_state(path)
     scaler = policy.agent._observation_preprocessor
     mean = scaler.running_mean.detach().float().numpy().astype(np.float32)
     # skrl divides by sqrt(var) + ε, in float32: the same sum here gives the same divisor bit for bit.
@@ -625,11 +621,19 @@ def export(
 ) -> dict[str, Path]:
     """Writes ``checkpoint``'s actor into ``out`` in each of ``formats`` (:data:`FORMATS`); returns the paths by
     kind (``onnx``, ``h``, ``c``). ``env_id`` and ``env_kwargs`` are those of :func:`load_actor`."""
+    _check_request(formats, name)
+    return _write(load_actor(checkpoint, env_id=env_id, env_kwargs=env_kwargs), out, formats, name, opset)
+
+
+def _check_request(formats: Sequence[str], name: str) -> None:
+    """A ConfigError for an unknown format or a name that is no C identifier, before any file is read."""
     bad = [f for f in formats if f not in FORMATS]
     if bad or not formats:
         raise ConfigError(f"unknown export format {bad[0] if bad else None!r}; allowed: {', '.join(FORMATS)}")
     _c_name(name)
-    actor = load_actor(checkpoint, env_id=env_id, env_kwargs=env_kwargs)
+
+
+def _write(actor: Actor, out: str | Path, formats: Sequence[str], name: str, opset: int) -> dict[str, Path]:
     written: dict[str, Path] = {}
     if "onnx" in formats:
         written["onnx"] = write_onnx(actor, Path(out) / f"{name}.onnx", opset=opset)
@@ -674,16 +678,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                 raise ConfigError(f"--env-options is not JSON: {e}") from e
             if not isinstance(env_kwargs, dict):
                 raise ConfigError(f"--env-options must be a JSON object, got {args.env_options!r}")
-        written = export(
-            args.checkpoint,
-            args.out,
-            formats=args.format,
-            name=args.name,
-            env_id=args.env,
-            env_kwargs=env_kwargs,
-            opset=args.opset,
-        )
+        _check_request(args.format, args.name)
         actor = load_actor(args.checkpoint, env_id=args.env, env_kwargs=env_kwargs)
+        written = _write(actor, args.out, args.format, args.name, args.opset)
     except QuadgymError as e:
         print(f"quadgym-export: error: {e}", file=sys.stderr)
         return 2

@@ -7,7 +7,7 @@ use super::{Block, MAX_ACTION, Shared};
 use crate::env::config::ActionMode;
 use crate::error::{Error, Result};
 use crate::model::FullModel;
-use crate::physics::{body_rates_radps, virtual_of_body_accel};
+use crate::physics::{body_rates_radps, swap_eta_body, virtual_of_body_accel};
 use crate::reference::RefSample;
 use crate::state::{Command, PlantInput};
 
@@ -175,11 +175,7 @@ impl<const L: usize> Block<L> {
             ActionMode::BodyRates => {
                 // The setpoint whose proportional term alone gives the expert's angular acceleration:
                 // ω_sp = ω + α / k_p per body axis (the loop's integral and derivative then add to it).
-                let alpha = [
-                    -u.angular_accel_radps2[1],
-                    -u.angular_accel_radps2[0],
-                    u.angular_accel_radps2[2],
-                ];
+                let alpha = swap_eta_body(u.angular_accel_radps2);
                 let omega = body_rates_radps(&state);
                 let mut a = vec![clip(u.thrust_n / mg - 1.0)];
                 a.extend((0..3).map(|i| {

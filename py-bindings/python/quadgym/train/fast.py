@@ -277,13 +277,20 @@ def _read_checkpoint(torch: Any, path: str | Path) -> dict[str, Any]:
 
 def load_policy(path: str | Path) -> FastPolicy:
     """The policy of a checkpoint written by :func:`train_ppo` (``models/<method>.pt`` of the comparison)."""
+    return _policy_and_state(path)[0]
+
+
+def _policy_and_state(path: str | Path) -> tuple[FastPolicy, dict[str, Any]]:
+    """The policy of a checkpoint and the checkpoint's contents, from one read of the file."""
     s = _skrl()
     state = _read_checkpoint(s.torch, path)
+    if state["env_id"] not in ENV_CLASSES:
+        raise ConfigError(f"checkpoint {str(path)!r} names an unknown env id {state['env_id']!r}")
     _, obs_space, act_space = batch_config(ENV_CLASSES[state["env_id"]], None, dict(state["env_kwargs"]))
     settings = FastPPO(**{**state["settings"], "hidden": tuple(state["settings"]["hidden"])})
     agent = _agent(s, obs_space, act_space, settings, 1)
     _load_modules(agent, state)
-    return FastPolicy(agent, s.torch)
+    return FastPolicy(agent, s.torch), state
 
 
 def _load_modules(agent: Any, state: dict[str, Any]) -> None:
