@@ -1,4 +1,4 @@
-//! Physics steps per second: one env, and batches of 1024 on 1 and 2 threads, for both models
+//! Physics steps per second: one env, and batches of 1024 and 16384 on 1 and 2 threads, for the three plants
 //! (RK4 at 1 ms, paper parameters, paper wind steps). Run with `cargo bench -p quadgym-env-core --bench step`.
 
 // Bench code: a failed setup should abort the run loudly.
@@ -19,12 +19,18 @@ fn scenario(model: ModelConfig) -> Scenario {
     }
 }
 
-fn models() -> [(&'static str, ModelConfig); 2] {
+fn models() -> [(&'static str, ModelConfig); 3] {
     [
         ("reduced", ModelConfig::Reduced),
         (
             "full",
             ModelConfig::Full {
+                motor_time_constant_secs: 0.0,
+            },
+        ),
+        (
+            "rigid_body",
+            ModelConfig::RigidBody {
                 motor_time_constant_secs: 0.0,
             },
         ),

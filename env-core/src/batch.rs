@@ -4,8 +4,8 @@
 //! **Layout.** Reduced-model envs are stored in blocks of [`LANES`] (array of structures of arrays): each block
 //! holds its eight states component-major and is stepped by the engine's physics kernel, the very code the
 //! env's lane blocks run (the sin/cos are the branch-free kernels of [`crate::math`]; AVX2 / AVX-512 copies
-//! are picked at run time by [`crate::simd`]). Full-model envs are stored as plain states and stepped by the
-//! kernel's rotor-plant loop. Everything is allocated once, in [`BatchSimulator::new`].
+//! are picked at run time by [`crate::simd`]). Rotor-model envs (full model, rigid body) are stored in
+//! blocks of [`LANES`] the same way and stepped by the kernel's rotor-plant loop over the lanes. Everything is allocated once, in [`BatchSimulator::new`].
 //!
 //! **Threads.** Items are split into one fixed, contiguous partition per thread and stepped by
 //! [`crate::workers::Workers`] (spin-then-park workers; the caller steps partition 0). With one thread nothing
@@ -17,9 +17,9 @@
 //! The kernel runs unguarded here: the states are not checked for finiteness (the env's are).
 
 use crate::error::{Error, Result, check_finite};
-use crate::model::{ModelConfig, RotorPlant};
+use crate::model::{FullModel, ModelConfig, RotorKind};
 use crate::params::QuadrotorParams;
-use crate::physics::{self, LanePlant, RotorDrive, Stepped, Substeps};
+use crate::physics::{self, LanePlant, RotorLanePlant, Stepped, Substeps};
 use crate::scenario::Scenario;
 use crate::simd::SimdLevel;
 use crate::state::{PlantInput, STATE_DIM, State};
@@ -56,11 +56,15 @@ struct ReducedBlock {
 }
 
 #[derive(Clone, Debug)]
-struct FullEnv {
-    model: RotorPlant,
-    state: State,
-    wind: Wind,
-    force: [f64; 3],
+struct RotorBlock {
+    plant: RotorLanePlant<LANES>,
+    /// The mixer of each env of the block.
+    models: Vec<FullModel>,
+    winds: Vec<Wind>,
+    /// The lanes that hold an env.
+    stepping: [bool; LANES],
+    /// What the last step did.
+    stepped: Stepped<LANES>,
 }
 
 /// Shared, read-only data of one batch step.
@@ -75,7 +79,7 @@ struct BatchJob {
 #[derive(Debug)]
 enum Storage {
     Reduced(Workers<ReducedBlock, BatchJob>),
-    Full(Workers<FullEnv, BatchJob>),
+    Rotors(Workers<RotorBlock, BatchJob>),
 }
 
 fn reduced_block_step(job: &BatchJob, b: usize, block: &mut ReducedBlock) {
@@ -94,19 +98,22 @@ fn reduced_block_step(job: &BatchJob, b: usize, block: &mut ReducedBlock) {
     );
 }
 
-fn full_env_step(job: &BatchJob, i: usize, env: &mut FullEnv) {
-    let wind = &mut env.wind;
-    let stepped = physics::rotors(
-        &env.model,
-        &mut env.state,
-        RotorDrive::Virtual(&job.inputs[i]),
-        job.physics_step,
-        |t| wind.sample(t, job.substeps.dt_secs),
+fn rotor_block_step(job: &BatchJob, b: usize, block: &mut RotorBlock) {
+    let dt = job.substeps.dt_secs;
+    let inputs = &job.inputs[b * LANES..];
+    let models = &block.models;
+    let winds = &mut block.winds;
+    physics::rotors(
+        job.simd,
+        &mut block.plant,
+        models.len(),
+        &block.stepping,
+        &[job.physics_step; LANES],
+        |l, eta_rates| models[l].rotor_command_from_rates(eta_rates, &inputs[l]),
+        |l, t| winds[l].sample(t, dt),
         job.substeps,
+        &mut block.stepped,
     );
-    if stepped.taken[0] > 0 {
-        env.force = stepped.last_force_in_world_n[0];
-    }
 }
 
 /// N environments stepped together.
@@ -202,19 +209,29 @@ impl BatchSimulator {
             }
             rotors @ (ModelConfig::Full { .. } | ModelConfig::RigidBody { .. }) => {
                 let tau = rotors.motor_time_constant_secs().unwrap_or(0.0);
-                let envs = params
-                    .iter()
-                    .zip(winds)
-                    .filter_map(|(p, wind)| {
-                        Some(FullEnv {
-                            model: RotorPlant::of(&rotors, p.clone(), tau)?,
-                            state: scenario.initial_state,
-                            wind,
-                            force: [0.0; 3],
-                        })
+                let kind = rotors.rotor_kind().unwrap_or(RotorKind::Full);
+                let mut winds = winds.into_iter();
+                let blocks = params
+                    .chunks(LANES)
+                    .map(|chunk| {
+                        let mut plant = RotorLanePlant::at(kind, &scenario.initial_state);
+                        let models: Vec<FullModel> = chunk
+                            .iter()
+                            .map(|p| FullModel::new(p.clone(), tau))
+                            .collect();
+                        for (l, model) in models.iter().enumerate() {
+                            plant.coefficients.set_lane(l, model);
+                        }
+                        RotorBlock {
+                            plant,
+                            winds: winds.by_ref().take(models.len()).collect(),
+                            stepping: std::array::from_fn(|l| l < models.len()),
+                            models,
+                            stepped: Stepped::none(),
+                        }
                     })
                     .collect();
-                Storage::Full(Workers::new(envs, threads, job, full_env_step)?)
+                Storage::Rotors(Workers::new(blocks, threads, job, rotor_block_step)?)
             }
         };
         Ok(Self {
@@ -241,7 +258,7 @@ impl BatchSimulator {
     pub fn threads(&self) -> usize {
         match &self.storage {
             Storage::Reduced(w) => w.threads(),
-            Storage::Full(w) => w.threads(),
+            Storage::Rotors(w) => w.threads(),
         }
     }
 
@@ -257,7 +274,7 @@ impl BatchSimulator {
         }
         match &self.storage {
             Storage::Reduced(w) => w.with_item(i / LANES, |b| b.plant.state(i % LANES)),
-            Storage::Full(w) => w.with_item(i, |e| e.state),
+            Storage::Rotors(w) => w.with_item(i / LANES, |b| b.plant.state(i % LANES)),
         }
     }
 
@@ -270,7 +287,11 @@ impl BatchSimulator {
                     out.push(b.plant.state(l));
                 }
             }),
-            Storage::Full(w) => w.for_each(|_, e| out.push(e.state)),
+            Storage::Rotors(w) => w.for_each(|_, b| {
+                for l in 0..b.models.len() {
+                    out.push(b.plant.state(l));
+                }
+            }),
         }
         out
     }
@@ -296,8 +317,11 @@ impl BatchSimulator {
                     }
                 }
             }),
-            Storage::Full(w) => w.for_each(|i, e| {
-                out[i * STATE_DIM..][..STATE_DIM].copy_from_slice(&e.state.to_array());
+            Storage::Rotors(w) => w.for_each(|b, block| {
+                for l in 0..block.models.len() {
+                    out[(b * LANES + l) * STATE_DIM..][..STATE_DIM]
+                        .copy_from_slice(&block.plant.state(l).to_array());
+                }
             }),
         }
         Ok(())
@@ -312,7 +336,9 @@ impl BatchSimulator {
             Storage::Reduced(w) => {
                 w.with_item(i / LANES, |b| b.stepped.last_force_in_world_n[i % LANES])
             }
-            Storage::Full(w) => w.with_item(i, |e| e.force),
+            Storage::Rotors(w) => {
+                w.with_item(i / LANES, |b| b.stepped.last_force_in_world_n[i % LANES])
+            }
         }
     }
 
@@ -345,7 +371,7 @@ impl BatchSimulator {
         };
         match &self.storage {
             Storage::Reduced(w) => w.run(update)?,
-            Storage::Full(w) => w.run(update)?,
+            Storage::Rotors(w) => w.run(update)?,
         }
         self.physics_step += 1;
         Ok(())

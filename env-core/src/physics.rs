@@ -13,8 +13,12 @@
 //! batch, the scalar simulator and the env give the same bits.
 
 use crate::integrator::Integrator;
-use crate::model::RotorPlant;
+use crate::model::FullModel;
 use crate::model::reduced::{LaneDrive, LaneScratch, rk_step_lanes};
+use crate::model::rotor_lanes::{
+    ROTOR_LANE_DIM, RotorCoefficients, RotorHold, RotorKind, RotorLaneState, RotorScratch,
+    eta_rates_of_lane, read_lane, rotor_rk_step_lanes, write_lane,
+};
 use crate::rate_loop::{RateLoopGains, RateLoopState};
 use crate::simd::SimdLevel;
 use crate::state::{PlantInput, STATE_DIM, State};
@@ -267,27 +271,6 @@ fn reduced_avx512<const L: usize, W: FnMut(usize, f64) -> [f64; 3]>(
     reduced_body(plant, call, wind, out);
 }
 
-/// What drives a rotor plant: the virtual inputs (mapped to rotor speeds by the plant's mixer each sub-step),
-/// rotor-speed commands, or body-rate setpoints tracked by a rate loop each sub-step.
-#[derive(Debug)]
-pub(crate) enum RotorDrive<'a> {
-    /// u3..u6.
-    Virtual(&'a PlantInput),
-    /// Commanded rotor speeds, rad/s.
-    RotorSpeeds(&'a [f64; 4]),
-    /// Collective thrust and a body-rate setpoint; the loop's state advances every sub-step.
-    BodyRates {
-        /// u3, N.
-        thrust_n: f64,
-        /// ω setpoint in body axes, rad/s.
-        setpoint_radps: [f64; 3],
-        /// The loop.
-        gains: &'a RateLoopGains,
-        /// Its state.
-        state: &'a mut RateLoopState,
-    },
-}
-
 /// A rate or acceleration between the paper's η order (θ, φ, ψ) and body axes (x, y, z): (θ, φ, ψ) =
 /// (−y, −x, z). The map is its own inverse, so it converts both ways.
 pub(crate) fn swap_eta_body([a, b, c]: [f64; 3]) -> [f64; 3] {
@@ -307,60 +290,295 @@ pub(crate) fn virtual_of_body_accel(thrust_n: f64, alpha_radps2: [f64; 3]) -> Pl
     }
 }
 
-/// The rotor plant's sub-steps for one env (the full and rigid-body models have no lane form), from physics
-/// step `first_step`, under the force `wind(t_secs)`. Guarded, a sub-step whose state is not finite is not
-/// taken: the env keeps its last finite state and the result says it diverged.
-pub(crate) fn rotors<W: FnMut(f64) -> [f64; 3]>(
-    model: &RotorPlant,
-    state: &mut State,
-    mut drive: RotorDrive<'_>,
-    first_step: u64,
-    mut wind: W,
-    substeps: Substeps,
-) -> Stepped<1> {
-    let mut out = Stepped::none();
-    for _ in 0..substeps.count {
-        let t = (first_step + out.taken[0]) as f64 * substeps.dt_secs;
-        let force = if substeps.calm { [0.0; 3] } else { wind(t) };
-        let rotor_cmd = match &mut drive {
-            RotorDrive::Virtual(u) => model.rotors().rotor_command_from_virtual(state, u),
-            RotorDrive::RotorSpeeds(cmd) => **cmd,
-            RotorDrive::BodyRates {
+/// What a rotor plant's lane is driven by in one sub-step: the virtual inputs (through the lane's mixer),
+/// rotor-speed commands, or body-rate setpoints tracked by the lane's rate loop.
+#[derive(Debug)]
+pub(crate) enum RotorDrive<'a> {
+    /// u3..u6.
+    Virtual(&'a PlantInput),
+    /// Commanded rotor speeds, rad/s.
+    RotorSpeeds(&'a [f64; 4]),
+    /// Collective thrust and a body-rate setpoint; the loop's state advances every sub-step.
+    BodyRates {
+        /// u3, N.
+        thrust_n: f64,
+        /// ω setpoint in body axes, rad/s.
+        setpoint_radps: [f64; 3],
+        /// The loop.
+        gains: &'a RateLoopGains,
+        /// Its state.
+        state: &'a mut RateLoopState,
+    },
+}
+
+impl RotorDrive<'_> {
+    /// The rotor-speed command (before the limits) of one sub-step of `dt_secs` for a vehicle with the rotors
+    /// `rotors` whose attitude rates (η order) are `eta_rates_radps`.
+    #[inline]
+    pub(crate) fn rotor_command(
+        &mut self,
+        rotors: &FullModel,
+        eta_rates_radps: [f64; 3],
+        dt_secs: f64,
+    ) -> [f64; 4] {
+        match self {
+            Self::Virtual(u) => rotors.rotor_command_from_rates(eta_rates_radps, u),
+            Self::RotorSpeeds(cmd) => **cmd,
+            Self::BodyRates {
                 thrust_n,
                 setpoint_radps,
                 gains,
-                state: rate_loop,
+                state,
             } => {
-                let alpha = rate_loop.update(
+                let alpha = state.update(
                     gains,
                     *setpoint_radps,
-                    body_rates_radps(state),
-                    substeps.dt_secs,
+                    swap_eta_body(eta_rates_radps),
+                    dt_secs,
                 );
-                model
-                    .rotors()
-                    .rotor_command_from_virtual(state, &virtual_of_body_accel(*thrust_n, alpha))
+                rotors.rotor_command_from_rates(
+                    eta_rates_radps,
+                    &virtual_of_body_accel(*thrust_n, alpha),
+                )
             }
-        };
-        let next = model.step(
-            substeps.integrator,
-            state,
-            rotor_cmd,
-            force,
-            substeps.dt_secs,
-        );
-        if !next.is_finite() {
-            out.diverged[0] = true;
-            out.first_non_finite[0] = next
-                .to_full_array()
-                .into_iter()
-                .enumerate()
-                .find(|(_, v)| !v.is_finite());
-            break;
         }
-        *state = next;
-        out.taken[0] += 1;
-        out.last_force_in_world_n[0] = force;
     }
-    out
+}
+
+/// The rotor-plant states of `L` lanes (the full model or the rigid body, [`crate::model::rotor_lanes`]'s
+/// layout), with their vehicles, the held commands and RK scratch.
+#[derive(Clone, Debug)]
+pub(crate) struct RotorLanePlant<const L: usize> {
+    /// Which plant.
+    pub(crate) kind: RotorKind,
+    /// Component `k` of lane `l` is `y[k][l]`.
+    pub(crate) y: RotorLaneState<L>,
+    /// The lanes' vehicles.
+    pub(crate) coefficients: RotorCoefficients<L>,
+    hold: RotorHold<L>,
+    scratch: RotorScratch<L>,
+}
+
+impl<const L: usize> RotorLanePlant<L> {
+    /// Every lane at `state`, with no vehicle yet ([`RotorCoefficients::set_lane`]).
+    pub(crate) fn at(kind: RotorKind, state: &State) -> Self {
+        let mut plant = Self {
+            kind,
+            y: [[0.0; L]; ROTOR_LANE_DIM],
+            coefficients: RotorCoefficients::default(),
+            hold: RotorHold::default(),
+            scratch: RotorScratch::default(),
+        };
+        for l in 0..L {
+            plant.set_state(l, state);
+        }
+        plant
+    }
+
+    /// The env state of lane `l`.
+    pub(crate) fn state(&self, l: usize) -> State {
+        read_lane(self.kind, &self.y, l)
+    }
+
+    /// Puts lane `l` at `state`.
+    pub(crate) fn set_state(&mut self, l: usize, state: &State) {
+        write_lane(self.kind, &mut self.y, l, state);
+    }
+}
+
+/// The rotor plant's sub-steps over all lanes at once, compiled for `simd`, written into `out`: the rotor
+/// counterpart of [`reduced`]. Each sub-step, a stepping lane `l` (one below `lanes`) takes its rotor command
+/// from `drive(l, eta_rates)` (at its attitude rates now; before the limits) and its force from `wind(l, t)`;
+/// then one RK step runs over every lane. Lanes that do not step are put back, and so, guarded, are lanes whose
+/// state leaves the finite range.
+#[allow(unsafe_code, clippy::too_many_arguments)]
+pub(crate) fn rotors<
+    const L: usize,
+    D: FnMut(usize, [f64; 3]) -> [f64; 4],
+    W: FnMut(usize, f64) -> [f64; 3],
+>(
+    simd: SimdLevel,
+    plant: &mut RotorLanePlant<L>,
+    lanes: usize,
+    stepping: &[bool; L],
+    first_step: &[u64; L],
+    drive: D,
+    wind: W,
+    substeps: Substeps,
+    out: &mut Stepped<L>,
+) {
+    let call = RotorCall {
+        lanes: lanes.min(L),
+        stepping,
+        first_step,
+        substeps,
+    };
+    crate::simd::dispatch!(
+        simd,
+        rotors_body(plant, &call, drive, wind, out),
+        avx2: rotors_avx2(plant, &call, drive, wind, out),
+        avx512: rotors_avx512(plant, &call, drive, wind, out),
+    );
+}
+
+/// The read-only arguments of [`rotors`].
+struct RotorCall<'a, const L: usize> {
+    lanes: usize,
+    stepping: &'a [bool; L],
+    first_step: &'a [u64; L],
+    substeps: Substeps,
+}
+
+#[inline(always)]
+#[allow(clippy::inline_always)] // inlined into each target-feature copy below
+fn rotors_body<
+    const L: usize,
+    D: FnMut(usize, [f64; 3]) -> [f64; 4],
+    W: FnMut(usize, f64) -> [f64; 3],
+>(
+    plant: &mut RotorLanePlant<L>,
+    call: &RotorCall<'_, L>,
+    mut drive: D,
+    mut wind: W,
+    out: &mut Stepped<L>,
+) {
+    let Substeps {
+        integrator,
+        count,
+        dt_secs: dt,
+        calm,
+        guard,
+    } = call.substeps;
+    let kind = plant.kind;
+    let mut active = *call.stepping;
+    for a in &mut active[call.lanes..] {
+        *a = false;
+    }
+    let all_active = active.iter().all(|a| *a);
+    out.taken = [0; L];
+    if guard {
+        out.diverged = [false; L];
+        out.first_non_finite = [None; L];
+    }
+    let mut forces = [[0.0; 3]; L];
+    for _ in 0..count {
+        for l in 0..call.lanes {
+            if !active[l] {
+                continue;
+            }
+            let t_secs = (call.first_step[l] + out.taken[l]) as f64 * dt;
+            if !calm {
+                forces[l] = wind(l, t_secs);
+            }
+            let command = drive(l, eta_rates_of_lane(kind, &plant.y, l));
+            let clamped = plant.coefficients.clamp_rotor_speeds(l, command);
+            for i in 0..4 {
+                plant.hold.rotor_command_radps[i][l] = clamped[i];
+            }
+            for a in 0..3 {
+                plant.hold.force_in_world_n[a][l] = forces[l][a];
+            }
+        }
+        let before = if guard || !all_active {
+            Some(plant.y)
+        } else {
+            None
+        };
+        rotor_rk_step_lanes(
+            kind,
+            integrator,
+            &plant.coefficients,
+            &mut plant.y,
+            &plant.hold,
+            dt,
+            &mut plant.scratch,
+        );
+        let Some(before) = before else {
+            for t in &mut out.taken {
+                *t += 1;
+            }
+            out.last_force_in_world_n = forces;
+            continue;
+        };
+        let mut probe = [0.0; L];
+        #[allow(clippy::eq_op)] // x − x is NaN exactly where x is not finite
+        for component in &plant.y {
+            for l in 0..L {
+                probe[l] += component[l] - component[l];
+            }
+        }
+        if all_active && probe.iter().all(|p| *p == 0.0) {
+            for t in &mut out.taken {
+                *t += 1;
+            }
+            out.last_force_in_world_n = forces;
+            continue;
+        }
+        let non_finite = if guard {
+            probe.map(f64::is_nan)
+        } else {
+            [false; L]
+        };
+        let mut restore = [false; L];
+        for l in 0..L {
+            if !active[l] {
+                restore[l] = true;
+            } else if non_finite[l] {
+                active[l] = false;
+                out.diverged[l] = true;
+                out.first_non_finite[l] = plant
+                    .state(l)
+                    .to_full_array()
+                    .into_iter()
+                    .enumerate()
+                    .find(|(_, v)| !v.is_finite())
+                    .or(Some((0, f64::NAN)));
+                restore[l] = true;
+            } else {
+                out.taken[l] += 1;
+                out.last_force_in_world_n[l] = forces[l];
+            }
+        }
+        if restore.iter().any(|r| *r) {
+            for k in 0..ROTOR_LANE_DIM {
+                for l in 0..L {
+                    if restore[l] {
+                        plant.y[k][l] = before[k][l];
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn rotors_avx2<
+    const L: usize,
+    D: FnMut(usize, [f64; 3]) -> [f64; 4],
+    W: FnMut(usize, f64) -> [f64; 3],
+>(
+    plant: &mut RotorLanePlant<L>,
+    call: &RotorCall<'_, L>,
+    drive: D,
+    wind: W,
+    out: &mut Stepped<L>,
+) {
+    rotors_body(plant, call, drive, wind, out);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn rotors_avx512<
+    const L: usize,
+    D: FnMut(usize, [f64; 3]) -> [f64; 4],
+    W: FnMut(usize, f64) -> [f64; 3],
+>(
+    plant: &mut RotorLanePlant<L>,
+    call: &RotorCall<'_, L>,
+    drive: D,
+    wind: W,
+    out: &mut Stepped<L>,
+) {
+    rotors_body(plant, call, drive, wind, out);
 }

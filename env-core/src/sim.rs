@@ -3,8 +3,8 @@
 
 use crate::error::{Error, Result, check_finite};
 use crate::integrator::Integrator;
-use crate::model::Model;
-use crate::physics::{self, LanePlant, RotorDrive, Stepped, Substeps};
+use crate::model::{Model, RotorKind};
+use crate::physics::{self, LanePlant, RotorDrive, RotorLanePlant, Stepped, Substeps};
 use crate::reference::{RefSample, Reference};
 use crate::scenario::Scenario;
 use crate::simd::SimdLevel;
@@ -28,6 +28,9 @@ pub struct Simulator {
     seed: u64,
     /// The reduced model's lane (its coefficients set once); the state is copied in and out per call.
     lane: LanePlant<1>,
+    /// A rotor model's lane, which keeps its own integrated state (the rigid body's quaternion) between calls;
+    /// `state` is its env state (unused by the reduced model).
+    rotor_lane: RotorLanePlant<1>,
 }
 
 impl Simulator {
@@ -47,9 +50,19 @@ impl Simulator {
         scenario.validate()?;
         let mut lane = LanePlant::at(&scenario.initial_state);
         lane.drive.set_params(0, &scenario.params);
+        let model = Model::new(scenario.model, scenario.params.clone())?;
+        let rotor_lane = match &model {
+            Model::Reduced(_) => RotorLanePlant::at(RotorKind::Full, &scenario.initial_state),
+            Model::Rotors(m) => {
+                let mut plant = RotorLanePlant::at(m.kind(), &scenario.initial_state);
+                plant.coefficients.set_lane(0, m.rotors());
+                plant
+            }
+        };
         Ok(Self {
             lane,
-            model: Model::new(scenario.model, scenario.params.clone())?,
+            rotor_lane,
+            model,
             integrator: scenario.integrator,
             physics_dt_secs: scenario.physics_dt_secs,
             control_decimation: scenario.control_decimation,
@@ -71,6 +84,7 @@ impl Simulator {
     pub fn reset(&mut self, seed: u64) -> Result<()> {
         self.wind = Wind::new(&self.wind_configs, seed)?;
         self.state = self.initial_state;
+        self.rotor_lane.set_state(0, &self.state);
         self.physics_step = 0;
         self.last_wind_force_in_world_n = [0.0; 3];
         self.seed = seed;
@@ -84,6 +98,7 @@ impl Simulator {
     pub fn set_state(&mut self, state: State) -> Result<()> {
         check_finite("state", self.physics_step, &state.to_full_array())?;
         self.state = state;
+        self.rotor_lane.set_state(0, &self.state);
         Ok(())
     }
 
@@ -188,34 +203,37 @@ impl Simulator {
                 self.state = next;
                 stepped
             }
+            (Model::Reduced(_), Command::BodyRates { .. }) => return Err(body_rates_unsupported()),
             (Model::Reduced(_), Command::RotorSpeeds { .. }) => {
                 return Err(Error::UnsupportedCommand {
                     command: "rotor_speeds",
                     model: "reduced",
                 });
             }
-            (_, Command::BodyRates { .. }) => {
-                return Err(Error::UnsupportedCommand {
-                    command: "body_rates (its rate loop keeps state, so only an env with action_mode=\"body_rates\" runs it)",
-                    model: "simulator's",
-                });
-            }
             (Model::Rotors(m), command) => {
-                let drive = match command {
+                let mut drive = match command {
                     Command::Virtual(u) => RotorDrive::Virtual(u),
                     Command::RotorSpeeds { rotor_speeds_radps } => {
                         RotorDrive::RotorSpeeds(rotor_speeds_radps)
                     }
-                    Command::BodyRates { .. } => unreachable!("refused above"),
+                    Command::BodyRates { .. } => return Err(body_rates_unsupported()),
                 };
+                let plant = &mut self.rotor_lane;
+                let rotors = m.rotors();
+                let mut stepped = Stepped::none();
                 physics::rotors(
-                    m,
-                    &mut self.state,
-                    drive,
-                    self.physics_step,
-                    |t| wind.sample(t, dt),
+                    SimdLevel::Baseline,
+                    plant,
+                    1,
+                    &[true],
+                    &[self.physics_step],
+                    |_, eta_rates| drive.rotor_command(rotors, eta_rates, dt),
+                    |_, t| wind.sample(t, dt),
                     substeps,
-                )
+                    &mut stepped,
+                );
+                self.state = plant.state(0);
+                stepped
             }
         };
         if stepped.taken[0] > 0 {
@@ -231,5 +249,13 @@ impl Simulator {
             }),
             None => Ok(()),
         }
+    }
+}
+
+/// The simulator runs no rate loop: its state lives in an env.
+fn body_rates_unsupported() -> Error {
+    Error::UnsupportedCommand {
+        command: "body_rates (its rate loop keeps state, so only an env with action_mode=\"body_rates\" runs it)",
+        model: "simulator's",
     }
 }

@@ -1,5 +1,5 @@
-//! Determinism. Every env owns its wind stream (seeded `seed + i`) and the batched reduced model runs the same
-//! lane arithmetic as the scalar one, so: the same seed must give bit-identical runs; env i of a batch must equal
+//! Determinism. Every env owns its wind stream (seeded `seed + i`) and every batched plant (the reduced model, the
+//! full model and the rigid body) runs the same lane arithmetic as the scalar one, so: the same seed must give bit-identical runs; env i of a batch must equal
 //! a scalar simulator seeded `seed + i`; and neither the batch size nor the thread count may change anything.
 
 // Test code: panics are the failure signal, exact float equality is the determinism check.
@@ -66,6 +66,17 @@ fn run_scalar(model: ModelConfig, env: usize, steps: usize) -> [f64; 12] {
     sim.state().to_array()
 }
 
+/// Every plant: the reduced model and the two rotor plants, whose lanes integrate their own states.
+const MODELS: [ModelConfig; 3] = [
+    ModelConfig::Reduced,
+    ModelConfig::Full {
+        motor_time_constant_secs: 0.02,
+    },
+    ModelConfig::RigidBody {
+        motor_time_constant_secs: 0.02,
+    },
+];
+
 #[test]
 fn same_seed_is_bit_identical_and_other_seeds_differ() {
     let s = scenario(ModelConfig::Reduced);
@@ -82,12 +93,7 @@ fn same_seed_is_bit_identical_and_other_seeds_differ() {
 
 #[test]
 fn batch_equals_scalar_and_ignores_size_and_threads() {
-    for model in [
-        ModelConfig::Reduced,
-        ModelConfig::Full {
-            motor_time_constant_secs: 0.02,
-        },
-    ] {
+    for model in MODELS {
         let steps = 1000;
         // 70 envs: enough work that the batch really uses 2 threads for both models.
         let big = run_batch(model, 70, 2, steps);
@@ -114,35 +120,35 @@ fn batch_equals_scalar_and_ignores_size_and_threads() {
 #[test]
 fn every_simd_level_gives_the_scalar_bits() {
     // Forcing each level this CPU has (the baseline everywhere, AVX2 and AVX-512 where present) runs the block
-    // step compiled for that width; each must equal the scalar simulator bit for bit, so a machine without
+    // step compiled for that width, for every plant; each must equal the scalar simulator bit for bit, so a machine without
     // AVX-512 gives the same results as one with it.
     let levels = SimdLevel::available();
     assert_eq!(levels[0], SimdLevel::Baseline);
     let (n, steps) = (19, 1500);
-    let scalar: Vec<[f64; 12]> = (0..n)
-        .map(|i| run_scalar(ModelConfig::Reduced, i, steps))
-        .collect();
-    for level in levels {
-        let mut b = BatchSimulator::new(
-            &scenario(ModelConfig::Reduced),
-            n,
-            100,
-            BatchConfig {
-                threads: Some(1),
-                max_simd: Some(level),
-            },
-        )
-        .unwrap();
-        assert_eq!(b.simd_level(), level);
-        for k in 0..steps {
-            let inputs: Vec<_> = (0..n).map(|i| input(i, k)).collect();
-            b.step(&inputs).unwrap();
+    for model in MODELS {
+        let scalar: Vec<[f64; 12]> = (0..n).map(|i| run_scalar(model, i, steps)).collect();
+        for &level in &levels {
+            let mut b = BatchSimulator::new(
+                &scenario(model),
+                n,
+                100,
+                BatchConfig {
+                    threads: Some(1),
+                    max_simd: Some(level),
+                },
+            )
+            .unwrap();
+            assert_eq!(b.simd_level(), level);
+            for k in 0..steps {
+                let inputs: Vec<_> = (0..n).map(|i| input(i, k)).collect();
+                b.step(&inputs).unwrap();
+            }
+            let states: Vec<[f64; 12]> = b
+                .states()
+                .iter()
+                .map(quadgym_env_core::State::to_array)
+                .collect();
+            assert_eq!(states, scalar, "{model:?} {level:?}");
         }
-        let states: Vec<[f64; 12]> = b
-            .states()
-            .iter()
-            .map(quadgym_env_core::State::to_array)
-            .collect();
-        assert_eq!(states, scalar, "{level:?}");
     }
 }

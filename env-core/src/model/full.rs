@@ -207,9 +207,14 @@ impl FullModel {
     /// `τ = J_η u + C(η, η̇) η̇`, then the mixer and the speed limits. With Jr > 0 the gyroscopic term uses the
     /// rotor speeds of a first mix without it (one fixed-point pass).
     pub fn rotor_command_from_virtual(&self, state: &State, input: &PlantInput) -> [f64; 4] {
+        self.rotor_command_from_rates(state.attitude_rate_radps, input)
+    }
+
+    /// [`Self::rotor_command_from_virtual`] at the attitude rates `rates` (η order, rad/s), the only part of
+    /// the state it reads.
+    pub fn rotor_command_from_rates(&self, rates: [f64; 3], input: &PlantInput) -> [f64; 4] {
         let j = self.inertia_eta_kg_m2();
         let u = input.angular_accel_radps2;
-        let rates = state.attitude_rate_radps;
         let estimate = if self.params.rotor_inertia_kg_m2 > 0.0 {
             let c0 = self.coriolis_torque(rates, &[0.0; 4]);
             self.rotor_speeds_for([

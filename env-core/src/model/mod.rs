@@ -11,6 +11,7 @@
 pub mod full;
 pub mod reduced;
 pub mod rigid;
+pub mod rotor_lanes;
 
 use serde::{Deserialize, Serialize};
 
@@ -22,6 +23,7 @@ use crate::state::{Command, State};
 pub use full::FullModel;
 pub use reduced::ReducedModel;
 pub use rigid::{RigidBodyModel, RigidState};
+pub use rotor_lanes::RotorKind;
 
 /// A continuous-time plant: the derivative of its state under a held drive (input plus disturbance).
 pub trait Dynamics {
@@ -77,6 +79,15 @@ impl ModelConfig {
         }
     }
 
+    /// The rotor plant of a rotor model; `None` for the reduced model.
+    pub fn rotor_kind(&self) -> Option<RotorKind> {
+        match self {
+            Self::Reduced => None,
+            Self::Full { .. } => Some(RotorKind::Full),
+            Self::RigidBody { .. } => Some(RotorKind::RigidBody),
+        }
+    }
+
     /// The motor time constant of a rotor model, s; `None` for the reduced model.
     pub fn motor_time_constant_secs(&self) -> Option<f64> {
         match self {
@@ -128,6 +139,14 @@ impl RotorPlant {
             ModelConfig::RigidBody { .. } => {
                 Some(Self::RigidBody(RigidBodyModel::new(params, tau_secs)))
             }
+        }
+    }
+
+    /// Which plant this is.
+    pub fn kind(&self) -> RotorKind {
+        match self {
+            Self::Full(_) => RotorKind::Full,
+            Self::RigidBody(_) => RotorKind::RigidBody,
         }
     }
 

@@ -155,6 +155,10 @@ impl<const L: usize> Block<L> {
         }
         self.plant.drive.set_params(l, &params);
         self.plant.set_state(l, &state);
+        if let (Some(lanes), Some(model)) = (&mut self.rotors, &full) {
+            lanes.coefficients.set_lane(l, model.rotors());
+            lanes.set_state(l, &state);
+        }
         for a in &mut self.previous_action {
             a[l] = 0.0;
         }

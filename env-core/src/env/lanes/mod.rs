@@ -34,7 +34,7 @@ use crate::error::{Error, Result};
 use crate::expert::{Expert, ExpertRole, ExpertSource, Internals};
 use crate::model::{ModelConfig, RotorPlant};
 use crate::params::QuadrotorParams;
-use crate::physics::LanePlant;
+use crate::physics::{LanePlant, RotorLanePlant};
 use crate::reference::{RefSample, Reference, ReferenceConfig};
 use crate::simd::SimdLevel;
 use crate::state::{Command, PlantInput, STATE_DIM, State};
@@ -284,6 +284,9 @@ pub struct Block<const L: usize> {
     lanes: Vec<LaneEnv>,
     hot: [LaneHot; L],
     plant: LanePlant<L>,
+    /// The rotor plant's lanes (full model, rigid body), which integrate their own state (the rigid body's
+    /// quaternion); `plant.y` holds its env state after every step, for the task.
+    rotors: Option<RotorLanePlant<L>>,
     action: [[f64; L]; MAX_ACTION],
     /// The action that reaches the plant this step: `action`, or the delayed one.
     applied: [[f64; L]; MAX_ACTION],
@@ -329,6 +332,10 @@ impl<const L: usize> Block<L> {
             lanes,
             hot: [LaneHot::default(); L],
             plant,
+            rotors: scenario
+                .model
+                .rotor_kind()
+                .map(|kind| RotorLanePlant::at(kind, &scenario.initial_state)),
             action: [[0.0; L]; MAX_ACTION],
             applied: [[0.0; L]; MAX_ACTION],
             previous_action: [[0.0; L]; MAX_ACTION],

@@ -2,9 +2,8 @@
 //! with the lanes' winds and step counters.
 
 use super::{Block, Shared};
-use crate::model::ModelConfig;
+use crate::model::RotorPlant;
 use crate::physics::{self, RotorDrive, Stepped, Substeps};
-use crate::rate_loop::RateLoopGains;
 use crate::state::{Command, PlantInput};
 
 impl<const L: usize> Block<L> {
@@ -25,22 +24,11 @@ impl<const L: usize> Block<L> {
             calm: scenario.wind.is_empty(),
             guard: true,
         };
-        let mut diverged = [false; L];
         if !stepping.iter().any(|s| *s) {
-            return diverged;
+            return [false; L];
         }
-        if !matches!(scenario.model, ModelConfig::Reduced) {
-            for l in 0..self.lanes.len() {
-                if stepping[l] {
-                    diverged[l] = self.rotor_lane(
-                        l,
-                        &commands[l],
-                        &shared.config.action_scaling.rate_loop,
-                        substeps,
-                    );
-                }
-            }
-            return diverged;
+        if self.rotors.is_some() {
+            return self.rotor_lanes(shared, commands, stepping, substeps);
         }
         let mut inputs = [PlantInput::default(); L];
         for l in 0..L {
@@ -70,52 +58,77 @@ impl<const L: usize> Block<L> {
         stepped.diverged
     }
 
-    /// The rotor plant's decimation loop for lane `l` (the full and rigid-body models have no lane form).
-    fn rotor_lane(
+    /// The rotor plant's decimation loop over the block's lanes (the full model, the rigid body): each lane's
+    /// command through its own mixer or rate loop every sub-step, one RK step over all lanes; then each
+    /// stepped lane's env state is written where the task reads it.
+    fn rotor_lanes(
         &mut self,
-        l: usize,
-        command: &Command,
-        rate_gains: &RateLoopGains,
+        shared: &Shared,
+        commands: &[Command; L],
+        stepping: &[bool; L],
         substeps: Substeps,
-    ) -> bool {
-        let Some(mut state) = self.state(l) else {
-            return false;
+    ) -> [bool; L] {
+        let Some(rotors) = &mut self.rotors else {
+            return [false; L];
         };
-        let lane = &mut self.lanes[l];
-        let hot = &mut self.hot[l];
-        let Some(model) = &lane.full else {
-            return false;
-        };
-        let drive = match command {
-            Command::Virtual(u) => RotorDrive::Virtual(u),
-            Command::RotorSpeeds { rotor_speeds_radps } => {
-                RotorDrive::RotorSpeeds(rotor_speeds_radps)
-            }
-            Command::BodyRates {
-                thrust_n,
-                body_rate_radps,
-            } => RotorDrive::BodyRates {
-                thrust_n: *thrust_n,
-                setpoint_radps: *body_rate_radps,
-                gains: rate_gains,
-                state: &mut lane.rate_loop,
-            },
-        };
-        let wind = &mut lane.wind;
-        let stepped = physics::rotors(
-            model,
-            &mut state,
-            drive,
-            hot.physics_step,
-            |t| wind.sample(t, substeps.dt_secs),
-            substeps,
-        );
-        if stepped.taken[0] > 0 {
-            hot.physics_step += stepped.taken[0];
-            hot.wind_force_in_world_n = stepped.last_force_in_world_n[0];
+        let rate_gains = &shared.config.action_scaling.rate_loop;
+        let dt = substeps.dt_secs;
+        let first_step = std::array::from_fn(|l| self.hot[l].physics_step);
+        let count = self.lanes.len();
+        // One borrow of the lanes, split by field: the drive reads the mixer and advances the rate loop, the
+        // wind advances the lane's generator.
+        let mut drives = Vec::with_capacity(count);
+        let mut winds = Vec::with_capacity(count);
+        for (lane, command) in self.lanes.iter_mut().zip(commands) {
+            let drive = match command {
+                Command::Virtual(u) => RotorDrive::Virtual(u),
+                Command::RotorSpeeds { rotor_speeds_radps } => {
+                    RotorDrive::RotorSpeeds(rotor_speeds_radps)
+                }
+                Command::BodyRates {
+                    thrust_n,
+                    body_rate_radps,
+                } => RotorDrive::BodyRates {
+                    thrust_n: *thrust_n,
+                    setpoint_radps: *body_rate_radps,
+                    gains: rate_gains,
+                    state: &mut lane.rate_loop,
+                },
+            };
+            drives.push((lane.full.as_ref().map(RotorPlant::rotors), drive));
+            winds.push(&mut lane.wind);
         }
-        hot.rotor_speeds_radps = state.rotor_speeds_radps;
-        self.plant.set_state(l, &state);
-        stepped.diverged[0]
+        let mut active = *stepping;
+        for (l, (model, _)) in drives.iter().enumerate() {
+            active[l] &= model.is_some();
+        }
+        let mut stepped = Stepped::none();
+        physics::rotors(
+            shared.simd,
+            rotors,
+            count,
+            &active,
+            &first_step,
+            |l, eta_rates| match &mut drives[l] {
+                (Some(model), drive) => drive.rotor_command(model, eta_rates, dt),
+                (None, _) => [0.0; 4],
+            },
+            |l, t| winds[l].sample(t, dt),
+            substeps,
+            &mut stepped,
+        );
+        drop(drives);
+        drop(winds);
+        for l in 0..count {
+            if stepped.taken[l] > 0 {
+                let state = rotors.state(l);
+                let hot = &mut self.hot[l];
+                hot.physics_step += stepped.taken[l];
+                hot.wind_force_in_world_n = stepped.last_force_in_world_n[l];
+                hot.rotor_speeds_radps = state.rotor_speeds_radps;
+                self.plant.set_state(l, &state);
+            }
+        }
+        stepped.diverged
     }
 }
