@@ -162,3 +162,43 @@ fn a_flip_through_ninety_degrees_and_back_has_no_singularity() {
     let q = s.attitude_quaternion;
     assert!((q.iter().map(|v| v * v).sum::<f64>().sqrt() - 1.0).abs() < 1e-12);
 }
+
+/// The engine keeps the rigid body's quaternion between steps, where it once recovered the paper's angles from it
+/// after every physics step and rebuilt the quaternion from them before the next: the two paths differ by
+/// rounding only (the one change of bits of the move to SIMD lanes), here after 10 s of an aggressive flight.
+#[test]
+fn keeping_the_quaternion_differs_from_the_angle_round_trip_by_rounding_only() {
+    let p = QuadrotorParams::crazyflie();
+    let model = RigidBodyModel::new(p.clone(), 0.02);
+    let hover = p.hover_rotor_speed_radps();
+    let start = State {
+        position_in_world_m: [0.0, 0.0, 2.0],
+        attitude_rad: [0.3, -0.2, 0.7],
+        rotor_speeds_radps: [hover; 4],
+        ..State::default()
+    };
+    let (mut kept, mut round_trip) = (RigidBodyModel::rigid_state(&start), start);
+    let mut worst: f64 = 0.0;
+    for k in 0..10_000 {
+        let t = f64::from(k) * 1e-3;
+        let cmd = [
+            hover * (1.0 + 0.05 * (7.0 * t).sin()),
+            hover * (1.0 - 0.04 * (5.0 * t).cos()),
+            hover * (1.0 + 0.03 * (3.0 * t).sin()),
+            hover * (1.0 - 0.02 * (11.0 * t).sin()),
+        ];
+        kept = model.step_rigid(Integrator::Rk4, &kept, cmd, [0.0; 3], 1e-3);
+        round_trip = model.step(Integrator::Rk4, &round_trip, cmd, [0.0; 3], 1e-3);
+        let (a, b) = (
+            RigidBodyModel::env_state(&kept).to_array(),
+            round_trip.to_array(),
+        );
+        worst = worst.max((0..12).map(|i| (a[i] - b[i]).abs()).fold(0.0, f64::max));
+    }
+    // It flew: the attitude wandered far from the start.
+    let end = RigidBodyModel::env_state(&kept);
+    assert!(end.to_array().iter().all(|v| v.is_finite()));
+    assert!((end.attitude_rad[2] - 0.7).abs() > 0.1, "{end:?}");
+    assert!(worst < 1e-9, "the paths drift apart by {worst:e}");
+    assert!(worst > 0.0, "the paths are not the same bits");
+}
