@@ -86,6 +86,9 @@ pub(crate) struct Stepped<const L: usize> {
     /// For a diverged lane, the first component that was not finite (in [`State::to_full_array`]'s order)
     /// and its value.
     pub(crate) first_non_finite: [Option<(usize, f64)>; L],
+    /// The rotor plants: the virtual input (u3, then the angular accelerations in η order) that the lane's
+    /// rotors realised at the start of the call (zeros for the reduced model, whose input is its command).
+    pub(crate) realised_input: [[f64; 4]; L],
 }
 
 impl<const L: usize> Stepped<L> {
@@ -96,6 +99,7 @@ impl<const L: usize> Stepped<L> {
             last_force_in_world_n: [[0.0; 3]; L],
             diverged: [false; L],
             first_non_finite: [None; L],
+            realised_input: [[0.0; 4]; L],
         }
     }
 }
@@ -461,7 +465,7 @@ fn rotors_body<
         out.first_non_finite = [None; L];
     }
     let mut forces = [[0.0; 3]; L];
-    for _ in 0..count {
+    for substep in 0..count {
         for l in 0..call.lanes {
             if !active[l] {
                 continue;
@@ -484,7 +488,7 @@ fn rotors_body<
         } else {
             None
         };
-        rotor_rk_step_lanes(
+        let realised = rotor_rk_step_lanes(
             kind,
             integrator,
             &plant.coefficients,
@@ -493,6 +497,13 @@ fn rotors_body<
             dt,
             &mut plant.scratch,
         );
+        if substep == 0 {
+            for l in 0..call.lanes {
+                if active[l] {
+                    out.realised_input[l] = [0, 1, 2, 3].map(|i| realised[i][l]);
+                }
+            }
+        }
         let Some(before) = before else {
             for t in &mut out.taken {
                 *t += 1;

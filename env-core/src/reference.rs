@@ -305,6 +305,8 @@ struct Harmonics {
     chunks: Vec<HarmonicChunk>,
     /// Harmonics of channel c are the flat indices `starts[c]..starts[c + 1]`.
     starts: [usize; 5],
+    /// The position axis (0, 1, 2) of each flat index below `starts[3]`.
+    axis: [u8; 3 * MAX_HARMONICS],
 }
 
 const CHUNK: usize = 8;
@@ -345,7 +347,12 @@ impl Harmonics {
                 }
             })
             .collect();
-        Self { chunks, starts }
+        let axis = std::array::from_fn(|i| u8::from(i >= starts[1]) + u8::from(i >= starts[2]));
+        Self {
+            chunks,
+            starts,
+            axis,
+        }
     }
 
     /// The x, y, z offsets at the times `times(k)` for k in 0..out.len(), into `out`: every (time, harmonic)
@@ -376,38 +383,26 @@ impl Harmonics {
     #[inline(always)]
     #[allow(clippy::inline_always)] // inlined into each target-feature copy
     fn positions_impl(&self, times: &dyn Fn(usize) -> f64, out: &mut [[f64; 3]]) {
+        // Point by point, a chunk of eight harmonics per vector pass, each added to its axis in flat order:
+        // the operations (and so the bits) of any packing of (point, harmonic) pairs into lanes.
         let per_point = self.starts[3];
-        for p in out.iter_mut() {
+        for (k, p) in out.iter_mut().enumerate() {
             *p = [0.0; 3];
-        }
-        // (point, harmonic) of the next lane, advanced without divisions.
-        let (mut k, mut i) = (0, 0);
-        let mut t_k = times(0);
-        while k < out.len() {
-            let mut arg = [0.0; CHUNK];
-            let mut amp = [0.0; CHUNK];
-            let mut sin_phase = [0.0; CHUNK];
-            let mut slot = [(0, 0); CHUNK];
-            let mut n = 0;
-            while n < CHUNK && k < out.len() {
-                let h = &self.chunks[i / CHUNK];
-                let m = i % CHUNK;
-                arg[n] = h.angular_rate_radps[m] * t_k + h.phase_rad[m];
-                amp[n] = h.amplitude[m];
-                sin_phase[n] = h.sin_phase[m];
-                let axis = usize::from(i >= self.starts[1]) + usize::from(i >= self.starts[2]);
-                slot[n] = (k, axis);
-                n += 1;
-                i += 1;
-                if i == per_point {
-                    (k, i) = (k + 1, 0);
-                    t_k = times(k);
+            let t_k = times(k);
+            for (c, h) in self.chunks.iter().enumerate() {
+                let first = c * CHUNK;
+                if first >= per_point {
+                    break;
                 }
-            }
-            let (sin, _) = crate::math::sin_cos_lanes(&arg);
-            for lane in 0..n {
-                let (point, axis) = slot[lane];
-                out[point][axis] += amp[lane] * (sin[lane] - sin_phase[lane]);
+                let mut arg = [0.0; CHUNK];
+                for m in 0..CHUNK {
+                    arg[m] = h.angular_rate_radps[m] * t_k + h.phase_rad[m];
+                }
+                let (sin, _) = crate::math::sin_cos_lanes(&arg);
+                for m in 0..CHUNK.min(per_point - first) {
+                    p[usize::from(self.axis[first + m])] +=
+                        h.amplitude[m] * (sin[m] - h.sin_phase[m]);
+                }
             }
         }
     }

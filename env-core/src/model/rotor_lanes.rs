@@ -241,7 +241,8 @@ fn motors_lanes<const L: usize>(
     (omega, rate)
 }
 
-/// `dy/dt` of the paper's full model (Eq. 1; [`FullModel`]'s documentation) over lanes, into `out`.
+/// `dy/dt` of the paper's full model (Eq. 1; [`FullModel`]'s documentation) over lanes, into `out`; returns the
+/// rotors' collective thrust u3 per lane, N.
 #[inline(always)]
 #[allow(clippy::inline_always)]
 pub fn full_derivative_into<const L: usize>(
@@ -249,7 +250,7 @@ pub fn full_derivative_into<const L: usize>(
     y: &RotorLaneState<L>,
     hold: &RotorHold<L>,
     out: &mut RotorLaneState<L>,
-) {
+) -> [f64; L] {
     let (omega, rotor_rate) = motors_lanes(c, y, RotorKind::Full.rotor_index(), hold);
     let (wrench, h_r) = wrench_lanes(c, &omega);
     let (sin_th, cos_th) = sin_cos_lanes(&y[3]);
@@ -282,9 +283,11 @@ pub fn full_derivative_into<const L: usize>(
     }
     out[12..16].copy_from_slice(&rotor_rate);
     out[16] = [0.0; L];
+    wrench[0]
 }
 
-/// `dy/dt` of the rigid body ([`RigidBodyModel`]'s documentation) over lanes, into `out`.
+/// `dy/dt` of the rigid body ([`RigidBodyModel`]'s documentation) over lanes, into `out`; returns the rotors'
+/// collective thrust u3 per lane, N.
 #[inline(always)]
 #[allow(clippy::inline_always)]
 pub fn rigid_derivative_into<const L: usize>(
@@ -292,7 +295,7 @@ pub fn rigid_derivative_into<const L: usize>(
     y: &RotorLaneState<L>,
     hold: &RotorHold<L>,
     out: &mut RotorLaneState<L>,
-) {
+) -> [f64; L] {
     let (omega, rotor_rate) = motors_lanes(c, y, RotorKind::RigidBody.rotor_index(), hold);
     let (wrench, h_r) = wrench_lanes(c, &omega);
     let f = &hold.force_in_world_n;
@@ -339,11 +342,13 @@ pub fn rigid_derivative_into<const L: usize>(
             out[13 + i][l] = rotor_rate[i][l];
         }
     }
+    wrench[0]
 }
 
 /// One explicit RK step of the rotor plant `kind` over lanes, in place, then the post-step of the module notes.
 /// The stage sums run in `j` order and the weighted sum in `i` order, as in
-/// [`crate::integrator::explicit_rk_step`].
+/// [`crate::integrator::explicit_rk_step`]. Returns the virtual input the rotors realise at the start of the step
+/// (the first stage): u3 and the angular accelerations in η order (the rigid body's `(−ω̇_y, −ω̇_x, ω̇_z)`).
 #[inline(always)]
 #[allow(clippy::inline_always)]
 pub fn rotor_rk_step_lanes<const L: usize>(
@@ -354,11 +359,16 @@ pub fn rotor_rk_step_lanes<const L: usize>(
     hold: &RotorHold<L>,
     h: f64,
     scratch: &mut RotorScratch<L>,
-) {
-    match integrator {
+) -> [[f64; L]; 4] {
+    let thrust = match integrator {
         Integrator::Rk4 => rk_in_place(&RK4, kind, c, y, hold, h, scratch),
         Integrator::Euler => rk_in_place(&EULER, kind, c, y, hold, h, scratch),
-    }
+    };
+    let k0 = &scratch.k[0];
+    let realised = match kind {
+        RotorKind::Full => [thrust, k0[9], k0[10], k0[11]],
+        RotorKind::RigidBody => [thrust, k0[11].map(|v| -v), k0[10].map(|v| -v), k0[12]],
+    };
     if kind == RotorKind::RigidBody {
         for l in 0..L {
             let q = [y[6][l], y[7][l], y[8][l], y[9][l]];
@@ -378,6 +388,7 @@ pub fn rotor_rk_step_lanes<const L: usize>(
             }
         }
     }
+    realised
 }
 
 #[inline(always)]
@@ -390,7 +401,8 @@ fn rk_in_place<const L: usize, const S: usize>(
     hold: &RotorHold<L>,
     h: f64,
     scratch: &mut RotorScratch<L>,
-) {
+) -> [f64; L] {
+    let mut first_thrust = [0.0; L];
     for i in 0..S {
         scratch.stage = *y;
         for j in 0..i {
@@ -407,11 +419,14 @@ fn rk_in_place<const L: usize, const S: usize>(
         }
         // Called directly, not through a closure: a closure would be compiled without the caller's vector
         // extension and not inlined into it.
-        match kind {
+        let thrust = match kind {
             RotorKind::Full => full_derivative_into(c, &scratch.stage, hold, &mut scratch.k[i]),
             RotorKind::RigidBody => {
-                rigid_derivative_into(c, &scratch.stage, hold, &mut scratch.k[i]);
+                rigid_derivative_into(c, &scratch.stage, hold, &mut scratch.k[i])
             }
+        };
+        if i == 0 {
+            first_thrust = thrust;
         }
     }
     for i in 0..S {
@@ -424,6 +439,7 @@ fn rk_in_place<const L: usize, const S: usize>(
             *v += w * k;
         }
     }
+    first_thrust
 }
 
 /// Lane `l` of `y` for an env state (`kind`'s layout; the rigid body's quaternion from the state's attitude).

@@ -7,7 +7,7 @@ use super::{Block, MAX_ACTION, Shared};
 use crate::env::config::ActionMode;
 use crate::error::{Error, Result};
 use crate::model::FullModel;
-use crate::physics::{body_rates_radps, swap_eta_body, virtual_of_body_accel};
+use crate::physics::{body_rates_radps, swap_eta_body};
 use crate::reference::RefSample;
 use crate::state::{Command, PlantInput};
 
@@ -21,8 +21,7 @@ impl<const L: usize> Block<L> {
     ) -> Result<Command> {
         let s = &shared.config.action_scaling;
 
-        // The plant's own state (the rotor mixer acts on it); the experts see what the policy sees.
-        let state = self.state(l).ok_or(Error::NotReset)?;
+        // The experts see what the policy sees.
         let (t, seen) = self.observed_state(shared, l).ok_or(Error::NotReset)?;
         let lane = &mut self.lanes[l];
         let (mg, [lo, hi]) = (lane.design_hover_thrust_n, lane.design_thrust_limits_n);
@@ -92,34 +91,10 @@ impl<const L: usize> Block<L> {
             // A failure here cannot happen for a finite state; the expert then simply keeps its memory.
             let _ = e.control(t, &seen, &reference);
         }
-        self.hot[l].last_input = PlantInput::from_array(match &lane.full {
-            None => command.to_array(),
-            Some(plant) => {
-                let m = plant.rotors();
-                let rotor_cmd = match &command {
-                    Command::Virtual(u) => m.rotor_command_from_virtual(&state, u),
-                    Command::RotorSpeeds { rotor_speeds_radps } => *rotor_speeds_radps,
-                    Command::BodyRates {
-                        thrust_n,
-                        body_rate_radps,
-                    } => {
-                        // What the loop's first sub-step will command (a copy: the step advances the loop).
-                        let mut preview = lane.rate_loop;
-                        let alpha = preview.update(
-                            &s.rate_loop,
-                            *body_rate_radps,
-                            body_rates_radps(&state),
-                            shared.config.scenario.physics_dt_secs,
-                        );
-                        m.rotor_command_from_virtual(
-                            &state,
-                            &virtual_of_body_accel(*thrust_n, alpha),
-                        )
-                    }
-                };
-                m.virtual_from_rotor_speeds(&state, &m.effective_rotor_speeds(&state, rotor_cmd))
-            }
-        });
+        if lane.full.is_none() {
+            // The reduced model realises its command; a rotor plant's realised input comes from its step.
+            self.hot[l].last_input = PlantInput::from_array(command.to_array());
+        }
         Ok(command)
     }
 

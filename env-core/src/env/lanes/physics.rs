@@ -120,6 +120,9 @@ impl<const L: usize> Block<L> {
         drop(drives);
         drop(winds);
         for l in 0..count {
+            if active[l] {
+                self.hot[l].last_input = PlantInput::from_array(stepped.realised_input[l]);
+            }
             if stepped.taken[l] > 0 {
                 let state = rotors.state(l);
                 let hot = &mut self.hot[l];
