@@ -1,8 +1,8 @@
 //! MCAP round trip: a recorded episode read back with the `mcap` crate has one message per logged step on each
 //! channel (two on `/tf`), log times that never decrease per channel (and strictly increase on all but `/tf`),
 //! Foxglove's exact schema names with `protobuf` encodings, messages that decode with the descriptors the file
-//! carries, the `world` → `body` frame chain the 3D panel needs, and the simulation's own values. An unwritable
-//! path is a typed error.
+//! carries, the `world` → `body` frame chain the 3D panel needs, and the simulation's own values, with each chunk
+//! compression (zstd, lz4, none). An unwritable path is a typed error.
 #![cfg(feature = "foxglove")]
 #![allow(
     clippy::unwrap_used,
@@ -17,11 +17,25 @@ use prost_reflect::{DescriptorPool, DynamicMessage, MessageDescriptor, Value};
 
 use quadgym_baselines::{ControllerConfig, run::run_episode};
 use quadgym_env_core::Scenario;
-use quadgym_logs::{EpisodeMeta, Error, Recorder, RecorderConfig};
+use quadgym_logs::{EpisodeMeta, Error, McapCompression, Recorder, RecorderConfig};
 
 #[test]
 fn recorded_episodes_read_back_exactly() {
-    let dir = std::env::temp_dir().join(format!("quadgym-logs-{}", std::process::id()));
+    for compression in [
+        McapCompression::Zstd,
+        McapCompression::Lz4,
+        McapCompression::None,
+    ] {
+        read_back(compression);
+    }
+}
+
+fn read_back(compression: McapCompression) {
+    let dir = std::env::temp_dir().join(format!(
+        "quadgym-logs-{}-{}",
+        std::process::id(),
+        compression.name()
+    ));
     let path = dir.join("two.mcap");
     let scenario = Scenario {
         duration_secs: 3.0,
@@ -36,6 +50,7 @@ fn recorded_episodes_read_back_exactly() {
     let mut rec = Recorder::new(
         &RecorderConfig {
             mcap: Some(path.clone()),
+            mcap_compression: compression,
             ..RecorderConfig::default()
         },
         0.001,
@@ -138,6 +153,15 @@ fn recorded_episodes_read_back_exactly() {
         2,
         "one metadata record per episode"
     );
+    // Every chunk carries the chosen compression (MCAP names no compression with the empty string).
+    let expected = match compression {
+        McapCompression::None => "",
+        other => other.name(),
+    };
+    assert!(!summary.chunk_indexes.is_empty());
+    for chunk in &summary.chunk_indexes {
+        assert_eq!(chunk.compression, expected);
+    }
     std::fs::remove_dir_all(&dir).ok();
 }
 

@@ -281,6 +281,8 @@ impl foxglove::websocket::ServerListener for Subscriptions {
 pub struct FoxgloveTargets {
     /// MCAP file to write (truncated), if any.
     pub mcap: Option<PathBuf>,
+    /// How its chunks are compressed.
+    pub compression: crate::McapCompression,
     /// Serve the channels live on this `host:port` (port 0 picks a free one), if set.
     pub ws: Option<String>,
     /// With `ws`: how long [`FoxgloveSink::create`] waits for a client to subscribe to every channel, s. 0: no
@@ -508,10 +510,15 @@ impl FoxgloveSink {
                 std::fs::create_dir_all(dir).map_err(|e| io(&e))?;
             }
             let file = File::create(path).map_err(|e| io(&e))?;
+            let (compression, level) = match targets.compression {
+                crate::McapCompression::Lz4 => (Some(McapCompression::Lz4), 0),
+                // Level 1: zstd's fastest.
+                crate::McapCompression::Zstd => (Some(McapCompression::Zstd), 1),
+                crate::McapCompression::None => (None, 0),
+            };
             let options = McapWriteOptions::new()
-                .compression(Some(McapCompression::Zstd))
-                // Level 1: the fastest; protobuf of slowly changing floats still compresses about 3:1.
-                .compression_level(1)
+                .compression(compression)
+                .compression_level(level)
                 // On the sink's own thread: zstd's worker threads would compete with the simulation.
                 .compression_threads(0)
                 .library(concat!(

@@ -92,6 +92,32 @@ pub const DEFAULT_FOXGLOVE_WS: &str = "127.0.0.1:8765";
 /// The default of [`RecorderConfig::rrd_footer_max_episodes`]: about 70 MiB of rerun footer manifests at most.
 pub const DEFAULT_RRD_FOOTER_MAX_EPISODES: usize = 1000;
 
+/// How the chunks of an MCAP file are compressed: both codecs are MCAP compressions that Foxglove and the `mcap`
+/// tools read.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum McapCompression {
+    /// lz4 frames: on the reference VM no faster to write than zstd level 1 and files 40 % larger
+    /// (`docs/performance.md`, Logging); faster for readers to decompress.
+    Lz4,
+    /// zstd at level 1: the smallest files. Default.
+    #[default]
+    Zstd,
+    /// No compression.
+    None,
+}
+
+impl McapCompression {
+    /// The name MCAP files and the options use: `lz4`, `zstd` or `none`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Lz4 => "lz4",
+            Self::Zstd => "zstd",
+            Self::None => "none",
+        }
+    }
+}
+
 /// Where and how often to record.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -101,6 +127,8 @@ pub struct RecorderConfig {
     pub rate_hz: f64,
     /// MCAP file to write, if any.
     pub mcap: Option<PathBuf>,
+    /// How the MCAP file's chunks are compressed. Default zstd (level 1).
+    pub mcap_compression: McapCompression,
     /// Serve the MCAP channels live to the Foxglove app on this `host:port` (`127.0.0.1:8765` is Foxglove's
     /// default; port 0 picks a free one), if any.
     pub foxglove_ws: Option<String>,
@@ -130,6 +158,7 @@ impl Default for RecorderConfig {
         Self {
             rate_hz: 100.0,
             mcap: None,
+            mcap_compression: McapCompression::default(),
             foxglove_ws: None,
             foxglove_wait_secs: 0.0,
             rrd: None,
@@ -378,6 +407,7 @@ impl Recorder {
             {
                 let sink = FoxgloveSink::create(&FoxgloveTargets {
                     mcap: config.mcap.clone(),
+                    compression: config.mcap_compression,
                     ws: config.foxglove_ws.clone(),
                     wait_for_client_secs: config.foxglove_wait_secs,
                 })?;
