@@ -475,14 +475,17 @@ fn rotors_body<
                 forces[l] = wind(l, t_secs);
             }
             let command = drive(l, eta_rates_of_lane(kind, &plant.y, l));
-            let clamped = plant.coefficients.clamp_rotor_speeds(l, command);
             for i in 0..4 {
-                plant.hold.rotor_command_radps[i][l] = clamped[i];
+                plant.hold.rotor_command_radps[i][l] = command[i];
             }
             for a in 0..3 {
                 plant.hold.force_in_world_n[a][l] = forces[l][a];
             }
         }
+        // The limits over all lanes at once (a lane that does not step is put back after the step).
+        plant
+            .coefficients
+            .clamp_rotor_speed_lanes(&mut plant.hold.rotor_command_radps);
         let before = if guard || !all_active {
             Some(plant.y)
         } else {

@@ -128,15 +128,26 @@ impl<const L: usize> RotorCoefficients<L> {
         self.rotor_speed_limits_radps[1][l] = p.max_rotor_speed_radps;
     }
 
-    /// Lane `l`'s rotor speeds for the commands `command_radps`: [`FullModel::clamp_rotor_speeds`] of their
-    /// squares, on this lane's limits.
-    #[inline]
-    pub fn clamp_rotor_speeds(&self, l: usize, command_radps: [f64; 4]) -> [f64; 4] {
-        let (lo, hi) = (
-            self.rotor_speed_limits_radps[0][l],
-            self.rotor_speed_limits_radps[1][l],
-        );
-        command_radps.map(|w| (w * w).max(0.0).sqrt().clamp(lo, hi))
+    /// The rotor speeds for the commands `command_radps` (rad/s, per rotor and lane), in place:
+    /// [`FullModel::clamp_rotor_speeds`] of their squares on each lane's limits, over the lanes at once (the
+    /// comparisons are those of `f64::clamp`).
+    #[inline(always)]
+    #[allow(clippy::inline_always)] // inlined into each target-feature copy of the kernel
+    pub fn clamp_rotor_speed_lanes(&self, command_radps: &mut [[f64; L]; 4]) {
+        let [lo, hi] = &self.rotor_speed_limits_radps;
+        for rotor in command_radps {
+            for l in 0..L {
+                let w = rotor[l];
+                let mut speed = (w * w).max(0.0).sqrt();
+                if speed < lo[l] {
+                    speed = lo[l];
+                }
+                if speed > hi[l] {
+                    speed = hi[l];
+                }
+                rotor[l] = speed;
+            }
+        }
     }
 }
 
@@ -186,6 +197,26 @@ fn wrench_lanes<const L: usize>(
     c: &RotorCoefficients<L>,
     omega: &[[f64; L]; 4],
 ) -> ([[f64; L]; 4], [f64; L]) {
+    // A block of one layout (every block of one vehicle) evaluates only that layout's expressions.
+    if c.cross.iter().all(|x| *x) {
+        wrench_lanes_of::<L, CROSS_ONLY>(c, omega)
+    } else if c.cross.iter().any(|x| *x) {
+        wrench_lanes_of::<L, MIXED>(c, omega)
+    } else {
+        wrench_lanes_of::<L, PLUS_ONLY>(c, omega)
+    }
+}
+
+const PLUS_ONLY: u8 = 0;
+const CROSS_ONLY: u8 = 1;
+const MIXED: u8 = 2;
+
+#[inline(always)]
+#[allow(clippy::inline_always)]
+fn wrench_lanes_of<const L: usize, const LAYOUTS: u8>(
+    c: &RotorCoefficients<L>,
+    omega: &[[f64; L]; 4],
+) -> ([[f64; L]; 4], [f64; L]) {
     let mut wrench = [[0.0; L]; 4];
     let mut h_r = [0.0; L];
     for l in 0..L {
@@ -193,21 +224,32 @@ fn wrench_lanes<const L: usize>(
         let sq = [w1 * w1, w2 * w2, w3 * w3, w4 * w4];
         let thrust = c.thrust_factor_n_s2[l] * (sq[0] + sq[1] + sq[2] + sq[3]);
         let d = c.drag_torque_factor_n_m_s2[l];
-        let lb = c.plus_lever_n_m_s2[l];
-        let ab = c.cross_lever_n_m_s2[l];
-        let plus = [
-            lb * (sq[0] - sq[2]),
-            lb * (sq[3] - sq[1]),
-            d * (sq[0] - sq[1] + sq[2] - sq[3]),
-            -w1 + w2 - w3 + w4,
-        ];
-        let cross = [
-            ab * ((sq[0] + sq[3]) - (sq[1] + sq[2])),
-            ab * ((sq[0] + sq[1]) - (sq[2] + sq[3])),
-            d * ((sq[1] + sq[3]) - (sq[0] + sq[2])),
-            w1 - w2 + w3 - w4,
-        ];
-        let pick = if c.cross[l] { cross } else { plus };
+        let plus = || {
+            let lb = c.plus_lever_n_m_s2[l];
+            [
+                lb * (sq[0] - sq[2]),
+                lb * (sq[3] - sq[1]),
+                d * (sq[0] - sq[1] + sq[2] - sq[3]),
+                -w1 + w2 - w3 + w4,
+            ]
+        };
+        let cross = || {
+            let ab = c.cross_lever_n_m_s2[l];
+            [
+                ab * ((sq[0] + sq[3]) - (sq[1] + sq[2])),
+                ab * ((sq[0] + sq[1]) - (sq[2] + sq[3])),
+                d * ((sq[1] + sq[3]) - (sq[0] + sq[2])),
+                w1 - w2 + w3 - w4,
+            ]
+        };
+        let pick = match LAYOUTS {
+            PLUS_ONLY => plus(),
+            CROSS_ONLY => cross(),
+            _ => {
+                let (p, x) = (plus(), cross());
+                if c.cross[l] { x } else { p }
+            }
+        };
         wrench[0][l] = thrust;
         wrench[1][l] = pick[0];
         wrench[2][l] = pick[1];
