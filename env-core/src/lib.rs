@@ -13,7 +13,9 @@
 //!                        ├─ Integrator (RK4 tableau) over Dynamics::derivative(state, drive)
 //!                        └─ a lane whose state leaves the finite range keeps its last finite state
 //!                             ├─ ReducedModel: the paper's Eq. 2-3 with drag and F
-//!                             └─ FullModel: Eq. 1, rotors bΩ², dΩ², mixer, motor lag, limits
+//!                             ├─ FullModel: Eq. 1, rotors bΩ², dΩ², mixer, motor lag, limits
+//!                             └─ RigidBodyModel: quaternion and body rates on the same rotors
+//!                          (every plant over SIMD lanes: model::reduced, model::rotor_lanes; L = 1 for one env)
 //! Reference::sample(t) ──► desired position/velocity/acceleration/yaw for controllers and tasks
 //! ```
 //!

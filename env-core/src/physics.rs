@@ -4,8 +4,10 @@
 //! ```text
 //! inputs, stepping mask, wind(lane, t) ──► reduced(): for each sub-step: wind → LaneDrive → rk_step_lanes
 //!                                           (one SIMD dispatch; a lane that leaves the finite range is put back)
-//! state, command, wind(t)             ──► rotors():  for each sub-step: wind → RotorPlant::step (scalar)
-//!                                      ──► Stepped { taken, last_force, diverged } per lane
+//! drive(lane, rates), mask, wind(lane, t) ──► rotors(): for each sub-step: wind and each lane's rotor command
+//!                                           (its mixer or rate loop) → limits over the lanes → rotor_rk_step_lanes
+//!                                           (full model or rigid body; one SIMD dispatch, the same guard)
+//!                                      ──► Stepped { taken, last_force, diverged, realised_input } per lane
 //! ```
 //!
 //! The callers own their storage (states, winds, step counters) and only say which lanes step and how the
