@@ -198,57 +198,84 @@ fn reduced_body<const L: usize, W: FnMut(usize, f64) -> [f64; 3]>(
             dt,
             &mut plant.scratch,
         );
-        let Some(before) = before else {
-            for t in &mut out.taken {
-                *t += 1;
-            }
-            out.last_force_in_world_n = forces;
-            continue;
-        };
-        // x − x is 0 for a finite x and NaN for ±inf and NaN: one vectorised pass finds the lanes that left the
-        // finite range.
-        let mut probe = [0.0; L];
-        #[allow(clippy::eq_op)] // x − x is the point: it is NaN exactly where x is not finite
-        for component in &plant.y {
-            for l in 0..L {
-                probe[l] += component[l] - component[l];
-            }
+        settle(
+            &mut plant.y,
+            before,
+            (guard, all_active),
+            &mut active,
+            &forces,
+            out,
+            |y, l| {
+                (0..STATE_DIM)
+                    .map(|k| (k, y[k][l]))
+                    .find(|(_, v)| !v.is_finite())
+            },
+        );
+    }
+}
+
+/// After one sub-step: counts the step of every lane that took it and puts back, from `before`, the lanes that
+/// did not step and (guarded) those whose state left the finite range, which stop stepping and are reported with
+/// `first_non_finite(y, lane)`. `before` is `None` only unguarded with every lane stepping (nothing to check).
+#[inline(always)]
+#[allow(clippy::inline_always)] // inlined into both kernels' target-feature copies
+fn settle<const L: usize, const N: usize>(
+    y: &mut [[f64; L]; N],
+    before: Option<[[f64; L]; N]>,
+    (guard, all_active): (bool, bool),
+    active: &mut [bool; L],
+    forces: &[[f64; 3]; L],
+    out: &mut Stepped<L>,
+    first_non_finite: impl Fn(&[[f64; L]; N], usize) -> Option<(usize, f64)>,
+) {
+    let all_taken = |out: &mut Stepped<L>| {
+        for t in &mut out.taken {
+            *t += 1;
         }
-        if all_active && probe.iter().all(|p| *p == 0.0) {
-            // The common case: every lane stepped and stayed finite.
-            for t in &mut out.taken {
-                *t += 1;
-            }
-            out.last_force_in_world_n = forces;
-            continue;
-        }
-        let non_finite = if guard {
-            probe.map(f64::is_nan)
-        } else {
-            [false; L]
-        };
-        let mut restore = [false; L];
+        out.last_force_in_world_n = *forces;
+    };
+    let Some(before) = before else {
+        all_taken(out);
+        return;
+    };
+    // x − x is 0 for a finite x and NaN for ±inf and NaN: one vectorised pass finds the lanes that left the
+    // finite range.
+    let mut probe = [0.0; L];
+    #[allow(clippy::eq_op)] // x − x is the point: it is NaN exactly where x is not finite
+    for component in y.iter() {
         for l in 0..L {
-            if !active[l] {
-                restore[l] = true;
-            } else if non_finite[l] {
-                active[l] = false;
-                out.diverged[l] = true;
-                out.first_non_finite[l] = (0..STATE_DIM)
-                    .map(|k| (k, plant.y[k][l]))
-                    .find(|(_, v)| !v.is_finite());
-                restore[l] = true;
-            } else {
-                out.taken[l] += 1;
-                out.last_force_in_world_n[l] = forces[l];
-            }
+            probe[l] += component[l] - component[l];
         }
-        if restore.iter().any(|r| *r) {
-            for k in 0..STATE_DIM {
-                for l in 0..L {
-                    if restore[l] {
-                        plant.y[k][l] = before[k][l];
-                    }
+    }
+    if all_active && probe.iter().all(|p| *p == 0.0) {
+        // The common case: every lane stepped and stayed finite.
+        all_taken(out);
+        return;
+    }
+    let non_finite = if guard {
+        probe.map(f64::is_nan)
+    } else {
+        [false; L]
+    };
+    let mut restore = [false; L];
+    for l in 0..L {
+        if !active[l] {
+            restore[l] = true;
+        } else if non_finite[l] {
+            active[l] = false;
+            out.diverged[l] = true;
+            out.first_non_finite[l] = first_non_finite(y, l);
+            restore[l] = true;
+        } else {
+            out.taken[l] += 1;
+            out.last_force_in_world_n[l] = forces[l];
+        }
+    }
+    if restore.iter().any(|r| *r) {
+        for k in 0..N {
+            for l in 0..L {
+                if restore[l] {
+                    y[k][l] = before[k][l];
                 }
             }
         }
@@ -509,61 +536,22 @@ fn rotors_body<
                 }
             }
         }
-        let Some(before) = before else {
-            for t in &mut out.taken {
-                *t += 1;
-            }
-            out.last_force_in_world_n = forces;
-            continue;
-        };
-        let mut probe = [0.0; L];
-        #[allow(clippy::eq_op)] // x − x is NaN exactly where x is not finite
-        for component in &plant.y {
-            for l in 0..L {
-                probe[l] += component[l] - component[l];
-            }
-        }
-        if all_active && probe.iter().all(|p| *p == 0.0) {
-            for t in &mut out.taken {
-                *t += 1;
-            }
-            out.last_force_in_world_n = forces;
-            continue;
-        }
-        let non_finite = if guard {
-            probe.map(f64::is_nan)
-        } else {
-            [false; L]
-        };
-        let mut restore = [false; L];
-        for l in 0..L {
-            if !active[l] {
-                restore[l] = true;
-            } else if non_finite[l] {
-                active[l] = false;
-                out.diverged[l] = true;
-                out.first_non_finite[l] = plant
-                    .state(l)
+        settle(
+            &mut plant.y,
+            before,
+            (guard, all_active),
+            &mut active,
+            &forces,
+            out,
+            |y, l| {
+                read_lane(kind, y, l)
                     .to_full_array()
                     .into_iter()
                     .enumerate()
                     .find(|(_, v)| !v.is_finite())
-                    .or(Some((0, f64::NAN)));
-                restore[l] = true;
-            } else {
-                out.taken[l] += 1;
-                out.last_force_in_world_n[l] = forces[l];
-            }
-        }
-        if restore.iter().any(|r| *r) {
-            for k in 0..ROTOR_LANE_DIM {
-                for l in 0..L {
-                    if restore[l] {
-                        plant.y[k][l] = before[k][l];
-                    }
-                }
-            }
-        }
+                    .or(Some((0, f64::NAN)))
+            },
+        );
     }
 }
 

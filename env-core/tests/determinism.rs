@@ -10,20 +10,14 @@
     clippy::cast_sign_loss
 )]
 
+mod common;
+
 use quadgym_env_core::{
-    BatchConfig, BatchSimulator, Command, DrydenConfig, ModelConfig, PlantInput, Scenario,
-    SimdLevel, Simulator, WindConfig,
+    BatchConfig, BatchSimulator, Command, ModelConfig, PlantInput, Scenario, SimdLevel, Simulator,
 };
 
 fn scenario(model: ModelConfig) -> Scenario {
-    Scenario {
-        model,
-        wind: vec![
-            WindConfig::paper_steps(),
-            WindConfig::Dryden(DrydenConfig::default()),
-        ],
-        ..Scenario::hover()
-    }
+    common::windy(model, Scenario::hover())
 }
 
 fn input(env: usize, k: usize) -> PlantInput {
@@ -128,26 +122,12 @@ fn every_simd_level_gives_the_scalar_bits() {
     for model in MODELS {
         let scalar: Vec<[f64; 12]> = (0..n).map(|i| run_scalar(model, i, steps)).collect();
         for &level in &levels {
-            let mut b = BatchSimulator::new(
-                &scenario(model),
-                n,
-                100,
-                BatchConfig {
-                    threads: Some(1),
-                    max_simd: Some(level),
-                },
-            )
-            .unwrap();
-            assert_eq!(b.simd_level(), level);
-            for k in 0..steps {
-                let inputs: Vec<_> = (0..n).map(|i| input(i, k)).collect();
-                b.step(&inputs).unwrap();
-            }
-            let states: Vec<[f64; 12]> = b
-                .states()
-                .iter()
-                .map(quadgym_env_core::State::to_array)
-                .collect();
+            let s = scenario(model);
+            let states: Vec<[f64; 12]> =
+                common::batch_states(&s, &vec![s.params.clone(); n], 100, level, steps, input)
+                    .iter()
+                    .map(quadgym_env_core::State::to_array)
+                    .collect();
             assert_eq!(states, scalar, "{model:?} {level:?}");
         }
     }

@@ -7,10 +7,12 @@
 // Test code: panics are the failure signal, exact float equality is the point.
 #![allow(clippy::unwrap_used, clippy::float_cmp, clippy::cast_precision_loss)]
 
+mod common;
+
 use quadgym_env_core::model::rigid::RigidBodyModel;
 use quadgym_env_core::{
-    BatchConfig, BatchSimulator, DrydenConfig, FullModel, Integrator, ModelConfig, PlantInput,
-    QuadrotorParams, Scenario, SimdLevel, State, Wind, WindConfig,
+    FullModel, Integrator, ModelConfig, PlantInput, QuadrotorParams, Scenario, SimdLevel, State,
+    Wind,
 };
 
 const SEED: u64 = 40;
@@ -25,21 +27,19 @@ fn vehicles(n: usize) -> Vec<QuadrotorParams> {
 }
 
 fn scenario(model: ModelConfig) -> Scenario {
-    Scenario {
+    common::windy(
         model,
-        wind: vec![
-            WindConfig::paper_steps(),
-            WindConfig::Dryden(DrydenConfig::default()),
-        ],
-        // Tilted and yawed, rotors at rest: the lagged motors spin up, the others start at their commands.
-        initial_state: State {
-            position_in_world_m: [0.0, 0.0, 2.0],
-            attitude_rad: [0.05, -0.03, 0.4],
-            attitude_rate_radps: [0.2, -0.1, 0.3],
-            ..State::default()
+        Scenario {
+            // Tilted and yawed, rotors at rest: the lagged motors spin up, the others start at their commands.
+            initial_state: State {
+                position_in_world_m: [0.0, 0.0, 2.0],
+                attitude_rad: [0.05, -0.03, 0.4],
+                attitude_rate_radps: [0.2, -0.1, 0.3],
+                ..State::default()
+            },
+            ..Scenario::hover()
         },
-        ..Scenario::hover()
-    }
+    )
 }
 
 /// A virtual input about hover for vehicle `p`, different per env and step, large enough to reach the rotor
@@ -89,35 +89,6 @@ fn is_full(model: ModelConfig) -> bool {
     matches!(model, ModelConfig::Full { .. })
 }
 
-fn batch(
-    model: ModelConfig,
-    params: &[QuadrotorParams],
-    level: SimdLevel,
-    steps: usize,
-) -> Vec<State> {
-    let s = scenario(model);
-    let mut b = BatchSimulator::with_params(
-        &s,
-        params,
-        SEED,
-        BatchConfig {
-            threads: Some(1),
-            max_simd: Some(level),
-        },
-    )
-    .unwrap();
-    assert_eq!(b.simd_level(), level);
-    for k in 0..steps {
-        let inputs: Vec<_> = params
-            .iter()
-            .enumerate()
-            .map(|(i, p)| input(p, i, k))
-            .collect();
-        b.step(&inputs).unwrap();
-    }
-    b.states()
-}
-
 #[test]
 fn the_rotor_lanes_give_the_scalar_models_bits_at_every_simd_level() {
     let (n, steps) = (13, 1200);
@@ -147,7 +118,10 @@ fn the_rotor_lanes_give_the_scalar_models_bits_at_every_simd_level() {
             "{model:?}"
         );
         for level in SimdLevel::available() {
-            let got: Vec<_> = batch(model, &params, level, steps)
+            let got: Vec<_> =
+                common::batch_states(&scenario(model), &params, SEED, level, steps, |i, k| {
+                    input(&params[i], i, k)
+                })
                 .iter()
                 .map(State::to_full_array)
                 .collect();

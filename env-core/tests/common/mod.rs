@@ -1,10 +1,13 @@
 //! What several env-core test files share.
-// Test code: a panic is the failure signal.
-#![allow(clippy::expect_used)]
+// Test code: a panic is the failure signal. Each test file that includes this module uses a part of it.
+#![allow(clippy::expect_used, dead_code)]
 
 use std::sync::Arc;
 
-use quadgym_env_core::{AutoresetMode, BatchConfig, EnvConfig, NoExperts, QuadEnv, VecQuadEnv};
+use quadgym_env_core::{
+    AutoresetMode, BatchConfig, BatchSimulator, DrydenConfig, EnvConfig, NoExperts, PlantInput,
+    QuadEnv, QuadrotorParams, Scenario, SimdLevel, State, VecQuadEnv, WindConfig,
+};
 
 /// Steps the batch `batch` and the scalar envs `scalars` (one per batch env, already reset) side by side for
 /// `steps` control steps with `actions(step)` (`num_envs × 4`), and asserts at every step that batch env i's
@@ -60,4 +63,45 @@ pub fn batch_and_scalars(config: &EnvConfig, n: usize, seed: u64) -> (VecQuadEnv
         scalars.push(s);
     }
     (batch, scalars)
+}
+
+/// `scenario` with its model set to `model` and its wind to the paper's gusts and Dryden turbulence: the plant
+/// comparisons' scenario.
+pub fn windy(model: quadgym_env_core::ModelConfig, scenario: Scenario) -> Scenario {
+    Scenario {
+        model,
+        wind: vec![
+            WindConfig::paper_steps(),
+            WindConfig::Dryden(DrydenConfig::default()),
+        ],
+        ..scenario
+    }
+}
+
+/// The states of a physics-only batch of `params.len()` envs of `scenario` (winds seeded `seed + i`) after
+/// `steps` physics steps under `input(env, step)`, on one thread at the SIMD level `level`.
+pub fn batch_states(
+    scenario: &Scenario,
+    params: &[QuadrotorParams],
+    seed: u64,
+    level: SimdLevel,
+    steps: usize,
+    input: impl Fn(usize, usize) -> PlantInput,
+) -> Vec<State> {
+    let mut b = BatchSimulator::with_params(
+        scenario,
+        params,
+        seed,
+        BatchConfig {
+            threads: Some(1),
+            max_simd: Some(level),
+        },
+    )
+    .expect("the batch builds");
+    assert_eq!(b.simd_level(), level);
+    for k in 0..steps {
+        let inputs: Vec<_> = (0..params.len()).map(|i| input(i, k)).collect();
+        b.step(&inputs).expect("the batch steps");
+    }
+    b.states()
 }
