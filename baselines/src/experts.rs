@@ -8,10 +8,15 @@
 //! | `GainsLaw` | PD-SMC whose gains the action sets (its switching term and cascade as A-PD-SMC's) |
 //! | `Named(name)` | any of [`CONTROLLER_NAMES`] |
 //!
+//! The env hosts them in their lane form ([`ExpertSource::build_lanes`]: [`CascadeLanes`], one call per block
+//! of envs); [`ExpertSource::build`] gives the scalar expert that each lane equals.
+//!
 //! Every expert assumes the nominal plant it is given (the scenario's, never the randomised one) and the
 //! env's gain spread; the other PD-SMC settings are [`PdSmcConfig`]'s defaults.
 
-use quadgym_env_core::expert::{Expert, ExpertRole, ExpertSettings, ExpertSource, Internals};
+use quadgym_env_core::expert::{
+    Expert, ExpertRole, ExpertSettings, ExpertSource, Internals, LaneExpert,
+};
 use quadgym_env_core::{PlantInput, QuadrotorParams, RefSample, State};
 
 use crate::controllers::{
@@ -19,9 +24,10 @@ use crate::controllers::{
     PdSmcConfig, PdSmcLaw,
 };
 use crate::error::Error;
+use crate::lanes::CascadeLanes;
 
 /// A baselines error as env-core's [`quadgym_env_core::Error::Expert`].
-fn hosted_error(expert: &str, e: &Error) -> quadgym_env_core::Error {
+pub(crate) fn hosted_error(expert: &str, e: &Error) -> quadgym_env_core::Error {
     match e {
         Error::UnknownController { name, known } => quadgym_env_core::Error::UnknownExpert {
             name: name.clone(),
@@ -120,6 +126,48 @@ impl Expert for GainsLaw {
 #[derive(Clone, Copy, Debug, Default)]
 pub struct PaperExperts;
 
+/// What [`PaperExperts`] builds for a role, before it is wrapped as a scalar or a lane expert.
+enum Built {
+    Hosted(ControllerKind),
+    Gains(Cascade<PdSmcLaw>),
+}
+
+impl PaperExperts {
+    fn built(
+        role: ExpertRole<'_>,
+        nominal: &QuadrotorParams,
+        settings: &ExpertSettings,
+    ) -> quadgym_env_core::Result<Built> {
+        let nominal = NominalModel {
+            yaw_aware_tilt: settings.yaw_aware_tilt,
+            ..NominalModel::from_params(nominal)
+        };
+        let pd = PdSmcConfig {
+            gain_spread: settings.gain_spread,
+            nominal: nominal.clone(),
+            ..PdSmcConfig::default()
+        };
+        let built: Result<Built, (String, Error)> = match role {
+            ExpertRole::ResidualBase => ControllerConfig::AfPdSmc(pd)
+                .build()
+                .map(Built::Hosted)
+                .map_err(|e| ("af-pd-smc".to_string(), e)),
+            ExpertRole::GainsLaw => PdSmcLaw::external(&pd)
+                .and_then(|law| Cascade::new(nominal.clone(), law))
+                .map(Built::Gains)
+                .map_err(|e| ("pd-smc (gains)".to_string(), e)),
+            ExpertRole::Named(name) => ControllerConfig::by_name(name, settings.gain_spread)
+                .and_then(|mut config| {
+                    config.set_nominal(nominal.clone());
+                    config.build()
+                })
+                .map(Built::Hosted)
+                .map_err(|e| (name.to_string(), e)),
+        };
+        built.map_err(|(name, e)| hosted_error(&name, &e))
+    }
+}
+
 impl ExpertSource for PaperExperts {
     fn names(&self) -> Vec<String> {
         CONTROLLER_NAMES.iter().map(ToString::to_string).collect()
@@ -131,32 +179,25 @@ impl ExpertSource for PaperExperts {
         nominal: &QuadrotorParams,
         settings: &ExpertSettings,
     ) -> quadgym_env_core::Result<Box<dyn Expert>> {
-        let nominal = NominalModel {
-            yaw_aware_tilt: settings.yaw_aware_tilt,
-            ..NominalModel::from_params(nominal)
-        };
-        let pd = PdSmcConfig {
-            gain_spread: settings.gain_spread,
-            nominal: nominal.clone(),
-            ..PdSmcConfig::default()
-        };
-        let built: Result<Box<dyn Expert>, (String, Error)> = match role {
-            ExpertRole::ResidualBase => ControllerConfig::AfPdSmc(pd)
-                .build()
-                .map(|c| Box::new(Hosted(c)) as Box<dyn Expert>)
-                .map_err(|e| ("af-pd-smc".to_string(), e)),
-            ExpertRole::GainsLaw => PdSmcLaw::external(&pd)
-                .and_then(|law| Cascade::new(nominal.clone(), law))
-                .map(|c| Box::new(GainsLaw(c)) as Box<dyn Expert>)
-                .map_err(|e| ("pd-smc (gains)".to_string(), e)),
-            ExpertRole::Named(name) => ControllerConfig::by_name(name, settings.gain_spread)
-                .and_then(|mut config| {
-                    config.set_nominal(nominal.clone());
-                    config.build()
-                })
-                .map(|c| Box::new(Hosted(c)) as Box<dyn Expert>)
-                .map_err(|e| (name.to_string(), e)),
-        };
-        built.map_err(|(name, e)| hosted_error(&name, &e))
+        Ok(match Self::built(role, nominal, settings)? {
+            Built::Hosted(c) => Box::new(Hosted(c)),
+            Built::Gains(c) => Box::new(GainsLaw(c)),
+        })
+    }
+
+    /// The lane form, [`CascadeLanes`]: each lane equal to [`Self::build`]'s expert to the last bit.
+    fn build_lanes(
+        &self,
+        role: ExpertRole<'_>,
+        nominal: &QuadrotorParams,
+        settings: &ExpertSettings,
+        lanes: usize,
+    ) -> Option<quadgym_env_core::Result<Box<dyn LaneExpert>>> {
+        Some(Self::built(role, nominal, settings).map(|built| {
+            Box::new(match built {
+                Built::Hosted(c) => CascadeLanes::new(&c, settings, lanes),
+                Built::Gains(c) => CascadeLanes::gains_law(c.law(), c.nominal(), settings, lanes),
+            }) as Box<dyn LaneExpert>
+        }))
     }
 }

@@ -83,6 +83,41 @@ impl Membership {
         }
     }
 
+    /// [`Self::degree`] of every lane of `x`: the same operations per lane, both sides of each comparison
+    /// evaluated and one selected, so that the lanes vectorise and each equals `degree` to the last bit.
+    #[inline(always)]
+    #[allow(clippy::inline_always)] // inlined into the lane experts' target-feature copies
+    pub fn degree_lanes<const N: usize>(&self, x: &[f64; N]) -> [f64; N] {
+        let ramp = |x: f64, lo: f64, hi: f64| ((x - lo) / (hi - lo)).clamp(0.0, 1.0);
+        let mut out = [0.0; N];
+        match *self {
+            Self::Triangle { left, peak, right } => {
+                for l in 0..N {
+                    let (up, down) = (ramp(x[l], left, peak), 1.0 - ramp(x[l], peak, right));
+                    out[l] = if x[l] <= peak { up } else { down };
+                }
+            }
+            Self::Trapezoid { a, b, c, d } => {
+                for l in 0..N {
+                    let (up, down) = (ramp(x[l], a, b), 1.0 - ramp(x[l], c, d));
+                    let top = if x[l] <= c { 1.0 } else { down };
+                    out[l] = if x[l] <= b { up } else { top };
+                }
+            }
+            Self::LeftShoulder { full, zero } => {
+                for l in 0..N {
+                    out[l] = 1.0 - ramp(x[l], full, zero);
+                }
+            }
+            Self::RightShoulder { zero, full } => {
+                for l in 0..N {
+                    out[l] = ramp(x[l], zero, full);
+                }
+            }
+        }
+        out
+    }
+
     fn validate(&self) -> Result<()> {
         let ok = match *self {
             Self::Triangle { left, peak, right } => left < peak && peak < right,
@@ -268,6 +303,46 @@ impl SugenoSystem {
         } else {
             self.singletons[Level::M as usize]
         }
+    }
+
+    /// [`Self::infer`] of every lane of `a`, `b`, equal to it to the last bit: every rule is visited for every
+    /// lane, and a rule adds its terms to a lane's sums only where `infer` would (both degrees non-zero), in the
+    /// same order, so the sums are the same IEEE operations. Vectorises over the lanes.
+    #[inline(always)]
+    #[allow(clippy::inline_always)] // inlined into the lane experts' target-feature copies
+    pub fn infer_lanes<const N: usize>(&self, a: &[f64; N], b: &[f64; N]) -> [f64; N] {
+        let mut mu_b = [[0.0; N]; MAX_SETS];
+        for (j, set_b) in self.sets_b.iter().enumerate() {
+            mu_b[j] = set_b.degree_lanes(b);
+        }
+        let mut num = [0.0; N];
+        let mut den = [0.0; N];
+        for (i, set_a) in self.sets_a.iter().enumerate() {
+            let mu_a = set_a.degree_lanes(a);
+            for (j, mu_b) in mu_b[..self.sets_b.len()].iter().enumerate() {
+                let out = self.singletons[self.rules[i][j] as usize];
+                let w: [f64; N] = match self.and {
+                    AndOperator::Product => std::array::from_fn(|l| mu_a[l] * mu_b[l]),
+                    AndOperator::Min => std::array::from_fn(|l| mu_a[l].min(mu_b[l])),
+                };
+                for l in 0..N {
+                    // `&`, not `&&`: a mask, not a branch.
+                    #[allow(clippy::needless_bitwise_bool)]
+                    let fired = (mu_a[l] != 0.0) & (mu_b[l] != 0.0);
+                    let (n, d) = (num[l] + w[l] * out, den[l] + w[l]);
+                    num[l] = if fired { n } else { num[l] };
+                    den[l] = if fired { d } else { den[l] };
+                }
+            }
+        }
+        let middle = self.singletons[Level::M as usize];
+        std::array::from_fn(|l| {
+            if den[l] > 0.0 {
+                num[l] / den[l]
+            } else {
+                middle
+            }
+        })
     }
 
     /// The singleton outputs `[S, M, B]`.

@@ -37,6 +37,7 @@ mod error;
 pub mod controllers;
 pub mod experts;
 pub mod fuzzy;
+pub mod lanes;
 pub mod metrics;
 #[cfg(feature = "plots")]
 pub mod plots;

@@ -19,6 +19,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::{Error, Result};
 use crate::params::QuadrotorParams;
 use crate::reference::RefSample;
+use crate::simd::SimdLevel;
 use crate::state::{PlantInput, State};
 
 /// A controller as the env hosts it: reset, a control call, its internals, and (for the `gains` action mode)
@@ -90,6 +91,205 @@ pub trait ExpertSource: Send + Sync + std::fmt::Debug {
         nominal: &QuadrotorParams,
         settings: &ExpertSettings,
     ) -> Result<Box<dyn Expert>>;
+
+    /// The expert of `role` for `lanes` (1..=[`MAX_EXPERT_LANES`]) envs side by side, every lane assuming
+    /// `nominal` until [`LaneExpert::set_lane`] gives it its own vehicle; `None` (the default) where the source
+    /// has no lane form, and the env then hosts one [`Self::build`] expert per lane ([`ScalarLanes`]).
+    ///
+    /// # Errors
+    /// As [`Self::build`].
+    fn build_lanes(
+        &self,
+        role: ExpertRole<'_>,
+        nominal: &QuadrotorParams,
+        settings: &ExpertSettings,
+        lanes: usize,
+    ) -> Option<Result<Box<dyn LaneExpert>>> {
+        let _ = (role, nominal, settings, lanes);
+        None
+    }
+}
+
+/// Most lanes a [`LaneExpert`] evaluates side by side: the width of the env's blocks.
+pub const MAX_EXPERT_LANES: usize = crate::batch::LANES;
+
+/// What the lanes of a [`LaneExpert`] are shown in one control call, one entry per lane (`lanes()` long).
+#[derive(Clone, Copy, Debug)]
+pub struct LaneInputs<'a> {
+    /// The lanes to evaluate; the others are neither read nor changed.
+    pub active: &'a [bool],
+    /// Time of each lane's episode, s.
+    pub t_secs: &'a [f64],
+    /// The state each lane's expert sees.
+    pub states: &'a [State],
+    /// Each lane's reference.
+    pub references: &'a [RefSample],
+}
+
+/// The hosted expert of a block of envs: one law shared by its lanes, each lane with its own vehicle and
+/// memory, evaluated over all lanes in one call. A lane's results equal those of the scalar [`Expert`] that
+/// [`ExpertSource::build`] gives for its vehicle, called with the same sequence of inputs (the lane form of
+/// `quadgym-baselines` is equal to the last bit, at every SIMD level).
+pub trait LaneExpert: Send + Sync + std::fmt::Debug {
+    /// Short name, as [`Expert::name`].
+    fn name(&self) -> &str;
+    /// Number of lanes.
+    fn lanes(&self) -> usize;
+    /// Gives lane `l` the expert for a vehicle with the nominal parameters `nominal`, with no memory.
+    ///
+    /// # Errors
+    /// As [`ExpertSource::build`]; the lane is then unchanged.
+    fn set_lane(&mut self, l: usize, nominal: &QuadrotorParams) -> Result<()>;
+    /// Forgets lane `l`'s memory (filters, integrators): [`Expert::reset`].
+    fn reset_lane(&mut self, l: usize);
+    /// One control call of the lanes in `inputs.active`: `out[l]` becomes lane l's plant input or its error
+    /// ([`Expert::control`]: a failed lane keeps its memory). `out` is `lanes()` long; inactive lanes' entries are
+    /// left as they are.
+    fn control(&mut self, simd: SimdLevel, inputs: &LaneInputs<'_>, out: &mut [Result<PlantInput>]);
+    /// The internals of lane `l`'s last successful control call.
+    fn internals(&self, l: usize) -> Internals;
+    /// A boxed copy.
+    fn clone_box(&self) -> Box<dyn LaneExpert>;
+    /// As [`Expert::middle_gains`] (the same for every lane: the gains are the law's, not the vehicle's).
+    fn middle_gains(&self) -> Option<([f64; 6], [f64; 6])> {
+        None
+    }
+    /// Sets lane `l`'s (k_p, k_d) per channel for the next control calls: [`Expert::set_gains`].
+    ///
+    /// # Errors
+    /// [`Error::Expert`] for an expert whose gains are not set from outside.
+    fn set_gains(&mut self, l: usize, kp: [f64; 6], kd: [f64; 6]) -> Result<()> {
+        let _ = (l, kp, kd);
+        Err(Error::Expert {
+            expert: self.name().to_string(),
+            message: "its gains are not set from outside".into(),
+            bad_input: true,
+        })
+    }
+}
+
+impl Clone for Box<dyn LaneExpert> {
+    fn clone(&self) -> Self {
+        self.clone_box()
+    }
+}
+
+/// Which expert a [`ScalarLanes`] builds, owned.
+#[derive(Clone, Debug, PartialEq, Eq)]
+enum OwnedRole {
+    ResidualBase,
+    GainsLaw,
+    Named(String),
+}
+
+impl OwnedRole {
+    fn of(role: ExpertRole<'_>) -> Self {
+        match role {
+            ExpertRole::ResidualBase => Self::ResidualBase,
+            ExpertRole::GainsLaw => Self::GainsLaw,
+            ExpertRole::Named(name) => Self::Named(name.to_string()),
+        }
+    }
+
+    fn role(&self) -> ExpertRole<'_> {
+        match self {
+            Self::ResidualBase => ExpertRole::ResidualBase,
+            Self::GainsLaw => ExpertRole::GainsLaw,
+            Self::Named(name) => ExpertRole::Named(name),
+        }
+    }
+}
+
+/// The lane form of a source without one: one scalar [`Expert`] per lane, called lane by lane.
+#[derive(Clone, Debug)]
+pub struct ScalarLanes {
+    source: std::sync::Arc<dyn ExpertSource>,
+    role: OwnedRole,
+    settings: ExpertSettings,
+    experts: Vec<Box<dyn Expert>>,
+}
+
+impl ScalarLanes {
+    /// `lanes` experts of `role` from `source`, each for `nominal`.
+    ///
+    /// # Errors
+    /// The source's [`ExpertSource::build`] error.
+    pub fn new(
+        source: std::sync::Arc<dyn ExpertSource>,
+        role: ExpertRole<'_>,
+        nominal: &QuadrotorParams,
+        settings: &ExpertSettings,
+        lanes: usize,
+    ) -> Result<Self> {
+        let expert = source.build(role, nominal, settings)?;
+        Ok(Self {
+            source,
+            role: OwnedRole::of(role),
+            settings: *settings,
+            experts: vec![expert; lanes.clamp(1, MAX_EXPERT_LANES)],
+        })
+    }
+}
+
+impl LaneExpert for ScalarLanes {
+    fn name(&self) -> &str {
+        self.experts.first().map_or("", |e| e.name())
+    }
+
+    fn lanes(&self) -> usize {
+        self.experts.len()
+    }
+
+    fn set_lane(&mut self, l: usize, nominal: &QuadrotorParams) -> Result<()> {
+        let expert = self
+            .source
+            .build(self.role.role(), nominal, &self.settings)?;
+        if let Some(slot) = self.experts.get_mut(l) {
+            *slot = expert;
+        }
+        Ok(())
+    }
+
+    fn reset_lane(&mut self, l: usize) {
+        if let Some(e) = self.experts.get_mut(l) {
+            e.reset();
+        }
+    }
+
+    fn control(
+        &mut self,
+        _simd: SimdLevel,
+        inputs: &LaneInputs<'_>,
+        out: &mut [Result<PlantInput>],
+    ) {
+        for (l, e) in self.experts.iter_mut().enumerate() {
+            if inputs.active.get(l) == Some(&true) {
+                out[l] = e.control(inputs.t_secs[l], &inputs.states[l], &inputs.references[l]);
+            }
+        }
+    }
+
+    fn internals(&self, l: usize) -> Internals {
+        self.experts
+            .get(l)
+            .map(|e| e.internals())
+            .unwrap_or_default()
+    }
+
+    fn clone_box(&self) -> Box<dyn LaneExpert> {
+        Box::new(self.clone())
+    }
+
+    fn middle_gains(&self) -> Option<([f64; 6], [f64; 6])> {
+        self.experts.first().and_then(|e| e.middle_gains())
+    }
+
+    fn set_gains(&mut self, l: usize, kp: [f64; 6], kd: [f64; 6]) -> Result<()> {
+        match self.experts.get_mut(l) {
+            Some(e) => e.set_gains(kp, kd),
+            None => Ok(()),
+        }
+    }
 }
 
 /// The source of an env without experts: every request is an [`Error::UnknownExpert`]. Envs in the

@@ -96,7 +96,10 @@ pub use env::{
     VehicleBlend,
 };
 pub use error::{Error, Result};
-pub use expert::{Expert, ExpertRole, ExpertSettings, ExpertSource, NoExperts};
+pub use expert::{
+    Expert, ExpertRole, ExpertSettings, ExpertSource, LaneExpert, LaneInputs, NoExperts,
+    ScalarLanes,
+};
 pub use integrator::Integrator;
 pub use model::{Dynamics, FullModel, Model, ModelConfig, ReducedModel};
 pub use params::QuadrotorParams;

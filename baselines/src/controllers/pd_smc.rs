@@ -222,7 +222,7 @@ impl PdSmcConfig {
 }
 
 #[derive(Clone, Debug)]
-enum Tuner {
+pub(crate) enum Tuner {
     /// Gains set from outside (the RL "gains" action mode).
     External {
         kp: [f64; 6],
@@ -241,10 +241,10 @@ enum Tuner {
 /// The PD-SMC channel law with hard-switching or fuzzy gain tuning.
 #[derive(Clone, Debug)]
 pub struct PdSmcLaw {
-    gains: [ChannelGains; 6],
-    kp_levels: [[f64; 3]; 6],
-    kd_levels: [[f64; 3]; 6],
-    tuner: Tuner,
+    pub(crate) gains: [ChannelGains; 6],
+    pub(crate) kp_levels: [[f64; 3]; 6],
+    pub(crate) kd_levels: [[f64; 3]; 6],
+    pub(crate) tuner: Tuner,
 }
 
 impl PdSmcLaw {
@@ -334,7 +334,7 @@ impl PdSmcLaw {
     }
 }
 
-fn hard_switch(product: f64, threshold: f64, levels: [f64; 3]) -> f64 {
+pub(crate) fn hard_switch(product: f64, threshold: f64, levels: [f64; 3]) -> f64 {
     if product > threshold {
         levels[2]
     } else if product < -threshold {

@@ -76,7 +76,7 @@ impl Default for PidConfig {
 /// The PID channel law.
 #[derive(Clone, Debug)]
 pub struct PidLaw {
-    gains: [PidGains; 6],
+    pub(crate) gains: [PidGains; 6],
     integral: [f64; 6],
 }
 

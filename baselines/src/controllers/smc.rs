@@ -23,7 +23,7 @@ pub struct SmcConfig {
 /// The classical SMC channel law.
 #[derive(Clone, Debug)]
 pub struct SmcLaw {
-    gains: PdSmcGains,
+    pub(crate) gains: PdSmcGains,
 }
 
 impl SmcLaw {

@@ -439,18 +439,27 @@ impl VecQuadEnv {
     /// As the scalar env's `expert_action`, naming the env.
     pub fn expert_actions(&mut self, name: &str) -> Result<Vec<f64>> {
         let mut out = Vec::with_capacity(self.num_envs * self.action_size());
-        for i in 0..self.num_envs {
-            let a = self
+        for b in 0..self.num_envs.div_ceil(LANES) {
+            // One call of the expert over the block's lanes.
+            let results = self
                 .workers
-                .with_item_mut(i / LANES, |b| {
-                    b.expert_action(&self.shared, i % LANES, name)
+                .with_item_mut(b, |block| {
+                    block.expert_actions(&self.shared, &[true; LANES], name)
                 })
-                .ok_or(Error::NotReset)?
-                .map_err(|e| Error::Batch {
-                    env: i,
-                    source: Box::new(e),
-                })?;
-            out.extend(a);
+                .ok_or(Error::NotReset)?;
+            for (l, result) in results.into_iter().enumerate() {
+                let i = b * LANES + l;
+                if i >= self.num_envs {
+                    break;
+                }
+                let a = result
+                    .unwrap_or(Err(Error::NotReset))
+                    .map_err(|e| Error::Batch {
+                        env: i,
+                        source: Box::new(e),
+                    })?;
+                out.extend(a);
+            }
         }
         Ok(out)
     }

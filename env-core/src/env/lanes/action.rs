@@ -1,38 +1,157 @@
-//! The action modes of a lane: the forward map from an action to the plant command (the expert modes ask the
-//! lane's expert) and the inverse map that expresses an expert's command as an action of the env's mode.
+//! The action modes of a block: the forward map from an action to the plant command (the expert modes ask the
+//! block's expert, one call over all its lanes) and the inverse map that expresses an expert's command as an
+//! action of the env's mode.
 
-use std::collections::btree_map::Entry;
-
-use super::{Block, MAX_ACTION, Shared};
+use super::{Block, MAX_ACTION, NamedExpert, Shared};
 use crate::env::config::ActionMode;
 use crate::error::{Error, Result};
+use crate::expert::{ExpertRole, LaneExpert, LaneInputs};
 use crate::model::FullModel;
 use crate::physics::{body_rates_radps, swap_eta_body};
 use crate::reference::RefSample;
-use crate::state::{Command, PlantInput};
+use crate::state::{Command, PlantInput, State};
+
+/// Plant inputs of the lanes, before an expert call fills them.
+fn unset<const L: usize>() -> [Result<PlantInput>; L] {
+    std::array::from_fn(|_| Err(Error::NotReset))
+}
 
 impl<const L: usize> Block<L> {
-    /// The command of lane `l` for the clipped action `a`; advances the registered experts.
-    pub(super) fn command(
+    /// The times, states and references the experts are shown for the lanes in `lanes`: what the policy sees
+    /// (the reference only where an expert reads it). A lane that is not reset is dropped from `lanes`.
+    fn expert_view(
+        &self,
+        shared: &Shared,
+        lanes: &mut [bool; L],
+        with_reference: &[bool; L],
+    ) -> ([f64; L], [State; L], [RefSample; L]) {
+        let mut t = [0.0; L];
+        let mut states = [State::default(); L];
+        let mut references = [RefSample::default(); L];
+        for l in 0..self.lanes.len() {
+            if !lanes[l] {
+                continue;
+            }
+            let Some((now, seen)) = self.observed_state(shared, l) else {
+                lanes[l] = false;
+                continue;
+            };
+            (t[l], states[l]) = (now, seen);
+            if with_reference[l] {
+                references[l] = shared
+                    .constant_reference
+                    .unwrap_or_else(|| self.lanes[l].reference.sample(now));
+            }
+        }
+        (t, states, references)
+    }
+
+    /// The commands of the lanes in `pending` for their applied actions (`self.applied`, clipped), with one
+    /// call of the action mode's expert over all of them; advances the registered experts. A lane that fails
+    /// gets its error in `errors` and `false` in the result.
+    pub(super) fn commands(
+        &mut self,
+        shared: &Shared,
+        pending: &[bool; L],
+        commands: &mut [Command; L],
+        errors: &mut [Option<Error>; L],
+    ) -> [bool; L] {
+        let s = &shared.config.action_scaling;
+        let n = self.lanes.len();
+        let mut active = *pending;
+        let mut with_reference = [self.base.is_some(); L];
+        for named in self.named.values() {
+            for l in 0..L {
+                with_reference[l] |= named.following[l];
+            }
+        }
+        let (t, seen, reference) = self.expert_view(shared, &mut active, &with_reference);
+        for l in 0..n {
+            if pending[l] && !active[l] {
+                errors[l] = Some(Error::NotReset);
+            }
+        }
+        // The action mode's expert, over all lanes at once.
+        let mut base = unset::<L>();
+        if let Some(law) = &mut self.base {
+            if shared.config.action_mode == ActionMode::Gains {
+                let Some((kp_m, kd_m)) = law.middle_gains() else {
+                    for l in 0..n {
+                        if active[l] {
+                            errors[l] = Some(Error::Expert {
+                                expert: law.name().to_string(),
+                                message: "the gains mode needs an expert with PD-SMC gains".into(),
+                                bad_input: true,
+                            });
+                        }
+                    }
+                    return [false; L];
+                };
+                for l in 0..n {
+                    if !active[l] {
+                        continue;
+                    }
+                    let a = |k: usize| self.applied[k][l];
+                    let kp = std::array::from_fn(|c| kp_m[c] * (1.0 + s.gain_range * a(c)));
+                    let kd = std::array::from_fn(|c| kd_m[c] * (1.0 + s.gain_range * a(6 + c)));
+                    if let Err(e) = law.set_gains(l, kp, kd) {
+                        errors[l] = Some(e);
+                        active[l] = false;
+                    }
+                }
+            }
+            let inputs = LaneInputs {
+                active: &active[..n],
+                t_secs: &t[..n],
+                states: &seen[..n],
+                references: &reference[..n],
+            };
+            law.control(shared.simd, &inputs, &mut base[..n]);
+        }
+        // Registered experts follow the trajectory, so their filters match what they would have seen. A failure
+        // here cannot happen for a finite state; the expert then simply keeps its memory.
+        let mut ignored = unset::<L>();
+        for named in self.named.values_mut() {
+            let following: [bool; L] = std::array::from_fn(|l| active[l] && named.following[l]);
+            let inputs = LaneInputs {
+                active: &following[..n],
+                t_secs: &t[..n],
+                states: &seen[..n],
+                references: &reference[..n],
+            };
+            named
+                .expert
+                .control(shared.simd, &inputs, &mut ignored[..n]);
+        }
+        let mut done = [false; L];
+        for l in 0..n {
+            if !active[l] {
+                continue;
+            }
+            let a: [f64; MAX_ACTION] = std::array::from_fn(|k| self.applied[k][l]);
+            match self.command(shared, l, &a, &base[l]) {
+                Ok(c) => {
+                    commands[l] = c;
+                    done[l] = true;
+                }
+                Err(e) => errors[l] = Some(e),
+            }
+        }
+        done
+    }
+
+    /// The command of lane `l` for the clipped action `a`, given the action mode's expert's input `base`
+    /// (`residual`, `gains`).
+    fn command(
         &mut self,
         shared: &Shared,
         l: usize,
         a: &[f64; MAX_ACTION],
+        base: &Result<PlantInput>,
     ) -> Result<Command> {
         let s = &shared.config.action_scaling;
-
-        // The experts see what the policy sees.
-        let (t, seen) = self.observed_state(shared, l).ok_or(Error::NotReset)?;
-        let lane = &mut self.lanes[l];
+        let lane = &self.lanes[l];
         let (mg, [lo, hi]) = (lane.design_hover_thrust_n, lane.design_thrust_limits_n);
-        let needs_reference = lane.base.is_some() || !lane.named.is_empty();
-        let reference = if needs_reference {
-            shared
-                .constant_reference
-                .unwrap_or_else(|| lane.reference.sample(t))
-        } else {
-            RefSample::default()
-        };
         let command = match shared.config.action_mode {
             ActionMode::ThrustAccel => Command::Virtual(PlantInput {
                 thrust_n: (mg * (1.0 + a[0])).clamp(lo, hi),
@@ -60,11 +179,7 @@ impl<const L: usize> Block<L> {
                 }
             }
             ActionMode::Residual => {
-                let base = lane
-                    .base
-                    .as_mut()
-                    .ok_or(Error::NotReset)?
-                    .control(t, &seen, &reference)?;
+                let base = base.clone()?;
                 Command::Virtual(PlantInput {
                     thrust_n: (base.thrust_n + a[0] * s.residual_thrust_fraction * mg)
                         .clamp(lo, hi),
@@ -73,24 +188,8 @@ impl<const L: usize> Block<L> {
                     }),
                 })
             }
-            ActionMode::Gains => {
-                let law = lane.base.as_mut().ok_or(Error::NotReset)?;
-                let (kp_m, kd_m) = law.middle_gains().ok_or_else(|| Error::Expert {
-                    expert: law.name().to_string(),
-                    message: "the gains mode needs an expert with PD-SMC gains".into(),
-                    bad_input: true,
-                })?;
-                let kp = std::array::from_fn(|c| kp_m[c] * (1.0 + s.gain_range * a[c]));
-                let kd = std::array::from_fn(|c| kd_m[c] * (1.0 + s.gain_range * a[6 + c]));
-                law.set_gains(kp, kd)?;
-                Command::Virtual(law.control(t, &seen, &reference)?)
-            }
+            ActionMode::Gains => Command::Virtual(base.clone()?),
         };
-        // Registered experts follow the trajectory, so their filters match what they would have seen.
-        for e in lane.named.values_mut() {
-            // A failure here cannot happen for a finite state; the expert then simply keeps its memory.
-            let _ = e.control(t, &seen, &reference);
-        }
         if lane.full.is_none() {
             // The reduced model realises its command; a rotor plant's realised input comes from its step.
             self.hot[l].last_input = PlantInput::from_array(command.to_array());
@@ -98,33 +197,124 @@ impl<const L: usize> Block<L> {
         Ok(command)
     }
 
-    /// The action expert `name` would give lane `l` now, in the env's action mode, clipped to [−1, 1].
-    ///
-    /// An expert is created on first use and from then on follows the episode (it sees every step's state),
-    /// so its filters and integrators match the trajectory; asking does not advance it.
+    /// The action expert `name` would give lane `l` now, in the env's action mode, clipped to [−1, 1]: one lane
+    /// of [`Self::expert_actions`].
     ///
     /// # Errors
-    /// [`Error::NotReset`], [`Error::UnknownExpert`], or [`Error::InvalidMode`] for `gains` with an expert
-    /// that has no PD-SMC gains.
+    /// As [`Self::expert_actions`].
     pub fn expert_action(&mut self, shared: &Shared, l: usize, name: &str) -> Result<Vec<f64>> {
-        if !self.is_reset(l) {
-            return Err(Error::NotReset);
+        let mut wanted = [false; L];
+        if let Some(w) = wanted.get_mut(l) {
+            *w = true;
         }
-        let (t, state) = self.observed_state(shared, l).ok_or(Error::NotReset)?;
-        let lane = self.lanes.get_mut(l).ok_or(Error::NotReset)?;
-        let reference = lane.reference.sample(t);
-        // Evaluate a copy: asking must not advance the expert (it is advanced once per `step`).
-        let mut expert = match lane.named.entry(name.to_string()) {
-            Entry::Occupied(known) => known.get().clone(),
-            Entry::Vacant(slot) => {
-                let expert = slot
-                    .insert(shared.named_expert(name, &lane.design)?)
-                    .clone();
-                self.hot[l].has_named_experts = true;
-                expert
+        self.expert_actions(shared, &wanted, name)
+            .into_iter()
+            .nth(l)
+            .flatten()
+            .unwrap_or(Err(Error::NotReset))
+    }
+
+    /// The actions expert `name` would give the lanes in `wanted` now, in the env's action mode, clipped to
+    /// [−1, 1], from one call of the expert over all of them (`None` for the other lanes).
+    ///
+    /// An expert is created on first use and from then on follows the episodes of the lanes that asked for it
+    /// (it sees every step's state), so its filters and integrators match the trajectory; asking does not
+    /// advance it.
+    ///
+    /// Errors per lane: [`Error::NotReset`], [`Error::UnknownExpert`], or [`Error::InvalidMode`] for `gains` with
+    /// an expert that has no PD-SMC gains.
+    pub fn expert_actions(
+        &mut self,
+        shared: &Shared,
+        wanted: &[bool; L],
+        name: &str,
+    ) -> [Option<Result<Vec<f64>>>; L] {
+        let n = self.lanes.len();
+        let mut results: [Option<Result<Vec<f64>>>; L] = std::array::from_fn(|_| None);
+        let mut active: [bool; L] = std::array::from_fn(|l| l < n && wanted[l]);
+        for l in 0..n {
+            if active[l] && !self.is_reset(l) {
+                results[l] = Some(Err(Error::NotReset));
+                active[l] = false;
             }
+        }
+        if !active.iter().any(|a| *a) {
+            return results;
+        }
+        if !self.named.contains_key(name) {
+            match shared.lane_expert(ExpertRole::Named(name), &shared.config.scenario.params, n) {
+                Ok(expert) => {
+                    self.named.insert(
+                        name.to_string(),
+                        NamedExpert {
+                            expert,
+                            following: [false; L],
+                        },
+                    );
+                }
+                Err(e) => {
+                    for l in 0..n {
+                        if active[l] {
+                            results[l] = Some(Err(e.clone()));
+                        }
+                    }
+                    return results;
+                }
+            }
+        }
+        if let Some(named) = self.named.get_mut(name) {
+            for l in 0..n {
+                if active[l] && !named.following[l] {
+                    // A new follower starts from this lane's vehicle, with no memory.
+                    if let Err(e) = named.expert.set_lane(l, &self.lanes[l].design) {
+                        results[l] = Some(Err(e));
+                        active[l] = false;
+                        continue;
+                    }
+                    named.following[l] = true;
+                    self.hot[l].has_named_experts = true;
+                }
+            }
+        }
+        let residual = shared.config.action_mode == ActionMode::Residual;
+        let (t, states, reference) = self.expert_view(shared, &mut active, &[true; L]);
+        let inputs = LaneInputs {
+            active: &active[..n],
+            t_secs: &t[..n],
+            states: &states[..n],
+            references: &reference[..n],
         };
-        let u = expert.control(t, &state, &reference)?;
+        // Evaluate copies: asking must not advance the experts (they are advanced once per `step`).
+        let Some(mut expert) = self.named.get(name).map(|named| named.expert.clone()) else {
+            return results;
+        };
+        let mut u = unset::<L>();
+        expert.control(shared.simd, &inputs, &mut u[..n]);
+        let mut base = unset::<L>();
+        if residual && let Some(mut law) = self.base.clone() {
+            law.control(shared.simd, &inputs, &mut base[..n]);
+        }
+        for l in 0..n {
+            if active[l] {
+                results[l] =
+                    Some(self.inverse(shared, l, (name, &*expert), (&u[l], &base[l]), &states[l]));
+            }
+        }
+        results
+    }
+
+    /// Lane `l`'s action in the env's mode for the plant input `u` of the expert `name` (`base`: the residual
+    /// base's input), shown `state`.
+    fn inverse(
+        &self,
+        shared: &Shared,
+        l: usize,
+        (name, expert): (&str, &dyn LaneExpert),
+        (u, base): (&Result<PlantInput>, &Result<PlantInput>),
+        state: &State,
+    ) -> Result<Vec<f64>> {
+        let u = u.clone()?;
+        let lane = &self.lanes[l];
         let s = shared.config.action_scaling;
         let mg = lane.design_hover_thrust_n;
         let clip = |v: f64| v.clamp(-1.0, 1.0);
@@ -140,7 +330,7 @@ impl<const L: usize> Block<L> {
             }
             ActionMode::RotorSpeeds => {
                 let full = FullModel::new(lane.params.clone(), 0.0);
-                let omega = full.rotor_command_from_virtual(&state, &u);
+                let omega = full.rotor_command_from_virtual(state, &u);
                 let nominal_hover = lane.design.hover_rotor_speed_radps();
                 omega
                     .iter()
@@ -151,7 +341,7 @@ impl<const L: usize> Block<L> {
                 // The setpoint whose proportional term alone gives the expert's angular acceleration:
                 // ω_sp = ω + α / k_p per body axis (the loop's integral and derivative then add to it).
                 let alpha = swap_eta_body(u.angular_accel_radps2);
-                let omega = body_rates_radps(&state);
+                let omega = body_rates_radps(state);
                 let mut a = vec![clip(u.thrust_n / mg - 1.0)];
                 a.extend((0..3).map(|i| {
                     clip((omega[i] + alpha[i] / s.rate_loop.kp_per_s[i]) / s.max_body_rate_radps)
@@ -160,7 +350,7 @@ impl<const L: usize> Block<L> {
             }
             ActionMode::MotorForces => {
                 let full = FullModel::new(lane.params.clone(), 0.0);
-                let omega = full.rotor_command_from_virtual(&state, &u);
+                let omega = full.rotor_command_from_virtual(state, &u);
                 let top = lane.design.max_rotor_speed_radps;
                 omega
                     .iter()
@@ -169,8 +359,7 @@ impl<const L: usize> Block<L> {
             }
             ActionMode::Residual => {
                 // The residual that turns AF-PD-SMC's command into this expert's (zero for af-pd-smc itself).
-                let mut base_law = lane.base.clone().ok_or(Error::NotReset)?;
-                let base = base_law.control(t, &state, &reference)?;
+                let base = base.clone()?;
                 let mut a = vec![clip(
                     (u.thrust_n - base.thrust_n) / (s.residual_thrust_fraction * mg),
                 )];
@@ -183,7 +372,7 @@ impl<const L: usize> Block<L> {
                 a
             }
             ActionMode::Gains => {
-                let (kp_m, kd_m) = lane
+                let (kp_m, kd_m) = self
                     .base
                     .as_ref()
                     .and_then(|b| b.middle_gains())
@@ -195,7 +384,7 @@ impl<const L: usize> Block<L> {
                         allowed: "a-pd-smc, af-pd-smc (the gains mode needs PD-SMC gains)".into(),
                     });
                 }
-                let internals = expert.internals();
+                let internals = expert.internals(l);
                 let mut a: Vec<f64> = (0..6)
                     .map(|c| clip((internals.channels[c].kp / kp_m[c] - 1.0) / s.gain_range))
                     .collect();

@@ -137,22 +137,28 @@ impl<const L: usize> Block<L> {
                 value: state.to_full_array()[component],
             });
         }
-        let lane = &mut self.lanes[l];
-        if r.vehicle_blend.is_some() {
-            // Every episode flies another vehicle: the experts are built for it.
-            lane.base = shared.base_expert(&design)?;
-            for (name, e) in &mut lane.named {
-                *e = shared.named_expert(name, &design)?;
+        // Every episode with a blended vehicle flies another vehicle: the experts are built for it. Otherwise
+        // they forget the last episode.
+        let blended = r.vehicle_blend.is_some();
+        if let Some(b) = &mut self.base {
+            if blended {
+                b.set_lane(l, &design)?;
+            } else {
+                b.reset_lane(l);
             }
-        } else if lane.base.is_none() {
-            lane.base = shared.base_expert(&design)?;
         }
-        if let Some(b) = &mut lane.base {
-            b.reset();
+        for named in self.named.values_mut() {
+            if !named.following[l] {
+                continue;
+            }
+            if blended {
+                named.expert.set_lane(l, &design)?;
+            } else {
+                named.expert.reset_lane(l);
+            }
         }
-        for e in lane.named.values_mut() {
-            e.reset();
-        }
+        let has_named_experts = self.named.values().any(|n| n.following[l]);
+        let lane = &mut self.lanes[l];
         self.plant.drive.set_params(l, &params);
         self.plant.set_state(l, &state);
         if let (Some(lanes), Some(model)) = (&mut self.rotors, &full) {
@@ -205,7 +211,7 @@ impl<const L: usize> Block<L> {
         );
         self.hot[l] = LaneHot {
             phase: Phase::Running,
-            has_named_experts: !lane.named.is_empty(),
+            has_named_experts,
             rotor_speeds_radps: state.rotor_speeds_radps,
             ..LaneHot::default()
         };

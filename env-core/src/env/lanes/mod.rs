@@ -31,7 +31,7 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::env::config::{ActionMode, EnvConfig, ValidConfig};
 use crate::error::{Error, Result};
-use crate::expert::{Expert, ExpertRole, ExpertSource, Internals};
+use crate::expert::{ExpertRole, ExpertSource, Internals, LaneExpert, ScalarLanes};
 use crate::model::{ModelConfig, RotorPlant};
 use crate::params::QuadrotorParams;
 use crate::physics::{LanePlant, RotorLanePlant};
@@ -105,31 +105,45 @@ impl Shared {
             source,
             config,
         };
-        shared.base_expert(&shared.config.scenario.params)?;
+        if let Some(role) = shared.base_role() {
+            shared.lane_expert(role, &shared.config.scenario.params, 1)?;
+        }
         Ok(shared)
     }
 
-    /// The expert of the env's mode for a vehicle with the design `params` (the scenario's, or the episode's
-    /// blended vehicle).
-    fn base_expert(&self, params: &QuadrotorParams) -> Result<Option<Box<dyn Expert>>> {
-        let role = match self.config.action_mode {
-            ActionMode::Residual => ExpertRole::ResidualBase,
-            ActionMode::Gains => ExpertRole::GainsLaw,
+    /// The role of the expert inside the env's action mode (`residual`, `gains`), `None` for the others.
+    fn base_role(&self) -> Option<ExpertRole<'static>> {
+        match self.config.action_mode {
+            ActionMode::Residual => Some(ExpertRole::ResidualBase),
+            ActionMode::Gains => Some(ExpertRole::GainsLaw),
             ActionMode::ThrustAccel
             | ActionMode::RotorSpeeds
             | ActionMode::MotorForces
-            | ActionMode::BodyRates => {
-                return Ok(None);
-            }
-        };
-        self.source
-            .build(role, params, &self.config.expert)
-            .map(Some)
+            | ActionMode::BodyRates => None,
+        }
     }
 
-    fn named_expert(&self, name: &str, params: &QuadrotorParams) -> Result<Box<dyn Expert>> {
-        self.source
-            .build(ExpertRole::Named(name), params, &self.config.expert)
+    /// The expert of `role` for `lanes` envs flying the design `params` (the scenario's, or an episode's
+    /// blended vehicle): the source's lane form, or one scalar expert per lane where it has none.
+    fn lane_expert(
+        &self,
+        role: ExpertRole<'_>,
+        params: &QuadrotorParams,
+        lanes: usize,
+    ) -> Result<Box<dyn LaneExpert>> {
+        match self
+            .source
+            .build_lanes(role, params, &self.config.expert, lanes)
+        {
+            Some(built) => built,
+            None => Ok(Box::new(ScalarLanes::new(
+                Arc::clone(&self.source),
+                role,
+                params,
+                &self.config.expert,
+                lanes,
+            )?)),
+        }
     }
 
     /// Action dimension.
@@ -160,8 +174,6 @@ pub struct LaneEnv {
     full: Option<RotorPlant>,
     wind: Wind,
     reference: Reference,
-    base: Option<Box<dyn Expert>>,
-    named: BTreeMap<String, Box<dyn Expert>>,
     delay: LaneDelay,
     /// The policy's actions before the previous one, newest first (`action_history − 1` of them).
     history: VecDeque<[f64; MAX_ACTION]>,
@@ -292,8 +304,20 @@ pub struct Block<const L: usize> {
     applied: [[f64; L]; MAX_ACTION],
     previous_action: [[f64; L]; MAX_ACTION],
     references: LaneReferences<L>,
+    /// The expert inside the action mode (`residual`, `gains`), over the block's lanes.
+    base: Option<Box<dyn LaneExpert>>,
+    /// The experts `expert_action` asked for, by name, and the lanes whose episodes they follow.
+    named: BTreeMap<String, NamedExpert<L>>,
     /// The output of the last call.
     pub out: BlockOutput<L>,
+}
+
+/// An expert registered by `expert_action`: one lane expert for the block, following the episodes of the lanes
+/// that asked for it.
+#[derive(Debug, Clone)]
+struct NamedExpert<const L: usize> {
+    expert: Box<dyn LaneExpert>,
+    following: [bool; L],
 }
 
 impl<const L: usize> Block<L> {
@@ -317,8 +341,6 @@ impl<const L: usize> Block<L> {
                 wind: Wind::calm(),
                 reference: Reference::new(&scenario.reference, scenario.seed)?
                     .with_simd(shared.simd),
-                base: None,
-                named: BTreeMap::new(),
                 delay: LaneDelay::default(),
                 history: VecDeque::new(),
                 rate_loop: crate::rate_loop::RateLoopState::default(),
@@ -340,6 +362,13 @@ impl<const L: usize> Block<L> {
             applied: [[0.0; L]; MAX_ACTION],
             previous_action: [[0.0; L]; MAX_ACTION],
             references: LaneReferences::new(shared.config.task.lookahead_steps),
+            base: match shared.base_role() {
+                Some(role) => {
+                    Some(shared.lane_expert(role, &scenario.params, count.clamp(1, L))?)
+                }
+                None => None,
+            },
+            named: BTreeMap::new(),
             out: BlockOutput {
                 observations: vec![0.0; L * shared.observation_size()],
                 terms: [RewardTerms::default(); L],
@@ -480,7 +509,7 @@ impl<const L: usize> Block<L> {
             observed_position_in_world_m: observed.position_in_world_m,
             reference: lane.reference.sample(t),
             last_input: self.hot[l].last_input,
-            internals: lane.base.as_ref().map(|b| b.internals()),
+            internals: self.base.as_ref().map(|b| b.internals(l)),
             wind_force_in_world_n: self.hot[l].wind_force_in_world_n,
             episode_seed,
             plant_mass_kg: lane.params.mass_kg,
@@ -667,10 +696,12 @@ impl<const L: usize> Block<L> {
         let direct = shared.config.action_mode == ActionMode::ThrustAccel
             && matches!(shared.config.scenario.model, ModelConfig::Reduced);
         let mut direct_lanes = [false; L];
+        let mut pending = [false; L];
+        let mut errors: [Option<Error>; L] = std::array::from_fn(|_| None);
         for l in 0..self.lanes.len() {
             let hot = self.hot[l];
             if hot.phase == Phase::NotReset {
-                self.out.error.get_or_insert((l, Error::NotReset));
+                errors[l] = Some(Error::NotReset);
                 continue;
             }
             let ended = hot.phase == Phase::Finished;
@@ -681,14 +712,12 @@ impl<const L: usize> Block<L> {
                         self.out.autoreset[l] = true;
                         write[l] = true;
                     }
-                    Err(e) => {
-                        self.out.error.get_or_insert((l, e));
-                    }
+                    Err(e) => errors[l] = Some(e),
                 }
                 continue;
             }
             if ended {
-                self.out.error.get_or_insert((l, Error::EpisodeOver));
+                errors[l] = Some(Error::EpisodeOver);
                 continue;
             }
             let row = &actions[l * n_act..(l + 1) * n_act];
@@ -711,15 +740,21 @@ impl<const L: usize> Block<L> {
                 stepping[l] = true;
                 continue;
             }
-            match self.command(shared, l, &a) {
-                Ok(c) => {
-                    commands[l] = c;
-                    stepping[l] = true;
-                }
-                Err(e) => {
-                    self.out.error.get_or_insert((l, e));
-                }
+            pending[l] = true;
+        }
+        if pending.iter().any(|p| *p) {
+            let done = self.commands(shared, &pending, &mut commands, &mut errors);
+            for l in 0..L {
+                stepping[l] |= done[l];
             }
+        }
+        // The first error in lane order, as a lane-by-lane loop would have met it.
+        if let Some((l, e)) = errors
+            .into_iter()
+            .enumerate()
+            .find_map(|(l, e)| e.map(|e| (l, e)))
+        {
+            self.out.error = Some((l, e));
         }
         if direct {
             // The thrust-accel map over the lanes that have no expert to advance.
