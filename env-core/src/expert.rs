@@ -2,16 +2,23 @@
 //!
 //! The controllers themselves live in `quadgym-baselines`, which implements [`ExpertSource`]; the env
 //! ([`crate::env`]) asks its source for the experts that its `residual` and `gains` action modes and
-//! `expert_action` need, and holds them as [`Expert`] trait objects, one set per env. The env, the recorder and
-//! the bindings see an expert only through the trait and the record of one control call, [`Internals`]: per
-//! channel (x, y, z, θ, φ, ψ, [`Channel`] order) the error, its rate, the sliding surface, the gains in use, the
-//! switching term and the channel command, plus the commanded tilt and its filtered rate.
+//! `expert_action` need. An expert has two forms: the scalar [`Expert`] (one vehicle, one call per control step:
+//! the reference form, which the benchmark runs) and the [`LaneExpert`] that an env block hosts (one law for the
+//! block's lanes, each lane with its own vehicle and memory, one call per step for all of them, equal to the
+//! scalar form lane by lane). A source without a lane form is hosted through [`ScalarLanes`], one scalar expert
+//! per lane. The env, the recorder and the bindings see an expert only through these traits and the record of one
+//! control call, [`Internals`]: per channel (x, y, z, θ, φ, ψ, [`Channel`] order) the error, its rate, the sliding
+//! surface, the gains in use, the switching term and the channel command, plus the commanded tilt and its
+//! filtered rate.
 //!
 //! ```text
-//! EnvConfig.expert (ExpertSettings) ─► ExpertSource::build(role, nominal params) ─► Box<dyn Expert> per env
+//! EnvConfig.expert (ExpertSettings) ─► ExpertSource::build_lanes(role, nominal, lanes) ─► Box<dyn LaneExpert>
+//!                                      per block (or ScalarLanes over ExpertSource::build)
 //!     residual mode: ExpertRole::ResidualBase (AF-PD-SMC) + the action's correction
-//!     gains mode:    ExpertRole::GainsLaw (PD-SMC whose k_p, k_d the action sets)
-//!     expert_action: ExpertRole::Named("af-pd-smc" | …), registered on first use, then following the episode
+//!     gains mode:    ExpertRole::GainsLaw (PD-SMC whose k_p, k_d the action sets per lane)
+//!     expert_action: ExpertRole::Named("af-pd-smc" | …), registered on first use, then following the episodes
+//!                    of the lanes that asked
+//!     every episode: LaneExpert::reset_lane, or set_lane with the episode's vehicle (vehicle_blend)
 //! ```
 
 use serde::{Deserialize, Serialize};

@@ -26,7 +26,8 @@
 //! options (kwargs, JSON, TOML; each declared once in options::OPTIONS)
 //!   ──► options::resolve_noting (parsed once) ──► ValidConfig (validated once) ──► QuadEnv / VecQuadEnv::from_valid
 //! actions ──► action mode ─┬─ thrust_accel / rotor_speeds: direct map
-//!                          └─ residual / gains: Box<dyn Expert> from the ExpertSource (quadgym-baselines)
+//!                          └─ residual / gains: one LaneExpert call per block, from the ExpertSource
+//!                             (quadgym-baselines: the experts over lanes, equal to the scalar ones)
 //!         ──► decimation × physics step over the SIMD lanes (simd::dispatch!) ──► task: termination, reward
 //!             (RewardTerms::NAMES order), observation
 //!         ──► autoreset (NEXT_STEP / SAME_STEP) ──► VecOutput (with its autoreset mask) / StepResult;

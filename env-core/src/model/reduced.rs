@@ -182,21 +182,36 @@ fn rk_in_place<const L: usize, const S: usize>(
     scratch: &mut LaneScratch<L>,
 ) {
     for i in 0..S {
-        scratch.stage = *y;
+        // Stage i is y + Σ_j h a_ij k_j, summed left to right. The first term is added as the stage is written
+        // (the same IEEE additions as copying y and adding, without the copy); a stage with no term (the first)
+        // is y itself, read in place.
+        let mut first = true;
         for j in 0..i {
             let aij = tableau.a[i][j];
             if aij != 0.0 {
                 let c = h * aij;
-                for comp in 0..STATE_DIM {
-                    for l in 0..L {
-                        scratch.stage[comp][l] += c * scratch.k[j][comp][l];
+                let k = &scratch.k[j];
+                let stage = &mut scratch.stage;
+                if first {
+                    for comp in 0..STATE_DIM {
+                        for l in 0..L {
+                            stage[comp][l] = y[comp][l] + c * k[comp][l];
+                        }
+                    }
+                } else {
+                    for comp in 0..STATE_DIM {
+                        for l in 0..L {
+                            stage[comp][l] += c * k[comp][l];
+                        }
                     }
                 }
+                first = false;
             }
         }
         let (done, rest) = scratch.k.split_at_mut(i);
         let _ = done;
-        ReducedLanes::<L>::derivative_into(&scratch.stage, d, &mut rest[0]);
+        let stage = if first { &*y } else { &scratch.stage };
+        ReducedLanes::<L>::derivative_into(stage, d, &mut rest[0]);
     }
     for i in 0..S {
         let c = h * tableau.b[i];

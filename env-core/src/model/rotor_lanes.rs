@@ -446,7 +446,10 @@ fn rk_in_place<const L: usize, const S: usize>(
 ) -> [f64; L] {
     let mut first_thrust = [0.0; L];
     for i in 0..S {
-        scratch.stage = *y;
+        // Stage i is y + Σ_j h a_ij k_j, summed left to right; the first term is added as the stage is written
+        // (the same IEEE additions as copying y and adding, without the copy), and a stage with no term (the
+        // first) is y itself, read in place.
+        let mut first = true;
         for j in 0..i {
             let aij = tableau.a[i][j];
             if aij != 0.0 {
@@ -454,18 +457,27 @@ fn rk_in_place<const L: usize, const S: usize>(
                 // Flat, so that the vector loop runs along memory (nested, it was vectorised across the
                 // components with gathers and scatters).
                 let stage = scratch.stage.as_flattened_mut();
-                for (s, k) in stage.iter_mut().zip(scratch.k[j].as_flattened()) {
-                    *s += w * k;
+                let k = scratch.k[j].as_flattened();
+                if first {
+                    for ((s, v), k) in stage.iter_mut().zip(y.as_flattened()).zip(k) {
+                        *s = v + w * k;
+                    }
+                } else {
+                    for (s, k) in stage.iter_mut().zip(k) {
+                        *s += w * k;
+                    }
                 }
+                first = false;
             }
         }
+        let (done, rest) = scratch.k.split_at_mut(i);
+        let _ = done;
+        let stage = if first { &*y } else { &scratch.stage };
         // Called directly, not through a closure: a closure would be compiled without the caller's vector
         // extension and not inlined into it.
         let thrust = match kind {
-            RotorKind::Full => full_derivative_into(c, &scratch.stage, hold, &mut scratch.k[i]),
-            RotorKind::RigidBody => {
-                rigid_derivative_into(c, &scratch.stage, hold, &mut scratch.k[i])
-            }
+            RotorKind::Full => full_derivative_into(c, stage, hold, &mut rest[0]),
+            RotorKind::RigidBody => rigid_derivative_into(c, stage, hold, &mut rest[0]),
         };
         if i == 0 {
             first_thrust = thrust;
