@@ -48,44 +48,82 @@ impl<const L: usize> Block<L> {
 
     /// The commands of the lanes in `pending` for their applied actions (`self.applied`, clipped), with one
     /// call of the action mode's expert over all of them; advances the registered experts. A lane that fails
-    /// gets its error in `errors` and `false` in the result.
+    /// has its error pushed to `errors` (lane, error) and `false` in the result.
     pub(super) fn commands(
         &mut self,
         shared: &Shared,
         pending: &[bool; L],
         commands: &mut [Command; L],
-        errors: &mut [Option<Error>; L],
+        errors: &mut Vec<(usize, Error)>,
     ) -> [bool; L] {
-        let s = &shared.config.action_scaling;
         let n = self.lanes.len();
         let mut active = *pending;
+        // Without experts the action map reads nothing of the env but the lane's design.
+        let base = if self.base.is_some() || !self.named.is_empty() {
+            self.run_experts(shared, &mut active, errors)
+        } else {
+            None
+        };
+        let mut done = [false; L];
+        for l in 0..n {
+            if !active[l] {
+                continue;
+            }
+            let a: [f64; MAX_ACTION] = std::array::from_fn(|k| self.applied[k][l]);
+            match self.command(shared, l, &a, base.as_ref().map(|b| &b[l])) {
+                Ok(c) => {
+                    commands[l] = c;
+                    done[l] = true;
+                }
+                Err(e) => errors.push((l, e)),
+            }
+        }
+        done
+    }
+
+    /// One call of the action mode's expert (its input per lane, `None` without one) and of every registered
+    /// expert over the lanes in `active`, shown what the policy sees; a lane that fails leaves `active`.
+    fn run_experts(
+        &mut self,
+        shared: &Shared,
+        active: &mut [bool; L],
+        errors: &mut Vec<(usize, Error)>,
+    ) -> Option<[Result<PlantInput>; L]> {
+        let s = &shared.config.action_scaling;
+        let n = self.lanes.len();
+        let pending = *active;
         let mut with_reference = [self.base.is_some(); L];
         for named in self.named.values() {
             for l in 0..L {
                 with_reference[l] |= named.following[l];
             }
         }
-        let (t, seen, reference) = self.expert_view(shared, &mut active, &with_reference);
+        let (t, seen, reference) = self.expert_view(shared, active, &with_reference);
         for l in 0..n {
             if pending[l] && !active[l] {
-                errors[l] = Some(Error::NotReset);
+                errors.push((l, Error::NotReset));
             }
         }
         // The action mode's expert, over all lanes at once.
-        let mut base = unset::<L>();
+        let mut base = None;
         if let Some(law) = &mut self.base {
             if shared.config.action_mode == ActionMode::Gains {
                 let Some((kp_m, kd_m)) = law.middle_gains() else {
                     for l in 0..n {
                         if active[l] {
-                            errors[l] = Some(Error::Expert {
-                                expert: law.name().to_string(),
-                                message: "the gains mode needs an expert with PD-SMC gains".into(),
-                                bad_input: true,
-                            });
+                            active[l] = false;
+                            errors.push((
+                                l,
+                                Error::Expert {
+                                    expert: law.name().to_string(),
+                                    message: "the gains mode needs an expert with PD-SMC gains"
+                                        .into(),
+                                    bad_input: true,
+                                },
+                            ));
                         }
                     }
-                    return [false; L];
+                    return None;
                 };
                 for l in 0..n {
                     if !active[l] {
@@ -95,7 +133,7 @@ impl<const L: usize> Block<L> {
                     let kp = std::array::from_fn(|c| kp_m[c] * (1.0 + s.gain_range * a(c)));
                     let kd = std::array::from_fn(|c| kd_m[c] * (1.0 + s.gain_range * a(6 + c)));
                     if let Err(e) = law.set_gains(l, kp, kd) {
-                        errors[l] = Some(e);
+                        errors.push((l, e));
                         active[l] = false;
                     }
                 }
@@ -106,38 +144,28 @@ impl<const L: usize> Block<L> {
                 states: &seen[..n],
                 references: &reference[..n],
             };
-            law.control(shared.simd, &inputs, &mut base[..n]);
+            let mut u = unset::<L>();
+            law.control(shared.simd, &inputs, &mut u[..n]);
+            base = Some(u);
         }
         // Registered experts follow the trajectory, so their filters match what they would have seen. A failure
         // here cannot happen for a finite state; the expert then simply keeps its memory.
-        let mut ignored = unset::<L>();
-        for named in self.named.values_mut() {
-            let following: [bool; L] = std::array::from_fn(|l| active[l] && named.following[l]);
-            let inputs = LaneInputs {
-                active: &following[..n],
-                t_secs: &t[..n],
-                states: &seen[..n],
-                references: &reference[..n],
-            };
-            named
-                .expert
-                .control(shared.simd, &inputs, &mut ignored[..n]);
-        }
-        let mut done = [false; L];
-        for l in 0..n {
-            if !active[l] {
-                continue;
-            }
-            let a: [f64; MAX_ACTION] = std::array::from_fn(|k| self.applied[k][l]);
-            match self.command(shared, l, &a, &base[l]) {
-                Ok(c) => {
-                    commands[l] = c;
-                    done[l] = true;
-                }
-                Err(e) => errors[l] = Some(e),
+        if !self.named.is_empty() {
+            let mut ignored = unset::<L>();
+            for named in self.named.values_mut() {
+                let following: [bool; L] = std::array::from_fn(|l| active[l] && named.following[l]);
+                let inputs = LaneInputs {
+                    active: &following[..n],
+                    t_secs: &t[..n],
+                    states: &seen[..n],
+                    references: &reference[..n],
+                };
+                named
+                    .expert
+                    .control(shared.simd, &inputs, &mut ignored[..n]);
             }
         }
-        done
+        base
     }
 
     /// The command of lane `l` for the clipped action `a`, given the action mode's expert's input `base`
@@ -147,7 +175,7 @@ impl<const L: usize> Block<L> {
         shared: &Shared,
         l: usize,
         a: &[f64; MAX_ACTION],
-        base: &Result<PlantInput>,
+        base: Option<&Result<PlantInput>>,
     ) -> Result<Command> {
         let s = &shared.config.action_scaling;
         let lane = &self.lanes[l];
@@ -179,7 +207,7 @@ impl<const L: usize> Block<L> {
                 }
             }
             ActionMode::Residual => {
-                let base = base.clone()?;
+                let base = base.ok_or(Error::NotReset)?.clone()?;
                 Command::Virtual(PlantInput {
                     thrust_n: (base.thrust_n + a[0] * s.residual_thrust_fraction * mg)
                         .clamp(lo, hi),
@@ -188,7 +216,7 @@ impl<const L: usize> Block<L> {
                     }),
                 })
             }
-            ActionMode::Gains => Command::Virtual(base.clone()?),
+            ActionMode::Gains => Command::Virtual(base.ok_or(Error::NotReset)?.clone()?),
         };
         if lane.full.is_none() {
             // The reduced model realises its command; a rotor plant's realised input comes from its step.

@@ -697,11 +697,12 @@ impl<const L: usize> Block<L> {
             && matches!(shared.config.scenario.model, ModelConfig::Reduced);
         let mut direct_lanes = [false; L];
         let mut pending = [false; L];
-        let mut errors: [Option<Error>; L] = std::array::from_fn(|_| None);
+        // (lane, error) of the lanes that fail; allocated only when one does.
+        let mut errors: Vec<(usize, Error)> = Vec::new();
         for l in 0..self.lanes.len() {
             let hot = self.hot[l];
             if hot.phase == Phase::NotReset {
-                errors[l] = Some(Error::NotReset);
+                errors.push((l, Error::NotReset));
                 continue;
             }
             let ended = hot.phase == Phase::Finished;
@@ -712,12 +713,12 @@ impl<const L: usize> Block<L> {
                         self.out.autoreset[l] = true;
                         write[l] = true;
                     }
-                    Err(e) => errors[l] = Some(e),
+                    Err(e) => errors.push((l, e)),
                 }
                 continue;
             }
             if ended {
-                errors[l] = Some(Error::EpisodeOver);
+                errors.push((l, Error::EpisodeOver));
                 continue;
             }
             let row = &actions[l * n_act..(l + 1) * n_act];
@@ -749,12 +750,8 @@ impl<const L: usize> Block<L> {
             }
         }
         // The first error in lane order, as a lane-by-lane loop would have met it.
-        if let Some((l, e)) = errors
-            .into_iter()
-            .enumerate()
-            .find_map(|(l, e)| e.map(|e| (l, e)))
-        {
-            self.out.error = Some((l, e));
+        if let Some(first) = errors.into_iter().min_by_key(|(l, _)| *l) {
+            self.out.error = Some(first);
         }
         if direct {
             // The thrust-accel map over the lanes that have no expert to advance.
