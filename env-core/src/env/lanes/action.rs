@@ -179,7 +179,8 @@ impl<const L: usize> Block<L> {
     ) -> Result<Command> {
         let s = &shared.config.action_scaling;
         let lane = &self.lanes[l];
-        let (mg, [lo, hi]) = (lane.design_hover_thrust_n, lane.design_thrust_limits_n);
+        let hot = &self.hot[l];
+        let (mg, [lo, hi]) = (hot.design_hover_thrust_n, hot.design_thrust_limits_n);
         let command = match shared.config.action_mode {
             ActionMode::ThrustAccel => Command::Virtual(PlantInput {
                 thrust_n: (mg * (1.0 + a[0])).clamp(lo, hi),
@@ -344,7 +345,7 @@ impl<const L: usize> Block<L> {
         let u = u.clone()?;
         let lane = &self.lanes[l];
         let s = shared.config.action_scaling;
-        let mg = lane.design_hover_thrust_n;
+        let mg = self.hot[l].design_hover_thrust_n;
         let clip = |v: f64| v.clamp(-1.0, 1.0);
         Ok(match shared.config.action_mode {
             ActionMode::ThrustAccel => {

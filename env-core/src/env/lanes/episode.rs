@@ -169,8 +169,8 @@ impl<const L: usize> Block<L> {
             a[l] = 0.0;
         }
         lane.params = params;
-        lane.design_hover_thrust_n = design.hover_thrust_n();
-        lane.design_thrust_limits_n = [design.min_thrust_n, design.max_thrust_limit_n()];
+        let design_hover_thrust_n = design.hover_thrust_n();
+        let design_thrust_limits_n = [design.min_thrust_n, design.max_thrust_limit_n()];
         lane.design = design;
         lane.full = full;
         lane.wind = wind;
@@ -212,6 +212,9 @@ impl<const L: usize> Block<L> {
         self.hot[l] = LaneHot {
             phase: Phase::Running,
             has_named_experts,
+            action_delay: action_delay > 0,
+            design_hover_thrust_n,
+            design_thrust_limits_n,
             rotor_speeds_radps: state.rotor_speeds_radps,
             ..LaneHot::default()
         };

@@ -167,10 +167,6 @@ pub struct LaneEnv {
     /// The vehicle as designed, which the experts and the action scales assume: the scenario's, or the
     /// episode's blended vehicle (before the perturbations the experts are not told).
     design: QuadrotorParams,
-    /// m g of `design`, N.
-    design_hover_thrust_n: f64,
-    /// [min, max] collective thrust of `design`, N.
-    design_thrust_limits_n: [f64; 2],
     full: Option<RotorPlant>,
     wind: Wind,
     reference: Reference,
@@ -231,6 +227,12 @@ struct LaneHot {
     phase: Phase,
     /// Experts registered by `expert_action` follow this env's episodes.
     has_named_experts: bool,
+    /// This episode delays the actions (its delay line is in [`LaneEnv`]).
+    action_delay: bool,
+    /// m g of the episode's design vehicle ([`LaneEnv::design`]), N.
+    design_hover_thrust_n: f64,
+    /// [min, max] collective thrust of the design vehicle, N.
+    design_thrust_limits_n: [f64; 2],
     wind_force_in_world_n: [f64; 3],
     rotor_speeds_radps: [f64; 4],
     last_input: PlantInput,
@@ -335,8 +337,6 @@ impl<const L: usize> Block<L> {
                 episode_seed: None,
                 params: scenario.params.clone(),
                 design: scenario.params.clone(),
-                design_hover_thrust_n: shared.nominal_hover_thrust_n,
-                design_thrust_limits_n: shared.thrust_limits_n,
                 full: None,
                 wind: Wind::calm(),
                 reference: Reference::new(&scenario.reference, scenario.seed)?
@@ -361,7 +361,15 @@ impl<const L: usize> Block<L> {
             action: [[0.0; L]; MAX_ACTION],
             applied: [[0.0; L]; MAX_ACTION],
             previous_action: [[0.0; L]; MAX_ACTION],
-            references: LaneReferences::new(shared.config.task.lookahead_steps),
+            references: {
+                let mut references = LaneReferences::new(shared.config.task.lookahead_steps);
+                if let Some(r) = &shared.constant_reference {
+                    for l in 0..L {
+                        references.set_constant_lane(l, r);
+                    }
+                }
+                references
+            },
             base: match shared.base_role() {
                 Some(role) => {
                     Some(shared.lane_expert(role, &scenario.params, count.clamp(1, L))?)
@@ -547,13 +555,10 @@ impl<const L: usize> Block<L> {
     #[allow(clippy::inline_always)] // inlined into the step's target-feature copies
     fn sample_references(&mut self, shared: &Shared, lanes: &[bool; L]) {
         let task = &shared.config.task;
-        if let Some(r) = &shared.constant_reference {
-            // A hover reference is the same at every time and in every episode: no env's sampler is read.
-            for l in 0..self.lanes.len() {
-                if lanes[l] {
-                    self.references.set_constant_lane(l, r);
-                }
-            }
+        if shared.constant_reference.is_some() {
+            // A hover reference is the same at every time and in every episode: every lane was written once,
+            // in `Block::new`, and no env's sampler is read (writing it again, strided over the look-ahead
+            // points, was a tenth of a 1 ms Hover step).
             return;
         }
         for (l, lane) in self.lanes.iter().enumerate() {
@@ -727,8 +732,8 @@ impl<const L: usize> Block<L> {
                 a[k] = v.clamp(-1.0, 1.0);
                 self.action[k][l] = a[k];
             }
-            let delay = &mut self.lanes[l].delay;
-            if delay.action_steps > 0 {
+            if hot.action_delay {
+                let delay = &mut self.lanes[l].delay;
                 // The line holds `action_steps` actions: the oldest reaches the plant now.
                 delay.actions.push_back(a);
                 a = delay.actions.pop_front().unwrap_or([0.0; MAX_ACTION]);
@@ -758,8 +763,8 @@ impl<const L: usize> Block<L> {
             let s = &shared.config.action_scaling;
             for l in 0..L {
                 if direct_lanes[l] {
-                    let lane = &self.lanes[l];
-                    let (mg, [lo, hi]) = (lane.design_hover_thrust_n, lane.design_thrust_limits_n);
+                    let hot = &self.hot[l];
+                    let (mg, [lo, hi]) = (hot.design_hover_thrust_n, hot.design_thrust_limits_n);
                     let u = PlantInput {
                         thrust_n: (mg * (1.0 + self.applied[0][l])).clamp(lo, hi),
                         angular_accel_radps2: std::array::from_fn(|i| {
