@@ -76,10 +76,10 @@ impl<const L: usize> Block<L> {
         let first_step = std::array::from_fn(|l| self.hot[l].physics_step);
         let count = self.lanes.len();
         // One borrow of the lanes, split by field: the drive reads the mixer and advances the rate loop, the
-        // wind advances the lane's generator.
-        let mut drives = Vec::with_capacity(count);
-        let mut winds = Vec::with_capacity(count);
-        for (lane, command) in self.lanes.iter_mut().zip(commands) {
+        // wind advances the lane's generator (arrays of borrows, so no allocation per step and nothing to drop).
+        let mut drives: [Option<(Option<&_>, RotorDrive<'_>)>; L] = std::array::from_fn(|_| None);
+        let mut winds: [Option<&mut crate::wind::Wind>; L] = std::array::from_fn(|_| None);
+        for (l, (lane, command)) in self.lanes.iter_mut().zip(commands).enumerate() {
             let drive = match command {
                 Command::Virtual(u) => RotorDrive::Virtual(u),
                 Command::RotorSpeeds { rotor_speeds_radps } => {
@@ -95,12 +95,12 @@ impl<const L: usize> Block<L> {
                     state: &mut lane.rate_loop,
                 },
             };
-            drives.push((lane.full.as_ref().map(RotorPlant::rotors), drive));
-            winds.push(&mut lane.wind);
+            drives[l] = Some((lane.full.as_ref().map(RotorPlant::rotors), drive));
+            winds[l] = Some(&mut lane.wind);
         }
         let mut active = *stepping;
-        for (l, (model, _)) in drives.iter().enumerate() {
-            active[l] &= model.is_some();
+        for (l, drive) in drives.iter().enumerate() {
+            active[l] &= matches!(drive, Some((Some(_), _)));
         }
         let mut stepped = Stepped::none();
         physics::rotors(
@@ -110,15 +110,13 @@ impl<const L: usize> Block<L> {
             &active,
             &first_step,
             |l, eta_rates| match &mut drives[l] {
-                (Some(model), drive) => drive.rotor_command(model, eta_rates, dt),
-                (None, _) => [0.0; 4],
+                Some((Some(model), drive)) => drive.rotor_command(model, eta_rates, dt),
+                _ => [0.0; 4],
             },
-            |l, t| winds[l].sample(t, dt),
+            |l, t| winds[l].as_mut().map_or([0.0; 3], |w| w.sample(t, dt)),
             substeps,
             &mut stepped,
         );
-        drop(drives);
-        drop(winds);
         for l in 0..count {
             if active[l] {
                 self.hot[l].last_input = PlantInput::from_array(stepped.realised_input[l]);
