@@ -469,11 +469,19 @@ pub fn observation_lanes<const L: usize>(
 ) {
     let n = config.observation_size(previous_action.len());
     let h = config.lookahead_steps;
-    // Each component is computed over all lanes at once (vectorised), then scattered into the rows.
+    // Each component is computed over all lanes at once (vectorised), then scattered into the rows; when every
+    // lane is written (every step of a full block), without a branch per store.
+    let every = write.iter().all(|w| *w);
     let scatter = |out: &mut [f32], c: usize, v: &[f32; L]| {
-        for l in 0..L {
-            if write[l] {
+        if every {
+            for l in 0..L {
                 out[l * n + c] = v[l];
+            }
+        } else {
+            for l in 0..L {
+                if write[l] {
+                    out[l * n + c] = v[l];
+                }
             }
         }
     };
