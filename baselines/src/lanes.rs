@@ -25,7 +25,8 @@ use quadgym_env_core::{PlantInput, QuadrotorParams};
 
 use crate::controllers::pd_smc::{Tuner, hard_switch};
 use crate::controllers::{
-    Controller, ControllerKind, NominalModel, PdSmcLaw, PidLaw, SmcLaw, sat, wrap_angle,
+    Controller, ControllerKind, NominalModel, PdSmcLaw, PidLaw, SmcLaw, reference_components, sat,
+    wrap_angle,
 };
 use crate::error::Error;
 use crate::experts::hosted_error;
@@ -466,35 +467,11 @@ fn gather<const N: usize>(inputs: &LaneInputs<'_>, active: &[bool; N]) -> Seen<N
         for (k, v) in state.to_array().into_iter().enumerate() {
             seen.y[k][l] = v;
         }
-        for (k, v) in reference_array(r).into_iter().enumerate() {
+        for (k, v) in reference_components(r).into_iter().enumerate() {
             seen.r[k][l] = v;
         }
     }
     seen
-}
-
-/// A reference sample in the order the scalar cascade checks it: position, velocity, acceleration, yaw, yaw
-/// rate, yaw acceleration.
-fn reference_array(r: &quadgym_env_core::RefSample) -> [f64; 12] {
-    let (p, v, a) = (
-        r.position_in_world_m,
-        r.velocity_in_world_mps,
-        r.acceleration_in_world_mps2,
-    );
-    [
-        p[0],
-        p[1],
-        p[2],
-        v[0],
-        v[1],
-        v[2],
-        a[0],
-        a[1],
-        a[2],
-        r.yaw_rad,
-        r.yaw_rate_radps,
-        r.yaw_accel_radps2,
-    ]
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -538,7 +515,7 @@ impl CascadeLanes {
                     })
             };
             let checked = bad_input("state", &inputs.states[l].to_array())
-                .or_else(|| bad_input("reference", &reference_array(&inputs.references[l])))
+                .or_else(|| bad_input("reference", &reference_components(&inputs.references[l])))
                 .or_else(|| bad_input("time", &[inputs.t_secs[l]]));
             match checked {
                 Some(e) => out[l] = Err(fail(e)),

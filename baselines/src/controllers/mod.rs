@@ -311,6 +311,30 @@ impl<L: ChannelLaw> Cascade<L> {
     }
 }
 
+/// A reference sample's components in the order the experts check them (and name the first non-finite one):
+/// position, velocity, acceleration (world), yaw, yaw rate, yaw acceleration.
+pub(crate) fn reference_components(r: &RefSample) -> [f64; 12] {
+    let (p, v, a) = (
+        r.position_in_world_m,
+        r.velocity_in_world_mps,
+        r.acceleration_in_world_mps2,
+    );
+    [
+        p[0],
+        p[1],
+        p[2],
+        v[0],
+        v[1],
+        v[2],
+        a[0],
+        a[1],
+        a[2],
+        r.yaw_rad,
+        r.yaw_rate_radps,
+        r.yaw_accel_radps2,
+    ]
+}
+
 /// Wraps an angle to (−π, π].
 pub fn wrap_angle(a: f64) -> f64 {
     let w = (a + PI).rem_euclid(2.0 * PI) - PI;
@@ -346,28 +370,7 @@ impl<L: ChannelLaw> Controller for Cascade<L> {
         if let Some(e) = bad_input("state", &state.to_array()) {
             return Err(e);
         }
-        let r = reference;
-        let (p, v, a) = (
-            r.position_in_world_m,
-            r.velocity_in_world_mps,
-            r.acceleration_in_world_mps2,
-        );
-        // Order: position, velocity, acceleration, yaw, yaw rate, yaw acceleration.
-        let flat = [
-            p[0],
-            p[1],
-            p[2],
-            v[0],
-            v[1],
-            v[2],
-            a[0],
-            a[1],
-            a[2],
-            r.yaw_rad,
-            r.yaw_rate_radps,
-            r.yaw_accel_radps2,
-        ];
-        if let Some(e) = bad_input("reference", &flat) {
+        if let Some(e) = bad_input("reference", &reference_components(reference)) {
             return Err(e);
         }
         if let Some(e) = bad_input("time", &[t_secs]) {
