@@ -25,8 +25,8 @@ use quadgym_env_core::{PlantInput, QuadrotorParams};
 
 use crate::controllers::pd_smc::{Tuner, hard_switch};
 use crate::controllers::{
-    Controller, ControllerKind, NominalModel, PdSmcLaw, PidLaw, SmcLaw, reference_components, sat,
-    wrap_angle,
+    Controller, ControllerKind, NominalModel, PdSmcLaw, PidLaw, SmcLaw, non_finite_input,
+    reference_components, sat, wrap_angle,
 };
 use crate::error::Error;
 use crate::experts::hosted_error;
@@ -503,20 +503,12 @@ impl CascadeLanes {
             if !inputs.active[l] {
                 continue;
             }
-            let bad_input = |what: &'static str, values: &[f64]| {
-                values
-                    .iter()
-                    .position(|v| !v.is_finite())
-                    .map(|component| Error::NonFiniteInput {
-                        what,
-                        controller,
-                        component,
-                        value: values[component],
-                    })
-            };
-            let checked = bad_input("state", &inputs.states[l].to_array())
-                .or_else(|| bad_input("reference", &reference_components(&inputs.references[l])))
-                .or_else(|| bad_input("time", &[inputs.t_secs[l]]));
+            let checked = non_finite_input(
+                controller,
+                inputs.t_secs[l],
+                &inputs.states[l],
+                &inputs.references[l],
+            );
             match checked {
                 Some(e) => out[l] = Err(fail(e)),
                 None => active[l] = true,

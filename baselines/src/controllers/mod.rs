@@ -335,6 +335,30 @@ pub(crate) fn reference_components(r: &RefSample) -> [f64; 12] {
     ]
 }
 
+/// The experts' input check: the first non-finite component of the state, then of the reference
+/// ([`reference_components`] order), then the time, as [`Error::NonFiniteInput`].
+pub(crate) fn non_finite_input(
+    controller: &'static str,
+    t_secs: f64,
+    state: &State,
+    reference: &RefSample,
+) -> Option<Error> {
+    let bad_input = |what: &'static str, values: &[f64]| {
+        values
+            .iter()
+            .position(|v| !v.is_finite())
+            .map(|component| Error::NonFiniteInput {
+                what,
+                controller,
+                component,
+                value: values[component],
+            })
+    };
+    bad_input("state", &state.to_array())
+        .or_else(|| bad_input("reference", &reference_components(reference)))
+        .or_else(|| bad_input("time", &[t_secs]))
+}
+
 /// Wraps an angle to (−π, π].
 pub fn wrap_angle(a: f64) -> f64 {
     let w = (a + PI).rem_euclid(2.0 * PI) - PI;
@@ -356,24 +380,7 @@ impl<L: ChannelLaw> Controller for Cascade<L> {
 
     fn control(&mut self, t_secs: f64, state: &State, reference: &RefSample) -> Result<PlantInput> {
         let controller = self.law.name();
-        let bad_input = |what: &'static str, values: &[f64]| {
-            values
-                .iter()
-                .position(|v| !v.is_finite())
-                .map(|component| Error::NonFiniteInput {
-                    what,
-                    controller,
-                    component,
-                    value: values[component],
-                })
-        };
-        if let Some(e) = bad_input("state", &state.to_array()) {
-            return Err(e);
-        }
-        if let Some(e) = bad_input("reference", &reference_components(reference)) {
-            return Err(e);
-        }
-        if let Some(e) = bad_input("time", &[t_secs]) {
+        if let Some(e) = non_finite_input(controller, t_secs, state, reference) {
             return Err(e);
         }
         let saved = (
