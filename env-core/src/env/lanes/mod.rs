@@ -63,10 +63,6 @@ pub struct Shared {
     pub config: EnvConfig,
     /// Where the experts come from.
     pub source: Arc<dyn ExpertSource>,
-    /// m g of the nominal (scenario) plant, N.
-    pub nominal_hover_thrust_n: f64,
-    /// [min, max] thrust of the nominal plant, N.
-    pub thrust_limits_n: [f64; 2],
     /// Episode length in control steps.
     pub max_control_steps: u64,
     /// Vector extension of the batched step.
@@ -89,10 +85,7 @@ impl Shared {
         simd: SimdLevel,
     ) -> Result<Self> {
         let config = config.into_inner();
-        let p = &config.scenario.params;
         let shared = Self {
-            nominal_hover_thrust_n: p.mass_kg * p.gravity_mps2,
-            thrust_limits_n: [p.min_thrust_n, p.max_thrust_limit_n()],
             max_control_steps: config.scenario.control_steps().max(1),
             simd,
             constant_reference: match &config.scenario.reference {
