@@ -104,7 +104,7 @@ pub use expert::{
 pub use integrator::Integrator;
 pub use model::{Dynamics, FullModel, Model, ModelConfig, ReducedModel};
 pub use params::QuadrotorParams;
-pub use reference::{RefSample, Reference, ReferenceConfig};
+pub use reference::{HarmonicLanes, RefSample, Reference, ReferenceConfig};
 pub use scenario::Scenario;
 pub use sim::Simulator;
 pub use simd::SimdLevel;

@@ -460,6 +460,129 @@ impl Harmonics {
     }
 }
 
+/// The random family's sampler for `L` envs side by side (structure of arrays: each lane has its own
+/// coefficients): every harmonic is one vector pass over the lanes, so a block of envs samples its references
+/// together instead of env by env. What the task reads (the position and velocity now, the look-ahead positions)
+/// equals [`Reference::sample`] and [`Reference::positions_ahead`] of each lane to the last bit: each lane runs
+/// the same IEEE operations in the same order.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HarmonicLanes<const L: usize> {
+    /// Per flat harmonic index (the x, y, z and yaw harmonics one after another): amplitude, ω (rad/s), φ (rad)
+    /// and `sin φ`, each over the lanes.
+    coefficients: Vec<[[f64; L]; 4]>,
+    centre_in_world_m: [[f64; L]; 3],
+    /// Harmonics of channel c are the flat indices `starts[c]..starts[c + 1]`.
+    starts: [usize; 5],
+    /// The lanes whose reference is held here (a lane given another kind of reference is not).
+    held: [bool; L],
+}
+
+impl<const L: usize> HarmonicLanes<L> {
+    /// A sampler for lanes whose references are built from `config`: `None` unless it is the random family.
+    #[must_use]
+    pub fn for_config(config: &ReferenceConfig) -> Option<Self> {
+        let ReferenceConfig::RandomSmooth(c) = config else {
+            return None;
+        };
+        let h = c.harmonics;
+        Some(Self {
+            coefficients: vec![[[0.0; L]; 4]; 3 * h + 1],
+            centre_in_world_m: [[0.0; L]; 3],
+            starts: [0, h, 2 * h, 3 * h, 3 * h + 1],
+            held: [false; L],
+        })
+    }
+
+    /// Takes lane `l`'s coefficients from `reference`; a reference of another kind or layout is not held (the
+    /// caller samples it itself).
+    pub fn set_lane(&mut self, l: usize, reference: &Reference) {
+        if l >= L {
+            return;
+        }
+        self.held[l] = false;
+        let RefKind::SumOfSines {
+            centre_in_world_m,
+            harmonics,
+        } = &reference.kind
+        else {
+            return;
+        };
+        if harmonics.starts != self.starts {
+            return;
+        }
+        for (i, c) in self.coefficients.iter_mut().enumerate() {
+            let h = &harmonics.chunks[i / CHUNK];
+            let k = i % CHUNK;
+            c[0][l] = h.amplitude[k];
+            c[1][l] = h.angular_rate_radps[k];
+            c[2][l] = h.phase_rad[k];
+            c[3][l] = h.sin_phase[k];
+        }
+        for a in 0..3 {
+            self.centre_in_world_m[a][l] = centre_in_world_m[a];
+        }
+        self.held[l] = true;
+    }
+
+    /// Whether lane `l`'s reference is sampled here.
+    #[must_use]
+    pub fn holds(&self, l: usize) -> bool {
+        l < L && self.held[l]
+    }
+
+    /// Every lane at its time `t_secs[l]`: the position (world frame, m) and velocity (m/s) into `position` and
+    /// `velocity`, and the positions at `t + k · lookahead_dt_secs` for k = 1..=ahead.len() into `ahead`
+    /// (component-major, as the task reads them). Lanes that are not held get meaningless values.
+    #[inline(always)]
+    #[allow(clippy::inline_always)] // inlined into the env step's target-feature copies
+    pub fn sample(
+        &self,
+        t_secs: &[f64; L],
+        lookahead_dt_secs: f64,
+        position: &mut [[f64; L]; 3],
+        velocity: &mut [[f64; L]; 3],
+        ahead: &mut [[[f64; L]; 3]],
+    ) {
+        let mut p = [[0.0; L]; 3];
+        let mut v = [[0.0; L]; 3];
+        for axis in 0..3 {
+            for [amp, w, phase, sin_phase] in
+                &self.coefficients[self.starts[axis]..self.starts[axis + 1]]
+            {
+                let arg: [f64; L] = std::array::from_fn(|l| w[l] * t_secs[l] + phase[l]);
+                let (sin, cos) = crate::math::sin_cos_lanes(&arg);
+                for l in 0..L {
+                    p[axis][l] += amp[l] * (sin[l] - sin_phase[l]);
+                    v[axis][l] += amp[l] * w[l] * cos[l];
+                }
+            }
+            for l in 0..L {
+                position[axis][l] = self.centre_in_world_m[axis][l] + p[axis][l];
+            }
+            velocity[axis] = v[axis];
+        }
+        for (k, point) in ahead.iter_mut().enumerate() {
+            let time: [f64; L] =
+                std::array::from_fn(|l| t_secs[l] + (k + 1) as f64 * lookahead_dt_secs);
+            for axis in 0..3 {
+                let mut sum = [0.0; L];
+                for [amp, w, phase, sin_phase] in
+                    &self.coefficients[self.starts[axis]..self.starts[axis + 1]]
+                {
+                    let arg: [f64; L] = std::array::from_fn(|l| w[l] * time[l] + phase[l]);
+                    let (sin, _) = crate::math::sin_cos_lanes(&arg);
+                    for l in 0..L {
+                        sum[l] += amp[l] * (sin[l] - sin_phase[l]);
+                    }
+                }
+                for l in 0..L {
+                    point[axis][l] = sum[l] + self.centre_in_world_m[axis][l];
+                }
+            }
+        }
+    }
+}
+
 /// A ready-to-sample reference.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Reference {
@@ -850,6 +973,72 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn the_lane_sampler_gives_each_lane_the_scalar_bits() {
+        for harmonics in [1, 3, MAX_HARMONICS] {
+            let config = ReferenceConfig::RandomSmooth(RandomSmoothConfig {
+                harmonics,
+                centre_in_world_m: [0.5, -1.25, 2.0],
+                ..RandomSmoothConfig::default()
+            });
+            let mut lanes = HarmonicLanes::<8>::for_config(&config).unwrap();
+            let references: Vec<Reference> = (0..8)
+                .map(|l| Reference::new(&config, 100 + l).unwrap())
+                .collect();
+            for (l, r) in references.iter().enumerate() {
+                lanes.set_lane(l, r);
+            }
+            // A reference of another kind, or of another layout, is not held.
+            lanes.set_lane(
+                5,
+                &Reference::new(&ReferenceConfig::paper_arc(), 0).unwrap(),
+            );
+            let other = ReferenceConfig::RandomSmooth(RandomSmoothConfig {
+                harmonics: harmonics % MAX_HARMONICS + 1,
+                ..RandomSmoothConfig::default()
+            });
+            lanes.set_lane(6, &Reference::new(&other, 0).unwrap());
+            assert!(!lanes.holds(5) && !lanes.holds(6) && lanes.holds(7) && !lanes.holds(8));
+            for k in 0..400 {
+                // Every lane at its own time, as after autoresets; some far out, where the fallback runs.
+                let t: [f64; 8] = std::array::from_fn(|l| {
+                    let t = f64::from(k) * 0.0137 + 3.1 * l as f64;
+                    if k % 97 == 0 && l == 3 { t * 1e5 } else { t }
+                });
+                let (mut position, mut velocity) = ([[0.0; 8]; 3], [[0.0; 8]; 3]);
+                let mut ahead = vec![[[0.0; 8]; 3]; 4];
+                lanes.sample(&t, 0.1, &mut position, &mut velocity, &mut ahead);
+                for (l, r) in references.iter().enumerate() {
+                    if !lanes.holds(l) {
+                        continue;
+                    }
+                    let now = r.sample(t[l]);
+                    let mut points = vec![[0.0; 3]; 4];
+                    r.positions_ahead(t[l], 0.1, &mut points);
+                    for a in 0..3 {
+                        assert_eq!(
+                            position[a][l].to_bits(),
+                            now.position_in_world_m[a].to_bits()
+                        );
+                        assert_eq!(
+                            velocity[a][l].to_bits(),
+                            now.velocity_in_world_mps[a].to_bits()
+                        );
+                        for (p, q) in ahead.iter().zip(&points) {
+                            assert_eq!(
+                                p[a][l].to_bits(),
+                                q[a].to_bits(),
+                                "lane {l} at t = {}",
+                                t[l]
+                            );
+                        }
+                    }
+                }
+            }
+        }
+        assert!(HarmonicLanes::<8>::for_config(&ReferenceConfig::paper_arc()).is_none());
     }
 
     #[test]

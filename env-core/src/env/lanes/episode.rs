@@ -174,6 +174,9 @@ impl<const L: usize> Block<L> {
         lane.design = design;
         lane.full = full;
         lane.wind = wind;
+        if let Some(h) = &mut self.harmonics {
+            h.set_lane(l, &reference);
+        }
         lane.reference = reference;
         lane.episode_seed = Some(episode_seed);
         lane.delay.action_steps = action_delay;

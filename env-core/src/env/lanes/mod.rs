@@ -35,7 +35,7 @@ use crate::expert::{ExpertRole, ExpertSource, Internals, LaneExpert, ScalarLanes
 use crate::model::{ModelConfig, RotorPlant};
 use crate::params::QuadrotorParams;
 use crate::physics::{LanePlant, RotorLanePlant};
-use crate::reference::{RefSample, Reference, ReferenceConfig};
+use crate::reference::{HarmonicLanes, RefSample, Reference, ReferenceConfig};
 use crate::simd::SimdLevel;
 use crate::state::{Command, PlantInput, STATE_DIM, State};
 use crate::task::{self, LaneReferences, RewardTerms, TerminationReason};
@@ -43,6 +43,10 @@ use crate::wind::Wind;
 
 /// Most action components of any mode.
 const MAX_ACTION: usize = 12;
+
+/// The fewest lanes for which a block samples its random references over the lanes: below it, sampling env by
+/// env in chunks of eight harmonics fills more of each vector pass (the same bits either way).
+const LANE_SAMPLER_MIN_LANES: usize = 4;
 
 /// When a finished env starts its next episode.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -299,6 +303,11 @@ pub struct Block<const L: usize> {
     applied: [[f64; L]; MAX_ACTION],
     previous_action: [[f64; L]; MAX_ACTION],
     references: LaneReferences<L>,
+    /// The random references of the lanes, sampled over the lanes at once (blocks of [`LANE_SAMPLER_MIN_LANES`]
+    /// lanes or more; a smaller block samples env by env, in chunks of harmonics).
+    harmonics: Option<HarmonicLanes<L>>,
+    /// The look-ahead points `harmonics` writes, before they are copied to the lanes being sampled.
+    ahead_scratch: Vec<[[f64; L]; 3]>,
     /// The expert inside the action mode (`residual`, `gains`), over the block's lanes.
     base: Option<Box<dyn LaneExpert>>,
     /// The experts `expert_action` asked for, by name, and the lanes whose episodes they follow.
@@ -339,6 +348,16 @@ impl<const L: usize> Block<L> {
                 rate_loop: crate::rate_loop::RateLoopState::default(),
             });
         }
+        let harmonics = if L >= LANE_SAMPLER_MIN_LANES {
+            HarmonicLanes::for_config(&scenario.reference).map(|mut h| {
+                for (l, lane) in lanes.iter().enumerate() {
+                    h.set_lane(l, &lane.reference);
+                }
+                h
+            })
+        } else {
+            None
+        };
         let mut plant = LanePlant::<L>::at(&scenario.initial_state);
         for l in 0..L {
             plant.drive.set_params(l, &scenario.params);
@@ -363,6 +382,8 @@ impl<const L: usize> Block<L> {
                 }
                 references
             },
+            harmonics,
+            ahead_scratch: vec![[[0.0; L]; 3]; shared.config.task.lookahead_steps],
             base: match shared.base_role() {
                 Some(role) => {
                     Some(shared.lane_expert(role, &scenario.params, count.clamp(1, L))?)
@@ -554,9 +575,35 @@ impl<const L: usize> Block<L> {
             // points, was a tenth of a 1 ms Hover step).
             return;
         }
+        let dt = shared.config.scenario.physics_dt_secs;
+        let mut scalar = *lanes;
+        if let Some(h) = &self.harmonics {
+            let t: [f64; L] = std::array::from_fn(|l| self.hot[l].physics_step as f64 * dt);
+            let r = &mut self.references;
+            let (mut position, mut velocity) = ([[0.0; L]; 3], [[0.0; L]; 3]);
+            h.sample(
+                &t,
+                task.lookahead_dt_secs,
+                &mut position,
+                &mut velocity,
+                &mut self.ahead_scratch,
+            );
+            for l in 0..L {
+                if lanes[l] && h.holds(l) {
+                    scalar[l] = false;
+                    for a in 0..3 {
+                        r.position_in_world_m[a][l] = position[a][l];
+                        r.velocity_in_world_mps[a][l] = velocity[a][l];
+                        for (to, from) in r.ahead_in_world_m.iter_mut().zip(&self.ahead_scratch) {
+                            to[a][l] = from[a][l];
+                        }
+                    }
+                }
+            }
+        }
         for (l, lane) in self.lanes.iter().enumerate() {
-            if lanes[l] {
-                let t = self.hot[l].physics_step as f64 * shared.config.scenario.physics_dt_secs;
+            if scalar[l] {
+                let t = self.hot[l].physics_step as f64 * dt;
                 let now = lane.reference.sample(t);
                 self.references.set_lane(l, task, t, &now, &lane.reference);
             }
