@@ -58,6 +58,37 @@ def test_env_i_equals_a_scalar_env_seeded_seed_plus_i(env_id: str, threads: int)
             assert (rewards[i], terminated[i], truncated[i]) == (r, te, tr)
 
 
+def test_the_batch_names_each_termination_as_the_scalar_env_does() -> None:
+    # Hard roll commands of different sizes crash the envs at different steps.
+    n = 6
+    v = gym.make_vec("quadgym/Hover-v0", num_envs=n)
+    scalars = [gym.make("quadgym/Hover-v0") for _ in range(n)]
+    v.reset(seed=5)
+    for i, s in enumerate(scalars):
+        s.reset(seed=5 + i)
+    roll = np.linspace(0.2, 1.0, n, dtype=np.float32)
+    a = np.stack([np.array([-0.5, r, 0.0, 0.0], dtype=np.float32) for r in roll])
+    ended = [False] * n  # the scalar copies are followed through their first episode only
+    seen: set[str] = set()
+    for _k in range(300):
+        _, _, terminated, _, info = v.step(a)
+        if not terminated.any():
+            assert "termination_reason" not in info
+        else:
+            assert np.array_equal(info["_termination_reason"], terminated)
+        for i, s in enumerate(scalars):
+            if ended[i]:
+                continue
+            _, _, te, tr, s_info = s.step(a[i])
+            assert terminated[i] == te
+            if terminated.any():
+                assert info["termination_reason"][i] == (s_info["termination_reason"] if te else "")
+            if te:
+                seen.add(s_info["termination_reason"])
+            ended[i] = te or tr
+    assert all(ended) and seen, "the roll commands must crash every env"
+
+
 def test_results_do_not_depend_on_batch_size_or_threads() -> None:
     def run(n: int, threads: int) -> np.ndarray:
         v = gym.make_vec("quadgym/Track-v0", num_envs=n, threads=threads, **KW)

@@ -320,6 +320,24 @@ pub enum TerminationReason {
 }
 
 impl TerminationReason {
+    /// Every reason, in the order of [`Self::code`].
+    pub const ALL: [Self; 4] = [
+        Self::BelowGround,
+        Self::TiltLimit,
+        Self::OutOfBounds,
+        Self::NonFiniteState,
+    ];
+
+    /// 1 + the reason's index in [`Self::ALL`]: a compact code for arrays of reasons, where 0 means none.
+    pub fn code(self) -> u8 {
+        match self {
+            Self::BelowGround => 1,
+            Self::TiltLimit => 2,
+            Self::OutOfBounds => 3,
+            Self::NonFiniteState => 4,
+        }
+    }
+
     /// Kebab-case name, as in `info["termination_reason"]`.
     pub fn name(self) -> &'static str {
         match self {
@@ -679,6 +697,13 @@ pub fn reward(
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn termination_codes_index_all_reasons() {
+        for (i, r) in TerminationReason::ALL.into_iter().enumerate() {
+            assert_eq!(usize::from(r.code()), i + 1, "{r:?}");
+        }
+    }
+
     use super::*;
     use crate::reference::ReferenceConfig;
 

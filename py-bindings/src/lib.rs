@@ -56,6 +56,12 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("THREADS_ENV_VAR", quadgym_env_core::THREADS_ENV_VAR)?;
     m.add("RECORD_KEYS", record::RECORD_KEYS.to_vec())?;
     m.add(
+        "TERMINATION_REASONS",
+        quadgym_env_core::task::TerminationReason::ALL
+            .map(quadgym_env_core::task::TerminationReason::name)
+            .to_vec(),
+    )?;
+    m.add(
         "EXPERT_NAMES",
         quadgym_baselines::controllers::CONTROLLER_NAMES.to_vec(),
     )?;

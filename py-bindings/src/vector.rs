@@ -10,7 +10,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use quadgym_baselines::PaperExperts;
 use quadgym_env_core::env::RenderMode;
-use quadgym_env_core::task::RewardTerms;
+use quadgym_env_core::task::{RewardTerms, TerminationReason};
 use quadgym_env_core::{AutoresetMode, BatchConfig, VecOutput, VecQuadEnv};
 use quadgym_logs::render::{EnvFrames, EnvView};
 
@@ -102,7 +102,7 @@ type StepTuple<'py> = (
     Bound<'py, PyArray1<bool>>,
     Bound<'py, PyArray1<bool>>,
     Bound<'py, PyDict>,
-    Bound<'py, PyList>,
+    Bound<'py, PyArray1<u8>>,
     Bound<'py, PyList>,
     Bound<'py, PyArray1<bool>>,
 );
@@ -114,13 +114,12 @@ fn to_python(py: Python<'_>, out: VecOutput, n: usize, obs_size: usize) -> PyRes
     for (name, column) in RewardTerms::NAMES.into_iter().zip(out.terms) {
         terms.set_item(name, PyArray1::from_vec(py, column))?;
     }
-    // Only the terminated envs: (index, reason).
-    let reasons = PyList::empty(py);
-    for (i, r) in out.reasons.iter().enumerate() {
-        if let Some(r) = r {
-            reasons.append((i, r.name()))?;
-        }
-    }
+    // One code per env (0: none; k: `TERMINATION_REASONS[k - 1]`), so that Python maps names with one index.
+    let reasons: Vec<u8> = out
+        .reasons
+        .iter()
+        .map(|r| r.map_or(0, TerminationReason::code))
+        .collect();
     let finals = PyList::empty(py);
     for (i, o) in out.final_observations {
         finals.append((i, PyArray1::from_vec(py, o)))?;
@@ -131,7 +130,7 @@ fn to_python(py: Python<'_>, out: VecOutput, n: usize, obs_size: usize) -> PyRes
         PyArray1::from_vec(py, out.terminated),
         PyArray1::from_vec(py, out.truncated),
         terms,
-        reasons,
+        PyArray1::from_vec(py, reasons),
         finals,
         PyArray1::from_vec(py, out.autoreset),
     ))

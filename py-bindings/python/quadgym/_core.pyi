@@ -11,6 +11,7 @@ __all__ = [
     "METRIC_WINDOW_START_SECS",
     "RECORD_KEYS",
     "RRD_ENTITY_PATHS",
+    "TERMINATION_REASONS",
     "THREADS_ENV_VAR",
     "TRACKING_METRIC_COLUMNS",
     "EnvSpec",
@@ -41,6 +42,7 @@ __version__: str
 RRD_ENTITY_PATHS: list[str]
 THREADS_ENV_VAR: str
 RECORD_KEYS: list[tuple[str, str]]
+TERMINATION_REASONS: list[str]
 EXPERT_NAMES: list[str]
 METRIC_WINDOW_START_SECS: float
 TRACKING_METRIC_COLUMNS: list[str]
@@ -170,14 +172,15 @@ def _raise_panic_for_tests() -> None: ...
 def _bench_raw_batch(num_envs: int, steps: int, threads: int) -> float: ...
 def _simd_level() -> str: ...
 
-# (observations, rewards, terminated, truncated, reward terms, (env, termination reason), (env, final observation))
+# (observations, rewards, terminated, truncated, reward terms, termination reason codes (0: none, k:
+# TERMINATION_REASONS[k - 1]), (env, final observation), autoreset)
 _BatchResult: TypeAlias = tuple[
     NDArray[np.float32],
     NDArray[np.float64],
     NDArray[np.bool_],
     NDArray[np.bool_],
     dict[str, NDArray[np.float64]],
-    list[tuple[int, str]],
+    NDArray[np.uint8],
     list[tuple[int, NDArray[np.float32]]],
     NDArray[np.bool_],
 ]

@@ -33,6 +33,9 @@ __all__ = ["QuadgymVectorEnv", "batch_config", "resolve_threads", "validated_act
 #: The environment variable of the thread count (defined in env-core).
 THREADS_ENV_VAR = _core.THREADS_ENV_VAR
 
+# Termination reason names by the codes a batch step returns (0: none), as env-core declares them.
+_REASON_NAMES = np.array(["", *_core.TERMINATION_REASONS], dtype=object)
+
 
 def resolve_threads(threads: int | None = None, num_envs: int | None = None) -> int:
     """The thread count of a batch, by env-core's one convention: ``threads``, else ``$QUADGYM_NUM_THREADS``,
@@ -104,7 +107,6 @@ class QuadgymVectorEnv(gym.vector.VectorEnv[NDArray[np.float32], NDArray[np.floa
         self.render_mode = self.core_spec.options()["render_mode"]
         self.metadata = {**type(self).metadata, "render_fps": 1.0 / self.core_spec.control_dt_secs}
         self._action_shape = (self.num_envs, *self.single_action_space.shape)
-        self._no_reasons = np.full(self.num_envs, "", dtype=object)
         if record is not None:
             self._attach(record)
 
@@ -134,15 +136,12 @@ class QuadgymVectorEnv(gym.vector.VectorEnv[NDArray[np.float32], NDArray[np.floa
         return None if frames is None else tuple(frames)
 
     def _info(
-        self, terms: dict[str, NDArray[np.float64]], reasons: list[tuple[int, str]], terminated: NDArray[np.bool_]
+        self, terms: dict[str, NDArray[np.float64]], reasons: NDArray[np.uint8], terminated: NDArray[np.bool_]
     ) -> dict[str, Any]:
         info: dict[str, Any] = {"reward_terms": terms, "_reward_terms": np.ones(self.num_envs, dtype=bool)}
-        if reasons:
-            # A copy of a template: np.full of an object array costs four times as much.
-            names = self._no_reasons.copy()
-            for i, name in reasons:
-                names[i] = name
-            info["termination_reason"] = names
+        if terminated.any():
+            # One index maps every env's reason code to its name ("" where none): no per-env Python work.
+            info["termination_reason"] = _REASON_NAMES[reasons]
             info["_termination_reason"] = terminated.copy()
         return info
 
