@@ -131,6 +131,59 @@ def test_ppo_trains_on_two_nodes_survives_a_killed_runner_and_restores(two_node_
         restored.stop()
 
 
+# Each local EnvRunner registers RLlib's own wrapper id with gymnasium again.
+@pytest.mark.filterwarnings("ignore:.*Overriding environment rllib-single-agent-env-v0:UserWarning")
+def test_the_columnar_connectors_sample_the_episodes_of_rllibs_defaults() -> None:
+    import ray
+    from quadgym.errors import ConfigError as QuadgymConfigError
+    from quadgym.train.rllib import algorithm_config
+
+    def sample(columnar: bool, explore: bool):  # type: ignore[no-untyped-def]
+        # The local EnvRunner (no actors), seeded alike: the same module weights, env seeds and torch draws.
+        kwargs = {"action_mode": "thrust_accel", "episode_secs": 0.05}  # 5 steps: episodes end and autoreset
+        config = algorithm_config(
+            "ppo", "quadgym/Track-v0", envs_per_runner=6, env_kwargs=kwargs, seed=3, columnar_connectors=columnar
+        )
+        algo = config.env_runners(num_env_runners=0).build_algo()
+        try:
+            episodes = algo.env_runner.sample(num_timesteps=60, explore=explore)
+            return [
+                (
+                    e.get_observations(),
+                    e.get_actions(),
+                    e.get_rewards(),
+                    e.is_terminated,
+                    e.is_truncated,
+                    e.get_extra_model_outputs("action_logp"),
+                    e.get_extra_model_outputs("action_dist_inputs"),
+                )
+                for e in episodes
+            ]
+        finally:
+            algo.stop()
+
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    try:
+        for explore in (True, False):
+            default, columnar = sample(False, explore), sample(True, explore)
+            assert len(default) == len(columnar) > 6, "episodes must end and start again"
+            assert any(d[4] for d in default), "some episodes must be truncated"
+            for d, c in zip(default, columnar, strict=True):
+                for a, b in zip(d, c, strict=True):
+                    np.testing.assert_array_equal(a, b)
+        # A stateful module is refused with a clear error, not mis-sampled.
+        from quadgym.train._rllib_connectors import ObservationsToTensor
+
+        class Stateful:
+            def is_stateful(self) -> bool:
+                return True
+
+        with pytest.raises(QuadgymConfigError, match="stateless"):
+            ObservationsToTensor()(rl_module=Stateful(), batch={}, episodes=[])
+    finally:
+        ray.shutdown()
+
+
 def test_sac_trains_on_the_native_batch() -> None:
     import ray
     from quadgym.train.rllib import RllibPolicy, algorithm_config

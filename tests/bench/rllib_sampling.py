@@ -6,8 +6,9 @@ On ``quadgym/Track-v0`` (``action_mode="thrust_accel"``), each case collects env
 policy and reports env-steps/s (the best of ``--repeats`` timed rounds after one warm-up round):
 
 - ``rllib K×N``: PPO's ``K`` EnvRunners (one CPU each, ``N`` native envs each, ``quadgym.train.rllib``), all sampling
-  at once (``EnvRunner.sample``, exploration on; module inference in torch, RLlib's connectors, episode
-  bookkeeping);
+  at once (``EnvRunner.sample``, exploration on; module inference in torch, quadgym's columnar connectors, episode
+  bookkeeping); ``default connectors``: the same with RLlib's default connector pipelines
+  (``columnar_connectors=False``);
 - ``sb3 8``: stable-baselines3 PPO's policy (``predict``) and ``QuadgymVecEnv`` with 8 envs, the loop that its
   ``collect_rollouts`` runs;
 - ``raw make_vec N``: ``gym.make_vec`` on the native batch with random actions from numpy (no policy).
@@ -37,13 +38,15 @@ def best_rate(run: Any, steps: int, repeats: int) -> float:
     return (done or steps) / min(times)
 
 
-def rllib_rate(runners: int, envs: int, steps_per_runner: int, repeats: int) -> float:
+def rllib_rate(runners: int, envs: int, steps_per_runner: int, repeats: int, columnar: bool = True) -> float:
     import ray
     from quadgym.train.rllib import algorithm_config
 
     ray.init(num_cpus=max(2, runners), include_dashboard=False, log_to_driver=False)
     try:
-        algo = algorithm_config("ppo", ENV, env_runners=runners, envs_per_runner=envs, env_kwargs=KWARGS).build_algo()
+        algo = algorithm_config(
+            "ppo", ENV, env_runners=runners, envs_per_runner=envs, env_kwargs=KWARGS, columnar_connectors=columnar
+        ).build_algo()
 
         def run() -> int:
             counts = algo.env_runner_group.foreach_env_runner(
@@ -101,6 +104,7 @@ def main() -> None:
     args = p.parse_args()
     rows = [
         ("rllib 1×64", lambda: rllib_rate(1, 64, args.steps, args.repeats)),
+        ("rllib 1×64, default connectors", lambda: rllib_rate(1, 64, args.steps, args.repeats, columnar=False)),
         ("rllib 2×64", lambda: rllib_rate(2, 64, args.steps, args.repeats)),
         ("sb3 8", lambda: sb3_rate(args.steps // 4, args.repeats)),
         ("raw make_vec 64", lambda: raw_rate(64, args.steps * 4, args.repeats)),

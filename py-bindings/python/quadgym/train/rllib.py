@@ -106,6 +106,7 @@ def algorithm_config(
     seed: int = 0,
     env_kwargs: dict[str, Any] | None = None,
     rollout_steps: int = 16,
+    columnar_connectors: bool = True,
 ) -> Any:
     """An RLlib ``AlgorithmConfig`` (new API stack, torch) that trains ``algo`` on quadgym's native batches.
 
@@ -115,6 +116,11 @@ def algorithm_config(
     the README's comparison where RLlib's own did not: minibatches of 256, 10 epochs, Adam 3e-4, GAE λ 0.95, value
     loss weight 0.5 without value clipping, 64×64 tanh networks. SAC keeps RLlib's defaults. The env's own
     defaults apply unless ``env_kwargs`` says otherwise.
+
+    ``columnar_connectors`` (default) replaces RLlib's default EnvRunner connector pipelines, which split every
+    batch into one item per env and join it again, with quadgym's two that keep each column an array
+    (:mod:`quadgym.train._rllib_connectors`; they serve stateless modules such as these MLPs). ``False`` keeps
+    RLlib's defaults (needed to add connector pieces of your own to those pipelines).
     """
     r = _ray()
     if algo not in ALGOS:
@@ -150,6 +156,7 @@ def algorithm_config(
             num_cpus_per_env_runner=cpus_per_runner,
             gym_env_vectorize_mode=gym.VectorizeMode.VECTOR_ENTRY_POINT,
             rollout_fragment_length="auto",
+            **_connectors(columnar_connectors),
         )
         .fault_tolerance(restart_failed_env_runners=True)
         .debugging(seed=seed)
@@ -166,6 +173,20 @@ def algorithm_config(
             vf_clip_param=1e9,
         ).rl_module(model_config={"fcnet_hiddens": [64, 64], "fcnet_activation": "tanh"})
     return config
+
+
+def _connectors(columnar: bool) -> dict[str, Any]:
+    """The ``env_runners`` settings of the columnar connectors (none when ``columnar`` is off)."""
+    if not columnar:
+        return {}
+    from quadgym.train._rllib_connectors import ActionsFromDistribution, ObservationsToTensor
+
+    return {
+        "add_default_connectors_to_env_to_module_pipeline": False,
+        "add_default_connectors_to_module_to_env_pipeline": False,
+        "env_to_module_connector": lambda env, spaces, device: [ObservationsToTensor(device=device)],
+        "module_to_env_connector": lambda env, spaces: [ActionsFromDistribution()],
+    }
 
 
 def check_address(address: str | None) -> str | None:
