@@ -93,8 +93,8 @@ pub mod workers;
 pub use batch::{BatchConfig, BatchSimulator, MIN_PHYSICS_ENVS_PER_THREAD};
 pub use env::{
     ActionMode, ActionScaling, AutoresetMode, DelaySteps, Delays, EnvConfig, EnvProbe, EnvSnapshot,
-    QuadEnv, Randomisation, SensorModel, StepResult, ValidConfig, VecOutput, VecQuadEnv,
-    VehicleBlend,
+    EpisodeInfo, QuadEnv, Randomisation, SensorModel, StepResult, ValidConfig, VecOutput,
+    VecQuadEnv, VehicleBlend,
 };
 pub use error::{Error, Result};
 pub use expert::{

@@ -236,3 +236,35 @@ fn a_diverging_env_terminates_with_a_finite_state_and_alone() {
     }
     assert!(ended, "env 3 tilted past the limit");
 }
+
+#[test]
+fn episode_infos_are_the_probes_fields() {
+    // Robust-v0 draws a mass and delays per episode; 11 envs leave the last block part empty.
+    let (_, c) = quadgym_env_core::options::resolve("robust", &serde_json::Map::new()).unwrap();
+    let batch = BatchConfig {
+        threads: Some(2),
+        max_simd: None,
+    };
+    let mut v =
+        VecQuadEnv::new(&c, Arc::new(NoExperts), 11, batch, AutoresetMode::NextStep).unwrap();
+    assert!(
+        v.episode_infos().iter().all(Option::is_none),
+        "no env is reset yet"
+    );
+    v.reset(Some(4), None).unwrap();
+    let infos = v.episode_infos();
+    assert_eq!(infos.len(), 11);
+    for (i, info) in infos.iter().enumerate() {
+        let p = v.probe(i).unwrap();
+        let info = info.unwrap();
+        assert_eq!(info.episode_seed, p.episode_seed);
+        assert_eq!(info.plant_mass_kg, p.plant_mass_kg);
+        assert_eq!(info.action_delay_steps, p.action_delay_steps);
+        assert_eq!(info.observation_delay_steps, p.observation_delay_steps);
+    }
+    let masses: std::collections::BTreeSet<u64> = infos
+        .iter()
+        .map(|e| e.unwrap().plant_mass_kg.to_bits())
+        .collect();
+    assert!(masses.len() > 1, "the envs draw their own vehicles");
+}

@@ -102,7 +102,7 @@ type StepTuple<'py> = (
     Bound<'py, PyArray1<bool>>,
     Bound<'py, PyArray1<bool>>,
     Bound<'py, PyDict>,
-    Bound<'py, PyArray1<u8>>,
+    Option<Bound<'py, PyArray1<u8>>>,
     Bound<'py, PyList>,
     Bound<'py, PyArray1<bool>>,
 );
@@ -114,12 +114,16 @@ fn to_python(py: Python<'_>, out: VecOutput, n: usize, obs_size: usize) -> PyRes
     for (name, column) in RewardTerms::NAMES.into_iter().zip(out.terms) {
         terms.set_item(name, PyArray1::from_vec(py, column))?;
     }
-    // One code per env (0: none; k: `TERMINATION_REASONS[k - 1]`), so that Python maps names with one index.
-    let reasons: Vec<u8> = out
-        .reasons
-        .iter()
-        .map(|r| r.map_or(0, TerminationReason::code))
-        .collect();
+    // One code per env (0: none; k: `TERMINATION_REASONS[k - 1]`), so that Python maps names with one index;
+    // `None` when no env terminated (most steps), so that Python needs no pass over the envs to find out.
+    let reasons = out.reasons.iter().any(Option::is_some).then(|| {
+        let codes: Vec<u8> = out
+            .reasons
+            .iter()
+            .map(|r| r.map_or(0, TerminationReason::code))
+            .collect();
+        PyArray1::from_vec(py, codes)
+    });
     let finals = PyList::empty(py);
     for (i, o) in out.final_observations {
         finals.append((i, PyArray1::from_vec(py, o)))?;
@@ -130,7 +134,7 @@ fn to_python(py: Python<'_>, out: VecOutput, n: usize, obs_size: usize) -> PyRes
         PyArray1::from_vec(py, out.terminated),
         PyArray1::from_vec(py, out.truncated),
         terms,
-        PyArray1::from_vec(py, reasons),
+        reasons,
         finals,
         PyArray1::from_vec(py, out.autoreset),
     ))
@@ -333,15 +337,14 @@ impl PyQuadVecEnv {
         &self,
         py: Python<'py>,
     ) -> (Bound<'py, PyArray1<u64>>, Bound<'py, PyArray1<f64>>) {
-        let n = self.0.num_envs();
-        let probes: Vec<_> = (0..n).map(|i| self.0.probe(i)).collect();
-        let seeds = probes
+        let infos = self.0.episode_infos();
+        let seeds = infos
             .iter()
-            .map(|p| p.as_ref().map_or(0, |p| p.episode_seed))
+            .map(|e| e.as_ref().map_or(0, |e| e.episode_seed))
             .collect();
-        let masses = probes
+        let masses = infos
             .iter()
-            .map(|p| p.as_ref().map_or(f64::NAN, |p| p.plant_mass_kg))
+            .map(|e| e.as_ref().map_or(f64::NAN, |e| e.plant_mass_kg))
             .collect();
         (
             PyArray1::from_vec(py, seeds),
@@ -359,12 +362,11 @@ impl PyQuadVecEnv {
         if !self.0.config().delays.any() {
             return None;
         }
-        let n = self.0.num_envs();
-        let probes: Vec<_> = (0..n).map(|i| self.0.probe(i)).collect();
-        let column = |f: fn(&quadgym_env_core::EnvProbe) -> usize| {
-            let v: Vec<u64> = probes
+        let infos = self.0.episode_infos();
+        let column = |f: fn(&quadgym_env_core::EpisodeInfo) -> usize| {
+            let v: Vec<u64> = infos
                 .iter()
-                .map(|p| p.as_ref().map_or(0, |p| f(p) as u64))
+                .map(|e| e.as_ref().map_or(0, |e| f(e) as u64))
                 .collect();
             PyArray1::from_vec(py, v)
         };

@@ -56,7 +56,7 @@ pub use config::{
     ActionMode, ActionScaling, DelaySteps, Delays, EnvConfig, Randomisation, SensorModel,
     ValidConfig, VehicleBlend,
 };
-pub use lanes::{AutoresetMode, EnvProbe};
+pub use lanes::{AutoresetMode, EnvProbe, EpisodeInfo};
 pub use render::{MAX_FRAME_SIDE_PX, RenderCamera, RenderConfig, RenderMode, frame_side_ok};
 pub use scalar::{EnvSnapshot, QuadEnv, StepResult};
 pub use vector::{VecOutput, VecQuadEnv};

@@ -8,7 +8,7 @@ use std::sync::Arc;
 
 use crate::batch::{BatchConfig, LANES};
 use crate::env::config::{EnvConfig, ValidConfig};
-use crate::env::lanes::{AutoresetMode, Block, EnvProbe, Shared};
+use crate::env::lanes::{AutoresetMode, Block, EnvProbe, EpisodeInfo, Shared};
 use crate::error::{Error, Result};
 use crate::expert::ExpertSource;
 use crate::simd::SimdLevel;
@@ -483,6 +483,20 @@ impl VecQuadEnv {
         self.workers
             .with_item(i / LANES, |b| b.probe(&self.shared, i % LANES))
             .flatten()
+    }
+
+    /// Every env's episode info, in env order (`None` for an env never reset): one pass over the blocks, for the
+    /// reset info of a batch.
+    pub fn episode_infos(&self) -> Vec<Option<EpisodeInfo>> {
+        let mut out = Vec::with_capacity(self.num_envs);
+        self.workers.for_each(|_, b| {
+            for l in 0..LANES {
+                if out.len() < self.num_envs {
+                    out.push(b.episode_info(l));
+                }
+            }
+        });
+        out
     }
 
     /// Env `i`'s look-ahead positions now (world frame, m), `None` before its first reset or out of range.

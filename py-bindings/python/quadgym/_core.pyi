@@ -173,14 +173,14 @@ def _bench_raw_batch(num_envs: int, steps: int, threads: int) -> float: ...
 def _simd_level() -> str: ...
 
 # (observations, rewards, terminated, truncated, reward terms, termination reason codes (0: none, k:
-# TERMINATION_REASONS[k - 1]), (env, final observation), autoreset)
+# TERMINATION_REASONS[k - 1]; None when no env terminated), (env, final observation), autoreset)
 _BatchResult: TypeAlias = tuple[
     NDArray[np.float32],
     NDArray[np.float64],
     NDArray[np.bool_],
     NDArray[np.bool_],
     dict[str, NDArray[np.float64]],
-    NDArray[np.uint8],
+    NDArray[np.uint8] | None,
     list[tuple[int, NDArray[np.float32]]],
     NDArray[np.bool_],
 ]

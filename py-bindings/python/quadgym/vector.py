@@ -136,10 +136,10 @@ class QuadgymVectorEnv(gym.vector.VectorEnv[NDArray[np.float32], NDArray[np.floa
         return None if frames is None else tuple(frames)
 
     def _info(
-        self, terms: dict[str, NDArray[np.float64]], reasons: NDArray[np.uint8], terminated: NDArray[np.bool_]
+        self, terms: dict[str, NDArray[np.float64]], reasons: NDArray[np.uint8] | None, terminated: NDArray[np.bool_]
     ) -> dict[str, Any]:
         info: dict[str, Any] = {"reward_terms": terms, "_reward_terms": np.ones(self.num_envs, dtype=bool)}
-        if terminated.any():
+        if reasons is not None:  # some env terminated
             # One index maps every env's reason code to its name ("" where none): no per-env Python work.
             info["termination_reason"] = _REASON_NAMES[reasons]
             info["_termination_reason"] = terminated.copy()

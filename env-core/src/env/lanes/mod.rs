@@ -235,6 +235,20 @@ struct LaneHot {
     last_input: PlantInput,
 }
 
+/// What an env's reset info reports of its current episode: the few fields the batch reads for every env that
+/// just reset, without building an [`EnvProbe`] (which samples the reference and the experts' internals).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EpisodeInfo {
+    /// The episode's seed.
+    pub episode_seed: u64,
+    /// The plant's mass this episode, kg.
+    pub plant_mass_kg: f64,
+    /// Action delay this episode, control steps.
+    pub action_delay_steps: usize,
+    /// Observation delay this episode, control steps.
+    pub observation_delay_steps: usize,
+}
+
 /// A read-only view of one env, for recorders and accessors.
 #[derive(Clone, Debug, PartialEq)]
 pub struct EnvProbe {
@@ -517,6 +531,17 @@ impl<const L: usize> Block<L> {
             &mut out,
         );
         Some(out)
+    }
+
+    /// The episode info of lane `l`, `None` before its first reset.
+    pub fn episode_info(&self, l: usize) -> Option<EpisodeInfo> {
+        let lane = self.lanes.get(l)?;
+        Some(EpisodeInfo {
+            episode_seed: lane.episode_seed?,
+            plant_mass_kg: lane.params.mass_kg,
+            action_delay_steps: lane.delay.action_steps,
+            observation_delay_steps: lane.delay.observation_steps,
+        })
     }
 
     /// The view of lane `l`, `None` before its first reset.
