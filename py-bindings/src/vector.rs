@@ -107,6 +107,13 @@ type StepTuple<'py> = (
     Bound<'py, PyArray1<bool>>,
 );
 
+/// `episode_infos`: (seeds, masses, Some((action delays, observation delays)) where delays are on).
+type EpisodeInfoArrays<'py> = (
+    Bound<'py, PyArray1<u64>>,
+    Bound<'py, PyArray1<f64>>,
+    Option<(Bound<'py, PyArray1<u64>>, Bound<'py, PyArray1<u64>>)>,
+);
+
 fn to_python(py: Python<'_>, out: VecOutput, n: usize, obs_size: usize) -> PyResult<StepTuple<'_>> {
     // Every buffer is handed over to numpy as it is (no copy).
     let obs = PyArray1::from_vec(py, out.observations).reshape([n, obs_size])?;
@@ -331,12 +338,11 @@ impl PyQuadVecEnv {
         crate::env::finish(py, old.map(|v| v.feed))
     }
 
-    /// Every env's episode seed (uint64) and plant mass (kg), the scalar env's reset info; 0 and NaN for an
-    /// env never reset.
-    fn episode_infos<'py>(
-        &self,
-        py: Python<'py>,
-    ) -> (Bound<'py, PyArray1<u64>>, Bound<'py, PyArray1<f64>>) {
+    /// Every env's reset info from one pass over the blocks, as the scalar env gives it: episode seed (uint64)
+    /// and plant mass (kg), 0 and NaN for an env never reset; and the (action, observation) delays in control
+    /// steps (0 for an env never reset), `None` without delays.
+    #[allow(clippy::type_complexity)]
+    fn episode_infos<'py>(&self, py: Python<'py>) -> EpisodeInfoArrays<'py> {
         let infos = self.0.episode_infos();
         let seeds = infos
             .iter()
@@ -346,23 +352,6 @@ impl PyQuadVecEnv {
             .iter()
             .map(|e| e.as_ref().map_or(f64::NAN, |e| e.plant_mass_kg))
             .collect();
-        (
-            PyArray1::from_vec(py, seeds),
-            PyArray1::from_vec(py, masses),
-        )
-    }
-
-    /// Every env's (action, observation) delays in control steps (0 for an env never reset); `None` without
-    /// delays.
-    #[allow(clippy::type_complexity)]
-    fn episode_delays<'py>(
-        &self,
-        py: Python<'py>,
-    ) -> Option<(Bound<'py, PyArray1<u64>>, Bound<'py, PyArray1<u64>>)> {
-        if !self.0.config().delays.any() {
-            return None;
-        }
-        let infos = self.0.episode_infos();
         let column = |f: fn(&quadgym_env_core::EpisodeInfo) -> usize| {
             let v: Vec<u64> = infos
                 .iter()
@@ -370,10 +359,17 @@ impl PyQuadVecEnv {
                 .collect();
             PyArray1::from_vec(py, v)
         };
-        Some((
-            column(|p| p.action_delay_steps),
-            column(|p| p.observation_delay_steps),
-        ))
+        let delays = self.0.config().delays.any().then(|| {
+            (
+                column(|p| p.action_delay_steps),
+                column(|p| p.observation_delay_steps),
+            )
+        });
+        (
+            PyArray1::from_vec(py, seeds),
+            PyArray1::from_vec(py, masses),
+            delays,
+        )
     }
 
     /// What the scalar env's attributes give, for every env: `(reset, time_secs, references, last_inputs,

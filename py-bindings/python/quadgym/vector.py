@@ -171,10 +171,9 @@ class QuadgymVectorEnv(gym.vector.VectorEnv[NDArray[np.float32], NDArray[np.floa
     def _add_reset_info(self, info: dict[str, Any], reset: NDArray[np.bool_]) -> None:
         """The scalar env's reset info (episode seed, plant mass, delays), batched with gymnasium's ``_key`` masks
         for the envs in ``reset``."""
-        seeds, masses = self._internal.episode_infos()
+        seeds, masses, delays = self._internal.episode_infos()
         info["episode_seed"], info["_episode_seed"] = seeds, reset
         info["plant_mass_kg"], info["_plant_mass_kg"] = masses, reset.copy()
-        delays = self._internal.episode_delays()
         if delays is not None:
             info["action_delay_steps"], info["_action_delay_steps"] = delays[0], reset.copy()
             info["observation_delay_steps"], info["_observation_delay_steps"] = delays[1], reset.copy()
