@@ -250,6 +250,8 @@ def test_bad_input_is_a_clear_error(tmp_path) -> None:  # type: ignore[no-untype
         algorithm_config("dqn")
     with pytest.raises(ConfigError, match="mass"):
         algorithm_config("ppo", env_kwargs={"mass": -1.0})
+    with pytest.raises(ConfigError, match="columnar_connectors"):
+        algorithm_config("ppo", columnar_connectors="no")
 
 
 def _check_the_export(path: pathlib.Path, observations: np.ndarray, expected: np.ndarray, tmp: pathlib.Path) -> None:

@@ -136,6 +136,8 @@ def algorithm_config(
         positive_int(name, value)
     if not isinstance(seed, int) or seed < 0:
         raise ConfigError(f"invalid seed={seed!r}; expected a non-negative integer")
+    if not isinstance(columnar_connectors, bool):
+        raise ConfigError(f"invalid columnar_connectors={columnar_connectors!r}; expected True or False")
     # Fail here, with the env's own error, rather than in a remote actor.
     ENV_CLASSES[env_id](**dict(env_kwargs or {})).close()
     register_envs()
