@@ -99,7 +99,7 @@ class Builder:
         rows = np.zeros((max(self.h, 1), 3))
         rows[: self.h] = ahead
         parts = [state[0:3], state[6:9], quaternion, rates, reference[0:3], reference[3:6], rows.ravel()]
-        flat = np.concatenate([*parts, previous.ravel(), [hover]]).astype(np.float64)
+        flat = np.concatenate([*parts, previous.ravel(), [hover, reference[9]]]).astype(np.float64)
         out = np.zeros(self.n, np.float32)
         code = self.lib.qg_observe(flat.ctypes.data, out.ctypes.data)
         return out, code
@@ -111,6 +111,7 @@ class Builder:
         ("reduced", {}),
         ("full", {"observe_hover_thrust": True, "motor_time_constant_secs": 0.02}),
         ("rigid_body", {"observe_hover_thrust": True, "params": "crazyflie", "mass_range_kg": None}),
+        ("rigid_body", {"observe_yaw_error": True, "observe_hover_thrust": True, "mass_range_kg": None}),
     ],
 )
 def test_the_c_observation_builder_gives_the_envs_observation_on_every_model(

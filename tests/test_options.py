@@ -55,6 +55,8 @@ CHANGED: dict[str, Any] = {
     "motor_time_constant_range_secs": [0.01, 0.03],
     "vehicle_blend": {"toward": "os4", "fraction_range": [0.0, 0.5]},
     "observe_hover_thrust": True,
+    "observe_yaw_error": True,
+    "start_yaw_spread_rad": 1.5,
     "yaw_aware_tilt": True,
     "render_mode": "rgb_array",
     "render_width_px": 64,

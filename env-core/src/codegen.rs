@@ -114,6 +114,9 @@ typedef struct {{
     double previous_actions[{upper}_ACTION_HISTORY][{upper}_ACTION_SIZE];
     /* m g / (4 b Omega_max^2) of the vehicle; read only when the observation ends with it. */
     double hover_thrust_fraction;
+    /* The reference's yaw psi_d, rad (the paper's psi: about z, from x toward y); read only with
+     * observe_yaw_error. */
+    double reference_yaw_rad;
 }} {prefix}_state;
 
 /* Writes the env's observation of `state` (float32, N values) into `observation`, as the env computes it from
@@ -201,6 +204,12 @@ int {prefix}_observe(const {prefix}_state *s, float o[{upper}_OBSERVATION_SIZE])
             ),
             SegmentSource::ActionHistory => format!(
                 "    for (j = 0; j < {upper}_ACTION_HISTORY; ++j) {{\n        for (i = 0; i < {upper}_ACTION_SIZE; ++i) {{\n            o[{start} + {upper}_ACTION_SIZE * j + i] = (float){prefix}_unit(s->previous_actions[j][i]);\n        }}\n    }}"
+            ),
+            // wrap_angle_rad's operations: d - 2 pi floor((d + pi) / (2 pi)).
+            SegmentSource::YawError => format!(
+                "    {{\n        const double d = s->reference_yaw_rad - attitude[2];\n        o[{start}] = {prefix}_clip(d - {tau} * floor((d + {pi}) / {tau}));\n    }}",
+                tau = lit(std::f64::consts::TAU),
+                pi = lit(std::f64::consts::PI),
             ),
             SegmentSource::HoverThrust => {
                 format!("    o[{start}] = (float)s->hover_thrust_fraction;")

@@ -256,6 +256,10 @@ declare_options! {
         unit si("rad", "_rad"); config "randomisation.start_attitude_spread_rad"
             => |c, v| c.randomisation.start_attitude_spread_rad = v;
         @was "start_attitude_spread";
+    start_yaw_spread_rad: f64 = 0.0;
+        doc "a further uniform spread of the start yaw ψ alone, ± rad (the yaw task's start away from the reference's yaw)";
+        unit si("rad", "_rad"); config "randomisation.start_yaw_spread_rad"
+            => |c, v| c.randomisation.start_yaw_spread_rad = v;
     start_at_reference: bool = true;
         doc "start on the reference at t = 0, else at rest at the origin";
         unit FLAG; config "start_at_reference" => |c, v| c.start_at_reference = v;
@@ -271,7 +275,7 @@ declare_options! {
         doc "\"thrust_accel\"; \"rotor_speeds\", \"motor_forces\" or \"body_rates\" (full and rigid-body models); \"residual\" or \"gains\"";
         unit CHOICE; config "action_mode" => |c, v| c.action_mode = v;
     reward_weights: Option<RewardWeights> = None;
-        doc "dict of tracking, effort, smoothness, alive, crash weights; None = (1, 0.05, 0.05, 0.5, 50)";
+        doc "dict of tracking, yaw (per rad of yaw error, in the tracking term), effort, smoothness, alive, crash weights; None = (1, 0, 0.05, 0.05, 0.5, 50)";
         unit OptionUnit::None("dimensionless weights"); config "task.reward"
             => |c, v| c.task.reward = v.unwrap_or_default();
     max_tilt_rad: f64 = 1.2;
@@ -336,6 +340,9 @@ declare_options! {
     observe_hover_thrust: bool = false;
         doc "end the observation with the plant's hover thrust over its full rotor thrust, m g / (4 b Ω_max²)";
         unit FLAG; config "task.observe_hover_thrust" => |c, v| c.task.observe_hover_thrust = v;
+    observe_yaw_error: bool = false;
+        doc "add the yaw error ψ_d − ψ (rad, wrapped to [−π, π)) to the observation, before the hover thrust: what a policy needs to follow the reference's yaw (weigh it with reward_weights.yaw)";
+        unit FLAG; config "task.observe_yaw_error" => |c, v| c.task.observe_yaw_error = v;
     yaw_aware_tilt: bool = false;
         doc "the experts' tilt law works in the yaw frame (needed on the rigid body away from ψ = 0; off = the paper)";
         unit FLAG; config "expert.yaw_aware_tilt" => |c, v| c.expert.yaw_aware_tilt = v;

@@ -534,8 +534,9 @@ impl<const L: usize> HarmonicLanes<L> {
     }
 
     /// Every lane at its time `t_secs[l]`: the position (world frame, m) and velocity (m/s) into `position` and
-    /// `velocity`, and the positions at `t + k · lookahead_dt_secs` for k = 1..=ahead.len() into `ahead`
-    /// (component-major, as the task reads them). Lanes that are not held get meaningless values.
+    /// `velocity`, the yaw (rad) into `yaw` when given, and the positions at `t + k · lookahead_dt_secs` for
+    /// k = 1..=ahead.len() into `ahead` (component-major, as the task reads them). Lanes that are not held get
+    /// meaningless values.
     #[inline(always)]
     #[allow(clippy::inline_always)] // inlined into the env step's target-feature copies
     pub fn sample(
@@ -544,8 +545,21 @@ impl<const L: usize> HarmonicLanes<L> {
         lookahead_dt_secs: f64,
         position: &mut [[f64; L]; 3],
         velocity: &mut [[f64; L]; 3],
+        yaw: Option<&mut [f64; L]>,
         ahead: &mut [[[f64; L]; 3]],
     ) {
+        if let Some(yaw) = yaw {
+            // As the scalar sampler's yaw channel: its terms added to 0 in order, no centre.
+            let mut psi = [0.0; L];
+            for [amp, w, phase, sin_phase] in &self.coefficients[self.starts[3]..self.starts[4]] {
+                let arg: [f64; L] = std::array::from_fn(|l| w[l] * t_secs[l] + phase[l]);
+                let (sin, _) = crate::math::sin_cos_lanes(&arg);
+                for l in 0..L {
+                    psi[l] += amp[l] * (sin[l] - sin_phase[l]);
+                }
+            }
+            *yaw = psi;
+        }
         let mut p = [[0.0; L]; 3];
         let mut v = [[0.0; L]; 3];
         for axis in 0..3 {
@@ -1174,7 +1188,15 @@ mod tests {
                 });
                 let (mut position, mut velocity) = ([[0.0; 8]; 3], [[0.0; 8]; 3]);
                 let mut ahead = vec![[[0.0; 8]; 3]; 4];
-                lanes.sample(&t, 0.1, &mut position, &mut velocity, &mut ahead);
+                let mut yaw = [0.0; 8];
+                lanes.sample(
+                    &t,
+                    0.1,
+                    &mut position,
+                    &mut velocity,
+                    Some(&mut yaw),
+                    &mut ahead,
+                );
                 for (l, r) in references.iter().enumerate() {
                     if !lanes.holds(l) {
                         continue;
@@ -1182,6 +1204,7 @@ mod tests {
                     let now = r.sample(t[l]);
                     let mut points = vec![[0.0; 3]; 4];
                     r.positions_ahead(t[l], 0.1, &mut points);
+                    assert_eq!(yaw[l].to_bits(), now.yaw_rad.to_bits(), "yaw of lane {l}");
                     for a in 0..3 {
                         assert_eq!(
                             position[a][l].to_bits(),

@@ -12,6 +12,7 @@
 //! | 12..15 | θ̇, φ̇, ψ̇ | rad/s | ±[`OBS_LIMIT`] |
 //! | 15..15+3H | r(t + k Δ) − p for k = 1..H | m | ±[`OBS_LIMIT`] |
 //! | 15+3H..15+3H+kA | the last k actions, newest first (k = [`TaskConfig::action_history`]) | – | ±1 |
+//! | next, if [`TaskConfig::observe_yaw_error`] | the yaw error ψ_d − ψ, wrapped to [−π, π) ([`wrap_angle_rad`]) | rad | ±π |
 //! | last, if [`TaskConfig::observe_hover_thrust`] | the plant's hover thrust over its full rotor thrust | – | [0, 1] |
 //!
 //! [`OBSERVATION_SEGMENTS`] is this table as data: [`TaskConfig::observation_layout`] gives it for a config, and
@@ -20,7 +21,7 @@
 //!
 //! **Reward** = tracking + effort + smoothness + alive + crash (added in that order, so the total is exactly the
 //! sum of the terms):
-//! tracking = −w_t (|r − p| + 0.1 |ṙ − ṗ|), effort = −w_e |a|² / A, smoothness = −w_s |a − a_prev|² / A,
+//! tracking = −w_t (|r − p| + 0.1 |ṙ − ṗ|) − w_ψ |wrap(ψ_d − ψ)|, effort = −w_e |a|² / A, smoothness = −w_s |a − a_prev|² / A,
 //! alive = +w_a, crash = −w_c on the step that terminates.
 //!
 //! **Termination**: below the ground, a tilt over [`TaskConfig::max_tilt_rad`], a position error over
@@ -61,6 +62,8 @@ pub fn episode_success(terminated: bool, window_max_error_m: f64) -> bool {
 pub struct RewardWeights {
     /// w_t, per metre of error. Default 1.
     pub tracking: f64,
+    /// w_ψ, per radian of yaw error |wrap(ψ_d − ψ)|, part of the tracking term. Default 0: the position task.
+    pub yaw: f64,
     /// w_e. Default 0.05.
     pub effort: f64,
     /// w_s. Default 0.05.
@@ -75,6 +78,7 @@ impl Default for RewardWeights {
     fn default() -> Self {
         Self {
             tracking: 1.0,
+            yaw: 0.0,
             effort: 0.05,
             smoothness: 0.05,
             alive: 0.5,
@@ -106,6 +110,11 @@ pub struct TaskConfig {
     /// m g / (4 b Ω_max²) of the episode's plant as drawn, in (0, 1] (a model with rotors only). Default false.
     #[serde(default)]
     pub observe_hover_thrust: bool,
+    /// Add the yaw error ψ_d − ψ (wrapped to [−π, π)) to the observation, before the hover thrust: what a
+    /// policy needs to follow a reference's yaw (the random references turn it by up to
+    /// `max_yaw_amplitude_rad`). Default false.
+    #[serde(default)]
+    pub observe_yaw_error: bool,
 }
 
 /// Most actions an observation can hold.
@@ -122,6 +131,7 @@ impl Default for TaskConfig {
             max_position_error_m: 5.0,
             action_history: 1,
             observe_hover_thrust: false,
+            observe_yaw_error: false,
         }
     }
 }
@@ -135,6 +145,8 @@ pub enum SegmentLen {
     Lookahead,
     /// One action per remembered step: k A.
     ActionHistory,
+    /// One, when [`TaskConfig::observe_yaw_error`] is on; else none.
+    YawError,
     /// One, when [`TaskConfig::observe_hover_thrust`] is on; else none.
     HoverThrust,
 }
@@ -155,6 +167,8 @@ pub enum SegmentSource {
     Lookahead,
     /// The last k actions.
     ActionHistory,
+    /// wrap(ψ_d − ψ).
+    YawError,
     /// m g / (4 b Ω_max²).
     HoverThrust,
 }
@@ -177,7 +191,7 @@ pub struct ObservationSegment {
 }
 
 /// The observation, segment by segment, as [`observation`] writes it.
-pub const OBSERVATION_SEGMENTS: [ObservationSegment; 7] = [
+pub const OBSERVATION_SEGMENTS: [ObservationSegment; 8] = [
     ObservationSegment {
         source: SegmentSource::PositionError,
         content: "position error r − p, world frame",
@@ -227,6 +241,14 @@ pub const OBSERVATION_SEGMENTS: [ObservationSegment; 7] = [
         high: 1.0,
     },
     ObservationSegment {
+        source: SegmentSource::YawError,
+        content: "yaw error ψ_d − ψ, wrapped to [−π, π) (only with observe_yaw_error)",
+        unit: "rad",
+        len: SegmentLen::YawError,
+        low: -std::f32::consts::PI,
+        high: std::f32::consts::PI,
+    },
+    ObservationSegment {
         source: SegmentSource::HoverThrust,
         content: "hover thrust over full rotor thrust, m g / (4 b Ω_max²) (only with observe_hover_thrust)",
         unit: "–",
@@ -248,7 +270,7 @@ pub fn observation_layout_doc() -> Vec<(String, &'static str, &'static str, Stri
             SegmentLen::Fixed(n) => (n, ""),
             SegmentLen::Lookahead => (0, "+3H"),
             SegmentLen::ActionHistory => (0, "+kA"),
-            SegmentLen::HoverThrust => (1, ""),
+            SegmentLen::YawError | SegmentLen::HoverThrust => (1, ""),
         };
         let end = |fixed: usize, symbolic: &str| {
             if symbolic.is_empty() {
@@ -261,6 +283,9 @@ pub fn observation_layout_doc() -> Vec<(String, &'static str, &'static str, Stri
         let next_symbolic = format!("{symbolic}{add_symbol}");
         let range = if seg.len == SegmentLen::HoverThrust {
             "last".to_string()
+        } else if seg.len == SegmentLen::YawError {
+            // Optional, so the index after the action history, whatever the hover thrust does after it.
+            start.clone()
         } else if next_symbolic.is_empty() {
             format!("{fixed}-{}", next_fixed - 1)
         } else {
@@ -286,6 +311,7 @@ impl TaskConfig {
     pub fn observation_size(&self, action_size: usize) -> usize {
         15 + 3 * self.lookahead_steps
             + self.action_history.max(1) * action_size
+            + usize::from(self.observe_yaw_error)
             + usize::from(self.observe_hover_thrust)
     }
 
@@ -301,6 +327,7 @@ impl TaskConfig {
                 SegmentLen::Fixed(n) => n,
                 SegmentLen::Lookahead => 3 * self.lookahead_steps,
                 SegmentLen::ActionHistory => self.action_history.max(1) * action_size,
+                SegmentLen::YawError => usize::from(self.observe_yaw_error),
                 SegmentLen::HoverThrust => usize::from(self.observe_hover_thrust),
             };
             if len > 0 {
@@ -375,7 +402,7 @@ impl TerminationReason {
 /// The named reward terms of one step.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct RewardTerms {
-    /// −w_t (|e_p| + 0.1 |e_v|).
+    /// −w_t (|e_p| + 0.1 |e_v|) − w_ψ |wrap(ψ_d − ψ)|.
     pub tracking: f64,
     /// −w_e |a|² / A.
     pub effort: f64,
@@ -443,6 +470,8 @@ pub struct LaneReferences<const L: usize> {
     pub position_in_world_m: [[f64; L]; 3],
     /// ṙ, world frame, m/s.
     pub velocity_in_world_mps: [[f64; L]; 3],
+    /// ψ_d, rad: written where the task reads it ([`TaskConfig::reads_yaw`]), else left as it is.
+    pub yaw_rad: [f64; L],
     /// r(t + k Δ) for k = 1..H, world frame, m.
     pub ahead_in_world_m: Vec<[[f64; L]; 3]>,
     /// The look-ahead points of one lane, as [`Reference::positions_ahead`] writes them.
@@ -455,6 +484,7 @@ impl<const L: usize> LaneReferences<L> {
         Self {
             position_in_world_m: [[0.0; L]; 3],
             velocity_in_world_mps: [[0.0; L]; 3],
+            yaw_rad: [0.0; L],
             ahead_in_world_m: vec![[[0.0; L]; 3]; lookahead_steps],
             scratch: vec![[0.0; 3]; lookahead_steps],
         }
@@ -462,6 +492,7 @@ impl<const L: usize> LaneReferences<L> {
 
     /// Writes lane `l` for a reference that is `r` at all times.
     pub fn set_constant_lane(&mut self, l: usize, r: &RefSample) {
+        self.yaw_rad[l] = r.yaw_rad;
         for a in 0..3 {
             self.position_in_world_m[a][l] = r.position_in_world_m[a];
             self.velocity_in_world_mps[a][l] = r.velocity_in_world_mps[a];
@@ -482,6 +513,7 @@ impl<const L: usize> LaneReferences<L> {
         current: &RefSample,
         reference: &Reference,
     ) {
+        self.yaw_rad[l] = current.yaw_rad;
         for a in 0..3 {
             self.position_in_world_m[a][l] = current.position_in_world_m[a];
             self.velocity_in_world_mps[a][l] = current.velocity_in_world_mps[a];
@@ -556,6 +588,30 @@ pub fn observation_lanes<const L: usize>(
         #[allow(clippy::cast_possible_truncation)]
         let v: [f32; L] = std::array::from_fn(|l| p[l].clamp(-1.0, 1.0) as f32);
         scatter(out, 15 + 3 * h + k, &v);
+    }
+    if config.observe_yaw_error {
+        let at = 15 + 3 * h + config.action_history.max(1) * previous_action.len();
+        let v = clip_lanes(&std::array::from_fn(|l| {
+            wrap_angle_rad(references.yaw_rad[l] - y[5][l])
+        }));
+        scatter(out, at, &v);
+    }
+}
+
+/// `angle_rad` wrapped to [−π, π): `angle − 2π ⌊(angle + π) / 2π⌋`, the same IEEE operations in the exported C.
+#[inline(always)]
+#[allow(clippy::inline_always)]
+#[must_use]
+pub fn wrap_angle_rad(angle_rad: f64) -> f64 {
+    use std::f64::consts::{PI, TAU};
+    angle_rad - TAU * ((angle_rad + PI) / TAU).floor()
+}
+
+impl TaskConfig {
+    /// Whether the task reads the reference's yaw (the yaw error observed, or a yaw weight in the reward).
+    #[must_use]
+    pub fn reads_yaw(&self) -> bool {
+        self.observe_yaw_error || self.reward.yaw != 0.0
     }
 }
 
@@ -642,6 +698,7 @@ pub fn termination(
     let refs = LaneReferences::<1> {
         position_in_world_m: reference.position_in_world_m.map(|v| [v]),
         velocity_in_world_mps: reference.velocity_in_world_mps.map(|v| [v]),
+        yaw_rad: [reference.yaw_rad],
         ahead_in_world_m: Vec::new(),
         scratch: Vec::new(),
     };
@@ -681,10 +738,17 @@ pub fn reward_lanes<const L: usize>(
         }
     }
     let n = action.len().max(1) as f64;
+    // Only with a yaw weight: the default task's reward keeps its bits.
+    let yaw: Option<[f64; L]> = (w.yaw != 0.0)
+        .then(|| std::array::from_fn(|l| wrap_angle_rad(references.yaw_rad[l] - y[5][l]).abs()));
     std::array::from_fn(|l| {
         let (p, v) = (e_p[l].sqrt(), e_v[l].sqrt());
-        let tracking = if p.is_finite() && v.is_finite() {
-            -w.tracking * (p + 0.1 * v)
+        let yaw_error = yaw.map_or(0.0, |e| e[l]);
+        let tracking = if p.is_finite() && v.is_finite() && yaw_error.is_finite() {
+            match yaw {
+                None => -w.tracking * (p + 0.1 * v),
+                Some(_) => -w.tracking * (p + 0.1 * v) - w.yaw * yaw_error,
+            }
         } else {
             -w.tracking * 1e3
         };
@@ -710,6 +774,7 @@ pub fn reward(
     let refs = LaneReferences::<1> {
         position_in_world_m: reference.position_in_world_m.map(|v| [v]),
         velocity_in_world_mps: reference.velocity_in_world_mps.map(|v| [v]),
+        yaw_rad: [reference.yaw_rad],
         ahead_in_world_m: Vec::new(),
         scratch: Vec::new(),
     };
@@ -734,12 +799,15 @@ mod tests {
     fn the_layout_sums_to_the_observation_size_and_its_doc_has_every_segment() {
         for lookahead_steps in [0, 1, 3, 7] {
             for action_history in [1, 2, 4] {
-                for observe_hover_thrust in [false, true] {
+                for (observe_hover_thrust, observe_yaw_error) in
+                    [(false, false), (true, false), (false, true), (true, true)]
+                {
                     for action_size in [4, 12] {
                         let c = TaskConfig {
                             lookahead_steps,
                             action_history,
                             observe_hover_thrust,
+                            observe_yaw_error,
                             ..TaskConfig::default()
                         };
                         let layout = c.observation_layout(action_size);
@@ -761,8 +829,56 @@ mod tests {
         assert_eq!(doc[3].0, "12-14");
         assert_eq!(doc[4].0, "15 … 15+3H−1");
         assert_eq!(doc[5].0, "15+3H … 15+3H+kA−1");
-        assert_eq!(doc[6].0, "last");
-        assert_eq!(doc[6].3, "[0, 1]");
+        assert_eq!(doc[6].0, "15+3H+kA");
+        assert_eq!(doc[7].0, "last");
+        assert_eq!(doc[7].3, "[0, 1]");
+    }
+
+    #[test]
+    fn the_yaw_error_is_wrapped_observed_and_weighed() {
+        use std::f64::consts::PI;
+        for (angle, wrapped) in [
+            (0.0, 0.0),
+            (PI, -PI),
+            (-PI, -PI),
+            (3.0 * PI / 2.0, -PI / 2.0),
+            (-7.0, 2.0 * PI - 7.0),
+        ] {
+            assert!((wrap_angle_rad(angle) - wrapped).abs() < 1e-12, "{angle}");
+        }
+        let c = TaskConfig {
+            observe_yaw_error: true,
+            observe_hover_thrust: true,
+            reward: RewardWeights {
+                yaw: 0.5,
+                ..RewardWeights::default()
+            },
+            ..TaskConfig::default()
+        };
+        let reference = Reference::new(&ReferenceConfig::paper_arc(), 0).unwrap();
+        let now = reference.sample(10.0);
+        let mut s = State::at_rest(now.position_in_world_m);
+        s.attitude_rad[2] = now.yaw_rad + 2.0 * PI - 0.25;
+        let mut obs = Vec::new();
+        observation(&c, &s, 10.0, &reference, &[0.0; 4], &mut obs);
+        assert_eq!(obs.len(), c.observation_size(4));
+        let at = c.observation_size(4) - 2;
+        assert!((f64::from(obs[at]) - 0.25).abs() < 1e-6, "{}", obs[at]);
+        let with = reward(&c, &s, &now, &[0.0; 4], &[0.0; 4], false);
+        let without = reward(
+            &TaskConfig::default(),
+            &s,
+            &now,
+            &[0.0; 4],
+            &[0.0; 4],
+            false,
+        );
+        assert!((with.tracking - (without.tracking - 0.5 * 0.25)).abs() < 1e-9);
+        assert_eq!(without.to_array(), {
+            let mut d = c;
+            d.reward.yaw = 0.0;
+            reward(&d, &s, &now, &[0.0; 4], &[0.0; 4], false).to_array()
+        });
     }
 
     #[test]

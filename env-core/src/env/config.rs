@@ -167,6 +167,9 @@ pub struct Randomisation {
     pub start_velocity_spread_mps: f64,
     /// Uniform spread of the start θ, φ, ψ, ±rad. Default 0.
     pub start_attitude_spread_rad: f64,
+    /// A further uniform spread of the start yaw ψ alone, ±rad (the yaw task's start away from the reference's
+    /// yaw, as the paper's scenarios start at ψ = 0 under ψ_d = π/3). Default 0.
+    pub start_yaw_spread_rad: f64,
     /// Draw a new reference (random family) and wind seed every episode. Default false.
     pub resample_seeds: bool,
     /// Full model: factor on each principal inertia, drawn per axis from [lo, hi], the three redrawn (up to 64
@@ -658,6 +661,7 @@ impl EnvConfig {
                 "randomisation.start_attitude_spread_rad",
                 r.start_attitude_spread_rad,
             ),
+            ("randomisation.start_yaw_spread_rad", r.start_yaw_spread_rad),
         ] {
             check(name, v, v >= 0.0, "must be finite and >= 0")?;
         }

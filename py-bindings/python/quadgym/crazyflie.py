@@ -223,6 +223,8 @@ void controllerOutOfTree(control_t *control, const setpoint_t *setpoint, const s
             s->reference_position_in_world_m[i] = p[i];
             s->reference_velocity_in_world_mps[i] = v[i];
         }}
+        /* The setpoint's yaw, deg (read by the observation only with observe_yaw_error). */
+        s->reference_yaw_rad = {upper}_RAD_PER_DEG * (double)setpoint->attitude.yaw;
         /* The look-ahead points from the setpoint: r + v t + a t^2 / 2 at t = k * spacing. */
         for (j = 0; j < {upper}_LOOKAHEAD_STEPS; ++j) {{
             double t = (j + 1) * {upper}_LOOKAHEAD_DT_SECS;

@@ -188,8 +188,10 @@ class QuadgymEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     ## Rewards
 
     reward = tracking + effort + smoothness + alive + crash, each in ``info["reward_terms"]`` (their sum is the
-    reward exactly): tracking = −w_t (|e_p| + 0.1 |e_v|), effort = −w_e |a|²/n, smoothness = −w_s |a − a_prev|²/n,
-    alive = +w_a, crash = −w_c on termination. Defaults w = (1, 0.05, 0.05, 0.5, 50) via ``reward_weights``.
+    reward exactly): tracking = −w_t (|e_p| + 0.1 |e_v|) − w_ψ |wrap(ψ_d − ψ)|, effort = −w_e |a|²/n,
+    smoothness = −w_s |a − a_prev|²/n, alive = +w_a, crash = −w_c on termination. Defaults w = (1, 0, 0.05, 0.05,
+    0.5, 50) for (tracking, yaw, effort, smoothness, alive, crash) via ``reward_weights``; a yaw weight goes with
+    ``observe_yaw_error=True``, which adds the yaw error to the observation.
 
     ## Starting State
 

@@ -123,6 +123,8 @@ impl<const L: usize> Block<L> {
             state.velocity_in_world_mps[a] += spread(r.start_velocity_spread_mps);
             state.attitude_rad[a] += spread(r.start_attitude_spread_rad);
         }
+        // Drawn only when set: envs without it keep their streams.
+        state.attitude_rad[2] += spread(r.start_yaw_spread_rad);
         // Drawn only from a range, so that envs without random delays keep their streams.
         let mut draw = |delay: crate::env::config::DelaySteps| {
             let [lo, hi] = delay.bounds();

@@ -664,17 +664,22 @@ impl<const L: usize> Block<L> {
         if let Some(h) = &self.harmonics {
             let t: [f64; L] = std::array::from_fn(|l| self.hot[l].physics_step as f64 * dt);
             let r = &mut self.references;
-            let (mut position, mut velocity) = ([[0.0; L]; 3], [[0.0; L]; 3]);
+            let (mut position, mut velocity, mut yaw) = ([[0.0; L]; 3], [[0.0; L]; 3], [0.0; L]);
+            let reads_yaw = task.reads_yaw();
             h.sample(
                 &t,
                 task.lookahead_dt_secs,
                 &mut position,
                 &mut velocity,
+                reads_yaw.then_some(&mut yaw),
                 &mut self.ahead_scratch,
             );
             for l in 0..L {
                 if lanes[l] && h.holds(l) {
                     scalar[l] = false;
+                    if reads_yaw {
+                        r.yaw_rad[l] = yaw[l];
+                    }
                     for a in 0..3 {
                         r.position_in_world_m[a][l] = position[a][l];
                         r.velocity_in_world_mps[a][l] = velocity[a][l];
