@@ -145,6 +145,8 @@ def test_the_robust_comparison_flies_every_method_on_every_vehicle_set(tmp_path)
     meta = json.loads((tmp_path / "results.json").read_text())
     assert meta["env"] == "quadgym/Robust-v0"
     with pytest.raises(ConfigError, match="--env robust"):
-        compare.run(algos=("ppo",), backend="fast", out=tmp_path, task="robust")
+        compare.run(algos=("ppo",), backend="rllib", out=tmp_path, task="robust")
+    with pytest.raises(ConfigError, match="--env robust"):
+        compare.run(algos=("ppo",), mode="residual", out=tmp_path, task="robust")
     with pytest.raises(ConfigError, match="env"):
         compare.run(out=tmp_path, task="hover")

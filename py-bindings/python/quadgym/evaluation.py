@@ -71,7 +71,8 @@ def evaluate(
     ``policy`` is anything with ``predict(obs, deterministic=True)`` (stable-baselines3 models, the fast backend's
     and RLlib's policies), a function ``obs -> action``, or the path of a saved model of any backend
     (:func:`quadgym.train.saved.load`, which reads it without running code from the file). ``env_kwargs`` are the
-    env's options for the policy (default: a saved model's action mode, else ``thrust_accel`` on Track-v0);
+    env's options for the policy (default: a saved model's own, without the training-only start spreads of
+    :data:`quadgym.train.compare.TRAINING_ONLY_OPTIONS`; else ``thrust_accel`` on Track-v0);
     ``name`` its rows' method (default: a saved model's method, else ``policy``). ``progress``: a bar over the
     episodes on stderr (None: when stderr is a terminal).
     """
@@ -94,8 +95,9 @@ def evaluate(
         if loaded.env_id != env_id:
             raise ConfigError(f"{str(policy)!r} was trained on {loaded.env_id}, not {env_id}")
         if env_kwargs is None:
-            mode = compare._action_mode(loaded.env_id, loaded.env_kwargs)
-            env_kwargs = {} if env_id == "quadgym/Robust-v0" else {"action_mode": mode}
+            # The task it was trained on (its action mode, a yaw task's observation), without the training's
+            # start spreads: the episodes the experts fly.
+            env_kwargs = compare.evaluation_kwargs(loaded.env_kwargs)
         name, seed, policy = name or loaded.method, loaded.seed, loaded.policy
     elif not hasattr(policy, "predict"):
         if not callable(policy):

@@ -34,17 +34,23 @@ control rate; needs ``quadgym[video]``).
     quadgym-compare --backend fast --steps 2000000 --out runs/compare-fast
     quadgym-compare --backend rllib --algos ppo --env-runners 2 --envs-per-runner 64 --out runs/compare-rllib
 
-``--env robust`` (stable-baselines3 only) trains on ``quadgym/Robust-v0`` instead (rotor speeds; vehicles from the
-Crazyflie to the paper's, perturbed; delays 0-3 steps; sensor noise; Dryden wind) and evaluates every policy and
-the experts, in the same env and action mode (the experts through ``expert_action``: rotor speeds computed for the
-vehicle as designed, from the delayed, noisy observation), on three sets of seeds ``10_000 + i``:
+``--env robust`` (stable-baselines3 or the fast backend) trains on ``quadgym/Robust-v0`` instead (rotor speeds;
+vehicles from the Crazyflie to the paper's, perturbed; delays 0-3 steps; sensor noise; Dryden wind) and evaluates
+every policy and the experts, in the same env and action mode (the experts through ``expert_action``: rotor
+speeds computed for the vehicle as designed, from the delayed, noisy observation), on four sets of seeds
+``10_000 + i``:
 
-- ``heldout``: ``Robust-v0`` as trained, on seeds never used in training;
+- ``heldout``: ``Robust-v0`` as trained, on seeds never used in training; ``heldout-undelayed``: the same
+  episodes with the action and observation delays off;
 - ``crazyflie`` and ``paper-vehicle``: the fixed Crazyflie 2.0 and the paper's vehicle in Robust-v0's ``×``
   rotor layout (no vehicle draw and no perturbation; motor time constant 0.02 s), with the same delays, sensor
   model and wind.
 
     quadgym-compare --env robust --algos ppo --steps 300000 --out runs/compare-robust
+    quadgym-compare --backend fast --env robust --seeds 5 --eval-refs 40 --out runs/robust-fast-5
+
+``--yaw-weight W`` trains Track-v0's yaw task instead of the position task (:func:`yaw_task`: the yaw error
+observed and weighed by ``W`` per radian, a start yaw spread of ±π that the evaluation leaves out).
 """
 
 from __future__ import annotations
@@ -84,6 +90,53 @@ DEFAULT_N_ENVS = {"sb3": 8, "fast": 256, "rllib": 64}
 #: comparison tables (about 70 s, 13 s and 2 min of training on the 2-core reference machine).
 DEFAULT_STEPS = {"sb3": 500_000, "fast": 1_000_000, "rllib": 500_000}
 HELDOUT_SEED = 10_000
+#: ``--env robust`` on the fast backend: env steps, envs and hidden widths of the policy documented in
+#: docs/sim-to-real.md (the budget and batch at which it finishes at least 95 % of the held-out episodes).
+FAST_ROBUST_STEPS = 20_000_000
+FAST_ROBUST_N_ENVS = 1024
+FAST_ROBUST_HIDDEN = (128, 128)
+
+
+def default_steps(backend: str, task: str = "track") -> int:
+    """The env steps a training of ``backend`` on ``task`` gets without ``--steps``."""
+    if task == "robust" and backend == "fast":
+        return FAST_ROBUST_STEPS
+    return DEFAULT_STEPS.get(backend, DEFAULT_STEPS["sb3"])
+
+
+def default_n_envs(backend: str, task: str = "track") -> int:
+    """The batch of ``backend`` on ``task`` without ``--n-envs`` (rllib: envs per EnvRunner)."""
+    if task == "robust" and backend == "fast":
+        return FAST_ROBUST_N_ENVS
+    return DEFAULT_N_ENVS.get(backend, DEFAULT_N_ENVS["sb3"])
+
+
+#: ``--yaw-weight``'s start yaw spread, rad: every yaw error from the start, so that the paper's scenarios (which
+#: start at ψ = 0 under ψ_d = π/3) are inside the training distribution.
+YAW_TASK_START_SPREAD_RAD = math.pi
+
+
+#: Env options that shape the training only: the evaluation flies the episodes the experts fly, without them.
+TRAINING_ONLY_OPTIONS = frozenset({"start_yaw_spread_rad"})
+
+
+def evaluation_kwargs(env_kwargs: dict[str, Any]) -> dict[str, Any]:
+    """``env_kwargs`` without :data:`TRAINING_ONLY_OPTIONS`: the options a policy is evaluated with."""
+    return {k: v for k, v in env_kwargs.items() if k not in TRAINING_ONLY_OPTIONS}
+
+
+def yaw_task(weight: float) -> dict[str, Any]:
+    """``--yaw-weight``'s env options (Track-v0's documented yaw task): the yaw error observed, weighed by
+    ``weight`` per radian in the reward, and a start yaw spread of :data:`YAW_TASK_START_SPREAD_RAD`."""
+    if not (isinstance(weight, (int, float)) and not isinstance(weight, bool) and math.isfinite(weight) and weight > 0):
+        raise ConfigError(f"invalid yaw_weight={weight!r}; expected a finite number > 0 (reward per radian)")
+    return {
+        "observe_yaw_error": True,
+        "reward_weights": {"yaw": float(weight)},
+        "start_yaw_spread_rad": YAW_TASK_START_SPREAD_RAD,
+    }
+
+
 #: The training tasks of ``--env``: the registered id, and the evaluation sets (name → env keyword arguments).
 TASKS = ("track", "robust")
 #: ``--env robust``'s fixed vehicles: the preset, with no vehicle draw and no perturbation of it.
@@ -98,6 +151,8 @@ ROBUST_FIXED: dict[str, Any] = {
 }
 ROBUST_SETS: dict[str, dict[str, Any]] = {
     "heldout": {},
+    # The same episodes with the action and observation delays off (sensor model, motor lag and wind kept).
+    "heldout-undelayed": {"action_delay_steps": 0, "observation_delay_steps": 0},
     "crazyflie": {"params": "crazyflie", **ROBUST_FIXED},
     # The paper's vehicle in the layout Robust-v0 trains on: in rotor_speeds mode the layout says which rotor is which.
     "paper-vehicle": {"params": {"rotor_layout": "cross"}, **ROBUST_FIXED},
@@ -487,11 +542,12 @@ def train_fast(
     name: str,
     checkpoints: Checkpoints | None = None,
     resume: tuple[Path, int] | None = None,
+    env_id: str = "quadgym/Track-v0",
 ) -> Trained:
-    """Trains PPO with the fast backend (:mod:`quadgym.train.fast`, skrl) on ``quadgym/Track-v0``; saves a
-    checkpoint. ``checkpoints`` and ``resume`` (``(checkpoint, steps done)``: the remaining steps from there) as
-    :func:`train`'s."""
-    from quadgym.train.fast import train_ppo
+    """Trains PPO with the fast backend (:mod:`quadgym.train.fast`, skrl) on ``env_id``; saves a checkpoint.
+    ``checkpoints`` and ``resume`` (``(checkpoint, steps done)``: the remaining steps from there) as
+    :func:`train`'s. On ``quadgym/Robust-v0`` the networks are :data:`FAST_ROBUST_HIDDEN` wide."""
+    from quadgym.train.fast import FastPPO, train_ppo
 
     done_before = resume[1] if resume is not None else 0
     if checkpoints is not None:
@@ -506,11 +562,12 @@ def train_fast(
     from quadgym.train._tracking import tensorboard_available
 
     fast = train_ppo(
-        "quadgym/Track-v0",
+        env_id,
         steps - done_before,
         n_envs,
         seed,
         env_kwargs,
+        settings=FastPPO(hidden=FAST_ROBUST_HIDDEN) if env_id == "quadgym/Robust-v0" else None,
         checkpoint=out / "models" / f"{name}.pt",
         on_progress=show,
         resume=None if resume is None else resume[0],
@@ -762,12 +819,13 @@ def evaluate(
             return p.predict(o, deterministic=True)[0]
 
         # Files (recordings, videos) are named per trained policy, rows per method.
+        task = evaluation_kwargs(t.env_kwargs)
         if heldout:
-            with make("quadgym/Track-v0", t.name, "heldout", **t.env_kwargs) as env:
+            with make("quadgym/Track-v0", t.name, "heldout", **task) as env:
                 for s in seeds:
                     fly(t.label, "heldout", env, act, s, t.seed)
         for letter in letters:
-            with make("quadgym/PaperArc-v0", t.name, f"paper-{letter}", scenario=letter, **t.env_kwargs) as env:
+            with make("quadgym/PaperArc-v0", t.name, f"paper-{letter}", scenario=letter, **task) as env:
                 fly(t.label, f"paper-{letter}", env, act, 0, t.seed)
     for expert in EXPERTS if experts else ():
         if heldout:
@@ -1028,10 +1086,12 @@ def run(
     eval_every: int = 0,
     val_refs: int = 3,
     resume: bool = False,
+    yaw_weight: float | None = None,
 ) -> Comparison:
     """Trains, evaluates and writes everything (see the module docstring).
 
-    ``steps`` defaults to the backend's :data:`DEFAULT_STEPS`. For ``backend="rllib"``, ``n_envs`` is the number of
+    ``steps`` defaults to :func:`default_steps`. ``yaw_weight`` trains Track-v0's yaw task (:func:`yaw_task`;
+    the methods are named ``<method>+yaw<weight>``). For ``backend="rllib"``, ``n_envs`` is the number of
     envs per EnvRunner, ``env_runners`` the number of EnvRunners and ``address`` the Ray cluster to join (None: a
     local one for the run).
 
@@ -1048,13 +1108,16 @@ def run(
     model already trained to ``steps`` is evaluated as saved, one without a checkpoint trains from the start).
     """
     if steps is None:
-        steps = DEFAULT_STEPS.get(backend, DEFAULT_STEPS["sb3"])
+        steps = default_steps(backend, task)
     if task not in TASKS:
         raise ConfigError(f"invalid env={task!r}; allowed values: {', '.join(map(repr, TASKS))}")
-    if task == "robust" and (backend != "sb3" or warm_start != "none" or mode != "direct"):
+    if task == "robust" and (backend == "rllib" or warm_start != "none" or mode != "direct"):
         raise ConfigError(
-            "--env robust trains with stable-baselines3 in direct mode (rotor speeds), without --warm-start"
+            "--env robust trains with stable-baselines3 or the fast backend in direct mode (rotor speeds), without "
+            "--warm-start"
         )
+    if yaw_weight is not None and task != "track":
+        raise ConfigError("--yaw-weight is Track-v0's yaw task (--env track)")
     if backend not in BACKENDS:
         raise ConfigError(f"invalid backend={backend!r}; allowed values: {', '.join(map(repr, BACKENDS))}")
     for a in algos:
@@ -1110,6 +1173,8 @@ def run(
     env_kwargs: dict[str, Any] = (
         {} if task == "robust" else {"action_mode": "residual" if mode == "residual" else "thrust_accel"}
     )
+    if yaw_weight is not None:
+        env_kwargs |= yaw_task(yaw_weight)
     env_id = "quadgym/Robust-v0" if task == "robust" else "quadgym/Track-v0"
     started = time.perf_counter()
     trained: list[Trained] = [_loaded(p, env_id, env_kwargs) for p in load]
@@ -1126,6 +1191,7 @@ def run(
         "seeds": list(range(seed, seed + seeds)) if not load else sorted({t.seed for t in trained}),
         **({"loaded": [str(p) for p in load]} if load else {}),
         "mode": mode,
+        "env_kwargs": env_kwargs,
         "warm_start": warm_start,
         "bc_steps": bc_steps if warm_start == "bc" else 0,
         "eval_refs": eval_refs,
@@ -1269,21 +1335,23 @@ def _train_and_evaluate(
         t.method, t.seed = method, run_seed
         trained.append(t)
 
+    weights = env_kwargs.get("reward_weights") or {}
+    yaw = f"+yaw{weights['yaw']:g}" if env_kwargs.get("observe_yaw_error") and weights.get("yaw") else ""
     for algo in algos if not trained else ():  # policies loaded with --load are not trained again
         for s in range(seed, seed + seeds):
             stage["now"] = f"the training of {algo} ({backend}, seed {s})"
             suffix = "" if seeds == 1 else f"-seed{s}"
             if backend == "fast":
-                method = f"{algo}-fast-{mode}"
+                method = f"{algo}-fast-robust" if task == "robust" else f"{algo}-fast-{mode}{yaw}"
                 n = method + suffix
 
                 def fit_fast(ckpt: Checkpoints | None, resume: Any, n: str = n, s: int = s) -> Trained:
-                    return train_fast(steps, n_envs, s, env_kwargs, out, n, ckpt, resume)
+                    return train_fast(steps, n_envs, s, env_kwargs, out, n, ckpt, resume, env_id)
 
                 add(algo, method, s, n, fit_fast)
                 continue
             if backend == "rllib":
-                method = f"{algo}-rllib-{mode}"
+                method = f"{algo}-rllib-{mode}{yaw}"
                 n = method + suffix
 
                 def fit_rllib(ckpt: Checkpoints | None, resume: Any, a: str = algo, n: str = n, s: int = s) -> Trained:
@@ -1291,7 +1359,7 @@ def _train_and_evaluate(
 
                 add(algo, method, s, n, fit_rllib)
                 continue
-            method = f"{algo}-robust" if task == "robust" else f"{algo}-{mode}"
+            method = f"{algo}-robust" if task == "robust" else f"{algo}-{mode}{yaw}"
             n = method + suffix
 
             def fit(
@@ -1304,7 +1372,7 @@ def _train_and_evaluate(
 
             add(algo, method, s, n, fit)
             if warm_start == "bc":
-                method = f"{algo}-{mode}+bc"
+                method = f"{algo}-{mode}{yaw}+bc"
                 n = method + suffix
                 add(algo, method, s, n, lambda ckpt, resume, a=algo, n=n, s=s: fit(ckpt, resume, a, n, s, bc=True))
     record = {k: v for k, v in (("rrd", rrd), ("mcap", mcap)) if v is not None}
@@ -1331,10 +1399,13 @@ examples:
   quadgym-compare --backend rllib --env-runners 2 --out runs/compare-rllib
   quadgym-compare --backend fast --seeds 5 --out runs/fast-5   # IQM and 95% intervals over 5 seeds
   quadgym-compare --load runs/compare-fast/models/ppo-fast-direct.pt --out runs/loaded
+  quadgym-compare --backend fast --yaw-weight 0.5 --out runs/fast-yaw     # Track-v0's yaw task
+  quadgym-compare --backend fast --env robust --eval-refs 40 --out runs/robust   # 2x10^7 steps on 1024 envs
 
 Defaults train PPO for 500,000 env steps (sb3, rllib) or 1,000,000 (fast): the smallest budgets at which PPO
 flies every held-out reference in the docs' comparison tables; about 70 s (sb3), 15 s (fast) and 2 min (rllib)
-of training on a 2-core machine, plus about a minute of evaluation. Exit status: 0 done, 2 bad input or a
+of training on a 2-core machine, plus about a minute of evaluation. The fast backend on --env robust trains
+20,000,000 steps on 1024 envs with 128-wide layers (about 7 min). Exit status: 0 done, 2 bad input or a
 failed run (one line on stderr; --traceback shows the Python traceback), 130 interrupted (Ctrl-C writes the
 rows evaluated so far)."""
 
@@ -1364,8 +1435,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--env",
         choices=TASKS,
         default="track",
-        help="track: quadgym/Track-v0 (default); robust: quadgym/Robust-v0, evaluated on held-out, Crazyflie and "
-        "paper vehicles (sb3, direct)",
+        help="track: quadgym/Track-v0 (default); robust: quadgym/Robust-v0, evaluated on held-out (delays on and "
+        "off), Crazyflie and paper vehicles (sb3 or fast, direct)",
     )
     p.add_argument("--env-runners", type=int, default=1, help="rllib: EnvRunner actors (one CPU each)")
     p.add_argument(
@@ -1462,9 +1533,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="also log each training to Weights & Biases (one run per trained policy, the TensorBoard scalars synced; "
         "project $WANDB_PROJECT, default quadgym; WANDB_MODE=offline keeps it local; needs wandb)",
     )
+    p.add_argument(
+        "--yaw-weight",
+        type=float,
+        default=None,
+        metavar="W",
+        help="train Track-v0's yaw task: the yaw error observed (observe_yaw_error) and weighed by W per radian in "
+        "the reward (reward_weights.yaw); the methods are named <method>+yaw<W>",
+    )
     p.add_argument("--traceback", action="store_true", help="on an unexpected error, show the Python traceback")
     a = p.parse_args(argv)
-    steps = a.steps if a.steps is not None else DEFAULT_STEPS[a.backend]
+    steps = a.steps if a.steps is not None else default_steps(a.backend, a.env)
     try:
         if a.tune:
             if a.backend != "rllib" or a.tune < 0:
@@ -1476,7 +1555,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         run(
             a.algos,
             steps,
-            a.n_envs if a.n_envs is not None else DEFAULT_N_ENVS[a.backend],
+            a.n_envs if a.n_envs is not None else default_n_envs(a.backend, a.env),
             a.seed,
             a.mode,
             a.warm_start,
@@ -1499,6 +1578,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             eval_every=a.eval_every,
             val_refs=a.val_refs,
             resume=a.resume,
+            yaw_weight=a.yaw_weight,
         )
     except ConfigError as e:
         print(f"quadgym-compare: error: {e}", file=sys.stderr)
