@@ -89,6 +89,14 @@ def test_the_fast_backend_trains_robust_v0_and_flies_every_set(tmp_path: Path) -
     assert compare.default_steps("fast", "robust") == compare.FAST_ROBUST_STEPS
     assert compare.default_n_envs("fast", "robust") == compare.FAST_ROBUST_N_ENVS
     assert compare.default_n_envs("fast") == compare.DEFAULT_N_ENVS["fast"]
+    # The export path takes it: the C actor and observation builder of the rotor-speed policy.
+    from quadgym import export
+
+    folder = tmp_path / "export"
+    model = str(tmp_path / "models" / "ppo-fast-robust.pt")
+    assert export.main([model, "--out", str(folder), "--format", "c"]) == 0
+    header = (folder / "quadgym_policy.h").read_text()
+    assert "#define QUADGYM_POLICY_OBSERVATION_SIZE 41" in header and "#define QUADGYM_POLICY_ACTION_SIZE 4" in header
 
 
 def test_the_delays_off_set_has_no_delays() -> None:

@@ -32,7 +32,7 @@ import gymnasium as gym
 import numpy as np
 import quadgym  # noqa: F401  (registers the ids)
 from quadgym.train import compare
-from quadgym.train.fast import train_ppo
+from quadgym.train.fast import FastPPO, train_ppo
 
 HOVER_TOLERANCE_M = 0.05
 HOVER_WINDOW_SECS = 5.0
@@ -67,10 +67,13 @@ def track_successes(policy: Any) -> int:
     return ok
 
 
-def train(backend: str, env_id: str, budget: int, n_envs: int, seed: int, kwargs: dict[str, Any]) -> Any:
-    """(policy with ``predict``, curve, training wall secs, env secs or NaN)."""
+def train(
+    backend: str, env_id: str, budget: int, n_envs: int, seed: int, kwargs: dict[str, Any], settings: Any = None
+) -> Any:
+    """(policy with ``predict``, curve, training wall secs, env secs or NaN); ``settings``: the fast backend's
+    :class:`FastPPO` (None: its defaults)."""
     if backend == "fast":
-        t = train_ppo(env_id, budget, n_envs, seed, kwargs)
+        t = train_ppo(env_id, budget, n_envs, seed, kwargs, settings=settings)
         return t, t.curve, t.wall_secs, t.env_secs
     with tempfile.TemporaryDirectory() as out:
         t = compare.train("ppo", budget, n_envs, seed, kwargs, Path(out), env_id=env_id)
@@ -93,9 +96,18 @@ def main() -> None:
     p.add_argument("--track-budgets", type=int, nargs="+", default=[500_000, 1_000_000, 2_000_000])
     p.add_argument("--only", choices=("hover", "track"), help="run one milestone")
     p.add_argument("--json", help="also write the results to this file")
+    p.add_argument("--epochs", type=int, help="fast: PPO epochs per update (default: FastPPO's)")
+    p.add_argument("--minibatches", type=int, help="fast: minibatches per epoch (default: FastPPO's)")
+    p.add_argument("--rollout-steps", type=int, help="fast: steps per env between updates (default: FastPPO's)")
     args = p.parse_args()
     n_envs = args.n_envs or compare.DEFAULT_N_ENVS[args.backend]
-    results: dict[str, Any] = {"backend": args.backend, "n_envs": n_envs}
+    changed = {
+        k: v
+        for k, v in (("epochs", args.epochs), ("minibatches", args.minibatches), ("rollout_steps", args.rollout_steps))
+        if v is not None
+    }
+    settings = FastPPO(**changed) if changed else None
+    results: dict[str, Any] = {"backend": args.backend, "n_envs": n_envs, "settings": changed}
     for name, env_id, budgets, score, needed in (
         ("hover", "quadgym/Hover-v0", args.hover_budgets, hover_passes, 10),
         ("track", "quadgym/Track-v0", args.track_budgets, track_successes, 9),
@@ -105,7 +117,7 @@ def main() -> None:
         kwargs = {"action_mode": "thrust_accel"} if name == "track" else {}
         tried = []
         for budget in budgets:
-            policy, curve, wall, env_secs = train(args.backend, env_id, budget, n_envs, args.seed, kwargs)
+            policy, curve, wall, env_secs = train(args.backend, env_id, budget, n_envs, args.seed, kwargs, settings)
             s = score(policy)
             row = {
                 "budget_steps": budget,
