@@ -12,7 +12,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
-import quadgym  # noqa: F401  (registers the envs)
+import quadgym
 from quadgym.errors import ConfigError
 from quadgym.train import compare
 
@@ -123,3 +123,14 @@ def test_the_start_yaw_spread_turns_the_start_alone() -> None:
     assert max(starts) - min(starts) > spread, "the start yaw spreads over the range"
     with pytest.raises(ConfigError, match="start_yaw_spread_rad"):
         gym.make("quadgym/Track-v0", start_yaw_spread_rad=-0.1)
+
+
+def test_quadgym_evaluate_knows_every_set_the_comparison_flies() -> None:
+    from quadgym import evaluation
+
+    assert evaluation.SETS["quadgym/Robust-v0"] == tuple(compare.ROBUST_SETS)
+    assert evaluation.SETS["quadgym/Track-v0"] == compare.TRACK_SETS
+    result = quadgym.evaluate(
+        lambda obs: np.zeros(4, np.float32), "quadgym/Robust-v0", sets=["heldout-undelayed"], episodes=1, experts=False
+    )
+    assert {(r["method"], r["set"]) for r in result.rows} == {("policy", "heldout-undelayed")}

@@ -28,7 +28,7 @@ __all__ = ["Evaluation", "evaluate"]
 #: The env ids :func:`evaluate` flies, and the sets of each.
 SETS = {
     "quadgym/Track-v0": ("heldout", "paper-a", "paper-b"),
-    "quadgym/Robust-v0": ("heldout", "crazyflie", "paper-vehicle"),
+    "quadgym/Robust-v0": ("heldout", "heldout-undelayed", "crazyflie", "paper-vehicle"),
 }
 
 
