@@ -255,6 +255,7 @@ LAYOUT_OPTIONS = [
     {"action_history": 3},
     {"observe_hover_thrust": True, "model": "full"},
     {"action_mode": "gains", "lookahead_steps": 0},
+    {"observe_yaw_error": True, "observe_hover_thrust": True, "model": "full", "action_history": 2},
 ]
 
 
@@ -289,9 +290,11 @@ def test_the_documented_observation_layout_is_the_env_s(env_id: str, kwargs: dic
         elif " … " in index:
             a, b = index.split(" … ")
             documented[content] = (value(a), value(b.removesuffix("−1")) - value(a))
-        else:
+        elif "-" in index:
             a, b = map(int, index.split("-"))
             documented[content] = (a, b - a + 1)
+        else:  # one value at a symbolic index
+            documented[content] = (value(index), 1)
     for start, length, content, *_ in layout:
         assert documented[content] == (start, length), content
 
