@@ -54,6 +54,9 @@ def test_bad_yaw_weights_are_refused_with_the_name(tmp_path: Path) -> None:
     assert compare.main(["--yaw-weight", "0", "--out", str(tmp_path)]) == 2
     with pytest.raises(ConfigError, match="reward_weights"):
         gym.make("quadgym/Track-v0", reward_weights={"yaw_rad": 1.0})
+    for bad in (math.nan, math.inf):  # Rust checks the weight itself, whoever sets it
+        with pytest.raises(ConfigError, match=r"reward_weights\.yaw"):
+            gym.make("quadgym/Track-v0", reward_weights={"yaw": bad})
 
 
 def test_the_fast_backend_trains_the_yaw_task_and_names_it(tmp_path: Path) -> None:

@@ -708,6 +708,7 @@ impl EnvConfig {
         let w = &t.reward;
         for (name, v) in [
             ("task.reward.tracking", w.tracking),
+            ("task.reward.yaw", w.yaw),
             ("task.reward.effort", w.effort),
             ("task.reward.smoothness", w.smoothness),
             ("task.reward.alive", w.alive),
