@@ -549,16 +549,8 @@ impl<const L: usize> HarmonicLanes<L> {
         ahead: &mut [[[f64; L]; 3]],
     ) {
         if let Some(yaw) = yaw {
-            // As the scalar sampler's yaw channel: its terms added to 0 in order, no centre.
-            let mut psi = [0.0; L];
-            for [amp, w, phase, sin_phase] in &self.coefficients[self.starts[3]..self.starts[4]] {
-                let arg: [f64; L] = std::array::from_fn(|l| w[l] * t_secs[l] + phase[l]);
-                let (sin, _) = crate::math::sin_cos_lanes(&arg);
-                for l in 0..L {
-                    psi[l] += amp[l] * (sin[l] - sin_phase[l]);
-                }
-            }
-            *yaw = psi;
+            // As the scalar sampler's yaw channel (channel 3): its terms added to 0 in order, no centre.
+            *yaw = self.offsets(3, t_secs);
         }
         let mut p = [[0.0; L]; 3];
         let mut v = [[0.0; L]; 3];
@@ -582,21 +574,30 @@ impl<const L: usize> HarmonicLanes<L> {
             let time: [f64; L] =
                 std::array::from_fn(|l| t_secs[l] + (k + 1) as f64 * lookahead_dt_secs);
             for axis in 0..3 {
-                let mut sum = [0.0; L];
-                for [amp, w, phase, sin_phase] in
-                    &self.coefficients[self.starts[axis]..self.starts[axis + 1]]
-                {
-                    let arg: [f64; L] = std::array::from_fn(|l| w[l] * time[l] + phase[l]);
-                    let (sin, _) = crate::math::sin_cos_lanes(&arg);
-                    for l in 0..L {
-                        sum[l] += amp[l] * (sin[l] - sin_phase[l]);
-                    }
-                }
+                let sum = self.offsets(axis, &time);
                 for l in 0..L {
                     point[axis][l] = sum[l] + self.centre_in_world_m[axis][l];
                 }
             }
         }
+    }
+
+    /// Channel `channel`'s `Σ a (sin(ωt + φ) − sin φ)` of every lane at its time `t_secs[l]`, its terms added to
+    /// 0 in order (the scalar sampler's operations).
+    #[inline(always)]
+    #[allow(clippy::inline_always)] // inlined into the env step's target-feature copies
+    fn offsets(&self, channel: usize, t_secs: &[f64; L]) -> [f64; L] {
+        let mut sum = [0.0; L];
+        for [amp, w, phase, sin_phase] in
+            &self.coefficients[self.starts[channel]..self.starts[channel + 1]]
+        {
+            let arg: [f64; L] = std::array::from_fn(|l| w[l] * t_secs[l] + phase[l]);
+            let (sin, _) = crate::math::sin_cos_lanes(&arg);
+            for l in 0..L {
+                sum[l] += amp[l] * (sin[l] - sin_phase[l]);
+            }
+        }
+        sum
     }
 }
 

@@ -21,8 +21,8 @@
 //!
 //! **Reward** = tracking + effort + smoothness + alive + crash (added in that order, so the total is exactly the
 //! sum of the terms):
-//! tracking = −w_t (|r − p| + 0.1 |ṙ − ṗ|) − w_ψ |wrap(ψ_d − ψ)|, effort = −w_e |a|² / A, smoothness = −w_s |a − a_prev|² / A,
-//! alive = +w_a, crash = −w_c on the step that terminates.
+//! tracking = −w_t (|r − p| + 0.1 |ṙ − ṗ|) − w_ψ |wrap(ψ_d − ψ)|, effort = −w_e |a|² / A,
+//! smoothness = −w_s |a − a_prev|² / A, alive = +w_a, crash = −w_c on the step that terminates.
 //!
 //! **Termination**: below the ground, a tilt over [`TaskConfig::max_tilt_rad`], a position error over
 //! [`TaskConfig::max_position_error_m`], or a non-finite state. Truncation is the episode length.
@@ -470,7 +470,7 @@ pub struct LaneReferences<const L: usize> {
     pub position_in_world_m: [[f64; L]; 3],
     /// ṙ, world frame, m/s.
     pub velocity_in_world_mps: [[f64; L]; 3],
-    /// ψ_d, rad: written where the task reads it ([`TaskConfig::reads_yaw`]), else left as it is.
+    /// ψ_d, rad (the lane sampler of the random references writes it only when [`TaskConfig::reads_yaw`]).
     pub yaw_rad: [f64; L],
     /// r(t + k Δ) for k = 1..H, world frame, m.
     pub ahead_in_world_m: Vec<[[f64; L]; 3]>,
@@ -743,12 +743,10 @@ pub fn reward_lanes<const L: usize>(
         .then(|| std::array::from_fn(|l| wrap_angle_rad(references.yaw_rad[l] - y[5][l]).abs()));
     std::array::from_fn(|l| {
         let (p, v) = (e_p[l].sqrt(), e_v[l].sqrt());
-        let yaw_error = yaw.map_or(0.0, |e| e[l]);
-        let tracking = if p.is_finite() && v.is_finite() && yaw_error.is_finite() {
-            match yaw {
-                None => -w.tracking * (p + 0.1 * v),
-                Some(_) => -w.tracking * (p + 0.1 * v) - w.yaw * yaw_error,
-            }
+        let yaw_error = yaw.map(|e| e[l]);
+        let tracking = if p.is_finite() && v.is_finite() && yaw_error.is_none_or(f64::is_finite) {
+            let position = -w.tracking * (p + 0.1 * v);
+            yaw_error.map_or(position, |e| position - w.yaw * e)
         } else {
             -w.tracking * 1e3
         };

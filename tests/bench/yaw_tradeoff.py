@@ -27,7 +27,7 @@ EXPERTS = ("smc", "a-pd-smc", "af-pd-smc", "pid")
 def read(run: Path) -> tuple[float, dict[tuple[str, str, str], dict[str, float]]]:
     """``(yaw weight, {(method, set, metric): estimate, ci_low, ci_high})`` of one comparison folder."""
     meta = json.loads((run / "results.json").read_text())
-    weights = (meta.get("meta", meta).get("env_kwargs") or {}).get("reward_weights") or {}
+    weights = meta["env_kwargs"].get("reward_weights") or {}
     rows: dict[tuple[str, str, str], dict[str, float]] = {}
     with (run / "stats.csv").open() as f:
         for r in csv.DictReader(f):

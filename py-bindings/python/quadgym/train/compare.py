@@ -1405,7 +1405,7 @@ examples:
 Defaults train PPO for 500,000 env steps (sb3, rllib) or 1,000,000 (fast): the smallest budgets at which PPO
 flies every held-out reference in the docs' comparison tables; about 70 s (sb3), 15 s (fast) and 2 min (rllib)
 of training on a 2-core machine, plus about a minute of evaluation. The fast backend on --env robust trains
-20,000,000 steps on 1024 envs with 128-wide layers (about 7 min). Exit status: 0 done, 2 bad input or a
+20,000,000 steps on 1024 envs with 128-wide layers (8-9 min). Exit status: 0 done, 2 bad input or a
 failed run (one line on stderr; --traceback shows the Python traceback), 130 interrupted (Ctrl-C writes the
 rows evaluated so far)."""
 
