@@ -1,4 +1,4 @@
-"""Checkpoints and ``--resume`` of ``quadgym-compare`` (sb3 and fast backends): the latest and the best checkpoint
+"""Checkpoints and ``--resume`` of ``quadgym-compare`` (every backend): the latest and the best checkpoint
 are written with their descriptions, and a run cut off after a checkpoint and resumed finishes with the same env
 steps as its budget and a model that loads; resuming twice from the same checkpoint gives the same model and
 rows."""
@@ -21,7 +21,10 @@ CASES = {
     # SB3 PPO collects 1024 env steps per rollout on 4 envs; the fast backend 2048 per update on 64 envs.
     "sb3": (["--steps", "4096", "--n-envs", "4", "--checkpoint-every", "2000"], "ppo-direct", ".zip"),
     "fast": (["--steps", "20000", "--n-envs", "64", "--checkpoint-every", "8000"], "ppo-fast-direct", ".pt"),
+    # RLlib's PPO: one EnvRunner of 16 envs, 16 steps each, so 256 env steps per training iteration.
+    "rllib": (["--steps", "2048", "--n-envs", "16", "--checkpoint-every", "1000"], "ppo-rllib-direct", ".pt"),
 }
+NEEDS = {"sb3": "stable_baselines3", "fast": "skrl", "rllib": "ray.rllib"}
 
 
 def _compare(out: Path, backend: str, *extra: str) -> None:
@@ -38,10 +41,10 @@ def _rows(out: Path, method: str) -> list[dict[str, str]]:
 
 @pytest.mark.parametrize("backend", sorted(CASES))
 def test_a_run_cut_off_after_a_checkpoint_resumes_to_its_budget_reproducibly(backend, tmp_path) -> None:  # type: ignore[no-untyped-def]
-    pytest.importorskip("stable_baselines3" if backend == "sb3" else "skrl")
+    pytest.importorskip(NEEDS[backend])
     _, method, ext = CASES[backend]
     out = tmp_path / "run"
-    _compare(out, backend, "--eval-every", "2000", "--val-refs", "2")
+    _compare(out, backend, "--eval-every", "1000", "--val-refs", "2")
     models = out / "models"
     budget = json.loads((models / f"{method}.json").read_text())["steps_done"]
     last = json.loads((models / f"{method}-last.json").read_text())
@@ -55,27 +58,47 @@ def test_a_run_cut_off_after_a_checkpoint_resumes_to_its_budget_reproducibly(bac
     shutil.copytree(out, twin)
     _compare(out, backend, "--resume")
     _compare(twin, backend, "--resume")
+    resumed = []
     for folder in (out, twin):
         meta = json.loads((folder / "models" / f"{method}.json").read_text())
-        assert meta["steps_done"] == budget
+        resumed.append(meta["steps_done"])
         assert saved.load(folder / "models" / f"{method}{ext}").method == method
-    if backend == "fast":
+    if backend == "rllib":
+        # An RLlib iteration samples at least its batch, more where episodes end inside it: the resumed run stops
+        # at the first iteration past --steps, the same for both resumes, not at the uninterrupted run's count.
+        assert resumed[0] == resumed[1] >= meta["steps"] and budget >= meta["steps"]
+    else:
+        assert resumed == [budget, budget]
+    if backend != "sb3":
         import torch
 
         state = torch.load(models / f"{method}.pt", weights_only=True)
-        assert state["steps_done"] == budget
+        assert state["steps_done"] == resumed[0]
     # The resumed part is reproducible: the same checkpoint and seed give the same policy.
     assert _rows(out, method) == _rows(twin, method) and len(_rows(out, method)) == 1
     # A finished run resumed again is evaluated as saved, not trained further.
     _compare(twin, backend, "--resume")
-    assert json.loads((twin / "models" / f"{method}.json").read_text())["steps_done"] == budget
+    assert json.loads((twin / "models" / f"{method}.json").read_text())["steps_done"] == resumed[1]
     assert _rows(twin, method) == _rows(out, method)
 
 
-def test_checkpoint_options_outside_their_backends_are_clear_errors(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
-    assert compare.main(["--backend", "rllib", "--resume", "--out", str(tmp_path)]) == 2
-    assert "RLlib restores its checkpoint folders by unpickling" in capsys.readouterr().err
+def test_bad_checkpoint_options_are_clear_errors(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
     assert compare.main(["--checkpoint-every", "-5", "--out", str(tmp_path)]) == 2
     assert "invalid checkpoint_every=-5" in capsys.readouterr().err
     assert compare.main(["--resume", "--load", "x.zip", "--out", str(tmp_path)]) == 2
     assert "not both" in capsys.readouterr().err
+
+
+def test_an_rllib_resume_from_another_training_is_refused(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    torch = pytest.importorskip("torch")
+    path = tmp_path / "ppo-rllib-direct-last.pt"
+    base = {"format": saved.RLLIB_FORMAT, "algo": "ppo", "env_id": "quadgym/Track-v0", "seed": 0, "state_dict": {}}
+    torch.save({**base, "env_kwargs": {"action_mode": "thrust_accel"}, "learner": {"weights_seq_no": 1}}, path)
+    assert compare._rllib_checkpoint(path, "ppo", {"action_mode": "thrust_accel"}) == {"weights_seq_no": 1}
+    with pytest.raises(compare.ConfigError, match="it trained ppo on quadgym/Track-v0"):
+        compare._rllib_checkpoint(path, "sac", {"action_mode": "thrust_accel"})
+    with pytest.raises(compare.ConfigError, match="it trained with the options"):
+        compare._rllib_checkpoint(path, "ppo", {"action_mode": "residual"})
+    torch.save({**base, "env_kwargs": {}}, path)  # the weights alone: nothing to resume
+    with pytest.raises(compare.ConfigError, match="not an RLlib checkpoint of quadgym-compare"):
+        compare._rllib_checkpoint(path, "ppo", {})

@@ -102,6 +102,26 @@ def test_the_fast_backend_trains_robust_v0_and_flies_every_set(tmp_path: Path) -
     assert "#define QUADGYM_POLICY_OBSERVATION_SIZE 41" in header and "#define QUADGYM_POLICY_ACTION_SIZE 4" in header
 
 
+def test_the_robust_comparison_trains_a_deployment_action_mode(tmp_path: Path) -> None:
+    pytest.importorskip("skrl")
+    result = compare.run(
+        steps=2048, n_envs=64, eval_refs=1, out=tmp_path, plots=False, backend="fast", task="robust",
+        action_mode="body_rates", paper=False,
+    )  # fmt: skip
+    rows = [r for r in result.rows if r["method"] == "ppo-fast-robust-body_rates"]
+    assert {r["set"] for r in rows} == set(compare.ROBUST_SETS)
+    meta = json.loads((tmp_path / "models" / "ppo-fast-robust-body_rates.json").read_text())
+    assert meta["env_kwargs"] == {"action_mode": "body_rates"}
+    # Evaluated (and loaded) in its own action mode: the saved policy acts in body_rates on every set.
+    from quadgym.train import saved
+
+    assert saved.load(tmp_path / "models" / "ppo-fast-robust-body_rates.pt").env_kwargs == {"action_mode": "body_rates"}
+    with pytest.raises(ConfigError, match="--action-mode is --env robust's"):
+        compare.run(action_mode="body_rates", out=tmp_path / "track", plots=False)
+    with pytest.raises(ConfigError, match="action_mode"):
+        compare.run(task="robust", action_mode="sideways", steps=64, out=tmp_path / "bad", plots=False)
+
+
 def test_the_delays_off_set_has_no_delays() -> None:
     with gym.make("quadgym/Robust-v0", **compare.ROBUST_SETS["heldout-undelayed"]) as env:
         options = env.unwrapped.core_spec.options()

@@ -139,6 +139,9 @@ def yaw_task(weight: float) -> dict[str, Any]:
 
 #: The training tasks of ``--env``: the registered id, and the evaluation sets (name → env keyword arguments).
 TASKS = ("track", "robust")
+#: ``--action-mode`` of ``--env robust``: Robust-v0's own (rotor speeds) and the deployment modes, the Crazyflie
+#: firmware's per-motor thrusts and collective thrust with body rates.
+ROBUST_ACTION_MODES = ("rotor_speeds", "motor_forces", "body_rates")
 #: ``--env robust``'s fixed vehicles: the preset, with no vehicle draw and no perturbation of it.
 ROBUST_FIXED: dict[str, Any] = {
     "vehicle_blend": None,
@@ -589,23 +592,35 @@ def train_rllib(
     out: Path,
     name: str,
     address: str | None = None,
+    checkpoints: Checkpoints | None = None,
+    resume: tuple[Path, int] | None = None,
 ) -> Trained:
     """Trains ``algo`` with Ray RLlib (:mod:`quadgym.train.rllib`) on ``quadgym/Track-v0``; saves a checkpoint folder.
 
     Joins the Ray cluster at ``address`` (``auto``, ``ray://host:port`` or ``host:port``) or, without one, starts
     a local Ray instance for the run (and shuts it down afterwards). The learning curve holds one row per
     training iteration: the runners' mean episode return and length over their recent episodes.
+
+    ``checkpoints`` are taken after training iterations; each is the module's weights file (what ``--load``
+    reads) with the learner's module and optimizer state in it (:func:`quadgym.train.rllib.learner_state`, data
+    only). ``resume`` is ``(checkpoint, steps done)``: a fresh algorithm, seeded ``seed + done`` (fresh episodes),
+    takes that learner state and trains the remaining env steps, so a resumed run is reproducible but not
+    bit-identical to an uninterrupted one.
     """
     from quadgym.train import rllib
 
     r = rllib._ray()
     rllib.check_address(address)
+    done_before = resume[1] if resume is not None else 0
+    restored = None
+    if resume is not None:
+        restored = _rllib_checkpoint(resume[0], algo, env_kwargs)
     config = rllib.algorithm_config(
         algo,
         "quadgym/Track-v0",
         env_runners=env_runners,
         envs_per_runner=envs_per_runner,
-        seed=seed,
+        seed=seed + done_before,
         env_kwargs=env_kwargs,
     )
     own_ray = not r.ray.is_initialized()
@@ -618,14 +633,28 @@ def train_rllib(
         from quadgym.train._tracking import ROLLOUT_TAGS, Scalars, flatten, tensorboard_available
 
         algorithm = config.build_algo()
+        if restored is not None:
+            rllib.restore_learner_state(algorithm, restored)
         progress = _Progress(name, steps)
         scalars = Scalars(out / "tb" / name) if tensorboard_available() else None
-        done = 0
+        done = done_before
+
+        def save(path: Path) -> None:
+            state = rllib.learner_state(algorithm)
+            rllib.save_module(
+                algorithm.get_module(), path, algo=algo, env_id="quadgym/Track-v0", env_kwargs=env_kwargs,
+                seed=seed, learner=state, steps_done=done,
+            )  # fmt: skip
+
+        if checkpoints is not None:
+            checkpoints.start(done)
         try:
             while done < steps:
                 result = algorithm.train()
                 runners = result.get("env_runners", {})
-                done = int(runners.get("num_env_steps_sampled_lifetime", done))
+                done = done_before + int(runners.get("num_env_steps_sampled_lifetime", done - done_before))
+                if checkpoints is not None and done < steps:
+                    checkpoints.step(done, save, rllib.RllibPolicy(algorithm.get_module()))
                 mean = runners.get("episode_return_mean")
                 if mean is not None and np.isfinite(mean):
                     length = int(runners.get("episode_len_mean", 0))
@@ -645,15 +674,36 @@ def train_rllib(
         (out / "models").mkdir(parents=True, exist_ok=True)
         algorithm.save_to_path(str((out / "models" / name).resolve()))
         module = algorithm.get_module()
-        # Beside RLlib's own checkpoint (restored by unpickling): the weights alone, which --load reads as data.
+        # Beside RLlib's own checkpoint (restored by unpickling): the weights and the learner's state as data, which
+        # --load and --resume read.
         weights = out / "models" / f"{name}.pt"
-        rllib.save_module(module, weights, algo=algo, env_id="quadgym/Track-v0", env_kwargs=env_kwargs, seed=seed)
+        save(weights)
         policy = rllib.RllibPolicy(module)
         algorithm.stop()
     finally:
         if own_ray:
             r.ray.shutdown()
     return Trained(name, algo, env_kwargs, policy, progress.curve, wall, steps_done=done)
+
+
+def _rllib_checkpoint(path: Path, algo: str, env_kwargs: dict[str, Any]) -> dict[str, Any]:
+    """The learner state of an RLlib checkpoint that ``train_rllib`` wrote, read as data and checked against the
+    training that resumes from it."""
+    import torch
+
+    from quadgym.train import fast
+
+    state = fast.read_torch_data(torch, path)
+    if not isinstance(state, dict) or state.get("format") != saved.RLLIB_FORMAT or "learner" not in state:
+        raise ConfigError(f"cannot resume from {str(path)!r}: it is not an RLlib checkpoint of quadgym-compare")
+    if state["algo"] != algo or state["env_id"] != "quadgym/Track-v0":
+        raise ConfigError(f"cannot resume from {str(path)!r}: it trained {state['algo']} on {state['env_id']}")
+    if dict(state["env_kwargs"]) != env_kwargs:
+        raise ConfigError(
+            f"cannot resume from {str(path)!r}: it trained with the options {dict(state['env_kwargs'])}, "
+            f"not {env_kwargs}"
+        )
+    return dict(state["learner"])
 
 
 def tune_sweep(
@@ -1087,13 +1137,15 @@ def run(
     val_refs: int = 3,
     resume: bool = False,
     yaw_weight: float | None = None,
+    action_mode: str | None = None,
 ) -> Comparison:
     """Trains, evaluates and writes everything (see the module docstring).
 
     ``steps`` defaults to :func:`default_steps`. ``yaw_weight`` trains Track-v0's yaw task (:func:`yaw_task`;
-    the methods are named ``<method>+yaw<weight>``). For ``backend="rllib"``, ``n_envs`` is the number of
-    envs per EnvRunner, ``env_runners`` the number of EnvRunners and ``address`` the Ray cluster to join (None: a
-    local one for the run).
+    the methods are named ``<method>+yaw<weight>``). ``action_mode`` is ``--env robust``'s (None: Robust-v0's
+    rotor speeds; another mode names the methods ``<method>-<mode>``). For ``backend="rllib"``, ``n_envs`` is the
+    number of envs per EnvRunner, ``env_runners`` the number of EnvRunners and ``address`` the Ray cluster to join
+    (None: a local one for the run).
 
     On Ctrl-C it stops, writes the rows of the episodes evaluated so far (``results.json`` says
     ``"interrupted": true``; models already trained stay in ``models/``, an SB3 model cut short is saved as
@@ -1103,8 +1155,8 @@ def run(
     evaluated beside the experts, each under the method and seed it was trained as. They must have been trained
     on this comparison's env and action mode.
 
-    ``checkpoint_every`` and ``eval_every`` (env steps; 0: none) save :class:`Checkpoints` on the way (sb3 and
-    fast backends); ``resume`` continues each training from its ``models/<name>-last`` checkpoint in ``out`` (a
+    ``checkpoint_every`` and ``eval_every`` (env steps; 0: none) save :class:`Checkpoints` on the way (every
+    backend); ``resume`` continues each training from its ``models/<name>-last`` checkpoint in ``out`` (a
     model already trained to ``steps`` is evaluated as saved, one without a checkpoint trains from the start).
     """
     if steps is None:
@@ -1118,6 +1170,8 @@ def run(
         )
     if yaw_weight is not None and task != "track":
         raise ConfigError("--yaw-weight is Track-v0's yaw task (--env track)")
+    if action_mode is not None and task != "robust":
+        raise ConfigError("--action-mode is --env robust's (Track-v0 takes --mode)")
     if backend not in BACKENDS:
         raise ConfigError(f"invalid backend={backend!r}; allowed values: {', '.join(map(repr, BACKENDS))}")
     for a in algos:
@@ -1152,11 +1206,6 @@ def run(
         if not isinstance(value, int) or isinstance(value, bool) or value < 0:
             raise ConfigError(f"invalid {key}={value!r}; expected a number of env steps >= 0 (0: none)")
     positive_int("val_refs", val_refs)
-    if backend == "rllib" and (checkpoint_every or eval_every or resume):
-        raise ConfigError(
-            "--checkpoint-every, --eval-every and --resume are for the sb3 and fast backends: RLlib restores its "
-            "checkpoint folders by unpickling, which quadgym does not do"
-        )
     if resume and load:
         raise ConfigError("--resume continues trainings; --load evaluates saved models without training: not both")
     if wandb:
@@ -1173,9 +1222,12 @@ def run(
     env_kwargs: dict[str, Any] = (
         {} if task == "robust" else {"action_mode": "residual" if mode == "residual" else "thrust_accel"}
     )
+    if action_mode not in (None, "rotor_speeds"):
+        env_kwargs["action_mode"] = action_mode
     if yaw_weight is not None:
         env_kwargs |= yaw_task(yaw_weight)
     env_id = "quadgym/Robust-v0" if task == "robust" else "quadgym/Track-v0"
+    _action_mode(env_id, env_kwargs)  # Rust checks the options before any training starts
     started = time.perf_counter()
     trained: list[Trained] = [_loaded(p, env_id, env_kwargs) for p in load]
     episodes: list[Episode] = []
@@ -1337,12 +1389,13 @@ def _train_and_evaluate(
 
     weights = env_kwargs.get("reward_weights") or {}
     yaw = f"+yaw{weights['yaw']:g}" if env_kwargs.get("observe_yaw_error") and weights.get("yaw") else ""
+    robust = "robust" + (f"-{env_kwargs['action_mode']}" if "action_mode" in env_kwargs else "")
     for algo in algos if not trained else ():  # policies loaded with --load are not trained again
         for s in range(seed, seed + seeds):
             stage["now"] = f"the training of {algo} ({backend}, seed {s})"
             suffix = "" if seeds == 1 else f"-seed{s}"
             if backend == "fast":
-                method = f"{algo}-fast-robust" if task == "robust" else f"{algo}-fast-{mode}{yaw}"
+                method = f"{algo}-fast-{robust}" if task == "robust" else f"{algo}-fast-{mode}{yaw}"
                 n = method + suffix
 
                 def fit_fast(ckpt: Checkpoints | None, resume: Any, n: str = n, s: int = s) -> Trained:
@@ -1355,11 +1408,11 @@ def _train_and_evaluate(
                 n = method + suffix
 
                 def fit_rllib(ckpt: Checkpoints | None, resume: Any, a: str = algo, n: str = n, s: int = s) -> Trained:
-                    return train_rllib(a, steps, env_runners, n_envs, s, env_kwargs, out, n, address)
+                    return train_rllib(a, steps, env_runners, n_envs, s, env_kwargs, out, n, address, ckpt, resume)
 
                 add(algo, method, s, n, fit_rllib)
                 continue
-            method = f"{algo}-robust" if task == "robust" else f"{algo}-{mode}{yaw}"
+            method = f"{algo}-{robust}" if task == "robust" else f"{algo}-{mode}{yaw}"
             n = method + suffix
 
             def fit(
@@ -1438,6 +1491,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="track: quadgym/Track-v0 (default); robust: quadgym/Robust-v0, evaluated on held-out (delays on and "
         "off), Crazyflie and paper vehicles (sb3 or fast, direct)",
     )
+    p.add_argument(
+        "--action-mode",
+        choices=ROBUST_ACTION_MODES,
+        help="--env robust: the policy's action mode (default rotor_speeds, Robust-v0's; motor_forces and body_rates "
+        "are the Crazyflie firmware's)",
+    )
     p.add_argument("--env-runners", type=int, default=1, help="rllib: EnvRunner actors (one CPU each)")
     p.add_argument(
         "--tune",
@@ -1510,7 +1569,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         type=int,
         default=0,
         metavar="STEPS",
-        help="save the latest checkpoint every STEPS env steps (OUT/models/<name>-last.zip or .pt; sb3, fast)",
+        help="save the latest checkpoint every STEPS env steps (OUT/models/<name>-last.zip or .pt)",
     )
     p.add_argument(
         "--eval-every",
@@ -1518,7 +1577,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         default=0,
         metavar="STEPS",
         help="every STEPS env steps, fly --val-refs validation episodes (seeds 20000, ...) and save the best policy "
-        "so far (OUT/models/<name>-best.zip or .pt; sb3, fast)",
+        "so far (OUT/models/<name>-best.zip or .pt)",
     )
     p.add_argument("--val-refs", type=int, default=3, help="validation episodes of --eval-every (default 3)")
     p.add_argument(
@@ -1579,6 +1638,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             val_refs=a.val_refs,
             resume=a.resume,
             yaw_weight=a.yaw_weight,
+            action_mode=a.action_mode,
         )
     except ConfigError as e:
         print(f"quadgym-compare: error: {e}", file=sys.stderr)

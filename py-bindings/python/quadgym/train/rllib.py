@@ -44,16 +44,19 @@ from quadgym.envs import ENV_CLASSES
 from quadgym.errors import ConfigError, positive_int
 
 __all__ = [
+    "LEARNER_PARTS",
     "MODEL_CONFIG",
     "SUCCESS_METRIC",
     "RllibPolicy",
     "SeededBatch",
     "algorithm_config",
     "check_address",
+    "learner_state",
     "log_success",
     "module_spec",
     "ppo_training",
     "register_envs",
+    "restore_learner_state",
     "save_module",
     "sweep",
 ]
@@ -259,10 +262,21 @@ def module_spec(config: Any, env_id: str, env_kwargs: dict[str, Any] | None = No
 
 
 def save_module(
-    module: Any, path: str | Path, *, algo: str, env_id: str, env_kwargs: dict[str, Any], seed: int
+    module: Any,
+    path: str | Path,
+    *,
+    algo: str,
+    env_id: str,
+    env_kwargs: dict[str, Any],
+    seed: int,
+    learner: dict[str, Any] | None = None,
+    steps_done: int | None = None,
 ) -> None:
     """Writes ``module``'s weights with the algorithm and env to ``path`` (``torch.save`` of tensors and plain data,
-    read back by :func:`quadgym.train.saved.load` with ``weights_only=True``)."""
+    read back by :func:`quadgym.train.saved.load` with ``weights_only=True``).
+
+    ``learner`` (from :func:`learner_state`) adds what a resumed training needs, the learner's full module and
+    optimizer state; ``steps_done`` the env steps behind the file."""
     import torch
 
     from quadgym.train.saved import RLLIB_FORMAT
@@ -275,7 +289,57 @@ def save_module(
         "seed": seed,
         "state_dict": module.state_dict(),
     }
+    if learner is not None:
+        state["learner"] = learner
+    if steps_done is not None:
+        state["steps_done"] = int(steps_done)
     torch.save(state, Path(path))
+
+
+#: The parts of an RLlib learner's state that :func:`learner_state` keeps: the module's weights (with the value
+#: network), the optimizers' state, and the weights' sequence number.
+LEARNER_PARTS = ("rl_module", "optimizer", "weights_seq_no")
+
+
+def learner_state(algorithm: Any) -> dict[str, Any]:
+    """The learner's module and optimizer state of ``algorithm`` as tensors and plain data (numpy arrays become
+    tensors), so that ``torch.load(weights_only=True)`` reads it back; RLlib's own checkpoints pickle it with the
+    rest of the algorithm. The metrics logger and the EnvRunners' state (the columnar connectors keep none) are
+    left out: a resumed run starts fresh episodes and counts its env steps itself."""
+    state = algorithm.get_state(components=["learner_group"])["learner_group"]["learner"]
+    return {k: _as_data(state[k]) for k in LEARNER_PARTS if k in state}
+
+
+def restore_learner_state(algorithm: Any, state: dict[str, Any]) -> None:
+    """Sets the learner of ``algorithm`` to ``state`` (from :func:`learner_state`) and the EnvRunners' modules to
+    its weights before this returns.
+
+    ``Algorithm.set_state`` sends the weights to the EnvRunners without waiting for them, and an EnvRunner actor
+    may take its next ``sample`` first (measured: the first iteration after a restore then sampled with the
+    EnvRunner's initial weights, so two resumes from one checkpoint differed); the weights are set here again,
+    synchronously (an EnvRunner skips weights it already has, by their sequence number)."""
+    algorithm.set_state({"learner_group": {"learner": state}})
+    weights = algorithm.learner_group.get_state(components=["learner/rl_module"], inference_only=True)["learner"]
+    weights = {k: v for k, v in weights.items() if k in ("rl_module", "weights_seq_no")}
+    algorithm.env_runner_group.foreach_env_runner(lambda runner: runner.set_state(weights), local_env_runner=True)
+
+
+def _as_data(value: Any) -> Any:
+    """``value`` with every numpy array or scalar as a torch tensor or a Python number (plain data for
+    ``torch.save``); a ConfigError for anything that is not data."""
+    import torch
+
+    if isinstance(value, dict):
+        return {k: _as_data(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return type(value)(_as_data(v) for v in value)
+    if isinstance(value, np.ndarray):
+        return torch.from_numpy(np.array(value))
+    if isinstance(value, np.generic):
+        return value.item()
+    if value is None or isinstance(value, (bool, int, float, str, torch.Tensor)):
+        return value
+    raise ConfigError(f"RLlib's learner state holds a {type(value).__name__}, which quadgym cannot save as data")
 
 
 class RllibPolicy:

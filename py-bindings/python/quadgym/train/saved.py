@@ -13,8 +13,9 @@ training seed, env id and options, env steps), and the files themselves are read
 - the fast backend (``.pt``): its checkpoint, read with ``torch.load(weights_only=True)``
   (:func:`quadgym.train.fast.load_policy`); it names its env itself.
 - RLlib: its checkpoint folder is restored by unpickling, so the comparison also writes ``models/<name>.pt``: the
-  RLModule's weights with the algorithm and env (``weights_only`` again); :func:`load` rebuilds the module from
-  quadgym's RLlib config and loads those weights.
+  RLModule's weights with the algorithm and env (``weights_only`` again; with the learner's state for
+  ``--resume``, which :func:`load` does not need); :func:`load` rebuilds the module from quadgym's RLlib config
+  and loads those weights.
 """
 
 from __future__ import annotations
