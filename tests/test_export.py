@@ -194,8 +194,10 @@ def test_bad_input_is_a_clear_error_naming_the_cause(trained: dict[str, Any], tm
         export.export(sb3, tmp_path)
     with pytest.raises(ConfigError, match=r"cannot read .* as a stable-baselines3 model"):
         export.export(sb3, tmp_path, env_id=ENV)
-    with pytest.raises(ConfigError, match="env_kwargs are for SB3 and RLlib models only"):
+    with pytest.raises(ConfigError, match=r"change the observation layout .* \(28 values in 6 segments there, 25"):
         export.export(checkpoint, tmp_path, env_kwargs={"lookahead_steps": 2})
+    with pytest.raises(ConfigError, match=r"change the action mode .* \('thrust_accel' there, 'residual' with them\)"):
+        export.export(checkpoint, tmp_path, env_kwargs={"action_mode": "residual"})
     with pytest.raises(ConfigError, match=r"is a folder .* pass env_id"):
         export.export(tmp_path, tmp_path)
     junk = tmp_path / "junk.pt"

@@ -115,7 +115,18 @@ def test_the_robust_comparison_trains_a_deployment_action_mode(tmp_path: Path) -
     # Evaluated (and loaded) in its own action mode: the saved policy acts in body_rates on every set.
     from quadgym.train import saved
 
-    assert saved.load(tmp_path / "models" / "ppo-fast-robust-body_rates.pt").env_kwargs == {"action_mode": "body_rates"}
+    model = tmp_path / "models" / "ppo-fast-robust-body_rates.pt"
+    assert saved.load(model).env_kwargs == {"action_mode": "body_rates"}
+    # The export ships it for one vehicle: the body-rate map is built for the vehicle it is given.
+    from quadgym import export
+
+    with pytest.raises(ConfigError, match="vehicle_blend draws the designed vehicle per episode"):
+        export.export(model, tmp_path / "drawn", formats=["c"])
+    crazyflie = {"params": "crazyflie", "vehicle_blend": None}
+    written = export.export(model, tmp_path / "cf", formats=["c"], env_kwargs=crazyflie)
+    assert "BODY_RATES" in written["h"].read_text().upper()
+    assert export.main([str(model), "--target", "crazyflie", "--out", str(tmp_path / "app"), "--env-options",
+                        json.dumps(crazyflie)]) == 0  # fmt: skip
     with pytest.raises(ConfigError, match="--action-mode is --env robust's"):
         compare.run(action_mode="body_rates", out=tmp_path / "track", plots=False)
     with pytest.raises(ConfigError, match="action_mode"):

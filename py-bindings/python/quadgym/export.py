@@ -165,7 +165,10 @@ def load_actor(checkpoint: str | Path, *, env_id: str | None = None, env_kwargs:
     """The deterministic actor of ``checkpoint``.
 
     - A fast-backend checkpoint (``.pt``) names its env and options; with ``env_id``, a ConfigError unless it was
-      trained on that id.
+      trained on that id. ``env_kwargs`` then change the trained options for the deployment, e.g. fix the vehicle
+      of a policy trained on drawn ones (``{"params": "crazyflie", "vehicle_blend": None}`` for Robust-v0, whose
+      action maps in ``motor_forces`` and ``body_rates`` are built for one vehicle); a ConfigError unless the
+      policy's observation layout and action mode stay the same.
     - A stable-baselines3 model (``.zip``: PPO, A2C or SAC with the default ``MlpPolicy`` activations) does not
       name its env: ``env_id`` is required and ``env_kwargs`` gives its options; a ConfigError when the
       network's input or output size is not that env's observation or action size.
@@ -191,11 +194,7 @@ def load_actor(checkpoint: str | Path, *, env_id: str | None = None, env_kwargs:
                 f"{str(path)!r} is a stable-baselines3 model, which does not say its env: pass env_id (--env)"
             )
         return _checked(_sb3_actor(path, env_id, dict(env_kwargs or {})))
-    if env_kwargs:
-        raise ConfigError(
-            "env_kwargs are for SB3 and RLlib models only: a fast-backend checkpoint holds its env's options"
-        )
-    actor = _fast_actor(path)
+    actor = _fast_actor(path, dict(env_kwargs or {}))
     if env_id is not None and env_id != actor.env_id:
         raise ConfigError(f"checkpoint {str(path)!r} was trained on {actor.env_id!r}, not on {env_id!r}")
     return _checked(actor)
@@ -389,8 +388,9 @@ def _rllib_actor(path: Path, env_id: str, env_kwargs: dict[str, Any]) -> Actor:
     )
 
 
-def _fast_actor(path: Path) -> Actor:
-    """The actor of a fast-backend checkpoint: skrl's running standard scaler, the policy's mean network."""
+def _fast_actor(path: Path, overrides: dict[str, Any] | None = None) -> Actor:
+    """The actor of a fast-backend checkpoint: skrl's running standard scaler, the policy's mean network; its env's
+    options are the checkpoint's with ``overrides`` on top (see :func:`load_actor`)."""
     from quadgym.train import fast
 
     s = fast._skrl()
@@ -414,6 +414,24 @@ def _fast_actor(path: Path) -> Actor:
                 )
             )
     spec = _spec(state["env_id"], dict(state["env_kwargs"]))
+    if overrides:
+        trained = spec
+        spec = _spec(state["env_id"], {**dict(state["env_kwargs"]), **overrides})
+
+        def layout(s: Any) -> str:
+            segments = s.observation_layout()
+            return f"{sum(seg[1] for seg in segments)} values in {len(segments)} segments"
+
+        for what, theirs, ours, say in (
+            ("observation layout", trained.observation_layout(), spec.observation_layout(), layout),
+            ("action mode", trained.options()["action_mode"], spec.options()["action_mode"], None),
+        ):
+            if theirs != ours:
+                there, here = (say(trained), say(spec)) if say else (repr(theirs), repr(ours))
+                raise ConfigError(
+                    f"the options {overrides} change the {what} the policy of {str(path)!r} was trained with "
+                    f"({there} there, {here} with them); only options that leave its inputs and outputs alone can"
+                )
     return Actor(
         env_id=state["env_id"],
         options=spec.options(),
@@ -817,7 +835,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--env-options",
         metavar="JSON",
         help="the env's keyword arguments for an SB3 or RLlib model, as a JSON object: "
-        '\'{"action_mode": "thrust_accel"}\'',
+        '\'{"action_mode": "thrust_accel"}\'; for a fast-backend checkpoint, changes to its trained options that '
+        'keep its observations and action mode (e.g. the one vehicle to deploy on: \'{"params": "crazyflie", '
+        '"vehicle_blend": null}\')',
     )
     p.add_argument("--opset", type=int, default=ONNX_OPSET, help=f"the ONNX opset (default {ONNX_OPSET})")
     p.add_argument(
