@@ -10,9 +10,9 @@ policy flies the time-to-fly benchmark's hover milestone (``tests/bench/time_to_
 the episodes that passed, and the mean time of one SAC update (skrl's ``Stats / Algorithm update time (ms)``).
 
 A time here is that of the first evaluation that passes within one run, which favours SAC against the PPO
-benchmark, where each budget is a separate training from scratch. A truncated episode bootstraps from the next episode's first
-observation (skrl's memory keeps ``terminated`` only): Hover-v0's episodes are long, so this touches few
-transitions.
+benchmark, where each budget is a separate training from scratch. A truncated episode bootstraps from the next
+episode's first observation (skrl's memory keeps ``terminated`` only): Hover-v0's episodes are long, so this
+touches few transitions.
 """
 
 from __future__ import annotations
