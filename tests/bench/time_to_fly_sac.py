@@ -20,7 +20,6 @@ from __future__ import annotations
 import argparse
 import json
 import time
-import types
 from pathlib import Path
 from typing import Any
 
@@ -146,10 +145,10 @@ def main() -> None:
         print(f"{trained:7.1f} s  {done:>9,} steps  {updates:>7,} updates ({ms:.2f} ms each): {passed}/10 passed")
         if passed == 10:
             break
-    result = types.SimpleNamespace(settings=vars(args), evaluations=rows, met=passed == 10)
+    result = {"settings": vars(args), "evaluations": rows, "met": passed == 10}
     print("hover milestone: " + (f"{trained:.1f} s of training ({done:,} steps)" if passed == 10 else "not met"))
     if args.json:
-        Path(args.json).write_text(json.dumps(vars(result), indent=2))
+        Path(args.json).write_text(json.dumps(result, indent=2))
 
 
 if __name__ == "__main__":

@@ -20,7 +20,6 @@ import argparse
 import copy
 import time
 from collections.abc import Callable
-from typing import Any
 
 import torch
 
@@ -34,8 +33,8 @@ def mlp(inputs: int, out: int, act: type[torch.nn.Module]) -> torch.nn.Sequentia
     )
 
 
-def ppo_update(batch: int, compiled: bool) -> tuple[Callable[[], None], Any]:
-    """One PPO minibatch update (closure) and the loss function it calls."""
+def ppo_update(batch: int, compiled: bool) -> Callable[[], None]:
+    """One PPO minibatch update (closure), its loss under ``torch.compile`` when ``compiled``."""
     pi, v = mlp(OBS, ACT, torch.nn.Tanh), mlp(OBS, 1, torch.nn.Tanh)
     log_std = torch.nn.Parameter(torch.full((ACT,), -0.5))
     params = [*pi.parameters(), *v.parameters(), log_std]
@@ -58,7 +57,7 @@ def ppo_update(batch: int, compiled: bool) -> tuple[Callable[[], None], Any]:
         torch.nn.utils.clip_grad_norm_(params, 1.0)
         opt.step()
 
-    return step, f
+    return step
 
 
 def sac_update(batch: int) -> Callable[[], None]:
@@ -130,8 +129,7 @@ def main() -> None:
     torch.manual_seed(0)
     print(f"torch {torch.__version__}, 1 thread")
     for compiled in (False, True) if not args.no_compile else (False,):
-        step, _ = ppo_update(args.ppo_batch, compiled)
-        first, ms = timed(step, 5, args.repeats)
+        first, ms = timed(ppo_update(args.ppo_batch, compiled), 5, args.repeats)
         label = "torch.compile" if compiled else "eager"
         print(f"PPO minibatch of {args.ppo_batch:,} ({label}): {ms:.3f} ms per update; first 5 calls {first:.2f} s")
     for batch in (64, 256, 1024):

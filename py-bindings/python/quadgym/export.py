@@ -415,23 +415,21 @@ def _fast_actor(path: Path, overrides: dict[str, Any] | None = None) -> Actor:
             )
     spec = _spec(state["env_id"], dict(state["env_kwargs"]))
     if overrides:
-        trained = spec
-        spec = _spec(state["env_id"], {**dict(state["env_kwargs"]), **overrides})
-
-        def layout(s: Any) -> str:
-            segments = s.observation_layout()
-            return f"{sum(seg[1] for seg in segments)} values in {len(segments)} segments"
-
-        for what, theirs, ours, say in (
-            ("observation layout", trained.observation_layout(), spec.observation_layout(), layout),
-            ("action mode", trained.options()["action_mode"], spec.options()["action_mode"], None),
-        ):
-            if theirs != ours:
-                there, here = (say(trained), say(spec)) if say else (repr(theirs), repr(ours))
-                raise ConfigError(
-                    f"the options {overrides} change the {what} the policy of {str(path)!r} was trained with "
-                    f"({there} there, {here} with them); only options that leave its inputs and outputs alone can"
-                )
+        trained, spec = spec, _spec(state["env_id"], {**dict(state["env_kwargs"]), **overrides})
+        layouts = [s.observation_layout() for s in (trained, spec)]
+        modes = [s.options()["action_mode"] for s in (trained, spec)]
+        change = None
+        if layouts[0] != layouts[1]:
+            there, here = (f"{sum(seg[1] for seg in lay)} values in {len(lay)} segments" for lay in layouts)
+            change = ("observation layout", there, here)
+        elif modes[0] != modes[1]:
+            change = ("action mode", repr(modes[0]), repr(modes[1]))
+        if change is not None:
+            what, there, here = change
+            raise ConfigError(
+                f"the options {overrides} change the {what} the policy of {str(path)!r} was trained with "
+                f"({there} there, {here} with them); only options that leave its inputs and outputs alone can"
+            )
     return Actor(
         env_id=state["env_id"],
         options=spec.options(),

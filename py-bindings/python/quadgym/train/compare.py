@@ -1389,7 +1389,8 @@ def _train_and_evaluate(
 
     weights = env_kwargs.get("reward_weights") or {}
     yaw = f"+yaw{weights['yaw']:g}" if env_kwargs.get("observe_yaw_error") and weights.get("yaw") else ""
-    robust = "robust" + (f"-{env_kwargs['action_mode']}" if "action_mode" in env_kwargs else "")
+    # --env robust's method stem: its action mode named unless it is Robust-v0's own.
+    robust = f"robust-{env_kwargs['action_mode']}" if task == "robust" and "action_mode" in env_kwargs else "robust"
     for algo in algos if not trained else ():  # policies loaded with --load are not trained again
         for s in range(seed, seed + seeds):
             stage["now"] = f"the training of {algo} ({backend}, seed {s})"
