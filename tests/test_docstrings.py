@@ -18,6 +18,7 @@ MODULES = [
     "quadgym.train",
     "quadgym.train.compare",
     "quadgym.train.fast",
+    "quadgym.train.native",
     "quadgym.train.rllib",
     "quadgym.train.stats",
     "quadgym.train.saved",

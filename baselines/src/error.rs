@@ -37,6 +37,16 @@ pub enum Error {
         /// The valid range.
         reason: &'static str,
     },
+    /// A PPO setting of [`crate::ppo::PpoSettings`] is out of range.
+    #[error("invalid PPO setting `{field}` = {value}: {reason}")]
+    InvalidPpo {
+        /// The setting's name.
+        field: &'static str,
+        /// The value.
+        value: f64,
+        /// The valid range.
+        reason: &'static str,
+    },
     /// A fuzzy system is malformed.
     #[error("invalid fuzzy system: {reason}")]
     InvalidFuzzy {

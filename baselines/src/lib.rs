@@ -41,6 +41,7 @@ pub mod lanes;
 pub mod metrics;
 #[cfg(feature = "plots")]
 pub mod plots;
+pub mod ppo;
 pub mod report;
 pub mod run;
 pub mod svg;

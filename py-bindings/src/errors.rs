@@ -99,6 +99,7 @@ pub fn kind_of(e: &BaselinesError) -> Kind {
         // A NaN state or reference handed to an expert is bad input, like a bad config value.
         BaselinesError::NonFiniteInput { .. }
         | BaselinesError::InvalidConfig { .. }
+        | BaselinesError::InvalidPpo { .. }
         | BaselinesError::InvalidFuzzy { .. }
         | BaselinesError::UnknownController { .. }
         | BaselinesError::InvalidArgument { .. }

@@ -21,6 +21,7 @@ mod env;
 mod errors;
 mod experts;
 mod options;
+mod ppo;
 mod record;
 mod render;
 mod rrd;
@@ -83,6 +84,9 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<vector::PyQuadVecEnv>()?;
     m.add_class::<world::PyQuadWorldEnv>()?;
     m.add_class::<env::PyEnvSpec>()?;
+    m.add_class::<ppo::PyPpoPolicy>()?;
+    m.add_function(wrap_pyfunction!(ppo::native_ppo_defaults, m)?)?;
+    m.add_function(wrap_pyfunction!(ppo::train_native_ppo, m)?)?;
     m.add_function(wrap_pyfunction!(options::option_table, m)?)?;
     m.add_function(wrap_pyfunction!(options::deprecated_options, m)?)?;
     m.add_function(wrap_pyfunction!(options::registered_ids, m)?)?;

@@ -1,4 +1,4 @@
-"""Time to fly: ``OPENBLAS_NUM_THREADS=1 python tests/bench/time_to_fly.py [--backend fast|sb3]``.
+"""Time to fly: ``OPENBLAS_NUM_THREADS=1 python tests/bench/time_to_fly.py [--backend fast|sb3|native]``.
 
 Trains PPO on growing budgets and reports, per milestone, the first budget whose policy meets it and that
 training's wall time (training only, from its start; evaluation is not counted). ``--backend fast`` (the default)
@@ -12,11 +12,18 @@ The milestones:
   success definition (``quadgym.train.compare``: the episode runs to its end without a termination and stays within
   0.5 m of the reference).
 
-Each budget is a separate training from scratch, so a milestone's time is that of the smallest budget tried that
-meets it (an upper bound on the time to the milestone within one longer run). Also printed: the training
-throughput and the env's share of the training wall time (the fast backend times its env calls; SB3's share is
-measured by ``tests/bench/bench_env.py --sb3``). ``--curves DIR`` writes each training's learning curve as CSV
-(``timesteps, episode_return, episode_length, wall_secs``) for ``tests/bench/curves_vs_wall.py``.
+``--backend native`` (the Rust learner, ``quadgym.train.native.train_ppo``, 256 envs) trains once per milestone up
+to the largest budget and evaluates the policy every ``--eval-every`` env steps from inside the run (the
+evaluation's time is not counted): nothing in a native run depends on its budget but the number of updates, so
+the policy after ``k`` updates is that of a ``k``-update training, and the milestone's time is that of the first
+evaluation that meets it.
+
+For the other backends each budget is a separate training from scratch, so a milestone's time is that of the
+smallest budget tried that meets it (an upper bound on the time to the milestone within one longer run). Also
+printed: the training throughput and the env's share of the training wall time (the fast and native backends
+time their env calls; SB3's share is measured by ``tests/bench/bench_env.py --sb3``). ``--curves DIR`` writes each
+training's learning curve as CSV (``timesteps, episode_return, episode_length, wall_secs``) for
+``tests/bench/curves_vs_wall.py``.
 """
 
 from __future__ import annotations
@@ -86,9 +93,52 @@ def train(
     return Deterministic(), t.curve, t.wall_secs, float("nan")
 
 
+def native_milestone(
+    env_id: str,
+    kwargs: dict[str, Any],
+    budget: int,
+    n_envs: int,
+    every: int,
+    seed: int,
+    score: Any,
+    needed: int,
+    settings: dict[str, Any],
+) -> list[dict[str, Any]]:
+    """The native learner's evaluations (``budget_steps``, ``train_secs``, ``passed``, ...) up to the first that
+    meets the milestone, in one run of at most ``budget`` steps (the last update's policy evaluated too)."""
+    from quadgym.train.native import train_ppo as native_train
+
+    tried: list[dict[str, Any]] = []
+    next_eval = [every]
+
+    class MetError(Exception):
+        """Stops the run at the first evaluation that meets the milestone."""
+
+    def evaluate(done: int, secs: float, policy: Any) -> bool:
+        passed = score(policy)
+        tried.append({"budget_steps": done, "train_secs": secs, "steps_per_s": done / secs, "passed": passed})
+        print(f"  {done:>9,} steps, {secs:5.2f} s of training: {passed}/10")
+        return passed >= needed
+
+    def on_update(done: int, secs: float, policy: Any) -> None:
+        if done >= next_eval[0]:
+            next_eval[0] += every
+            if evaluate(done, secs, policy):
+                raise MetError
+
+    try:
+        t = native_train(env_id, budget, n_envs, seed, kwargs, progress=False, on_update=on_update, **settings)
+    except MetError:
+        return tried
+    evaluate(t.steps_done, t.wall_secs, t)
+    tried[-1]["env_share"] = t.env_secs / t.wall_secs
+    return tried
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--backend", choices=("fast", "sb3"), default="fast")
+    p.add_argument("--backend", choices=("fast", "sb3", "native"), default="fast")
+    p.add_argument("--eval-every", type=int, default=65_536, help="native: env steps between evaluations")
     p.add_argument("--n-envs", type=int, help="default: 256 (fast), 8 (sb3)")
     p.add_argument("--curves", type=Path, help="write each training's learning curve here")
     p.add_argument("--seed", type=int, default=0)
@@ -96,11 +146,11 @@ def main() -> None:
     p.add_argument("--track-budgets", type=int, nargs="+", default=[500_000, 1_000_000, 2_000_000])
     p.add_argument("--only", choices=("hover", "track"), help="run one milestone")
     p.add_argument("--json", help="also write the results to this file")
-    p.add_argument("--epochs", type=int, help="fast: PPO epochs per update (default: FastPPO's)")
+    p.add_argument("--epochs", type=int, help="fast, native: PPO epochs per update (default: FastPPO's)")
     p.add_argument("--minibatches", type=int, help="fast: minibatches per epoch (default: FastPPO's)")
     p.add_argument("--rollout-steps", type=int, help="fast: steps per env between updates (default: FastPPO's)")
     args = p.parse_args()
-    n_envs = args.n_envs or compare.DEFAULT_N_ENVS[args.backend]
+    n_envs = args.n_envs or compare.DEFAULT_N_ENVS.get(args.backend, 256)
     changed = {
         k: v
         for k, v in (("epochs", args.epochs), ("minibatches", args.minibatches), ("rollout_steps", args.rollout_steps))
@@ -116,6 +166,11 @@ def main() -> None:
             continue
         kwargs = {"action_mode": "thrust_accel"} if name == "track" else {}
         tried = []
+        if args.backend == "native":
+            tried = native_milestone(
+                env_id, kwargs, max(budgets), n_envs, args.eval_every, args.seed, score, needed, changed
+            )
+            budgets = []
         for budget in budgets:
             policy, curve, wall, env_secs = train(args.backend, env_id, budget, n_envs, args.seed, kwargs, settings)
             s = score(policy)

@@ -1,6 +1,6 @@
 """Type stubs of the private compiled module ``quadgym._core`` (checked with ``mypy.stubtest``)."""
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any, TypeAlias, final
 
 import numpy as np
@@ -17,6 +17,7 @@ __all__ = [
     "TRACKING_METRIC_COLUMNS",
     "EnvSpec",
     "Expert",
+    "NativePpoPolicy",
     "QuadEnv",
     "QuadVecEnv",
     "QuadWorldEnv",
@@ -31,6 +32,7 @@ __all__ = [
     "deprecated_options",
     "episode_metrics",
     "episode_success",
+    "native_ppo_defaults",
     "observation_layout_doc",
     "option_table",
     "plot_lines",
@@ -40,6 +42,7 @@ __all__ = [
     "render_recorded_world",
     "resolve_threads",
     "simulate",
+    "train_native_ppo",
     "world_ids",
 ]
 
@@ -155,6 +158,27 @@ def episode_metrics(
 ) -> dict[str, object]: ...
 def episode_success(terminated: bool, window_max_error_m: float) -> bool: ...
 def check_c_identifier(name: str) -> None: ...
+
+@final
+class NativePpoPolicy:
+    @property
+    def observation_size(self) -> int: ...
+    @property
+    def action_size(self) -> int: ...
+    @property
+    def action_std(self) -> list[float]: ...
+    def act(self, observations: NDArray[np.float32]) -> NDArray[np.float32]: ...
+
+def native_ppo_defaults() -> dict[str, Any]: ...
+def train_native_ppo(
+    spec: EnvSpec,
+    steps: int,
+    n_envs: int,
+    seed: int,
+    settings: dict[str, Any] | None = None,
+    env_threads: int | None = None,
+    on_update: Callable[[int, float, NativePpoPolicy], None] | None = None,
+) -> tuple[NativePpoPolicy, list[tuple[int, float, int, float, bool | None]], dict[str, Any]]: ...
 def body_frame_state(
     state: NDArray[np.float64] | list[float],
 ) -> tuple[tuple[float, float, float, float], tuple[float, float, float]]: ...

@@ -1,0 +1,230 @@
+//! The native PPO learner (`quadgym_baselines::ppo`) for `quadgym.train.native`: training runs with the GIL
+//! released; the progress callback takes it back once per update.
+
+use std::sync::Arc;
+
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyTuple};
+use quadgym_baselines::PaperExperts;
+use quadgym_baselines::ppo::{self, PpoPolicy, PpoSettings};
+
+use crate::env::PyEnvSpec;
+use crate::errors::{Kind, args, guard, guard_detached, py_error};
+
+/// The settings' names, in the order of `PpoSettings`.
+const SETTING_NAMES: [&str; 11] = [
+    "rollout_steps",
+    "epochs",
+    "minibatches",
+    "learning_rate",
+    "target_kl",
+    "gamma",
+    "gae_lambda",
+    "clip",
+    "hidden",
+    "max_grad_norm",
+    "initial_log_std",
+];
+
+/// The default settings as a dict (`quadgym.train.native.DEFAULTS`).
+#[pyfunction]
+pub fn native_ppo_defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+    let s = PpoSettings::default();
+    let d = PyDict::new(py);
+    d.set_item("rollout_steps", s.rollout_steps)?;
+    d.set_item("epochs", s.epochs)?;
+    d.set_item("minibatches", s.minibatches)?;
+    d.set_item("learning_rate", s.learning_rate)?;
+    d.set_item("target_kl", s.target_kl)?;
+    d.set_item("gamma", s.gamma)?;
+    d.set_item("gae_lambda", s.gae_lambda)?;
+    d.set_item("clip", s.clip)?;
+    d.set_item("hidden", PyTuple::new(py, &s.hidden)?)?;
+    d.set_item("max_grad_norm", s.max_grad_norm)?;
+    d.set_item("initial_log_std", s.initial_log_std)?;
+    Ok(d)
+}
+
+fn settings_from(py: Python<'_>, given: Option<&Bound<'_, PyDict>>) -> PyResult<PpoSettings> {
+    let mut s = PpoSettings::default();
+    let Some(given) = given else { return Ok(s) };
+    for (key, value) in given.iter() {
+        let name: String = key.extract().unwrap_or_default();
+        let bad = |expected: &str| {
+            let shown = value
+                .repr()
+                .map_or_else(|_| "<unprintable>".into(), |r| r.to_string());
+            py_error(
+                py,
+                Kind::Config,
+                format!("invalid {name}={shown}; expected {expected}"),
+            )
+        };
+        let int = || -> PyResult<usize> {
+            if value.is_instance_of::<pyo3::types::PyBool>() {
+                return Err(bad("a non-negative integer"));
+            }
+            value
+                .extract::<usize>()
+                .map_err(|_| bad("a non-negative integer"))
+        };
+        let float = || value.extract::<f32>().map_err(|_| bad("a number"));
+        match name.as_str() {
+            "rollout_steps" => s.rollout_steps = int()?,
+            "epochs" => s.epochs = int()?,
+            "minibatches" => s.minibatches = int()?,
+            "learning_rate" => s.learning_rate = float()?,
+            "target_kl" => s.target_kl = float()?,
+            "gamma" => s.gamma = float()?,
+            "gae_lambda" => s.gae_lambda = float()?,
+            "clip" => s.clip = float()?,
+            "hidden" => {
+                s.hidden = value
+                    .extract::<Vec<usize>>()
+                    .map_err(|_| bad("a sequence of positive integer widths"))?;
+            }
+            "max_grad_norm" => s.max_grad_norm = float()?,
+            "initial_log_std" => s.initial_log_std = float()?,
+            _ => {
+                return Err(py_error(
+                    py,
+                    Kind::Config,
+                    format!(
+                        "unknown PPO setting {name:?}; allowed: {}",
+                        SETTING_NAMES.join(", ")
+                    ),
+                ));
+            }
+        }
+    }
+    guard(py, || s.check())?;
+    Ok(s)
+}
+
+/// A trained policy: `act(observations)` gives the mean actions, clamped to [-1, 1].
+#[pyclass(name = "NativePpoPolicy", module = "quadgym._core", frozen)]
+pub struct PyPpoPolicy(PpoPolicy);
+
+#[pymethods]
+impl PyPpoPolicy {
+    /// The mean action of every row of `observations` (rows, observation_size), float32.
+    fn act<'py>(
+        &self,
+        py: Python<'py>,
+        observations: PyReadonlyArray2<'py, f32>,
+    ) -> PyResult<Bound<'py, PyArray2<f32>>> {
+        let (o, a) = (self.0.observation_size(), self.0.action_size());
+        let shape = observations.shape();
+        if shape[1] != o {
+            return Err(py_error(
+                py,
+                Kind::Config,
+                format!("observations must have shape (rows, {o}), got {shape:?}"),
+            ));
+        }
+        let rows = shape[0];
+        let flat: Vec<f32> = observations.as_array().iter().copied().collect();
+        let out = guard(py, || self.0.act(&flat))?;
+        PyArray1::from_vec(py, out).reshape([rows, a])
+    }
+
+    #[getter]
+    fn observation_size(&self) -> usize {
+        self.0.observation_size()
+    }
+
+    #[getter]
+    fn action_size(&self) -> usize {
+        self.0.action_size()
+    }
+
+    /// The Gaussian policy's standard deviation per action at the end of training.
+    #[getter]
+    fn action_std(&self) -> Vec<f32> {
+        self.0.action_std()
+    }
+}
+
+/// One training run: `(policy, curve, stats)`; the curve holds `(timesteps, episode_return, episode_length,
+/// wall_secs, success)` per finished episode, `stats` `steps_done`, `wall_secs`, `env_secs`, `update_secs`.
+/// `on_update(steps_done, training_secs, policy)` is called after every update but the last, with the GIL; its
+/// time is not counted in the seconds reported, and what it raises stops the training and is raised here.
+#[pyfunction]
+#[pyo3(signature = (spec, steps, n_envs, seed, settings=None, env_threads=None, on_update=None))]
+#[allow(clippy::type_complexity, clippy::too_many_arguments)]
+pub fn train_native_ppo<'py>(
+    py: Python<'py>,
+    spec: PyRef<'_, PyEnvSpec>,
+    steps: &Bound<'py, PyAny>,
+    n_envs: &Bound<'py, PyAny>,
+    seed: &Bound<'py, PyAny>,
+    settings: Option<&Bound<'py, PyDict>>,
+    env_threads: Option<&Bound<'py, PyAny>>,
+    on_update: Option<Py<PyAny>>,
+) -> PyResult<(
+    PyPpoPolicy,
+    Vec<(u64, f64, u32, f64, Option<bool>)>,
+    Bound<'py, PyDict>,
+)> {
+    let steps = args::count(py, "steps", steps)? as u64;
+    let n_envs = args::count(py, "n_envs", n_envs)?;
+    let env_threads = env_threads.map_or(Ok(1), |t| args::count(py, "threads", t))?;
+    let seed = args::seed(py, Some(seed), "")?.unwrap_or(0);
+    let settings = settings_from(py, settings)?;
+    let config = spec.config.clone();
+    let mut raised: Option<PyErr> = None;
+    let slot = &mut raised;
+    let result = guard_detached(py, move || {
+        let mut callback =
+            |done: u64, secs: f64, policy: PpoPolicy| -> quadgym_baselines::Result<()> {
+                let Some(f) = &on_update else { return Ok(()) };
+                Python::attach(|py| {
+                    let called = py.check_signals().and_then(|()| {
+                        let policy = Py::new(py, PyPpoPolicy(policy))?;
+                        f.call1(py, (done, secs, policy)).map(drop)
+                    });
+                    called.map_err(|e| {
+                        *slot = Some(e);
+                        quadgym_baselines::Error::InvalidArgument {
+                            flag: "on_update",
+                            message: "the callback raised".into(),
+                        }
+                    })
+                })
+            };
+        ppo::train(
+            config,
+            Arc::new(PaperExperts),
+            steps,
+            n_envs,
+            seed,
+            &settings,
+            env_threads,
+            &mut callback,
+        )
+    });
+    if let Some(e) = raised {
+        return Err(e);
+    }
+    let trained = result?;
+    let stats = PyDict::new(py);
+    stats.set_item("steps_done", trained.steps_done)?;
+    stats.set_item("wall_secs", trained.wall_secs)?;
+    stats.set_item("env_secs", trained.env_secs)?;
+    stats.set_item("update_secs", trained.update_secs)?;
+    let curve = trained
+        .curve
+        .iter()
+        .map(|c| {
+            (
+                c.timesteps,
+                c.episode_return,
+                c.length,
+                c.wall_secs,
+                c.success,
+            )
+        })
+        .collect();
+    Ok((PyPpoPolicy(trained.policy), curve, stats))
+}

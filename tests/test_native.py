@@ -1,0 +1,144 @@
+"""The native learner (``quadgym.train.native``, PPO in Rust): a tiny run's outputs, determinism and the prefix
+property the time-to-fly bench relies on, that it learns, the callback's contract, and clear errors for bad
+input. No torch is needed."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from quadgym.errors import ConfigError
+from quadgym.train.native import DEFAULTS, NativePolicy, NativeTrained, train_ppo
+
+TINY = {"rollout_steps": 8, "hidden": (16, 16)}
+UPDATE = 16 * 8  # env steps per update of a tiny run on 16 envs
+
+
+def probe(policy: NativePolicy | NativeTrained) -> np.ndarray:
+    """The mean actions on a fixed batch of observations."""
+    rng = np.random.default_rng(0)
+    return policy.predict(rng.normal(size=(5, policy_size(policy))).astype(np.float32))[0]
+
+
+def policy_size(policy: NativePolicy | NativeTrained) -> int:
+    core = policy.policy.core if isinstance(policy, NativeTrained) else policy.core
+    return core.observation_size
+
+
+def test_defaults_come_from_rust_and_match_the_fast_backend() -> None:
+    from dataclasses import asdict
+
+    from quadgym.train.fast import FastPPO
+
+    fast = asdict(FastPPO())
+    hidden = fast.pop("hidden")
+    assert DEFAULTS["hidden"] == hidden
+    assert {k: DEFAULTS[k] for k in fast} == pytest.approx(fast)
+
+
+def test_a_tiny_run_gives_a_policy_a_curve_and_timings() -> None:
+    t = train_ppo("quadgym/Hover-v0", 3 * UPDATE, n_envs=16, seed=1, progress=False, **TINY)
+    assert t.steps_done == 3 * UPDATE
+    assert 0 < t.env_secs < t.wall_secs and 0 < t.update_secs < t.wall_secs
+    single = t.predict(np.zeros(policy_size(t), dtype=np.float32))[0]
+    assert single.shape == (4,) and single.dtype == np.float32
+    batch = probe(t)
+    assert batch.shape == (5, 4) and np.all(np.abs(batch) <= 1.0)
+    for timesteps, ret, length, secs, success in t.curve:
+        assert 0 < timesteps <= t.steps_done and length >= 1 and secs > 0 and np.isfinite(ret)
+        assert success in (True, False)
+
+
+def test_same_seed_same_policy_and_a_prefix_is_a_shorter_run() -> None:
+    seen: list[tuple[int, float, NativePolicy]] = []
+    long = train_ppo("quadgym/Hover-v0", 3 * UPDATE, 16, 2, progress=False, on_update=lambda *a: seen.append(a), **TINY)
+    short = train_ppo("quadgym/Hover-v0", 2 * UPDATE, 16, 2, progress=False, **TINY)
+    assert [(done, isinstance(p, NativePolicy)) for done, _, p in seen] == [(UPDATE, True), (2 * UPDATE, True)]
+    assert all(secs > 0 for _, secs, _ in seen)
+    np.testing.assert_array_equal(probe(seen[1][2]), probe(short))
+    again = train_ppo("quadgym/Hover-v0", 3 * UPDATE, 16, 2, progress=False, **TINY)
+    np.testing.assert_array_equal(probe(again), probe(long))
+    assert [c[:3] for c in again.curve] == [c[:3] for c in long.curve]
+    other = train_ppo("quadgym/Hover-v0", 3 * UPDATE, 16, 3, progress=False, **TINY)
+    assert not np.array_equal(probe(other), probe(long))
+
+
+def test_it_learns_to_hover() -> None:
+    # 2·10⁵ steps (about a second): the drones stay up far longer in the last episodes than in the first ones
+    # (69 against 144 control steps here; Hover-v0's episodes end when the drone crashes or leaves).
+    t = train_ppo("quadgym/Hover-v0", 200_000, seed=0, progress=False)
+    lengths = np.array([c[2] for c in t.curve])
+    first, last = lengths[:100].mean(), lengths[-100:].mean()
+    assert last > 1.5 * first, (first, last)
+
+
+def test_what_the_callback_raises_stops_the_run_and_is_raised() -> None:
+    class StopError(Exception):
+        pass
+
+    calls: list[int] = []
+
+    def stop(done: int, secs: float, policy: NativePolicy) -> None:
+        calls.append(done)
+        raise StopError("enough")
+
+    with pytest.raises(StopError, match="enough"):
+        train_ppo("quadgym/Hover-v0", 10 * UPDATE, 16, 0, progress=False, on_update=stop, **TINY)
+    assert calls == [UPDATE]
+
+
+def test_the_progress_bar_reaches_the_end(capsys: pytest.CaptureFixture[str]) -> None:
+    train_ppo("quadgym/Hover-v0", 3 * UPDATE, 16, 0, progress=True, **TINY)
+    err = capsys.readouterr().err
+    assert "Hover-v0" in err and "100%" in err
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"epochs": 0}, "`epochs` = 0"),
+        ({"gamma": 1.5}, "`gamma` = 1.5"),
+        ({"hidden": (64, 0)}, "`hidden`"),
+        ({"hidden": "wide"}, "invalid hidden='wide'"),
+        ({"epochs": True}, "invalid epochs=True"),
+        ({"learning_rate": "fast"}, "invalid learning_rate='fast'"),
+        ({"learning_rte": 1e-3}, 'unknown PPO setting "learning_rte"; allowed: rollout_steps'),
+        ({"n_envs": 0}, "invalid n_envs=0"),
+        ({"steps": 0}, "invalid steps=0"),
+        ({"seed": -1}, "invalid seed=-1"),
+        ({"threads": 0}, "invalid threads=0"),
+    ],
+)
+def test_bad_input_is_a_config_error_naming_it(kwargs: dict[str, object], message: str) -> None:
+    args: dict[str, object] = {"steps": UPDATE, "n_envs": 16, "seed": 0, "progress": False, **kwargs}
+    with pytest.raises(ConfigError, match=message.replace("(", r"\(").replace(")", r"\)")):
+        train_ppo("quadgym/Hover-v0", **args)  # type: ignore[arg-type]
+
+
+def test_unknown_ids_options_and_observations_are_config_errors() -> None:
+    with pytest.raises(ConfigError, match="unknown env id 'quadgym/Swap-v0'"):
+        train_ppo("quadgym/Swap-v0", UPDATE, 16, progress=False)
+    with pytest.raises(ConfigError, match="max_tilt"):
+        train_ppo("quadgym/Hover-v0", UPDATE, 16, env_kwargs={"max_tilt_degrees": 3}, progress=False)
+    t = train_ppo("quadgym/Hover-v0", UPDATE, 16, progress=False, **TINY)
+    with pytest.raises(ConfigError, match=r"observations must have shape \(rows, \d+\), got \[2, 3\]"):
+        t.predict(np.zeros((2, 3), dtype=np.float32))
+    with pytest.raises(ConfigError, match="deterministic must be True"):
+        t.predict(np.zeros(policy_size(t), dtype=np.float32), deterministic=False)
+
+
+def test_the_time_to_fly_bench_stops_at_the_first_evaluation_that_meets_the_milestone() -> None:
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).parent / "bench"))
+    try:
+        import time_to_fly
+    finally:
+        sys.path.pop(0)
+    scores = iter([3, 9, 10])
+    tried = time_to_fly.native_milestone(
+        "quadgym/Hover-v0", {}, 10 * UPDATE, 16, 2 * UPDATE, 0, lambda policy: next(scores), 9, TINY
+    )
+    # Evaluated after updates 2 and 4; the second meets the milestone (9 of 10) and ends the run.
+    assert [(r["budget_steps"], r["passed"]) for r in tried] == [(2 * UPDATE, 3), (4 * UPDATE, 9)]
+    assert 0 < tried[0]["train_secs"] < tried[1]["train_secs"]
