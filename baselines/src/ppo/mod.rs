@@ -42,6 +42,8 @@ const OBS_CLIP: f32 = 5.0;
 const LOG_STD_RANGE: (f32, f32) = (-20.0, 2.0);
 /// The learning rate stays in this range while it follows the KL (skrl's `KLAdaptiveLR`'s).
 const LR_RANGE: (f32, f32) = (1e-6, 1e-2);
+/// The learner's threads: the policy's and the value network's passes side by side.
+const LEARNER_THREADS: usize = 2;
 /// ½ ln 2π, of the Gaussian log-density.
 const HALF_LN_2PI: f32 = 0.918_938_5;
 
@@ -335,9 +337,29 @@ pub fn train(
     seed: u64,
     settings: &PpoSettings,
     env_threads: usize,
-    on_update: &mut dyn FnMut(u64, f64, PpoPolicy) -> Result<()>,
+    on_update: &mut (dyn FnMut(u64, f64, PpoPolicy) -> Result<()> + Send),
 ) -> Result<Trained> {
     settings.check()?;
+    // The loop runs on a thread of a two-thread pool of its own, so that each `join` of the two networks runs
+    // one half in place and the other on the second thread (a `join` from outside a pool waits for both).
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(LEARNER_THREADS).build().map_err(|e| {
+        quadgym_env_core::Error::ThreadPool { threads: LEARNER_THREADS, message: e.to_string() }
+    })?;
+    pool.install(|| run(config, source, steps, n_envs, seed, settings, env_threads, on_update))
+}
+
+/// The body of [`train`], on the learner's pool.
+#[allow(clippy::too_many_arguments, clippy::cast_possible_truncation)]
+fn run(
+    config: ValidConfig,
+    source: Arc<dyn ExpertSource>,
+    steps: u64,
+    n_envs: usize,
+    seed: u64,
+    settings: &PpoSettings,
+    env_threads: usize,
+    on_update: &mut (dyn FnMut(u64, f64, PpoPolicy) -> Result<()> + Send),
+) -> Result<Trained> {
     let batch = BatchConfig {
         threads: Some(env_threads),
         max_simd: None,
