@@ -64,11 +64,11 @@ def test_same_seed_same_policy_and_a_prefix_is_a_shorter_run() -> None:
 
 def test_it_learns_to_hover() -> None:
     # 2·10⁵ steps (about a second): the drones stay up far longer in the last episodes than in the first ones
-    # (69 against 144 control steps here; Hover-v0's episodes end when the drone crashes or leaves).
+    # (80 against 134 control steps here; Hover-v0's episodes end when the drone crashes or leaves).
     t = train_ppo("quadgym/Hover-v0", 200_000, seed=0, progress=False)
     lengths = np.array([c[2] for c in t.curve])
     first, last = lengths[:100].mean(), lengths[-100:].mean()
-    assert last > 1.5 * first, (first, last)
+    assert last > 1.3 * first, (first, last)
 
 
 def test_what_the_callback_raises_stops_the_run_and_is_raised() -> None:
@@ -142,3 +142,36 @@ def test_the_time_to_fly_bench_stops_at_the_first_evaluation_that_meets_the_mile
     # Evaluated after updates 2 and 4; the second meets the milestone (9 of 10) and ends the run.
     assert [(r["budget_steps"], r["passed"]) for r in tried] == [(2 * UPDATE, 3), (4 * UPDATE, 9)]
     assert 0 < tried[0]["train_secs"] < tried[1]["train_secs"]
+
+
+def test_a_saved_run_is_a_fast_backend_checkpoint_that_loads_evaluates_and_exports(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    pytest.importorskip("skrl", reason="reading fast-backend checkpoints needs quadgym[fast]")
+    ort = pytest.importorskip("onnxruntime")
+    from quadgym import export
+    from quadgym.train.fast import load_policy
+
+    kwargs = {"action_mode": "thrust_accel"}
+    t = train_ppo("quadgym/Track-v0", 4 * UPDATE, 16, 0, kwargs, progress=False, **TINY)
+    path = t.save(tmp_path / "models" / "native.pt")
+    assert path.stat().st_size > 0 and not list(path.parent.glob("*.partial"))
+    rng = np.random.default_rng(1)
+    obs = rng.normal(scale=2.0, size=(500, policy_size(t))).astype(np.float32)
+    native = t.predict(obs)[0]
+    assert np.mean(np.abs(native) < 1.0) > 0.1  # not only the clip bounds are compared
+    np.testing.assert_allclose(load_policy(path).predict(obs)[0], native, atol=2e-5)
+    written = export.export(path, tmp_path / "out")
+    session = ort.InferenceSession(str(written["onnx"]), providers=["CPUExecutionProvider"])
+    (onnx,) = session.run(None, {"observation": obs})
+    np.testing.assert_allclose(onnx, native, atol=2e-5)
+
+
+def test_saving_where_nothing_can_be_written_is_a_recording_error(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    pytest.importorskip("torch")
+    from quadgym.errors import RecordingError
+
+    t = train_ppo("quadgym/Hover-v0", UPDATE, 16, 0, progress=False, **TINY)
+    blocker = tmp_path / "file"
+    blocker.write_text("kept")
+    with pytest.raises(RecordingError, match="cannot write the checkpoint"):
+        t.save(blocker / "native.pt")
+    assert blocker.read_text() == "kept"

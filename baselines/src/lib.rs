@@ -16,6 +16,10 @@
 //!                         └──► Trace::record ──► quadgym-logs Recorder ──► .rrd / .mcap
 //! ```
 //!
+//! **Data flow of a native training** ([`ppo`]): `VecQuadEnv` (env-core, SAME_STEP autoreset) ──observations──►
+//! the policy and value networks ──actions──► the env, for a rollout; then GAE and the PPO epochs update both
+//! networks; `on_update` sees the policy after each update (`quadgym.train.native` in Python).
+//!
 //! ```
 //! use quadgym_baselines::{ControllerConfig, run::run_episode};
 //! use quadgym_env_core::Scenario;

@@ -86,6 +86,10 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<env::PyEnvSpec>()?;
     m.add_class::<ppo::PyPpoPolicy>()?;
     m.add_function(wrap_pyfunction!(ppo::native_ppo_defaults, m)?)?;
+    m.add(
+        "NATIVE_PPO_DEFAULT_ENVS",
+        quadgym_baselines::ppo::DEFAULT_ENVS,
+    )?;
     m.add_function(wrap_pyfunction!(ppo::train_native_ppo, m)?)?;
     m.add_function(wrap_pyfunction!(options::option_table, m)?)?;
     m.add_function(wrap_pyfunction!(options::deprecated_options, m)?)?;

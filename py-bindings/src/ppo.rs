@@ -7,7 +7,7 @@ use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedArray
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 use quadgym_baselines::PaperExperts;
-use quadgym_baselines::ppo::{self, PpoPolicy, PpoSettings};
+use quadgym_baselines::ppo::{self, Network, PpoPolicy, PpoSettings};
 
 use crate::env::PyEnvSpec;
 use crate::errors::{Kind, args, guard, guard_detached, py_error};
@@ -144,10 +144,49 @@ impl PyPpoPolicy {
     fn action_std(&self) -> Vec<f32> {
         self.0.action_std()
     }
+
+    /// The log standard deviations as trained, one per action.
+    #[getter]
+    fn log_std(&self) -> Vec<f32> {
+        self.0.log_std().to_vec()
+    }
+
+    /// The mean network's layers: `(weights (inputs, outputs), biases (outputs,))` float32 arrays each.
+    fn layers<'py>(&self, py: Python<'py>) -> PyResult<Vec<LayerArrays<'py>>> {
+        layer_arrays(py, self.0.network())
+    }
+
+    /// The observation standardisation's running `(mean, variance, count)` (float64).
+    fn observation_statistics<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>, f64) {
+        let (mean, var, count) = self.0.observation_statistics();
+        (
+            PyArray1::from_slice(py, mean),
+            PyArray1::from_slice(py, var),
+            count,
+        )
+    }
+}
+
+type LayerArrays<'py> = (Bound<'py, PyArray2<f32>>, Bound<'py, PyArray1<f32>>);
+
+fn layer_arrays<'py>(py: Python<'py>, net: &Network) -> PyResult<Vec<LayerArrays<'py>>> {
+    let sizes = net.sizes();
+    net.layers()
+        .into_iter()
+        .enumerate()
+        .map(|(l, (w, b))| {
+            let weights = PyArray1::from_slice(py, w).reshape([sizes[l], sizes[l + 1]])?;
+            Ok((weights, PyArray1::from_slice(py, b)))
+        })
+        .collect()
 }
 
 /// One training run: `(policy, curve, stats)`; the curve holds `(timesteps, episode_return, episode_length,
-/// wall_secs, success)` per finished episode, `stats` `steps_done`, `wall_secs`, `env_secs`, `update_secs`.
+/// wall_secs, success)` per finished episode, `stats` `steps_done`, `wall_secs`, `env_secs`, `update_secs` and
+/// `value_layers` (the value network's, as `NativePpoPolicy.layers` gives the policy's).
 /// `on_update(steps_done, training_secs, policy)` is called after every update but the last, with the GIL; its
 /// time is not counted in the seconds reported, and what it raises stops the training and is raised here.
 #[pyfunction]
@@ -213,6 +252,7 @@ pub fn train_native_ppo<'py>(
     stats.set_item("wall_secs", trained.wall_secs)?;
     stats.set_item("env_secs", trained.env_secs)?;
     stats.set_item("update_secs", trained.update_secs)?;
+    stats.set_item("value_layers", layer_arrays(py, &trained.value)?)?;
     let curve = trained
         .curve
         .iter()

@@ -12,9 +12,9 @@ The milestones:
   success definition (``quadgym.train.compare``: the episode runs to its end without a termination and stays within
   0.5 m of the reference).
 
-``--backend native`` (the Rust learner, ``quadgym.train.native.train_ppo``, 256 envs) trains once per milestone up
-to the largest budget and evaluates the policy every ``--eval-every`` env steps from inside the run (the
-evaluation's time is not counted): nothing in a native run depends on its budget but the number of updates, so
+``--backend native`` (the Rust learner, ``quadgym.train.native.train_ppo``, its defaults: 64 envs) trains once per
+milestone up to the largest budget and evaluates the policy every ``--eval-every`` env steps from inside the run
+(the evaluation's time is not counted): nothing in a native run depends on its budget but the number of updates, so
 the policy after ``k`` updates is that of a ``k``-update training, and the milestone's time is that of the first
 evaluation that meets it.
 
@@ -139,7 +139,7 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--backend", choices=("fast", "sb3", "native"), default="fast")
     p.add_argument("--eval-every", type=int, default=65_536, help="native: env steps between evaluations")
-    p.add_argument("--n-envs", type=int, help="default: 256 (fast), 8 (sb3)")
+    p.add_argument("--n-envs", type=int, help="default: 256 (fast), 8 (sb3), 64 (native)")
     p.add_argument("--curves", type=Path, help="write each training's learning curve here")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--hover-budgets", type=int, nargs="+", default=[250_000, 500_000, 1_000_000, 2_000_000])
@@ -150,7 +150,12 @@ def main() -> None:
     p.add_argument("--minibatches", type=int, help="fast: minibatches per epoch (default: FastPPO's)")
     p.add_argument("--rollout-steps", type=int, help="fast: steps per env between updates (default: FastPPO's)")
     args = p.parse_args()
-    n_envs = args.n_envs or compare.DEFAULT_N_ENVS.get(args.backend, 256)
+    if args.backend == "native":
+        from quadgym.train.native import DEFAULT_N_ENVS
+
+        n_envs = args.n_envs or DEFAULT_N_ENVS
+    else:
+        n_envs = args.n_envs or compare.DEFAULT_N_ENVS[args.backend]
     changed = {
         k: v
         for k, v in (("epochs", args.epochs), ("minibatches", args.minibatches), ("rollout_steps", args.rollout_steps))

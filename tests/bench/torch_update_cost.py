@@ -11,7 +11,9 @@ Two updates, written out in plain torch on one thread (CPU) so that nothing but 
 - a SAC update as RLtools' Learning to Fly shapes it (actor and two critics of 64×64 ReLU, target critics, an
   entropy temperature; three Adam steps and a Polyak average), eager, on replay batches of 64, 256 and 1,024.
 
-Prints the mean time per update over ``--repeats`` updates after a warm-up, and the compile time.
+Prints the mean time per update over ``--repeats`` updates after a warm-up, and the compile time. ``--profile``
+also prints where the eager PPO update's time goes (torch's profiler, by operator) and the rate of a bare matrix
+product of the update's largest shape (2,048 × 64 by 64 × 64) on the same thread.
 """
 
 from __future__ import annotations
@@ -119,15 +121,39 @@ def timed(step: Callable[[], None], warmup: int, repeats: int) -> tuple[float, f
     return t1 - t0, 1e3 * (time.perf_counter() - t1) / repeats
 
 
+def profile(batch: int) -> None:
+    """The eager PPO update by operator (self CPU time, the top 8) and a bare matrix product's rate."""
+    from torch.profiler import ProfilerActivity
+    from torch.profiler import profile as torch_profile
+
+    step = ppo_update(batch, False)
+    timed(step, 20, 1)
+    with torch_profile(activities=[ProfilerActivity.CPU]) as prof:
+        for _ in range(50):
+            step()
+    events = sorted(prof.key_averages(), key=lambda e: e.self_cpu_time_total, reverse=True)
+    total = sum(e.self_cpu_time_total for e in events)
+    print(f"PPO minibatch update by operator (50 updates, {total / 50 / 1e3:.2f} ms each):")
+    for e in events[:8]:
+        print(f"  {e.key:<32} {100 * e.self_cpu_time_total / total:5.1f} %  {e.self_cpu_time_total / 50 / 1e3:.3f} ms")
+    a, b = torch.randn(batch, 64), torch.randn(64, 64)
+    _, ms = timed(lambda: a @ b, 20, 2000)
+    rate = 2 * batch * 64 * 64 / ms / 1e6
+    print(f"bare matrix product {batch:,} x 64 by 64 x 64: {ms * 1e3:.1f} us, {rate:.0f} GFLOP/s")
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--ppo-batch", type=int, default=2048)
     p.add_argument("--repeats", type=int, default=300)
     p.add_argument("--no-compile", action="store_true", help="skip torch.compile (its first call takes ~25 s)")
+    p.add_argument("--profile", action="store_true", help="break the eager PPO update down by operator")
     args = p.parse_args()
     torch.set_num_threads(1)
     torch.manual_seed(0)
     print(f"torch {torch.__version__}, 1 thread")
+    if args.profile:
+        profile(args.ppo_batch)
     for compiled in (False, True) if not args.no_compile else (False,):
         first, ms = timed(ppo_update(args.ppo_batch, compiled), 5, args.repeats)
         label = "torch.compile" if compiled else "eager"

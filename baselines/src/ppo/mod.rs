@@ -47,6 +47,10 @@ const LEARNER_THREADS: usize = 2;
 /// ½ ln 2π, of the Gaussian log-density.
 const HALF_LN_2PI: f32 = 0.918_938_5;
 
+/// The envs of a native training by default: fewer than the fast backend's 256, because with updates this cheap
+/// more gradient steps per env step fly sooner (docs/training.md, the time-to-fly table).
+pub const DEFAULT_ENVS: usize = 64;
+
 /// PPO's settings. The defaults are `quadgym.train.fast.FastPPO`'s, so that the two learners differ in their
 /// arithmetic only.
 #[derive(Debug, Clone, PartialEq)]
@@ -165,12 +169,34 @@ pub struct CurvePoint {
     pub success: Option<bool>,
 }
 
+/// A network's weights: per layer a row-major `inputs × outputs` weight matrix and the outputs' biases; tanh
+/// between layers, the last layer linear.
+#[derive(Debug, Clone)]
+pub struct Network {
+    mlp: Mlp,
+    params: Vec<f32>,
+}
+
+impl Network {
+    /// The layer widths, inputs first.
+    pub fn sizes(&self) -> &[usize] {
+        self.mlp.sizes()
+    }
+
+    /// Each layer's `(weights, biases)`: `sizes[l] × sizes[l + 1]` row-major, and `sizes[l + 1]`.
+    pub fn layers(&self) -> Vec<(&[f32], &[f32])> {
+        (0..self.sizes().len() - 1)
+            .map(|l| self.mlp.layer(&self.params, l))
+            .collect()
+    }
+}
+
 /// A trained policy: the deterministic (mean) action of the Gaussian policy on standardised observations.
 #[derive(Debug, Clone)]
 pub struct PpoPolicy {
-    mlp: Mlp,
-    params: Vec<f32>,
+    net: Network,
     log_std: Vec<f32>,
+    scaler: Standardiser,
     obs_mean: Vec<f32>,
     obs_std: Vec<f32>,
 }
@@ -178,17 +204,36 @@ pub struct PpoPolicy {
 impl PpoPolicy {
     /// The observation size it takes.
     pub fn observation_size(&self) -> usize {
-        self.mlp.sizes()[0]
+        self.net.sizes()[0]
     }
 
     /// The action size it gives.
     pub fn action_size(&self) -> usize {
-        self.mlp.outputs()
+        self.net.mlp.outputs()
+    }
+
+    /// The policy's mean network (on standardised observations).
+    pub fn network(&self) -> &Network {
+        &self.net
+    }
+
+    /// The policy's log standard deviations, one per action (as trained; clamped to [−20, 2] where used).
+    pub fn log_std(&self) -> &[f32] {
+        &self.log_std
     }
 
     /// The policy's standard deviations, one per action.
     pub fn action_std(&self) -> Vec<f32> {
-        self.log_std.iter().map(|l| l.exp()).collect()
+        self.log_std
+            .iter()
+            .map(|l| l.clamp(LOG_STD_RANGE.0, LOG_STD_RANGE.1).exp())
+            .collect()
+    }
+
+    /// The observation standardisation's running `(mean, variance, count)`: an observation `o` enters the
+    /// network as `clamp((o − mean) / (√variance + 1e-8), ±5)`.
+    pub fn observation_statistics(&self) -> (&[f64], &[f64], f64) {
+        (&self.scaler.mean, &self.scaler.var, self.scaler.count)
     }
 
     /// The mean action of each row of `observations` (`rows × observation_size`), clamped to [−1, 1].
@@ -207,8 +252,9 @@ impl PpoPolicy {
         let mut x = Vec::with_capacity(observations.len());
         standardise(observations, &self.obs_mean, &self.obs_std, &mut x);
         let mut tape = Tape::default();
-        self.mlp.forward(&self.params, &x, rows, &mut tape);
+        self.net.mlp.forward(&self.net.params, &x, rows, &mut tape);
         Ok(self
+            .net
             .mlp
             .output(&tape)
             .iter()
@@ -222,6 +268,8 @@ impl PpoPolicy {
 pub struct Trained {
     /// The policy after the last update.
     pub policy: PpoPolicy,
+    /// The value network after the last update (on standardised observations).
+    pub value: Network,
     /// One point per finished episode, in the order they ended.
     pub curve: Vec<CurvePoint>,
     /// Env steps done (whole updates).
@@ -342,10 +390,25 @@ pub fn train(
     settings.check()?;
     // The loop runs on a thread of a two-thread pool of its own, so that each `join` of the two networks runs
     // one half in place and the other on the second thread (a `join` from outside a pool waits for both).
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(LEARNER_THREADS).build().map_err(|e| {
-        quadgym_env_core::Error::ThreadPool { threads: LEARNER_THREADS, message: e.to_string() }
-    })?;
-    pool.install(|| run(config, source, steps, n_envs, seed, settings, env_threads, on_update))
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(LEARNER_THREADS)
+        .build()
+        .map_err(|e| quadgym_env_core::Error::ThreadPool {
+            threads: LEARNER_THREADS,
+            message: e.to_string(),
+        })?;
+    pool.install(|| {
+        run(
+            config,
+            source,
+            steps,
+            n_envs,
+            seed,
+            settings,
+            env_threads,
+            on_update,
+        )
+    })
 }
 
 /// The body of [`train`], on the learner's pool.
@@ -511,6 +574,10 @@ fn run(
     let wall_secs = start.elapsed().as_secs_f64() - paused;
     Ok(Trained {
         policy: policy_of(&actor, &params[..na], &params[na + nc..], &scaler),
+        value: Network {
+            mlp: critic,
+            params: params[na..na + nc].to_vec(),
+        },
         curve,
         steps_done: done,
         wall_secs,
@@ -522,9 +589,12 @@ fn run(
 fn policy_of(actor: &Mlp, params: &[f32], log_std: &[f32], scaler: &Standardiser) -> PpoPolicy {
     let (obs_mean, obs_std) = scaler.frozen();
     PpoPolicy {
-        mlp: actor.clone(),
-        params: params.to_vec(),
+        net: Network {
+            mlp: actor.clone(),
+            params: params.to_vec(),
+        },
         log_std: log_std.to_vec(),
+        scaler: scaler.clone(),
         obs_mean,
         obs_std,
     }

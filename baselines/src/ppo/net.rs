@@ -163,6 +163,12 @@ impl Mlp {
         }
     }
 
+    /// Layer `l`'s `(weights, biases)` in `params`.
+    pub(crate) fn layer<'p>(&self, params: &'p [f32], l: usize) -> (&'p [f32], &'p [f32]) {
+        let (i, o) = (self.sizes[l], self.sizes[l + 1]);
+        params[self.offsets[l]..self.offsets[l] + i * o + o].split_at(i * o)
+    }
+
     /// The number of parameters.
     pub(crate) fn len(&self) -> usize {
         self.len

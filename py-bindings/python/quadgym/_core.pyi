@@ -9,6 +9,7 @@ from numpy.typing import NDArray
 __all__ = [
     "EXPERT_NAMES",
     "METRIC_WINDOW_START_SECS",
+    "NATIVE_PPO_DEFAULT_ENVS",
     "RECORD_KEYS",
     "RRD_ENTITY_PATHS",
     "SUCCESS_MAX_ERROR_M",
@@ -48,6 +49,7 @@ __all__ = [
 
 __version__: str
 RRD_ENTITY_PATHS: list[str]
+NATIVE_PPO_DEFAULT_ENVS: int
 THREADS_ENV_VAR: str
 RECORD_KEYS: list[tuple[str, str]]
 TERMINATION_REASONS: list[str]
@@ -167,7 +169,11 @@ class NativePpoPolicy:
     def action_size(self) -> int: ...
     @property
     def action_std(self) -> list[float]: ...
+    @property
+    def log_std(self) -> list[float]: ...
     def act(self, observations: NDArray[np.float32]) -> NDArray[np.float32]: ...
+    def layers(self) -> list[tuple[NDArray[np.float32], NDArray[np.float32]]]: ...
+    def observation_statistics(self) -> tuple[NDArray[np.float64], NDArray[np.float64], float]: ...
 
 def native_ppo_defaults() -> dict[str, Any]: ...
 def train_native_ppo(
