@@ -175,3 +175,18 @@ def test_saving_where_nothing_can_be_written_is_a_recording_error(tmp_path) -> N
     with pytest.raises(RecordingError, match="cannot write the checkpoint"):
         t.save(blocker / "native.pt")
     assert blocker.read_text() == "kept"
+
+
+def test_a_signal_stops_a_run_without_a_callback() -> None:
+    import os
+    import signal
+    import threading
+
+    # SIGINT arrives while Rust trains with the GIL released; the next update sees it (KeyboardInterrupt).
+    timer = threading.Timer(0.3, lambda: os.kill(os.getpid(), signal.SIGINT))
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            train_ppo("quadgym/Hover-v0", 50_000_000, 16, 0, progress=False, **TINY)
+    finally:
+        timer.cancel()

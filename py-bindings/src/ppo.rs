@@ -1,16 +1,20 @@
 //! The native PPO learner (`quadgym_baselines::ppo`) for `quadgym.train.native`: training runs with the GIL
 //! released; the progress callback takes it back once per update.
 
-use std::sync::Arc;
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex, mpsc};
+use std::time::Duration;
 
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
+use pyo3::exceptions::PyKeyboardInterrupt;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 use quadgym_baselines::PaperExperts;
 use quadgym_baselines::ppo::{self, Network, PpoPolicy, PpoSettings};
 
 use crate::env::PyEnvSpec;
-use crate::errors::{Kind, args, guard, guard_detached, py_error};
+use crate::errors::{Kind, args, guard, py_error};
 
 /// The settings' names, in the order of `PpoSettings`.
 const SETTING_NAMES: [&str; 11] = [
@@ -212,41 +216,81 @@ pub fn train_native_ppo<'py>(
     let seed = args::seed(py, Some(seed), "")?.unwrap_or(0);
     let settings = settings_from(py, settings)?;
     let config = spec.config.clone();
-    let mut raised: Option<PyErr> = None;
-    let slot = &mut raised;
-    let result = guard_detached(py, move || {
-        let mut callback =
-            |done: u64, secs: f64, policy: PpoPolicy| -> quadgym_baselines::Result<()> {
-                let Some(f) = &on_update else { return Ok(()) };
-                Python::attach(|py| {
-                    let called = py.check_signals().and_then(|()| {
-                        let policy = Py::new(py, PyPpoPolicy(policy))?;
-                        f.call1(py, (done, secs, policy)).map(drop)
-                    });
-                    called.map_err(|e| {
-                        *slot = Some(e);
-                        quadgym_baselines::Error::InvalidArgument {
-                            flag: "on_update",
-                            message: "the callback raised".into(),
-                        }
+    // The training runs on a thread of its own while this one, the interpreter's, waits with the GIL released
+    // and looks for signals every 50 ms (only the main thread runs Python's signal handlers): a Ctrl-C sets
+    // `stop`, which ends the training at its next update, and is raised here.
+    let stop = AtomicBool::new(false);
+    let raised: Mutex<Option<PyErr>> = Mutex::new(None);
+    let fail = |e: PyErr| {
+        if let Ok(mut slot) = raised.lock() {
+            slot.get_or_insert(e);
+        }
+        quadgym_baselines::Error::InvalidArgument {
+            flag: "on_update",
+            message: "the training was stopped from Python".into(),
+        }
+    };
+    let outcome = std::thread::scope(|scope| {
+        let (tx, rx) = mpsc::channel();
+        let (stop, fail, on_update, settings) = (&stop, &fail, &on_update, &settings);
+        scope.spawn(move || {
+            let mut callback =
+                |done: u64, secs: f64, policy: PpoPolicy| -> quadgym_baselines::Result<()> {
+                    if stop.load(Ordering::Relaxed) {
+                        return Err(fail(PyKeyboardInterrupt::new_err("training interrupted")));
+                    }
+                    let Some(f) = on_update else { return Ok(()) };
+                    Python::attach(|py| {
+                        let policy = Py::new(py, PyPpoPolicy(policy)).map_err(fail)?;
+                        f.call1(py, (done, secs, policy)).map(drop).map_err(fail)
                     })
-                })
-            };
-        ppo::train(
-            config,
-            Arc::new(PaperExperts),
-            steps,
-            n_envs,
-            seed,
-            &settings,
-            env_threads,
-            &mut callback,
-        )
+                };
+            let result = catch_unwind(AssertUnwindSafe(|| {
+                ppo::train(
+                    config,
+                    Arc::new(PaperExperts),
+                    steps,
+                    n_envs,
+                    seed,
+                    settings,
+                    env_threads,
+                    &mut callback,
+                )
+            }));
+            let _ = tx.send(result);
+        });
+        let mut rx = rx;
+        loop {
+            // The receiver goes into the GIL-free wait and comes back (it cannot be shared across threads).
+            let (back, received) = py.detach(move || {
+                let received = rx.recv_timeout(Duration::from_millis(50));
+                (rx, received)
+            });
+            rx = back;
+            match received {
+                Ok(result) => break result,
+                Err(mpsc::RecvTimeoutError::Timeout) => {
+                    if let Err(e) = py.check_signals() {
+                        stop.store(true, Ordering::Relaxed);
+                        if let Ok(mut slot) = raised.lock() {
+                            *slot = Some(e);
+                        }
+                    }
+                }
+                Err(mpsc::RecvTimeoutError::Disconnected) => {
+                    break Err(Box::new("the training thread ended without a result"));
+                }
+            }
+        }
     });
-    if let Some(e) = raised {
+    if let Some(e) = raised.into_inner().ok().flatten() {
         return Err(e);
     }
-    let trained = result?;
+    // A panic of the training thread is raised again here, where `guard` turns it into an InternalError.
+    let trained = guard(py, || match outcome {
+        Ok(result) => result,
+        Err(panic) => std::panic::resume_unwind(panic),
+    })?;
     let stats = PyDict::new(py);
     stats.set_item("steps_done", trained.steps_done)?;
     stats.set_item("wall_secs", trained.wall_secs)?;
