@@ -190,3 +190,15 @@ def test_a_signal_stops_a_run_without_a_callback() -> None:
             train_ppo("quadgym/Hover-v0", 50_000_000, 16, 0, progress=False, **TINY)
     finally:
         timer.cancel()
+
+
+def test_the_comparison_refuses_checkpoints_during_a_native_run_in_one_line(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    from quadgym.train import compare
+
+    argv = ["--backend", "native", "--checkpoint-every", "1000", "--out", str(tmp_path), "--no-paper", "--no-plots"]
+    assert compare.main(argv) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in lines[0], lines
+    assert "--checkpoint-every and --eval-every are not for the native backend" in lines[0]
+    assert compare.main(["--backend", "native", "--env", "robust", "--out", str(tmp_path)]) == 2
+    assert "--env robust trains with" in capsys.readouterr().err

@@ -102,12 +102,18 @@ def test_seeds_zero_is_one_line_and_exit_2(tmp_path) -> None:  # type: ignore[no
 
 
 #: A tag each backend writes itself, beside the rollout means that all of them write.
-OWN_TAG = {"sb3": "time/fps", "fast": "Loss / Policy loss", "rllib": "learners/default_policy/policy_loss"}
+OWN_TAG = {
+    "sb3": "time/fps",
+    "fast": "Loss / Policy loss",
+    "rllib": "learners/default_policy/policy_loss",
+    "native": "time/fps",
+}
 
 BACKENDS = {
     "sb3": ["--steps", "512", "--n-envs", "4"],
     "fast": ["--steps", "20000", "--n-envs", "64"],
     "rllib": ["--steps", "1024", "--n-envs", "16"],
+    "native": ["--steps", "20000", "--n-envs", "16"],
 }
 
 
@@ -117,7 +123,7 @@ def test_two_seeds_per_backend_report_runs_by_tasks_and_log_to_tensorboard(backe
     writes and one of the backend's own tags, read back with TensorBoard's event reader."""
     if backend == "sb3":
         pytest.importorskip("stable_baselines3")
-    elif backend == "fast":
+    elif backend in ("fast", "native"):  # native: its model is a fast-backend checkpoint
         pytest.importorskip("skrl")
     else:
         pytest.importorskip("ray.rllib")
@@ -125,7 +131,12 @@ def test_two_seeds_per_backend_report_runs_by_tasks_and_log_to_tensorboard(backe
     cmd = [SCRIPT, "--backend", backend, "--seeds", "2", "--seed", "5", "--eval-refs", "2", "--no-paper"]
     done = subprocess.run([*cmd, *BACKENDS[backend], "--out", str(out)], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr[-3000:]
-    method = {"sb3": "ppo-direct", "fast": "ppo-fast-direct", "rllib": "ppo-rllib-direct"}[backend]
+    method = {
+        "sb3": "ppo-direct",
+        "fast": "ppo-fast-direct",
+        "rllib": "ppo-rllib-direct",
+        "native": "ppo-native-direct",
+    }[backend]
     with (out / "stats.csv").open() as fh:
         rows = [r for r in csv.DictReader(fh) if r["method"] == method and r["set"] == "heldout"]
     assert {r["metric"] for r in rows} == set(stats.STATS_METRICS)

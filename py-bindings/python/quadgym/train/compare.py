@@ -78,17 +78,19 @@ __all__ = ["EXPERTS", "METRICS", "Comparison", "main", "run"]
 
 EXPERTS = tuple(_core.EXPERT_NAMES)
 ALGOS = ("ppo", "sac")
-#: Training backends: stable-baselines3 (the default, ``quadgym[sb3]``), the fast one (skrl, ``quadgym[fast]``) or
-#: Ray RLlib (``quadgym[rllib]``, on a local or remote Ray cluster).
-BACKENDS = ("sb3", "fast", "rllib")
+#: Training backends: stable-baselines3 (the default, ``quadgym[sb3]``), the fast one (skrl, ``quadgym[fast]``),
+#: Ray RLlib (``quadgym[rllib]``, on a local or remote Ray cluster) or the native learner (PPO in Rust,
+#: :mod:`quadgym.train.native`; torch only to write its model, as a fast-backend checkpoint).
+BACKENDS = ("sb3", "fast", "rllib", "native")
 #: The algorithms each backend trains.
-BACKEND_ALGOS = {"sb3": ALGOS, "fast": ("ppo",), "rllib": ALGOS}
+BACKEND_ALGOS = {"sb3": ALGOS, "fast": ("ppo",), "rllib": ALGOS, "native": ("ppo",)}
 FAST_ALGOS = BACKEND_ALGOS["fast"]
-#: Default batch sizes per backend (rllib: envs per EnvRunner).
-DEFAULT_N_ENVS = {"sb3": 8, "fast": 256, "rllib": 64}
+#: Default batch sizes per backend (rllib: envs per EnvRunner; native: Rust's ``ppo::DEFAULT_ENVS``).
+DEFAULT_N_ENVS = {"sb3": 8, "fast": 256, "rllib": 64, "native": _core.NATIVE_PPO_DEFAULT_ENVS}
 #: Default env steps per backend: the smallest budgets at which PPO flies every held-out reference in the docs'
-#: comparison tables (about 70 s, 13 s and 2 min of training on the 2-core reference machine).
-DEFAULT_STEPS = {"sb3": 500_000, "fast": 1_000_000, "rllib": 500_000}
+#: comparison tables (about 70 s, 13 s and 2 min of training on the 2-core reference machine; native: the fast
+#: backend's budget, some 3 s).
+DEFAULT_STEPS = {"sb3": 500_000, "fast": 1_000_000, "rllib": 500_000, "native": 1_000_000}
 HELDOUT_SEED = 10_000
 #: ``--env robust`` on the fast backend: env steps, envs and hidden widths of the policy documented in
 #: docs/sim-to-real.md (the budget and batch at which it finishes at least 95 % of the held-out episodes).
@@ -311,8 +313,11 @@ class _Progress:
 
     def show(self, done: int, final: bool = False) -> None:
         """Redraws the bar in place on a terminal; elsewhere (logs, CI) prints a line every 10 %."""
-        mean = np.mean([c[1] for c in self.curve[-20:]]) if self.curve else float("nan")
-        self.bar.update(done, f", mean return (last 20 episodes) {mean:8.2f}", final=final)
+        # No mean before the first episode ends (or where the curve comes at the end: the native backend).
+        extra = (
+            f", mean return (last 20 episodes) {np.mean([c[1] for c in self.curve[-20:]]):8.2f}" if self.curve else ""
+        )
+        self.bar.update(done, extra, final=final)
 
 
 def _bc_pretrain(model: Any, demos: dict[str, np.ndarray], epochs: int, seed: int) -> float:
@@ -580,6 +585,48 @@ def train_fast(
     )
     progress.show(steps, final=True)
     return Trained(name, "ppo", env_kwargs, fast, fast.curve, fast.wall_secs, steps_done=fast.steps_done)
+
+
+def train_native(
+    steps: int,
+    n_envs: int,
+    seed: int,
+    env_kwargs: dict[str, Any],
+    out: Path,
+    name: str,
+    env_id: str = "quadgym/Track-v0",
+) -> Trained:
+    """Trains PPO with the native learner (:mod:`quadgym.train.native`) on ``env_id`` and saves it as a
+    fast-backend checkpoint; the policy evaluated is that checkpoint read back (so that ``--load`` of it gives
+    the same rows). TensorBoard's ``rollout/*`` scalars and ``time/fps`` (env steps per second of training so
+    far) are written after the training, once per update, from its curve (the other backends write theirs during
+    the training)."""
+    from quadgym.train import fast, native
+
+    progress = _Progress(name, steps)
+    clock: list[tuple[int, float]] = []  # (env steps, training secs) after each update
+
+    def on_update(done: int, secs: float, _policy: Any) -> None:
+        clock.append((done, secs))
+        progress.show(done)
+
+    run = native.train_ppo(env_id, steps, n_envs, seed, env_kwargs, progress=False, on_update=on_update)
+    clock.append((run.steps_done, run.wall_secs))
+    progress.show(steps, final=True)
+    path = run.save(out / "models" / f"{name}.pt")
+    from quadgym.train._tracking import RolloutMeans, Scalars, tensorboard_available
+
+    if tensorboard_available():
+        scalars, means, episodes = Scalars(out / "tb" / name), RolloutMeans(), iter(run.curve)
+        pending = next(episodes, None)
+        for done, secs in clock:
+            while pending is not None and pending[0] <= done:
+                means.episode(pending[1], pending[2], pending[4])
+                pending = next(episodes, None)
+            scalars.add(done, {**means.values(), "time/fps": done / secs})
+        scalars.close()
+    curve = [c[:4] for c in run.curve]
+    return Trained(name, "ppo", env_kwargs, fast.load_policy(path), curve, run.wall_secs, steps_done=run.steps_done)
 
 
 def train_rllib(
@@ -1163,7 +1210,7 @@ def run(
         steps = default_steps(backend, task)
     if task not in TASKS:
         raise ConfigError(f"invalid env={task!r}; allowed values: {', '.join(map(repr, TASKS))}")
-    if task == "robust" and (backend == "rllib" or warm_start != "none" or mode != "direct"):
+    if task == "robust" and (backend in ("rllib", "native") or warm_start != "none" or mode != "direct"):
         raise ConfigError(
             "--env robust trains with stable-baselines3 or the fast backend in direct mode (rotor speeds), without "
             "--warm-start"
@@ -1208,6 +1255,19 @@ def run(
     positive_int("val_refs", val_refs)
     if resume and load:
         raise ConfigError("--resume continues trainings; --load evaluates saved models without training: not both")
+    if backend == "native" and not load:
+        if checkpoint_every or eval_every:
+            raise ConfigError(
+                "--checkpoint-every and --eval-every are not for the native backend: it keeps no checkpoints during "
+                "a run (a run of 10^6 steps takes seconds); its model is written at the end"
+            )
+        try:
+            import torch  # noqa: F401  (the model is written as a fast-backend checkpoint)
+        except ImportError as e:
+            raise ConfigError(
+                "--backend native writes its model as a fast-backend checkpoint, which needs torch: "
+                "pip install 'quadgym[fast]'"
+            ) from e
     if wandb:
         from quadgym.train._tracking import check_wandb
 
@@ -1404,6 +1464,15 @@ def _train_and_evaluate(
 
                 add(algo, method, s, n, fit_fast)
                 continue
+            if backend == "native":
+                method = f"{algo}-native-{mode}{yaw}"
+                n = method + suffix
+
+                def fit_native(ckpt: Checkpoints | None, resume: Any, n: str = n, s: int = s) -> Trained:
+                    return train_native(steps, n_envs, s, env_kwargs, out, n, env_id)
+
+                add(algo, method, s, n, fit_native)
+                continue
             if backend == "rllib":
                 method = f"{algo}-rllib-{mode}{yaw}"
                 n = method + suffix
@@ -1449,6 +1518,7 @@ results.json, episodes.csv, table.txt, curves/, models/ and plots/ under --out."
 _EPILOG = """\
 examples:
   quadgym-compare --backend fast --out runs/compare-fast        # PPO, 10^6 steps, about 15 s of training
+  quadgym-compare --backend native --out runs/compare-native    # PPO in Rust, 10^6 steps, about 4 s of training
   quadgym-compare --algos ppo sac --steps 100000 --out runs/compare
   quadgym-compare --backend rllib --env-runners 2 --out runs/compare-rllib
   quadgym-compare --backend fast --seeds 5 --out runs/fast-5   # IQM and 95% intervals over 5 seeds

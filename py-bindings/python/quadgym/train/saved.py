@@ -11,7 +11,8 @@ training seed, env id and options, env steps), and the files themselves are read
   SB3 directly) is recognised by its policy class's module name and checked against the env by its observation
   shape.
 - the fast backend (``.pt``): its checkpoint, read with ``torch.load(weights_only=True)``
-  (:func:`quadgym.train.fast.load_policy`); it names its env itself.
+  (:func:`quadgym.train.fast.load_policy`); it names its env itself. The native learner's models are written in
+  the same layout (:meth:`quadgym.train.native.NativeTrained.save`) and read the same way.
 - RLlib: its checkpoint folder is restored by unpickling, so the comparison also writes ``models/<name>.pt``: the
   RLModule's weights with the algorithm and env (``weights_only`` again; with the learner's state for
   ``--resume``, which :func:`load` does not need); :func:`load` rebuilds the module from quadgym's RLlib config
@@ -210,16 +211,19 @@ def _load_torch(path: Path, meta: dict[str, Any] | None) -> SavedPolicy:
     if isinstance(state, dict) and state.get("format") == RLLIB_FORMAT:
         return _load_rllib(path, state, meta)
     if isinstance(state, dict) and set(state) >= fast.CHECKPOINT_KEYS:
-        if meta is not None and (meta["backend"], meta["algo"]) != ("fast", "ppo"):
+        # The native learner writes its models in this layout too (quadgym.train.native.NativeTrained.save).
+        native = state.get("trained_by") == "quadgym.train.native"
+        backend = "native" if native else "fast"
+        if meta is not None and (meta["backend"], meta["algo"]) != (backend, "ppo"):
             raise ConfigError(
-                f"{str(path)!r} is a fast-backend PPO checkpoint, but its description says "
+                f"{str(path)!r} is a {backend}-backend PPO checkpoint, but its description says "
                 f"{meta['backend']} {meta['algo']}"
             )
         policy = fast.policy_from_state(state, path)
         env_kwargs = dict(meta["env_kwargs"]) if meta is not None else dict(state["env_kwargs"])
         method = str(meta["method"]) if meta is not None else path.stem
         seed = int(meta["seed"]) if meta is not None else int(state.get("seed", 0))
-        return SavedPolicy(path, "fast", "ppo", method, seed, str(state["env_id"]), env_kwargs, policy)
+        return SavedPolicy(path, backend, "ppo", method, seed, str(state["env_id"]), env_kwargs, policy)
     raise ConfigError(f"{str(path)!r} is neither a fast-backend checkpoint nor quadgym's RLlib module weights")
 
 
