@@ -178,18 +178,32 @@ def test_saving_where_nothing_can_be_written_is_a_recording_error(tmp_path) -> N
 
 
 def test_a_signal_stops_a_run_without_a_callback() -> None:
-    import os
     import signal
-    import threading
+    import subprocess
+    import sys
+    import time
 
-    # SIGINT arrives while Rust trains with the GIL released; the next update sees it (KeyboardInterrupt).
-    timer = threading.Timer(0.3, lambda: os.kill(os.getpid(), signal.SIGINT))
-    timer.start()
+    # In a fresh interpreter (whatever earlier tests did to this one's signal handling): SIGINT arrives while Rust
+    # trains with the GIL released, and the run ends with a KeyboardInterrupt at its next update.
+    script = (
+        "import sys\n"
+        "from quadgym.train.native import train_ppo\n"
+        "print('training', flush=True)\n"
+        "train_ppo('quadgym/Hover-v0', 20_000_000, 16, 0, progress=False, rollout_steps=8, hidden=(16, 16))\n"
+        "print('finished', flush=True)\n"
+    )
+    proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        with pytest.raises(KeyboardInterrupt):
-            train_ppo("quadgym/Hover-v0", 50_000_000, 16, 0, progress=False, **TINY)
+        assert proc.stdout is not None and proc.stdout.readline() == "training\n"
+        time.sleep(0.5)
+        start = time.perf_counter()
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=60)
     finally:
-        timer.cancel()
+        proc.kill()
+    assert proc.returncode != 0 and "finished" not in out
+    assert err.strip().splitlines()[-1].startswith("KeyboardInterrupt"), err[-2000:]
+    assert time.perf_counter() - start < 5.0
 
 
 def test_the_comparison_refuses_checkpoints_during_a_native_run_in_one_line(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]

@@ -367,8 +367,8 @@ struct Rollout {
 }
 
 /// Trains PPO for about `steps` env steps (whole updates: at least one) on `n_envs` envs of `config`, the env
-/// on `env_threads` threads, the learner on the calling thread and one more (the policy and the value network
-/// side by side). `on_update(steps done, training secs so far, policy)` is called after every update but the
+/// on `env_threads` threads and the learner on a two-thread pool of its own (the policy's and the value network's
+/// passes side by side; the env steps on the pool's thread that runs the loop). `on_update(steps done, training secs so far, policy)` is called after every update but the
 /// last; its own time is not counted in any of the seconds reported (so a caller can evaluate the policy there),
 /// and an error it returns stops the training and is returned. Nothing depends on `steps` but the number of
 /// updates, so the policy given after `k` updates is the policy of a training of `k` updates.
