@@ -183,24 +183,30 @@ def test_a_signal_stops_a_run_without_a_callback() -> None:
     import sys
     import time
 
-    # In a fresh interpreter (whatever earlier tests did to this one's signal handling): SIGINT arrives while Rust
-    # trains with the GIL released, and the run ends with a KeyboardInterrupt at its next update.
+    # In a fresh interpreter, with Python's own SIGINT handler (a process started in the background by a
+    # non-interactive shell inherits SIGINT ignored, and so would the test): SIGINT arrives while Rust trains
+    # with the GIL released, and the run ends with a KeyboardInterrupt at its next update.
     script = (
-        "import sys\n"
+        "import signal\n"
+        "signal.signal(signal.SIGINT, signal.default_int_handler)\n"
         "from quadgym.train.native import train_ppo\n"
         "print('training', flush=True)\n"
         "train_ppo('quadgym/Hover-v0', 20_000_000, 16, 0, progress=False, rollout_steps=8, hidden=(16, 16))\n"
         "print('finished', flush=True)\n"
     )
-    proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        assert proc.stdout is not None and proc.stdout.readline() == "training\n"
-        time.sleep(0.5)
-        start = time.perf_counter()
-        proc.send_signal(signal.SIGINT)
-        out, err = proc.communicate(timeout=60)
-    finally:
-        proc.kill()
+    with subprocess.Popen(
+        [sys.executable, "-c", script], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    ) as proc:
+        try:
+            assert proc.stdout is not None and proc.stdout.readline() == "training\n"
+            time.sleep(0.5)
+            start = time.perf_counter()
+            proc.send_signal(signal.SIGINT)
+            out, err = proc.communicate(timeout=60)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+                proc.communicate()
     assert proc.returncode != 0 and "finished" not in out
     assert err.strip().splitlines()[-1].startswith("KeyboardInterrupt"), err[-2000:]
     assert time.perf_counter() - start < 5.0
