@@ -34,7 +34,11 @@ const SETTING_NAMES: [&str; 11] = [
 /// The default settings as a dict (`quadgym.train.native.DEFAULTS`).
 #[pyfunction]
 pub fn native_ppo_defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
-    let s = PpoSettings::default();
+    settings_dict(py, &PpoSettings::default())
+}
+
+/// `settings` as a dict of `SETTING_NAMES`.
+fn settings_dict<'py>(py: Python<'py>, s: &PpoSettings) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("rollout_steps", s.rollout_steps)?;
     d.set_item("epochs", s.epochs)?;
@@ -189,8 +193,9 @@ fn layer_arrays<'py>(py: Python<'py>, net: &Network) -> PyResult<Vec<LayerArrays
 }
 
 /// One training run: `(policy, curve, stats)`; the curve holds `(timesteps, episode_return, episode_length,
-/// wall_secs, success)` per finished episode, `stats` `steps_done`, `wall_secs`, `env_secs`, `update_secs` and
-/// `value_layers` (the value network's, as `NativePpoPolicy.layers` gives the policy's).
+/// wall_secs, success)` per finished episode, `stats` `steps_done`, `wall_secs`, `env_secs`, `update_secs`,
+/// `value_layers` (the value network's, as `NativePpoPolicy.layers` gives the policy's) and `settings` (those
+/// trained with, defaults filled in).
 /// `on_update(steps_done, training_secs, policy)` is called after every update but the last, with the GIL; its
 /// time is not counted in the seconds reported, and what it raises stops the training and is raised here.
 #[pyfunction]
@@ -297,6 +302,7 @@ pub fn train_native_ppo<'py>(
     stats.set_item("env_secs", trained.env_secs)?;
     stats.set_item("update_secs", trained.update_secs)?;
     stats.set_item("value_layers", layer_arrays(py, &trained.value)?)?;
+    stats.set_item("settings", settings_dict(py, &settings)?)?;
     let curve = trained
         .curve
         .iter()

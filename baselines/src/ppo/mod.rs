@@ -398,191 +398,169 @@ pub fn train(
             message: e.to_string(),
         })?;
     pool.install(|| {
-        run(
-            config,
-            source,
-            steps,
-            n_envs,
-            seed,
-            settings,
-            env_threads,
-            on_update,
-        )
-    })
-}
+        let batch = BatchConfig {
+            threads: Some(env_threads),
+            max_simd: None,
+        };
+        let mut env =
+            VecQuadEnv::from_valid(config, source, n_envs, batch, AutoresetMode::SameStep)?;
+        let (o, a) = (env.observation_size(), env.action_size());
+        let sizes = |out| [vec![o], settings.hidden.clone(), vec![out]].concat();
+        let (actor, critic) = (Mlp::new(sizes(a)), Mlp::new(sizes(1)));
+        let (na, nc) = (actor.len(), critic.len());
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut params = vec![0.0_f32; na + nc + a];
+        actor.init(&mut params[..na], || rng.random::<f32>());
+        critic.init(&mut params[na..na + nc], || rng.random::<f32>());
+        params[na + nc..].fill(settings.initial_log_std);
+        let mut adam = Adam::new(params.len());
+        let mut lr = settings.learning_rate;
+        let mut scaler = Standardiser::new(o);
 
-/// The body of [`train`], on the learner's pool.
-#[allow(clippy::too_many_arguments, clippy::cast_possible_truncation)]
-fn run(
-    config: ValidConfig,
-    source: Arc<dyn ExpertSource>,
-    steps: u64,
-    n_envs: usize,
-    seed: u64,
-    settings: &PpoSettings,
-    env_threads: usize,
-    on_update: &mut (dyn FnMut(u64, f64, PpoPolicy) -> Result<()> + Send),
-) -> Result<Trained> {
-    let batch = BatchConfig {
-        threads: Some(env_threads),
-        max_simd: None,
-    };
-    let mut env = VecQuadEnv::from_valid(config, source, n_envs, batch, AutoresetMode::SameStep)?;
-    let (o, a) = (env.observation_size(), env.action_size());
-    let sizes = |out| [vec![o], settings.hidden.clone(), vec![out]].concat();
-    let (actor, critic) = (Mlp::new(sizes(a)), Mlp::new(sizes(1)));
-    let (na, nc) = (actor.len(), critic.len());
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let mut params = vec![0.0_f32; na + nc + a];
-    actor.init(&mut params[..na], || rng.random::<f32>());
-    critic.init(&mut params[na..na + nc], || rng.random::<f32>());
-    params[na + nc..].fill(settings.initial_log_std);
-    let mut adam = Adam::new(params.len());
-    let mut lr = settings.learning_rate;
-    let mut scaler = Standardiser::new(o);
+        let t_len = settings.rollout_steps;
+        let rows = t_len * n_envs;
+        let mut ro = Rollout {
+            x: vec![0.0; rows * o],
+            actions: vec![0.0; rows * a],
+            log_probs: vec![0.0; rows],
+            values: vec![0.0; rows],
+            rewards: vec![0.0; rows],
+            terminated: vec![false; rows],
+            truncated: vec![false; rows],
+            bootstrap: vec![0.0; rows],
+            raw_obs: vec![0.0; rows * o],
+        };
+        let updates = (steps / rows as u64).max(1);
+        let start = Instant::now();
+        let (mut env_secs, mut update_secs) = (0.0, 0.0);
+        let mut out = VecOutput::default();
+        let first = env.reset(Some(seed), None)?;
+        let mut obs = first.observations;
+        let mut actions64 = vec![0.0_f64; n_envs * a];
+        let mut returns = vec![0.0_f64; n_envs];
+        let mut lengths = vec![0_u32; n_envs];
+        let mut curve = Vec::new();
+        let (mut tape_a, mut tape_c) = (Tape::default(), Tape::default());
+        let mut x = Vec::new();
+        let mut done: u64 = 0;
+        let mut paused = 0.0; // seconds spent in `on_update`, not counted
 
-    let t_len = settings.rollout_steps;
-    let rows = t_len * n_envs;
-    let mut ro = Rollout {
-        x: vec![0.0; rows * o],
-        actions: vec![0.0; rows * a],
-        log_probs: vec![0.0; rows],
-        values: vec![0.0; rows],
-        rewards: vec![0.0; rows],
-        terminated: vec![false; rows],
-        truncated: vec![false; rows],
-        bootstrap: vec![0.0; rows],
-        raw_obs: vec![0.0; rows * o],
-    };
-    let updates = (steps / rows as u64).max(1);
-    let start = Instant::now();
-    let (mut env_secs, mut update_secs) = (0.0, 0.0);
-    let mut out = VecOutput::default();
-    let first = env.reset(Some(seed), None)?;
-    let mut obs = first.observations;
-    let mut actions64 = vec![0.0_f64; n_envs * a];
-    let mut returns = vec![0.0_f64; n_envs];
-    let mut lengths = vec![0_u32; n_envs];
-    let mut curve = Vec::new();
-    let (mut tape_a, mut tape_c) = (Tape::default(), Tape::default());
-    let mut x = Vec::new();
-    let mut done: u64 = 0;
-    let mut paused = 0.0; // seconds spent in `on_update`, not counted
-
-    for update in 0..updates {
-        let (mean, std) = scaler.frozen();
-        let log_std: Vec<f32> = params[na + nc..]
-            .iter()
-            .map(|l| l.clamp(LOG_STD_RANGE.0, LOG_STD_RANGE.1))
-            .collect();
-        let sigma: Vec<f32> = log_std.iter().map(|l| l.exp()).collect();
-        for t in 0..t_len {
-            let r0 = t * n_envs;
-            ro.raw_obs[r0 * o..(r0 + n_envs) * o].copy_from_slice(&obs);
-            standardise(&obs, &mean, &std, &mut x);
-            let (pa, pc) = (&params[..na], &params[na..na + nc]);
-            rayon::join(
-                || actor.forward(pa, &x, n_envs, &mut tape_a),
-                || critic.forward(pc, &x, n_envs, &mut tape_c),
-            );
-            ro.x[r0 * o..(r0 + n_envs) * o].copy_from_slice(&x);
-            ro.values[r0..r0 + n_envs].copy_from_slice(critic.output(&tape_c));
-            let mu = actor.output(&tape_a);
-            for i in 0..n_envs {
-                let mut logp = 0.0;
-                for j in 0..a {
-                    let eps: f32 = StandardNormal.sample(&mut rng);
-                    let act = mu[i * a + j] + sigma[j] * eps;
-                    ro.actions[(r0 + i) * a + j] = act;
-                    actions64[i * a + j] = f64::from(act.clamp(-1.0, 1.0));
-                    logp += -0.5 * eps * eps - log_std[j] - HALF_LN_2PI;
-                }
-                ro.log_probs[r0 + i] = logp;
-            }
-            let t0 = Instant::now();
-            env.step_into(&actions64, &mut out)?;
-            env_secs += t0.elapsed().as_secs_f64();
-            done += n_envs as u64;
-            for i in 0..n_envs {
-                let r = f64::from(out.rewards[i] as f32);
-                ro.rewards[r0 + i] = out.rewards[i] as f32;
-                ro.terminated[r0 + i] = out.terminated[i];
-                ro.truncated[r0 + i] = out.truncated[i] && !out.terminated[i];
-                returns[i] += r;
-                lengths[i] += 1;
-                if out.terminated[i] || out.truncated[i] {
-                    curve.push(CurvePoint {
-                        timesteps: done,
-                        episode_return: returns[i],
-                        length: lengths[i],
-                        wall_secs: start.elapsed().as_secs_f64() - paused,
-                        success: out.success[i],
-                    });
-                    returns[i] = 0.0;
-                    lengths[i] = 0;
-                }
-            }
-            // Truncated episodes are bootstrapped with the value of their final observation.
-            let finals: Vec<&(usize, Vec<f32>)> = out
-                .final_observations
+        for update in 0..updates {
+            let (mean, std) = scaler.frozen();
+            let log_std: Vec<f32> = params[na + nc..]
                 .iter()
-                .filter(|(i, _)| ro.truncated[r0 + i])
+                .map(|l| l.clamp(LOG_STD_RANGE.0, LOG_STD_RANGE.1))
                 .collect();
-            if !finals.is_empty() {
-                let raw: Vec<f32> = finals.iter().flat_map(|(_, f)| f.iter().copied()).collect();
-                standardise(&raw, &mean, &std, &mut x);
-                critic.forward(&params[na..na + nc], &x, finals.len(), &mut tape_c);
-                for ((i, _), v) in finals.iter().zip(critic.output(&tape_c)) {
-                    ro.bootstrap[r0 + i] = *v;
+            let sigma: Vec<f32> = log_std.iter().map(|l| l.exp()).collect();
+            for t in 0..t_len {
+                let r0 = t * n_envs;
+                ro.raw_obs[r0 * o..(r0 + n_envs) * o].copy_from_slice(&obs);
+                standardise(&obs, &mean, &std, &mut x);
+                let (pa, pc) = (&params[..na], &params[na..na + nc]);
+                rayon::join(
+                    || actor.forward(pa, &x, n_envs, &mut tape_a),
+                    || critic.forward(pc, &x, n_envs, &mut tape_c),
+                );
+                ro.x[r0 * o..(r0 + n_envs) * o].copy_from_slice(&x);
+                ro.values[r0..r0 + n_envs].copy_from_slice(critic.output(&tape_c));
+                let mu = actor.output(&tape_a);
+                for i in 0..n_envs {
+                    let mut logp = 0.0;
+                    for j in 0..a {
+                        let eps: f32 = StandardNormal.sample(&mut rng);
+                        let act = mu[i * a + j] + sigma[j] * eps;
+                        ro.actions[(r0 + i) * a + j] = act;
+                        actions64[i * a + j] = f64::from(act.clamp(-1.0, 1.0));
+                        logp += -0.5 * eps * eps - log_std[j] - HALF_LN_2PI;
+                    }
+                    ro.log_probs[r0 + i] = logp;
                 }
+                let t0 = Instant::now();
+                env.step_into(&actions64, &mut out)?;
+                env_secs += t0.elapsed().as_secs_f64();
+                done += n_envs as u64;
+                for i in 0..n_envs {
+                    let r = f64::from(out.rewards[i] as f32);
+                    ro.rewards[r0 + i] = out.rewards[i] as f32;
+                    ro.terminated[r0 + i] = out.terminated[i];
+                    ro.truncated[r0 + i] = out.truncated[i] && !out.terminated[i];
+                    returns[i] += r;
+                    lengths[i] += 1;
+                    if out.terminated[i] || out.truncated[i] {
+                        curve.push(CurvePoint {
+                            timesteps: done,
+                            episode_return: returns[i],
+                            length: lengths[i],
+                            wall_secs: start.elapsed().as_secs_f64() - paused,
+                            success: out.success[i],
+                        });
+                        returns[i] = 0.0;
+                        lengths[i] = 0;
+                    }
+                }
+                // Truncated episodes are bootstrapped with the value of their final observation.
+                let finals: Vec<&(usize, Vec<f32>)> = out
+                    .final_observations
+                    .iter()
+                    .filter(|(i, _)| ro.truncated[r0 + i])
+                    .collect();
+                if !finals.is_empty() {
+                    let raw: Vec<f32> =
+                        finals.iter().flat_map(|(_, f)| f.iter().copied()).collect();
+                    standardise(&raw, &mean, &std, &mut x);
+                    critic.forward(&params[na..na + nc], &x, finals.len(), &mut tape_c);
+                    for ((i, _), v) in finals.iter().zip(critic.output(&tape_c)) {
+                        ro.bootstrap[r0 + i] = *v;
+                    }
+                }
+                std::mem::swap(&mut obs, &mut out.observations);
             }
-            std::mem::swap(&mut obs, &mut out.observations);
+            let t_up = Instant::now();
+            standardise(&obs, &mean, &std, &mut x);
+            critic.forward(&params[na..na + nc], &x, n_envs, &mut tape_c);
+            let last = critic.output(&tape_c).to_vec();
+            scaler.update(&ro.raw_obs);
+            let (advantages, targets) = gae(&ro, &last, n_envs, settings);
+            lr = optimise(
+                &mut params,
+                &mut adam,
+                lr,
+                &ro,
+                &advantages,
+                &targets,
+                Nets {
+                    actor: &actor,
+                    critic: &critic,
+                    actions: a,
+                },
+                settings,
+                &mut rng,
+            );
+            update_secs += t_up.elapsed().as_secs_f64();
+            if update + 1 < updates {
+                let now = start.elapsed().as_secs_f64() - paused;
+                let t_cb = Instant::now();
+                on_update(
+                    done,
+                    now,
+                    policy_of(&actor, &params[..na], &params[na + nc..], &scaler),
+                )?;
+                paused += t_cb.elapsed().as_secs_f64();
+            }
         }
-        let t_up = Instant::now();
-        standardise(&obs, &mean, &std, &mut x);
-        critic.forward(&params[na..na + nc], &x, n_envs, &mut tape_c);
-        let last = critic.output(&tape_c).to_vec();
-        scaler.update(&ro.raw_obs);
-        let (advantages, targets) = gae(&ro, &last, n_envs, settings);
-        lr = optimise(
-            &mut params,
-            &mut adam,
-            lr,
-            &ro,
-            &advantages,
-            &targets,
-            Nets {
-                actor: &actor,
-                critic: &critic,
-                actions: a,
+        let wall_secs = start.elapsed().as_secs_f64() - paused;
+        Ok(Trained {
+            policy: policy_of(&actor, &params[..na], &params[na + nc..], &scaler),
+            value: Network {
+                mlp: critic,
+                params: params[na..na + nc].to_vec(),
             },
-            settings,
-            &mut rng,
-        );
-        update_secs += t_up.elapsed().as_secs_f64();
-        if update + 1 < updates {
-            let now = start.elapsed().as_secs_f64() - paused;
-            let t_cb = Instant::now();
-            on_update(
-                done,
-                now,
-                policy_of(&actor, &params[..na], &params[na + nc..], &scaler),
-            )?;
-            paused += t_cb.elapsed().as_secs_f64();
-        }
-    }
-    let wall_secs = start.elapsed().as_secs_f64() - paused;
-    Ok(Trained {
-        policy: policy_of(&actor, &params[..na], &params[na + nc..], &scaler),
-        value: Network {
-            mlp: critic,
-            params: params[na..na + nc].to_vec(),
-        },
-        curve,
-        steps_done: done,
-        wall_secs,
-        env_secs,
-        update_secs,
+            curve,
+            steps_done: done,
+            wall_secs,
+            env_secs,
+            update_secs,
+        })
     })
 }
 

@@ -160,7 +160,7 @@ def train_ppo(
     env steps (whole updates).
 
     ``settings`` override :data:`DEFAULTS` by name (``epochs=8``, ``hidden=(32, 32)``, ...); Rust checks them
-    and names the first bad one. ``threads`` are the env's; the learner runs on the calling thread. ``progress``
+    and names the first bad one. ``threads`` are the env's; the learner runs on two threads of its own. ``progress``
     draws a progress bar on stderr (None: when stderr is a terminal). The same seed and ``threads`` give the
     same policy and curve. Single-drone ids only.
 
@@ -200,6 +200,6 @@ def train_ppo(
         env_id,
         spec.options(),
         seed,
-        {**DEFAULTS, **settings},
+        stats["settings"],
         stats["value_layers"],
     )
