@@ -122,6 +122,8 @@ def test_unknown_ids_options_and_observations_are_config_errors() -> None:
     t = train_ppo("quadgym/Hover-v0", UPDATE, 16, progress=False, **TINY)
     with pytest.raises(ConfigError, match=r"observations must have shape \(rows, \d+\), got \[2, 3\]"):
         t.predict(np.zeros((2, 3), dtype=np.float32))
+    with pytest.raises(ConfigError, match=r"observations must have shape \(rows, \d+\), got \[2, 3, \d+\]"):
+        t.predict(np.zeros((2, 3, policy_size(t)), dtype=np.float32))
     with pytest.raises(ConfigError, match="deterministic must be True"):
         t.predict(np.zeros(policy_size(t), dtype=np.float32), deterministic=False)
 

@@ -6,7 +6,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, mpsc};
 use std::time::Duration;
 
-use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::exceptions::PyKeyboardInterrupt;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
@@ -120,11 +120,11 @@ impl PyPpoPolicy {
     fn act<'py>(
         &self,
         py: Python<'py>,
-        observations: PyReadonlyArray2<'py, f32>,
+        observations: PyReadonlyArrayDyn<'py, f32>,
     ) -> PyResult<Bound<'py, PyArray2<f32>>> {
         let (o, a) = (self.0.observation_size(), self.0.action_size());
         let shape = observations.shape();
-        if shape[1] != o {
+        if shape.len() != 2 || shape[1] != o {
             return Err(py_error(
                 py,
                 Kind::Config,
